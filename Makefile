@@ -1,0 +1,36 @@
+# Two commands on a fresh machine: `make run` opens the studio, `make test` runs every test headless.
+VENV   ?= .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed
+PYTHON ?= python3
+
+.PHONY: run test lint bench docs clean-venv syscheck
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q -e '.[dev]'
+	touch $(STAMP)
+
+run: $(STAMP)
+	@scripts/check_system.sh run
+	$(VENV)/bin/mien studio
+
+syscheck:
+	@scripts/check_system.sh test
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/mypy facecore
+
+test: syscheck $(STAMP) lint
+	xvfb-run -a -s "-screen 0 1600x1000x24" $(PY) -m pytest -q
+
+bench: $(STAMP)
+	$(VENV)/bin/mien bench --quick
+
+docs: $(STAMP)
+	$(VENV)/bin/mien docs-images docs
+
+clean-venv:
+	rm -rf $(VENV)

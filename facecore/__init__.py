@@ -1,0 +1,40 @@
+"""facecore: the Mien face model (Zhou, Zhao, Yang 2012) in pure numpy: controls, rig, deformation.
+
+No GL, no GUI: the studio, the renderer and the CLI live in ``app`` and import this, never the reverse.
+"""
+
+from __future__ import annotations
+
+from .controls import (
+    CONTROLS,
+    GROUPS,
+    HI,
+    INDEX,
+    LO,
+    MUSCLE_NAMES,
+    N_CONTROLS,
+    NAMES,
+    SPAN,
+    SPHINCTER_NAMES,
+    ControlSpec,
+    clamp,
+    from_mapping,
+    mirror,
+    to_mapping,
+    zeros,
+)
+from .deform import deform, deform_direct, linear_basis, muscle_field, sphincter_field, vertex_normals
+from .errors import ControlError, FileFormatError, MienError
+from .face import Face, load_face, save_face
+from .rig import Rig, load_rig, save_rig
+from .synthetic import synthetic_face
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "CONTROLS", "GROUPS", "HI", "INDEX", "LO", "MUSCLE_NAMES", "N_CONTROLS", "NAMES", "SPAN",
+    "SPHINCTER_NAMES", "ControlError", "ControlSpec", "Face", "FileFormatError", "MienError", "Rig",
+    "clamp", "deform", "deform_direct", "from_mapping", "linear_basis", "load_face", "load_rig", "mirror",
+    "muscle_field", "save_face", "save_rig", "sphincter_field", "synthetic_face", "to_mapping",
+    "vertex_normals", "zeros",
+]

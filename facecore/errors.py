@@ -1,0 +1,34 @@
+"""Named exceptions raised at user and file boundaries.
+
+Internal invariants use ``assert``; anything a user can cause (a bad file, an unknown control name, a value
+that is not a number) raises one of these with a message that names the file, the field and the reason in
+one line. The CLI catches :class:`MienError` once at the top and exits with code 2.
+"""
+
+from __future__ import annotations
+
+
+class MienError(Exception):
+    """Base of every error a user can cause; ``str(err)`` is one line a user can act on."""
+
+
+class ControlError(MienError, ValueError):
+    """An unknown control name, a wrong-shaped face state or a non-finite value."""
+
+
+class FileFormatError(MienError, ValueError):
+    """A file that cannot be read as what it claims to be.
+
+    Parameters
+    ----------
+    path : the file (or ``"<string>"``)
+    field : the place inside the file, e.g. ``"channels.jaw_open[3]"`` (empty for the whole file)
+    reason : why it is wrong
+    """
+
+    def __init__(self, path: object, field: str, reason: str) -> None:
+        self.path = str(path)
+        self.field = field
+        self.reason = reason
+        where = f"{self.path}: {field}: " if field else f"{self.path}: "
+        super().__init__(where + reason)

@@ -1,0 +1,178 @@
+"""A face: a rest mesh, its part labels and feature points, and the rig that deforms it.
+
+The face object only holds arrays (and caches the rig's linear basis); :mod:`facecore.deform` does the
+work. Saved as ``schema: mien/face@1`` YAML with the mesh, labels, landmarks and rig inline, so one file is
+everything ``--face`` needs.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .errors import FileFormatError
+from .rig import Rig, rig_from_doc, rig_to_doc
+from .yamlio import atomic_write_text, dump_yaml, load_document
+
+if TYPE_CHECKING:
+    from scipy.sparse import csr_matrix
+
+F64 = NDArray[np.float64]
+FACE_SCHEMA = "mien/face@1"
+
+# Part labels the renderer shades apart (issue: the built-in head). A mesh without a part simply has no
+# vertex with its label.
+PARTS: tuple[str, ...] = ("skin", "eye_l", "eye_r", "upper_teeth", "lower_teeth", "gums", "mouth", "tongue",
+                          "lids", "lips")
+
+
+@dataclass(eq=False)
+class Face:
+    """A rigged head.
+
+    Attributes
+    ----------
+    rest : (V, 3) float64, metres, SPEC.md section 1 axes; never modified
+    faces : (F, 3) int64 triangle vertex indices, counter-clockwise seen from outside
+    rig : the :class:`Rig` fitted to this mesh
+    landmarks : MPEG-4 FDP id (``"8.3"``) -> vertex index
+    labels : (V,) int16 index into ``PARTS`` (all 0, skin, when unknown)
+    name : shown in the studio and in renders
+    """
+
+    rest: F64
+    faces: NDArray[np.int64]
+    rig: Rig
+    landmarks: dict[str, int] = field(default_factory=dict)
+    labels: NDArray[np.int16] | None = None
+    name: str = "face"
+
+    def __post_init__(self) -> None:
+        self.rest = np.ascontiguousarray(self.rest, dtype=np.float64)
+        self.faces = np.ascontiguousarray(self.faces, dtype=np.int64)
+        if self.rest.ndim != 2 or self.rest.shape[1] != 3:
+            raise ValueError(f"rest must be (V, 3), got {self.rest.shape}")
+        if self.faces.ndim != 2 or self.faces.shape[1] != 3:
+            raise ValueError(f"faces must be (F, 3), got {self.faces.shape}")
+        n = len(self.rest)
+        if self.faces.size and (self.faces.min() < 0 or self.faces.max() >= n):
+            raise ValueError(f"faces index vertices outside 0..{n - 1}")
+        if self.rig.n_vertices != n:
+            raise ValueError(f"rig is for {self.rig.n_vertices} vertices, mesh has {n}")
+        if self.labels is None:
+            self.labels = np.zeros(n, dtype=np.int16)
+        self.labels = np.asarray(self.labels, dtype=np.int16)
+        for fdp, vi in self.landmarks.items():
+            if not 0 <= vi < n:
+                raise ValueError(f"landmark {fdp}: vertex {vi} outside 0..{n - 1}")
+        self.rest.setflags(write=False)
+
+    @property
+    def n_vertices(self) -> int:
+        return len(self.rest)
+
+    @cached_property
+    def basis(self) -> csr_matrix:
+        """The rig's sparse linear displacement basis (3V, 26), built on first use."""
+        from .deform import linear_basis
+
+        return linear_basis(self.rest, self.rig)
+
+    @property
+    def height(self) -> float:
+        """Extent of the rest mesh along y: the length tolerances are quoted against."""
+        return float(np.ptp(self.rest[:, 1]))
+
+    def part_mask(self, part: str) -> NDArray[np.bool_]:
+        assert self.labels is not None
+        return np.asarray(self.labels == PARTS.index(part))
+
+    def landmark_positions(self, positions: F64 | None = None, ids: list[str] | None = None) -> F64:
+        """(k, 3) positions of the feature points ``ids`` (default all, in sorted order) on ``positions``."""
+        pos = self.rest if positions is None else positions
+        keys = sorted(self.landmarks, key=fdp_sort_key) if ids is None else ids
+        out: F64 = pos[[self.landmarks[k] for k in keys]]
+        return out
+
+
+def fdp_sort_key(fdp: str) -> tuple[int, ...]:
+    """Sort "2.10" after "2.9"."""
+    try:
+        return tuple(int(x) for x in fdp.split("."))
+    except ValueError:
+        return (1 << 30,)
+
+
+def mirror_map(rest: F64, tol: float = 1e-6) -> NDArray[np.int64] | None:
+    """For a left/right symmetric mesh, the index of each vertex's mirror image (x -> -x); None if some
+    vertex has no mirror within ``tol`` metres."""
+    from scipy.spatial import cKDTree
+
+    tree = cKDTree(rest)
+    refl = rest * np.array([-1.0, 1.0, 1.0])
+    dist, idx = tree.query(refl)
+    if float(np.max(dist)) > tol:
+        return None
+    return np.asarray(idx, dtype=np.int64)
+
+
+# ----------------------------------------------------------------------------------------------- files
+
+
+def face_to_doc(face: Face) -> dict[str, Any]:
+    assert face.labels is not None
+    return {
+        "schema": FACE_SCHEMA,
+        "name": face.name,
+        "mesh": {"vertices": [float(x) for x in face.rest.ravel()],
+                 "faces": [int(x) for x in face.faces.ravel()]},
+        "labels": {"parts": list(PARTS), "per_vertex": [int(x) for x in face.labels]},
+        "landmarks": {k: int(v) for k, v in sorted(face.landmarks.items(), key=lambda kv: fdp_sort_key(kv[0]))},
+        "rig": rig_to_doc(face.rig),
+    }
+
+
+def save_face(face: Face, path: str | os.PathLike[str]) -> None:
+    """Write ``mien/face@1`` YAML atomically."""
+    atomic_write_text(path, dump_yaml(face_to_doc(face)))
+
+
+def load_face(path: str | os.PathLike[str]) -> Face:
+    """Read a ``mien/face@1`` file; every problem is one :class:`FileFormatError` line."""
+    doc, _ = load_document(path, "face")
+    mesh = doc.get("mesh")
+    if not isinstance(mesh, dict):
+        raise FileFormatError(path, "mesh", "missing or not a mapping")
+    try:
+        verts = np.array(mesh.get("vertices"), dtype=np.float64).reshape(-1, 3)
+        tris = np.array(mesh.get("faces"), dtype=np.int64).reshape(-1, 3)
+    except (TypeError, ValueError):
+        raise FileFormatError(path, "mesh", "vertices must be 3n numbers and faces 3m integers") from None
+    if not np.isfinite(verts).all() or len(verts) == 0:
+        raise FileFormatError(path, "mesh.vertices", "empty or not all finite")
+    if tris.size and (tris.min() < 0 or tris.max() >= len(verts)):
+        raise FileFormatError(path, "mesh.faces", f"index outside 0..{len(verts) - 1}")
+    lm = doc.get("landmarks", {})
+    if not isinstance(lm, dict) or not all(isinstance(v, int) and 0 <= v < len(verts) for v in lm.values()):
+        raise FileFormatError(path, "landmarks", "expected FDP id -> vertex index within the mesh")
+    labels = None
+    lab = doc.get("labels")
+    if isinstance(lab, dict):
+        parts = lab.get("parts", list(PARTS))
+        per = lab.get("per_vertex")
+        if not isinstance(per, list) or len(per) != len(verts) or not isinstance(parts, list):
+            raise FileFormatError(path, "labels.per_vertex", f"expected {len(verts)} part indices")
+        remap = np.array([PARTS.index(p) if p in PARTS else 0 for p in parts], dtype=np.int16)
+        try:
+            labels = remap[np.array(per, dtype=np.int64)]
+        except (IndexError, ValueError, TypeError):
+            raise FileFormatError(path, "labels.per_vertex", "index outside labels.parts") from None
+    rig = rig_from_doc(doc.get("rig"), path)
+    if rig.n_vertices != len(verts):
+        raise FileFormatError(path, "rig.n_vertices", f"{rig.n_vertices} does not match the mesh ({len(verts)})")
+    return Face(verts, tris, rig, {str(k): int(v) for k, v in lm.items()}, labels, str(doc.get("name", "face")))

@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# Says exactly which Debian/Ubuntu packages are missing for headless rendering (EGL + Mesa's software
+# renderer) and, for the tests, the virtual X server the GUI tests run under.
+set -u
+mode=${1:-test}
+missing=()
+have_lib() { ldconfig -p 2>/dev/null | grep -q "$1"; }
+have_lib 'libEGL.so.1' || missing+=(libegl1)
+have_lib 'libGL.so.1' || missing+=(libgl1)
+ls /usr/lib/*/dri/swrast_dri.so /usr/lib/dri/swrast_dri.so >/dev/null 2>&1 || missing+=(libgl1-mesa-dri)
+for lib in libXrandr.so.2:libxrandr2 libXinerama.so.1:libxinerama1 libXcursor.so.1:libxcursor1 \
+           libXi.so.6:libxi6 libXxf86vm.so.1:libxxf86vm1; do
+  have_lib "${lib%%:*}" || missing+=("${lib##*:}")
+done
+if [ "$mode" = test ]; then
+  command -v xvfb-run >/dev/null 2>&1 || missing+=(xvfb)
+  command -v xauth >/dev/null 2>&1 || missing+=(xauth)
+fi
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "mien: missing system packages; install them with:" >&2
+  echo "  sudo apt-get install -y ${missing[*]}" >&2
+  exit 2
+fi
