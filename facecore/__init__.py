@@ -38,3 +38,23 @@ __all__ = [
     "muscle_field", "save_face", "save_rig", "sphincter_field", "synthetic_face", "to_mapping",
     "vertex_normals", "zeros",
 ]
+
+# Later layers (the built-in head, motion units, composition, solvers) are imported on first use, so
+# ``import facecore`` stays fast and each layer lives in its own module: ``facecore.default_face`` is
+# ``facecore.head.default_face``, ``facecore.load_unit`` is ``facecore.units.load_unit``, and so on.
+_LAZY_MODULES = ("head", "motion", "units", "compose", "segment", "solve", "teach", "facs", "fap")
+
+
+def __getattr__(name: str) -> object:
+    import importlib
+
+    for mod_name in _LAZY_MODULES:
+        try:
+            mod = importlib.import_module(f"{__name__}.{mod_name}")
+        except ModuleNotFoundError as e:
+            if e.name != f"{__name__}.{mod_name}":
+                raise
+            continue
+        if name in getattr(mod, "__all__", ()):
+            return getattr(mod, name)
+    raise AttributeError(f"module 'facecore' has no attribute {name!r}")
