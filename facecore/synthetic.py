@@ -31,7 +31,10 @@ def uv_sphere(centre: F64, radii: F64, n_lat: int, n_lon: int) -> tuple[F64, NDA
     ring = np.stack([np.sin(t) * np.sin(p), np.cos(t), np.sin(t) * np.cos(p)], axis=-1).reshape(-1, 3)
     verts = np.vstack([[0.0, 1.0, 0.0], ring, [0.0, -1.0, 0.0]]) * radii + centre
     faces: list[tuple[int, int, int]] = []
-    ring_idx = lambda i, j: 1 + i * n_lon + (j % n_lon)  # noqa: E731
+
+    def ring_idx(i: int, j: int) -> int:
+        return 1 + i * n_lon + (j % n_lon)
+
     top, bottom = 0, len(verts) - 1
     for j in range(n_lon):
         faces.append((top, ring_idx(0, j), ring_idx(0, j + 1)))

@@ -31,8 +31,8 @@ def rows(ctx: BenchContext) -> list[Row]:
         r = rng.uniform(fc.LO, fc.HI)  # all 39 controls active
         _ = face.basis
         n = ctx.repeat(30, 8)
-        t_basis = median_ms(lambda f=face: fc.deform(f, r), n)
-        t_direct = median_ms(lambda f=face: fc.deform_direct(f, r), max(3, n // 3), warmup=1)
+        t_basis = median_ms(lambda f=face, r=r: fc.deform(f, r), n)
+        t_direct = median_ms(lambda f=face, r=r: fc.deform_direct(f, r), max(3, n // 3), warmup=1)
         v = f"{face.n_vertices} vertices"
         result += [
             Row(f"deform cpu basis ({label})", t_basis, "ms", v),
