@@ -132,18 +132,47 @@ def rotate(points: F64, pivot: F64, axis: F64, angle: F64 | float) -> F64:
     return out
 
 
+def rotation_matrix(axis: F64, angle: float) -> F64:
+    """3x3 right-handed rotation about unit ``axis`` by ``angle`` radians."""
+    k = axis / np.linalg.norm(axis)
+    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    out: F64 = np.eye(3) + np.sin(angle) * kx + (1.0 - np.cos(angle)) * (kx @ kx)
+    return out
+
+
+def weighted_rotations(p: F64, weights: F64, pivot: F64, steps: list[tuple[F64, float]]) -> F64:
+    """Apply the rotations ``steps`` = [(axis, angle radians), ...] in order about ``pivot``, each angle
+    scaled per vertex by ``weights`` (V,).
+
+    Fully weighted vertices (w == 1, most of a head or a jaw) share one composed matrix, so they cost one
+    matrix product; only the blended band pays for per-vertex Rodrigues rotations.
+    """
+    steps = [(a, ang) for a, ang in steps if ang != 0.0]
+    if not steps:
+        return p
+    out = p.copy()
+    full = np.flatnonzero(weights == 1.0)
+    part = np.flatnonzero((weights != 0.0) & (weights != 1.0))
+    if full.size:
+        m = np.eye(3)
+        for axis, ang in steps:
+            m = rotation_matrix(axis, ang) @ m
+        out[full] = (p[full] - pivot) @ m.T + pivot
+    if part.size:
+        q = p[part]
+        w = weights[part]
+        for axis, ang in steps:
+            q = rotate(q, pivot, axis, w * ang)
+        out[part] = q
+    return out
+
+
 def apply_hinge(p: F64, h: Hinge, value: float, pivot: F64 | None = None, axis: F64 | None = None) -> F64:
     """A weighted hinge: each vertex turns by ``weight * value * angle_deg`` about the hinge axis."""
     if value == 0.0:
         return p
-    ang = h.weights * (value * np.radians(h.angle_deg))
-    moved = np.flatnonzero(ang)
-    if moved.size == 0:
-        return p
-    out = p.copy()
-    out[moved] = rotate(p[moved], h.pivot if pivot is None else pivot, h.axis if axis is None else axis,
-                        ang[moved])
-    return out
+    return weighted_rotations(p, h.weights, h.pivot if pivot is None else pivot,
+                              [(h.axis if axis is None else axis, value * float(np.radians(h.angle_deg)))])
 
 
 def rigid_parts(p: F64, rig: Rig, r: F64) -> F64:
@@ -168,29 +197,19 @@ def rigid_parts(p: F64, rig: Rig, r: F64) -> F64:
         p = apply_hinge(p, h, c[f"eyelid_{side}"])
     # 5. eyeballs: pitch, then yaw, about each eye's centre.
     for side, e in rig.eyes.items():
-        pitch, yaw = np.radians(c[f"eye_pitch_{side}"]), np.radians(c[f"eye_yaw_{side}"])
-        if pitch == 0.0 and yaw == 0.0:
-            continue
-        idx = np.flatnonzero(e.weights)
-        w = e.weights[idx]
-        q = rotate(p[idx], e.centre, e.pitch_axis, w * pitch)
-        q = rotate(q, e.centre, e.yaw_axis, w * yaw)  # yaw about the fixed vertical axis, after pitch
-        p = p.copy()
-        p[idx] = q
+        pitch, yaw = float(np.radians(c[f"eye_pitch_{side}"])), float(np.radians(c[f"eye_yaw_{side}"]))
+        # yaw about the eye's fixed vertical axis, after pitch
+        p = weighted_rotations(p, e.weights, e.centre, [(e.pitch_axis, pitch), (e.yaw_axis, yaw)])
     # 6. tongue: the tip rotates up about the root.
     if rig.tongue is not None:
         p = apply_hinge(p, rig.tongue, c["tongue_raise"], tongue_pivot, tongue_axis)
     # 7. head: R = R_y(yaw) R_x(pitch) R_z(roll) about FDP 7.1, each angle scaled by the neck weight.
-    if rig.head is not None and (c["head_pitch"] or c["head_yaw"] or c["head_roll"]):
+    if rig.head is not None:
         hd = rig.head
-        idx = np.flatnonzero(hd.weights)
-        w = hd.weights[idx]
-        q = p[idx]
-        q = rotate(q, hd.pivot, hd.frame[:, 2], w * np.radians(c["head_roll"]))
-        q = rotate(q, hd.pivot, hd.frame[:, 0], w * np.radians(c["head_pitch"]))
-        q = rotate(q, hd.pivot, hd.frame[:, 1], w * np.radians(c["head_yaw"]))
-        p = p.copy()
-        p[idx] = q
+        p = weighted_rotations(p, hd.weights, hd.pivot, [
+            (hd.frame[:, 2], float(np.radians(c["head_roll"]))),
+            (hd.frame[:, 0], float(np.radians(c["head_pitch"]))),
+            (hd.frame[:, 1], float(np.radians(c["head_yaw"])))])
     return p
 
 
