@@ -7,7 +7,9 @@ missing=()
 have_lib() { ldconfig -p 2>/dev/null | grep -q "$1"; }
 have_lib 'libEGL.so.1' || missing+=(libegl1)
 have_lib 'libGL.so.1' || missing+=(libgl1)
-ls /usr/lib/*/dri/swrast_dri.so /usr/lib/dri/swrast_dri.so >/dev/null 2>&1 || missing+=(libgl1-mesa-dri)
+dri=no
+for f in /usr/lib/*/dri/swrast_dri.so /usr/lib/dri/swrast_dri.so; do [ -e "$f" ] && dri=yes; done
+[ "$dri" = yes ] || missing+=(libgl1-mesa-dri)
 for lib in libXrandr.so.2:libxrandr2 libXinerama.so.1:libxinerama1 libXcursor.so.1:libxcursor1 \
            libXi.so.6:libxi6 libXxf86vm.so.1:libxxf86vm1; do
   have_lib "${lib%%:*}" || missing+=("${lib##*:}")
