@@ -7,6 +7,7 @@ import pytest
 
 import facecore as fc
 from app.studio.document import (
+    STUDIO_SCHEMA,
     COMMANDS,
     Document,
     DocumentError,
@@ -14,28 +15,22 @@ from app.studio.document import (
     MuscleProfile,
     document_motion,
     evaluate_keys,
+    from_unit,
+    load_studio,
     sample_times,
+    save_document,
+    to_unit,
 )
+from facecore.errors import FileFormatError
+from facecore.units import Unit
 
 ZM_L = "zygomatic_major_l"
 
 
-class FakeUnit:
-    """The part of a facecore unit the document uses: times, values (n, 39), sample(t), name."""
-
-    def __init__(self, name: str, times: list[float], values: np.ndarray) -> None:
-        self.name = name
-        self.times = np.asarray(times, dtype=np.float64)
-        self.values = np.asarray(values, dtype=np.float64)
-
-    def sample(self, t: float) -> np.ndarray:
-        return np.array([np.interp(t, self.times, self.values[:, j]) for j in range(fc.N_CONTROLS)])
-
-
-def ramp_unit(name: str = "ramp", control: str = "jaw_open", peak: float = 0.5) -> FakeUnit:
+def ramp_unit(name: str = "ramp", control: str = "jaw_open", peak: float = 0.5) -> Unit:
     v = np.zeros((2, fc.N_CONTROLS))
     v[1, fc.INDEX[control]] = peak
-    return FakeUnit(name, [0.0, 1.0], v)
+    return Unit([0.0, 1.0], v, name=name)
 
 
 # ------------------------------------------------------------------------------------------- commands
@@ -300,7 +295,7 @@ def test_clips_sum_with_keys_and_clamp() -> None:
     doc.run("clip.add", unit=ramp_unit(peak=0.5), start=1.0)
     doc.run("clip.add", unit=ramp_unit(control=ZM_L, peak=0.2), start=0.0, intensity=0.5, track=1)
     r = doc.evaluate(1.5)
-    assert r[fc.INDEX["jaw_open"]] == pytest.approx(0.8 + 0.25)  if 0.8 + 0.25 <= 1 else 1.0
+    assert r[fc.INDEX["jaw_open"]] == pytest.approx(1.0)  # 0.8 + 0.25 clamped
     assert doc.evaluate(2.0)[fc.INDEX["jaw_open"]] == 1.0  # 0.8 + 0.5 clamped
     assert doc.evaluate(0.5)[fc.INDEX[ZM_L]] == pytest.approx(0.05)
     assert doc.evaluate(0.5)[fc.INDEX["jaw_open"]] == pytest.approx(0.8)  # jaw clip not active yet
@@ -330,3 +325,89 @@ def test_evaluate_keys_muscle_segment_hits_keys_and_is_monotonic() -> None:
     # the eased segment differs from the linear one in between (a bell, not a line)
     assert abs(v[25] - 0.075) > 1e-3
     np.testing.assert_allclose(v[100:201], np.interp(ts[100:201], [1, 2], [0.3, 0.1]), atol=1e-12)
+
+
+def test_clips_evaluate_like_facecore_timeline() -> None:
+    from facecore.compose import Clip, Timeline
+
+    doc = Document()
+    a, b = ramp_unit(peak=0.6), ramp_unit(control=ZM_L, peak=0.3)
+    doc.run("clip.add", unit=a, start=0.25, intensity=0.5)
+    doc.run("clip.add", unit=b, start=0.5, track=1)
+    ref = Timeline([Clip(a, 0.25, 0.5, 0), Clip(b, 0.5, 1.0, 1)])
+    for t in np.linspace(0, 2, 17):
+        np.testing.assert_allclose(doc.evaluate(float(t)), ref.evaluate(float(t)), atol=1e-12)
+
+
+# ------------------------------------------------------------------------------------------ units, files
+
+
+def test_to_unit_and_from_unit_round_trip() -> None:
+    doc = Document()
+    doc.run("controls.set", values={"head_yaw": 12.0})
+    doc.run("key.add", controls=[ZM_L], t=0.0, values={ZM_L: 0.0})
+    doc.run("key.add", controls=[ZM_L], t=0.8, values={ZM_L: 0.25})
+    u = to_unit(doc, name="smile")
+    assert isinstance(u, Unit) and u.name == "smile"
+    assert list(u.times) == [0.0, 0.8]
+    assert u.values[1, fc.INDEX[ZM_L]] == 0.25 and u.values[0, fc.INDEX["head_yaw"]] == 12.0
+    back = from_unit(u)
+    assert back.keys_of(ZM_L) == (Key(0.0, 0.0), Key(0.8, 0.25))
+    assert back.value("head_yaw") == 12.0 and "head_yaw" not in back.keys
+    for t in (0.0, 0.3, 0.8, 1.5):
+        np.testing.assert_allclose(back.evaluate(t), doc.evaluate(t), atol=1e-12)
+    assert not back.dirty and not back.history.can_undo()
+
+
+def test_from_unit_keeps_muscle_segments() -> None:
+    from facecore.units import pose_unit
+
+    u = pose_unit(fc.from_mapping({ZM_L: 0.2, "jaw_open": 0.4}), "smile_o")
+    doc = from_unit(u)
+    assert doc.keys_of(ZM_L)[0].interp == "muscle"
+    for t in np.linspace(0, u.end, 9):
+        np.testing.assert_allclose(doc.evaluate(float(t)), u.sample(float(t)), atol=1e-12)
+
+
+def test_save_reopen_compare(tmp_path) -> None:
+    doc = Document(name="scene")
+    doc.run("controls.set", values={"head_roll": -5.0, ZM_L: 0.1})
+    doc.run("key.add", controls=["jaw_open"], t=0.0, values={"jaw_open": 0.2}, interp="muscle")
+    doc.run("key.add", controls=["jaw_open"], t=1.25, values={"jaw_open": 0.7})
+    doc.run("profile.set", sigma2=0.35)
+    doc.run("clip.add", unit=ramp_unit("ramp", ZM_L, 0.2), start=0.5, intensity=0.75, track=2)
+    path = tmp_path / "scene.yaml"
+    save_document(doc, path)
+    assert doc.path == path and not doc.dirty
+    text = path.read_text()
+    assert text.startswith(f"schema: {STUDIO_SCHEMA}")
+    back = load_studio(path)
+    doc.sync_to_time(0.0)
+    assert back.snapshot() == doc.snapshot()
+    for t in (0.0, 0.6, 1.1, 2.0):
+        np.testing.assert_array_equal(back.evaluate(t), doc.evaluate(t))
+    # saving again gives the same bytes: stable order, exact floats
+    save_document(back, tmp_path / "again.yaml")
+    assert (tmp_path / "again.yaml").read_text() == text
+
+
+@pytest.mark.parametrize("text, field", [
+    ("schema: mien/unit@1\n", "schema"),
+    ("schema: mien/studio@9\n", "schema"),
+    ("schema: mien/studio@1\npose: {smile: 1}\n", "pose.smile"),
+    ("schema: mien/studio@1\nkeys: {jaw_open: [[0, x]]}\n", "keys.jaw_open[0].value"),
+    ("schema: mien/studio@1\nkeys: {jaw_open: [[1, 0.1], [0.5, 0.2]]}\n", "keys.jaw_open[1]"),
+    ("schema: mien/studio@1\nkeys: {jaw_open: [[0, 0.1, cubic]]}\n", "keys.jaw_open[0]"),
+    ("schema: mien/studio@1\nprofile: {epsilon: 2}\n", "profile"),
+    ("schema: mien/studio@1\nclips: [{start: 0, unit: 3}]\n", "clips[0].unit"),
+    ("schema: mien/studio@1\nclips: [{start: -1, unit: {schema: mien/unit@1, times: [0], channels: {}}}]\n",
+     "clips[0]"),
+    ("[1, 2\n", "line"),
+])
+def test_bad_files_raise_one_line_errors(tmp_path, text: str, field: str) -> None:
+    p = tmp_path / "bad.yaml"
+    p.write_text(text)
+    with pytest.raises(FileFormatError) as e:
+        load_studio(p)
+    msg = str(e.value)
+    assert "\n" not in msg and str(p) in msg and field in msg

@@ -79,6 +79,7 @@ class Clip:
     start: float = 0.0
     intensity: float = 1.0
     track: int = 0
+    hold: float = 0.0
 
     @property
     def name(self) -> str:
@@ -91,13 +92,21 @@ class Clip:
 
     @property
     def end(self) -> float:
-        return self.start + self.duration
+        return self.start + self.duration + self.hold
+
+    def to_compose(self) -> Any:
+        """The :class:`facecore.compose.Clip` that evaluates it (the Motion issue's timeline rules)."""
+        from facecore.compose import Clip as ComposeClip
+
+        return ComposeClip(self.unit, start=self.start, intensity=self.intensity, track=self.track,
+                           hold=self.hold)
 
     def key(self) -> tuple[Any, ...]:
         """What makes two clips equal: placement plus the unit's samples (not the unit object)."""
         times = np.asarray(self.unit.times, dtype=np.float64)
         values = np.asarray(self.unit.values, dtype=np.float64)
-        return (self.uid, self.name, self.start, self.intensity, self.track, times.tobytes(), values.tobytes())
+        return (self.uid, self.name, self.start, self.intensity, self.track, self.hold, times.tobytes(),
+                values.tobytes(), tuple(getattr(self.unit, "interpolation", ())))
 
     def __eq__(self, other: object) -> bool:
         return isinstance(other, Clip) and self.key() == other.key()
@@ -503,14 +512,19 @@ class Document:
             r[fc.INDEX[name]] = float(evaluate_keys(ks, t, self._profile))
         return r
 
+    def timeline(self) -> Any:
+        """The clips as a :class:`facecore.compose.Timeline` (summed, clamped)."""
+        from facecore.compose import Timeline
+
+        return Timeline([c.to_compose() for c in self._clips])
+
     def clips_at(self, t: float) -> F64:
-        """Sum of the clips active at t, each scaled by its intensity (39,), unclamped."""
-        total = fc.zeros()
-        for c in self._clips:
-            if c.start - KEY_EPS <= t <= c.end + KEY_EPS:
-                t0 = float(np.asarray(c.unit.times)[0])
-                total += c.intensity * np.asarray(c.unit.sample(t - c.start + t0), dtype=np.float64)
-        return total
+        """The clips' contribution at t (39,): the active clips scaled by their intensities, summed and
+        clamped (``facecore.compose.Timeline.evaluate``); zeros without clips."""
+        if not self._clips:
+            return fc.zeros()
+        out: F64 = np.asarray(self.timeline().evaluate(t), dtype=np.float64)
+        return out
 
     def evaluate(self, t: float) -> F64:
         """The face state at time t (39,): keyed layer plus clips, clamped to each control's range."""
@@ -814,13 +828,14 @@ def _clip_delete(doc: Document, uids: Iterable[int]) -> Command | None:
 
 
 def _clip_set(doc: Document, uid: int, start: float | None = None, intensity: float | None = None,
-              track: int | None = None) -> Command | None:
-    """Move a clip (``start``, ``track``) or change its ``intensity``."""
+              track: int | None = None, hold: float | None = None) -> Command | None:
+    """Move a clip (``start``, ``track``), change its ``intensity`` or how long it holds its end state."""
     old = doc.clip(uid)
     new = replace(old,
                   start=old.start if start is None else max(0.0, _finite(start, "clip start")),
                   intensity=old.intensity if intensity is None else _check_intensity(intensity),
-                  track=old.track if track is None else _check_track(track))
+                  track=old.track if track is None else _check_track(track),
+                  hold=old.hold if hold is None else max(0.0, _finite(hold, "clip hold")))
     return EditClips(doc._clips, tuple(new if c.uid == uid else c for c in doc._clips))
 
 
@@ -921,6 +936,9 @@ def to_unit(doc: Document, name: str | None = None, fps: float = DEFAULT_FPS) ->
 def from_unit(unit: Any, face: Any = None, face_path: str | None = None) -> Document:
     """A new document whose keys are the unit's frames for every control it moves (opening a unit)."""
     doc = Document(face, face_path, name=str(getattr(unit, "name", "unit")))
+    prof = getattr(unit, "profile", None)
+    if isinstance(prof, MuscleProfile):
+        doc._profile = prof
     times = np.asarray(unit.times, dtype=np.float64)
     values = np.asarray(unit.values, dtype=np.float64)
     t0 = float(times[0]) if len(times) else 0.0
@@ -930,10 +948,9 @@ def from_unit(unit: Any, face: Any = None, face_path: str | None = None) -> Docu
         col = values[:, j]
         if not np.any(col != 0.0):
             continue
-        if len(times) == 1 or np.all(col == col[0]):
-            doc._pose[j] = col[-1]
-            if len(times) == 1:
-                continue
+        if np.all(col == col[0]):  # a control that holds one value is a pose value, not a curve
+            doc._pose[j] = col[0]
+            continue
         keys[name] = tuple(Key(float(t - t0), float(v), interp[i]) for i, (t, v) in enumerate(zip(times, col,
                                                                                               strict=True)))
     doc._keys = keys
@@ -964,8 +981,8 @@ def document_to_doc(doc: Document) -> dict[str, Any]:
         "profile": {"epsilon": doc._profile.epsilon, "sigma1": doc._profile.sigma1,
                     "sigma2": doc._profile.sigma2},
         "keys": {n: [[k.t, k.value, k.interp] for k in doc._keys[n]] for n in fc.NAMES if n in doc._keys},
-        "clips": [{"start": c.start, "intensity": c.intensity, "track": c.track, "unit": unit_to_doc(c.unit)}
-                  for c in doc._clips],
+        "clips": [{"start": c.start, "intensity": c.intensity, "track": c.track, "hold": c.hold,
+                   "unit": unit_to_doc(c.unit)} for c in doc._clips],
     }
 
 
@@ -1041,10 +1058,13 @@ def document_from_doc(raw: Mapping[str, Any], path: object, face: Any = None) ->
         unit = unit_from_doc(c.get("unit"), f"{path}: {where}.unit")
         start = _file_number(c.get("start", 0.0), path, where + ".start")
         intensity = _file_number(c.get("intensity", 1.0), path, where + ".intensity")
+        hold = _file_number(c.get("hold", 0.0), path, where + ".hold")
         track = c.get("track", 0)
-        if start < 0 or intensity <= 0 or not isinstance(track, int) or track < 0:
-            raise FileFormatError(path, where, "start must be >= 0, intensity > 0 and track a whole number >= 0")
-        placed.append(Clip(doc._new_uid(), unit, start, intensity, track))
+        if start < 0 or intensity <= 0 or hold < 0 or isinstance(track, bool) or not isinstance(track, int) \
+                or track < 0:
+            raise FileFormatError(path, where, "start and hold must be >= 0, intensity > 0 and track a whole "
+                                  "number >= 0")
+        placed.append(Clip(doc._new_uid(), unit, start, intensity, track, hold))
     doc._clips = tuple(placed)
     if doc._keys:
         doc._pose = doc.base_at(0.0)
