@@ -7,8 +7,8 @@ import pytest
 
 import facecore as fc
 from app.studio.document import (
-    STUDIO_SCHEMA,
     COMMANDS,
+    STUDIO_SCHEMA,
     Document,
     DocumentError,
     Key,
