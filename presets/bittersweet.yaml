@@ -1,0 +1,26 @@
+schema: mien/unit@1
+name: bittersweet
+description: 'bittersweet (悲喜交加): ADD(happy, sad), the paper''s composite'
+provenance:
+  add: [happy, sad]
+times: [0.0, 0.5, 1.0]
+interpolation: [muscle, linear]
+muscle:
+  epsilon: 0.4
+  sigma1: 0.2
+  sigma2: 0.3
+channels:
+  frontalis_inner_l: [0.0, 0.12, 0.12]
+  frontalis_inner_r: [0.0, 0.12, 0.12]
+  frontalis_outer_l: [0.0, 0.15, 0.15]
+  frontalis_outer_r: [0.0, 0.15, 0.15]
+  corrugator_l: [0.0, 0.22, 0.22]
+  corrugator_r: [0.0, 0.22, 0.22]
+  nasalis_l: [0.0, 0.15, 0.15]
+  nasalis_r: [0.0, 0.15, 0.15]
+  zygomatic_major_l: [0.0, 0.25, 0.25]
+  zygomatic_major_r: [0.0, 0.25, 0.25]
+  depressor_anguli_l: [0.0, 0.25, 0.25]
+  depressor_anguli_r: [0.0, 0.25, 0.25]
+  eyelid_l: [0.0, 0.35, 0.35]
+  eyelid_r: [0.0, 0.35, 0.35]

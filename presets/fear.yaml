@@ -1,0 +1,24 @@
+schema: mien/unit@1
+name: fear
+description: 'fear, FACS 1+2+4+5+7+20+26: brows up and drawn, lips stretched'
+provenance:
+  facs: 1D+2C+4C+5D+7B+20D+26B
+times: [0.0, 0.5, 1.0]
+interpolation: [muscle, linear]
+muscle:
+  epsilon: 0.4
+  sigma1: 0.2
+  sigma2: 0.3
+channels:
+  frontalis_inner_l: [0.0, 0.28, 0.28]
+  frontalis_inner_r: [0.0, 0.28, 0.28]
+  frontalis_outer_l: [0.0, 0.22, 0.22]
+  frontalis_outer_r: [0.0, 0.22, 0.22]
+  corrugator_l: [0.0, 0.18, 0.18]
+  corrugator_r: [0.0, 0.18, 0.18]
+  procerus: [0.0, 0.15, 0.15]
+  risorius_l: [0.0, 0.24, 0.24]
+  risorius_r: [0.0, 0.24, 0.24]
+  orbicularis_oculi_l: [0.0, 0.16, 0.16]
+  orbicularis_oculi_r: [0.0, 0.16, 0.16]
+  jaw_open: [0.0, 0.18, 0.18]

@@ -1,0 +1,16 @@
+schema: mien/unit@1
+name: happy
+description: 'happy (the paper''s fig. 4): mouth corners up, brows up'
+times: [0.0, 0.5, 1.0]
+interpolation: [muscle, linear]
+muscle:
+  epsilon: 0.4
+  sigma1: 0.2
+  sigma2: 0.3
+channels:
+  frontalis_inner_l: [0.0, 0.12, 0.12]
+  frontalis_inner_r: [0.0, 0.12, 0.12]
+  frontalis_outer_l: [0.0, 0.15, 0.15]
+  frontalis_outer_r: [0.0, 0.15, 0.15]
+  zygomatic_major_l: [0.0, 0.25, 0.25]
+  zygomatic_major_r: [0.0, 0.25, 0.25]

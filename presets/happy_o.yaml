@@ -1,0 +1,20 @@
+schema: mien/unit@1
+name: happy_o
+description: 'happy O: ADD(happy, vowel_o), the paper''s composite'
+provenance:
+  add: [happy, vowel_o]
+times: [0.0, 0.5, 1.0]
+interpolation: [muscle, linear]
+muscle:
+  epsilon: 0.4
+  sigma1: 0.2
+  sigma2: 0.3
+channels:
+  frontalis_inner_l: [0.0, 0.12, 0.12]
+  frontalis_inner_r: [0.0, 0.12, 0.12]
+  frontalis_outer_l: [0.0, 0.15, 0.15]
+  frontalis_outer_r: [0.0, 0.15, 0.15]
+  zygomatic_major_l: [0.0, 0.25, 0.25]
+  zygomatic_major_r: [0.0, 0.25, 0.25]
+  orbicularis_oris: [0.0, 0.6, 0.6]
+  jaw_open: [0.0, 0.35, 0.35]

@@ -1,0 +1,22 @@
+schema: mien/unit@1
+name: sad_o
+description: 'sad O: ADD(sad, vowel_o), the paper''s composite'
+provenance:
+  add: [sad, vowel_o]
+times: [0.0, 0.5, 1.0]
+interpolation: [muscle, linear]
+muscle:
+  epsilon: 0.4
+  sigma1: 0.2
+  sigma2: 0.3
+channels:
+  corrugator_l: [0.0, 0.22, 0.22]
+  corrugator_r: [0.0, 0.22, 0.22]
+  nasalis_l: [0.0, 0.15, 0.15]
+  nasalis_r: [0.0, 0.15, 0.15]
+  depressor_anguli_l: [0.0, 0.25, 0.25]
+  depressor_anguli_r: [0.0, 0.25, 0.25]
+  eyelid_l: [0.0, 0.35, 0.35]
+  eyelid_r: [0.0, 0.35, 0.35]
+  orbicularis_oris: [0.0, 0.6, 0.6]
+  jaw_open: [0.0, 0.35, 0.35]
