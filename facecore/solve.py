@@ -1,0 +1,848 @@
+"""Inverse kinematics (SPEC.md section 5, step 2): the 39 controls from feature point targets.
+
+Given a face and, for one instant, target positions for some of its MPEG-4 feature points (FDPs), find a
+face state ``r`` (39,) whose forward kinematics (:func:`facecore.deform.deform`) puts the points there.
+Two solvers share one forward model of the feature points and are compared on the same targets:
+
+``"lsq"``
+    One bounded least-squares problem over all 39 controls at once, each kept inside its range. The muscle
+    and sphincter part is linear in the 26 contractions (the rows of the sparse basis at the landmark
+    vertices); the rigid parts (jaw, lids, eyes, tongue, head) are linearised, so the whole is a damped
+    Gauss-Newton (Levenberg-Marquardt) iteration whose every step is a small box-constrained quadratic
+    program. A regulariser pulls toward the previous state, so a drag moves the face smoothly and controls
+    the targets do not see stay where they were.
+``"paper"``
+    The paper's rules (section 2.3 step 2): the independent parts (head, eyes, lids, jaw, tongue) by
+    inverting their own forward equations from the points they move; then, with the rigid parts undone,
+    each point's remaining displacement is the muscles': a point in one muscle's zone inverts that muscle,
+    a point in several splits its displacement over the two nearest muscles (eq. 3, lambda = 1), and a point
+    under a sphincter and a linear muscle follows the direction rule.
+
+Both report the residual per point (metres). Unreachable targets are not errors: the solvers get as close
+as they can within the control ranges and say how close.
+
+:class:`Solver` precomputes everything per face (the landmark rows of the basis, the per-landmark rig
+weights), so one drag step with every point held but one is a few Gauss-Newton steps on arrays of a few
+hundred numbers: well under the 2 ms a drag may take.
+
+Shapes: k feature points, positions ``(k, 3) float64`` metres; a face state ``(39,) float64``.
+"""
+
+from __future__ import annotations
+
+import weakref
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .controls import HI, INDEX, LO, N_CONTROLS, NAMES, SPAN, clamp, indices
+from .deform import LINEAR_INDEX, LINEAR_NAMES
+from .errors import MienError
+from .face import fdp_sort_key
+
+if TYPE_CHECKING:
+    from .face import Face
+
+F64 = NDArray[np.float64]
+I64 = NDArray[np.int64]
+Method = Literal["lsq", "paper"]
+Mode = Literal["position", "displacement"]
+
+__all__ = ["METHODS", "Solution", "SolveError", "Solver", "box_qp", "solve_points", "solver_for"]
+
+METHODS: tuple[str, ...] = ("lsq", "paper")
+
+# The 13 controls that are not muscle/sphincter contractions: the rigid parts, linearised by the solver.
+RIGID_INDEX: I64 = np.array(sorted(set(range(N_CONTROLS)) - set(LINEAR_INDEX.tolist())), dtype=np.int64)
+
+# A muscle "covers" a point when one unit of contraction would move it more than this fraction of the mouth
+# width: the zone edge, where the falloff has reached (almost) zero.
+_ZONE_EPS = 1e-4
+
+
+class SolveError(MienError, ValueError):
+    """Bad solver input a user can cause: an unknown feature point, a target that is not three numbers."""
+
+
+# ----------------------------------------------------------------------------- forward model of the points
+
+
+def _rotate(v: F64, axis: F64, ang: F64) -> F64:
+    """Rodrigues on batches: vectors ``v`` (m, n, 3) about unit ``axis`` (3,) or (m, 1, 3) by ``ang`` (m, n)
+    radians, right-handed (the same rotation as :func:`facecore.deform.rotate`)."""
+    c = np.cos(ang)[..., None]
+    s = np.sin(ang)[..., None]
+    ax = np.broadcast_to(axis, v.shape)
+    kx, ky, kz = ax[..., 0], ax[..., 1], ax[..., 2]
+    vx, vy, vz = v[..., 0], v[..., 1], v[..., 2]
+    cross = np.stack([ky * vz - kz * vy, kz * vx - kx * vz, kx * vy - ky * vx], axis=-1)
+    kv = (kx * vx + ky * vy + kz * vz)[..., None]
+    out: F64 = v * c + cross * s + ax * kv * (1.0 - c)
+    return out
+
+
+@dataclass
+class _Hinge:
+    pivot: F64  # (3,)
+    axis: F64  # (3,) unit
+    weights: F64  # (n,)
+    angle: float  # radians at control value 1
+    control: int
+
+
+@dataclass
+class _EyeOp:
+    centre: F64
+    pitch_axis: F64
+    yaw_axis: F64
+    weights: F64
+    pitch: int
+    yaw: int
+
+
+@dataclass
+class _Op:
+    """One weighted rigid motion: a rotation by ``scale * value`` radians per point about ``pivot``/``axis``
+    ("rot"; "tongue" is a rotation whose pivot rides on the jaw), or a translation by ``scale * value *
+    vector`` ("shift"); ``scale`` (n,) folds the per-vertex weight and the control's unit together."""
+
+    kind: str
+    control: int
+    scale: F64
+    pivot: F64 | None = None
+    axis: F64 | None = None
+    vector: F64 | None = None
+    kx: F64 | None = None  # skew(axis), and its square: cached, the chain runs on every drag step
+    kx2: F64 | None = None
+
+    def __post_init__(self) -> None:
+        if self.axis is not None:
+            self.kx = _skew(self.axis)
+            self.kx2 = self.kx @ self.kx
+
+
+_I3 = np.eye(3)
+
+
+def _skew(a: F64) -> F64:
+    """(3, 3) K with K @ v = a x v."""
+    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+
+
+@dataclass
+class PointKinematics:
+    """The rigid parts of SPEC.md section 2 (steps 3-7) restricted to a few vertices, batched over states.
+
+    :func:`facecore.deform.rigid_parts` moves a whole mesh for one state; this moves n points for m states
+    at once, which is what finite-difference Jacobians and the solvers need. It reproduces ``rigid_parts``
+    exactly at those vertices (the tests check it).
+    """
+
+    n: int
+    jaw: _Hinge | None = None
+    jaw_shift_axes: F64 | None = None  # (2, 3): thrust and slide axes times the mouth width
+    lids: list[_Hinge] = field(default_factory=list)
+    eyes: list[_EyeOp] = field(default_factory=list)
+    tongue: _Hinge | None = None
+    head_pivot: F64 | None = None
+    head_frame: F64 | None = None
+    head_weights: F64 | None = None
+    _op_cache: list[_Op] | None = None
+
+    @classmethod
+    def from_face(cls, face: Face, vertices: I64) -> PointKinematics:
+        rig = face.rig
+        pk = cls(len(vertices))
+        if rig.jaw is not None:
+            h = rig.jaw.hinge
+            pk.jaw = _Hinge(h.pivot, h.axis, h.weights[vertices], float(np.radians(h.angle_deg)),
+                            INDEX["jaw_open"])
+            pk.jaw_shift_axes = np.stack([rig.jaw.thrust_axis, rig.jaw.slide_axis]) * rig.jaw.mouth_width
+        for side, h in rig.eyelids.items():
+            pk.lids.append(_Hinge(h.pivot, h.axis, h.weights[vertices], float(np.radians(h.angle_deg)),
+                                  INDEX[f"eyelid_{side}"]))
+        for side, e in rig.eyes.items():
+            pk.eyes.append(_EyeOp(e.centre, e.pitch_axis, e.yaw_axis, e.weights[vertices],
+                                  INDEX[f"eye_pitch_{side}"], INDEX[f"eye_yaw_{side}"]))
+        if rig.tongue is not None:
+            t = rig.tongue
+            pk.tongue = _Hinge(t.pivot, t.axis / np.linalg.norm(t.axis), t.weights[vertices],
+                               float(np.radians(t.angle_deg)), INDEX["tongue_raise"])
+        if rig.head is not None:
+            pk.head_pivot = rig.head.pivot
+            pk.head_frame = np.asarray(rig.head.frame, dtype=np.float64)
+            pk.head_weights = rig.head.weights[vertices]
+        return pk
+
+    def apply(self, q: F64, r: F64) -> F64:
+        """Positions after the rigid parts, ``(m, n, 3)``, from pre-rigid positions ``q`` (m, n, 3) or
+        (n, 3) and states ``r`` (m, 39) (already inside their ranges)."""
+        m = r.shape[0]
+        p = np.broadcast_to(q, (m, self.n, 3)).astype(np.float64, copy=True)
+        # 3. jaw: weighted rotation about the hinge, then the weighted translation.
+        tongue_pivot: F64 | None = None
+        tongue_axis: F64 | None = None
+        if self.jaw is not None and self.jaw_shift_axes is not None:
+            j = self.jaw
+            opening = r[:, j.control] * j.angle  # (m,)
+            p = j.pivot + _rotate(p - j.pivot, j.axis, j.weights[None, :] * opening[:, None])
+            shift = r[:, [INDEX["jaw_thrust"], INDEX["jaw_slide"]]] @ self.jaw_shift_axes  # (m, 3)
+            p = p + j.weights[None, :, None] * shift[:, None, :]
+            if self.tongue is not None:
+                # The tongue rides on the jaw: its root and axis turn with a fully weighted jaw vertex.
+                one = np.ones((m, 1))
+                tongue_pivot = j.pivot + _rotate((self.tongue.pivot - j.pivot)[None, None, :] * one[..., None],
+                                                 j.axis, opening[:, None]) + shift[:, None, :]
+                tongue_axis = _rotate(self.tongue.axis[None, None, :] * one[..., None], j.axis,
+                                      opening[:, None])
+        # 4. eyelids.
+        for h in self.lids:
+            ang = h.weights[None, :] * (r[:, h.control] * h.angle)[:, None]
+            p = h.pivot + _rotate(p - h.pivot, h.axis, ang)
+        # 5. eyeballs: pitch, then yaw about the fixed vertical axis.
+        for e in self.eyes:
+            pitch = np.radians(r[:, e.pitch])[:, None] * e.weights[None, :]
+            yaw = np.radians(r[:, e.yaw])[:, None] * e.weights[None, :]
+            p = e.centre + _rotate(p - e.centre, e.pitch_axis, pitch)
+            p = e.centre + _rotate(p - e.centre, e.yaw_axis, yaw)
+        # 6. tongue.
+        if self.tongue is not None:
+            t = self.tongue
+            pivot = t.pivot if tongue_pivot is None else tongue_pivot
+            axis = t.axis if tongue_axis is None else tongue_axis
+            ang = t.weights[None, :] * (r[:, t.control] * t.angle)[:, None]
+            p = pivot + _rotate(p - pivot, axis, ang)
+        # 7. head: R_y(yaw) R_x(pitch) R_z(roll) about FDP 7.1, each angle scaled by the neck weight.
+        if self.head_pivot is not None and self.head_frame is not None and self.head_weights is not None:
+            c, fr, w = self.head_pivot, self.head_frame, self.head_weights[None, :]
+            for col, name in ((2, "head_roll"), (0, "head_pitch"), (1, "head_yaw")):
+                p = c + _rotate(p - c, fr[:, col], w * np.radians(r[:, INDEX[name]])[:, None])
+        return p
+
+    def _ops(self) -> list[_Op]:
+        """The rigid parts as a flat list of weighted rotations and translations, in the order of
+        :func:`facecore.deform.rigid_parts`; parts that move none of the points are left out."""
+        if self._op_cache is not None:
+            return self._op_cache
+        ops: list[_Op] = []
+        deg = float(np.pi / 180.0)
+        if self.jaw is not None and self.jaw_shift_axes is not None:
+            j = self.jaw
+            if np.any(j.weights):
+                ops.append(_Op("rot", j.control, j.weights * j.angle, j.pivot, j.axis))
+                ops.append(_Op("shift", INDEX["jaw_thrust"], j.weights, vector=self.jaw_shift_axes[0]))
+                ops.append(_Op("shift", INDEX["jaw_slide"], j.weights, vector=self.jaw_shift_axes[1]))
+        for h in self.lids:
+            if np.any(h.weights):
+                ops.append(_Op("rot", h.control, h.weights * h.angle, h.pivot, h.axis))
+        for e in self.eyes:
+            if np.any(e.weights):
+                ops.append(_Op("rot", e.pitch, e.weights * deg, e.centre, e.pitch_axis))
+                ops.append(_Op("rot", e.yaw, e.weights * deg, e.centre, e.yaw_axis))
+        if self.tongue is not None and np.any(self.tongue.weights):
+            t = self.tongue
+            ops.append(_Op("tongue", t.control, t.weights * t.angle, t.pivot, t.axis))
+        if (self.head_pivot is not None and self.head_frame is not None and self.head_weights is not None
+                and np.any(self.head_weights)):
+            for col, name in ((2, "head_roll"), (0, "head_pitch"), (1, "head_yaw")):
+                ops.append(_Op("rot", INDEX[name], self.head_weights * deg, self.head_pivot,
+                               self.head_frame[:, col] / np.linalg.norm(self.head_frame[:, col])))
+        self._op_cache = ops
+        return ops
+
+    def chain(self, q: F64, r: F64, jacobian: bool = False) -> tuple[F64, F64 | None, F64 | None]:
+        """The rigid parts for one state, tracking their linear part and derivatives.
+
+        Parameters
+        ----------
+        q : (n, 3) pre-rigid positions (rest plus muscle displacement)
+        r : (39,) the state, inside its ranges
+        jacobian : also return the linear part A and the rigid-control Jacobian
+
+        Returns
+        -------
+        p : (n, 3) positions, the same as :meth:`apply`
+        A : (n, 3, 3) dp/dq (a rotation per point), or None
+        J : (n, 3, 39) dp/dr, non-zero only in the rigid controls' columns, or None
+
+        Each op turns x into R x + t; its derivative with respect to its control, taken at the op's output,
+        is w * (axis x (x - pivot)) for a rotation and w * vector for a translation; carried to the end
+        by the ops after it (J = R_last ... R_next @ that vector).
+        """
+        x = np.array(q, dtype=np.float64, copy=True)
+        mats: list[F64 | None] = []
+        derivs: list[list[tuple[int, F64]]] = []
+        tongue_pivot, tongue_axis = None, None
+        jaw_open = 0.0
+        for op in self._ops():
+            v = float(r[op.control])
+            d: list[tuple[int, F64]] = []
+            if op.kind == "shift":
+                assert op.vector is not None
+                if v != 0.0:
+                    x = x + (op.scale * v)[:, None] * op.vector
+                if jacobian:
+                    d.append((op.control, op.scale[:, None] * op.vector))
+                mats.append(None)
+                derivs.append(d)
+                continue
+            assert op.pivot is not None and op.axis is not None
+            pivot, axis = op.pivot, op.axis
+            if op.kind == "tongue" and self.jaw is not None and self.jaw_shift_axes is not None:
+                # The tongue rides on the jaw: its root and axis turn with a fully weighted jaw vertex.
+                j = self.jaw
+                jaw_open = float(r[j.control]) * j.angle
+                shift = r[[INDEX["jaw_thrust"], INDEX["jaw_slide"]]] @ self.jaw_shift_axes
+                tongue_pivot = j.pivot + _rotate((op.pivot - j.pivot)[None, None], j.axis,
+                                                 np.array([[jaw_open]]))[0, 0] + shift
+                tongue_axis = _rotate(op.axis[None, None], j.axis, np.array([[jaw_open]]))[0, 0]
+                pivot, axis = tongue_pivot, tongue_axis
+            kx, kx2 = (op.kx, op.kx2) if axis is op.axis else (_skew(axis), None)
+            assert kx is not None
+            if v != 0.0:
+                ang = op.scale * v
+                sn, cs = np.sin(ang), np.cos(ang)
+                rm = _I3 + sn[:, None, None] * kx + (1.0 - cs)[:, None, None] * (kx @ kx if kx2 is None else kx2)
+                x = pivot + np.einsum("nab,nb->na", rm, x - pivot)
+                mats.append(rm)
+            else:
+                mats.append(None)
+            if jacobian:
+                d.append((op.control, op.scale[:, None] * ((x - pivot) @ kx.T)))
+            derivs.append(d)
+        if not jacobian:
+            return x, None, None
+        # Backward: carry each op's derivative through the ops after it; the product is A.
+        n = len(x)
+        jac = np.zeros((n, 3, N_CONTROLS))
+        after: F64 | None = None  # R_last ... R_(o+1), None while it is the identity
+        for rmat, d in zip(reversed(mats), reversed(derivs), strict=True):
+            for c, vec in d:
+                jac[:, :, c] += vec if after is None else np.einsum("nab,nb->na", after, vec)
+            if rmat is not None:
+                after = rmat if after is None else np.einsum("nab,nbc->nac", after, rmat)
+        a = np.broadcast_to(_I3, (n, 3, 3)).copy() if after is None else after
+        if tongue_pivot is not None and self.tongue is not None and self.jaw is not None:
+            # The tongue's root moves with the jaw: for the points on the tongue the jaw columns also
+            # carry that motion, which the chain above leaves out; finite differences fill it in.
+            on = np.flatnonzero(self.tongue.weights)
+            cols = np.array([INDEX["jaw_open"], INDEX["jaw_thrust"], INDEX["jaw_slide"]], dtype=np.int64)
+            step = 1e-6 * SPAN[cols]
+            step = np.where(r[cols] + step > HI[cols], -step, step)
+            rs = np.repeat(r[None, :], 3, axis=0)
+            rs[np.arange(3), cols] += step
+            fp = self.apply(q, rs)[:, on]
+            jac[np.ix_(on, np.arange(3), cols)] = np.moveaxis((fp - x[on][None]) / step[:, None, None], 0, -1)
+        return x, a, jac
+
+    def moved_by(self, control: int) -> NDArray[np.bool_]:
+        """(n,) which of the points the rigid control can move at all."""
+        out = np.zeros(self.n, dtype=bool)
+        hinges = [h for h in [self.jaw, self.tongue, *self.lids] if h is not None]
+        for h in hinges:
+            if h.control == control or (self.jaw is h and control in (INDEX["jaw_thrust"], INDEX["jaw_slide"])):
+                out |= h.weights != 0
+        if self.tongue is not None and self.jaw is not None and control in (
+                INDEX["jaw_open"], INDEX["jaw_thrust"], INDEX["jaw_slide"]):
+            out |= self.tongue.weights != 0
+        for e in self.eyes:
+            if control in (e.pitch, e.yaw):
+                out |= e.weights != 0
+        if self.head_weights is not None and NAMES[control].startswith("head_"):
+            out |= self.head_weights != 0
+        return out
+
+
+# ------------------------------------------------------------------------------------- a box-bounded QP
+
+
+def box_qp(h: F64, g: F64, lo: F64, hi: F64, x0: F64, max_iter: int | None = None) -> tuple[F64, int]:
+    """Minimise ``1/2 x'Hx - g'x`` subject to ``lo <= x <= hi``; H (n, n) symmetric positive definite.
+
+    A primal active-set method started from ``x0`` (clipped): solve the free variables exactly, step back
+    to the first bound crossed, and release a bound whose multiplier has the wrong sign. A variable with
+    ``lo == hi`` is held. Finite (no cycling in practice for SPD H) and fast for the n = 39 of a face
+    state: each step is one small dense solve. Returns (x, steps).
+    """
+    n = len(g)
+    x = np.clip(x0, lo, hi).astype(np.float64)
+    held = lo >= hi
+    grad = h @ x - g
+    at_lo = (x <= lo) & ((grad > 0) | held)
+    at_hi = (x >= hi) & (grad < 0) & ~held
+    bound = at_lo | at_hi | held
+    limit = 4 * n + 10 if max_iter is None else max_iter
+    steps = 0
+    for steps in range(1, limit + 1):  # noqa: B007 - the count is returned
+        free = ~bound
+        if free.any():
+            hfr = h[free]
+            hf = hfr[:, free]
+            rhs = g[free] - hfr[:, bound] @ x[bound]
+            xf = np.linalg.solve(hf, rhs)
+            d = xf - x[free]
+            lo_f, hi_f, x_f = lo[free], hi[free], x[free]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                ratio = np.where(d > 0, (hi_f - x_f) / d, np.where(d < 0, (lo_f - x_f) / d, np.inf))
+            k = int(np.argmin(ratio))
+            alpha = float(ratio[k])
+            if alpha < 1.0:
+                # Step to the first bound crossed and hold that variable there.
+                x[free] = x_f + max(alpha, 0.0) * d
+                j = int(np.flatnonzero(free)[k])
+                x[j] = hi[j] if d[k] > 0 else lo[j]
+                bound[j] = True
+                continue
+            x[free] = xf
+        # KKT: at a lower bound the gradient must point inward (>= 0), at an upper bound (<= 0).
+        grad = h @ x - g
+        wrong = bound & ~held & (((x <= lo) & (grad < 0)) | ((x >= hi) & (grad > 0)))
+        if not wrong.any():
+            break
+        j = int(np.argmax(np.where(wrong, np.abs(grad), -1.0)))
+        bound[j] = False
+    return np.clip(x, lo, hi), steps
+
+
+# --------------------------------------------------------------------------------------------- results
+
+
+@dataclass
+class Solution:
+    """What a solve found.
+
+    Attributes
+    ----------
+    state : (39,) float64, the solved face state, every control inside its range
+    ids : the feature points that had targets, in the order of the arrays below
+    targets : (k, 3) the target positions (metres)
+    reached : (k, 3) where the solved state puts those points
+    residual : (k,) ``|reached - targets|`` in metres: 0 where a target was reached
+    method : "lsq" or "paper"
+    iterations : Gauss-Newton steps (lsq) or passes (paper)
+    mouth_width : the face's mouth width (8.3 to 8.4 at rest), the scale residuals are quoted against
+    """
+
+    state: F64
+    ids: tuple[str, ...]
+    targets: F64
+    reached: F64
+    residual: F64
+    method: str
+    iterations: int
+    mouth_width: float
+
+    @property
+    def worst(self) -> float:
+        """The largest residual (metres), 0 without targets."""
+        return float(self.residual.max()) if self.residual.size else 0.0
+
+    @property
+    def worst_id(self) -> str | None:
+        return self.ids[int(np.argmax(self.residual))] if self.residual.size else None
+
+    @property
+    def relative(self) -> F64:
+        """(k,) residuals as fractions of the mouth width."""
+        out: F64 = self.residual / self.mouth_width
+        return out
+
+    def residual_map(self) -> dict[str, float]:
+        """``{fdp: residual in metres}``."""
+        return {k: float(v) for k, v in zip(self.ids, self.residual, strict=True)}
+
+
+# ----------------------------------------------------------------------------------------------- solver
+
+
+class Solver:
+    """Both inverse-kinematics solvers for one face, with everything that depends only on the face
+    precomputed: the landmark rows of the linear basis (3k, 26), the per-landmark rig weights and the zone
+    tables of the paper's rules.
+
+    Parameters
+    ----------
+    face : the rigged face; its ``landmarks`` are the points targets may name
+    smooth : weight of the pull toward the previous state in :meth:`solve`, in mouth widths of residual
+        per control span. Small, so reachable targets are reached to well under 1 % of the mouth width;
+        controls the targets do not determine at all still stay at their previous values.
+    drag_smooth : the same weight for :meth:`drag`: larger, so one dragged point moves the few controls
+        that move it most and leaves the rest of the face alone (a full span of a control costs as much as
+        missing the target by ``drag_smooth`` mouth widths).
+    """
+
+    def __init__(self, face: Face, *, smooth: float = 2e-3, drag_smooth: float = 0.03) -> None:
+        if not face.landmarks:
+            raise SolveError(f"face {face.name!r} has no feature points to solve for")
+        self.face = face
+        self.smooth = float(smooth)
+        self.drag_smooth = float(drag_smooth)
+        self.ids: tuple[str, ...] = tuple(sorted(face.landmarks, key=fdp_sort_key))
+        self.index: dict[str, int] = {k: i for i, k in enumerate(self.ids)}
+        self.vertices: I64 = np.array([face.landmarks[k] for k in self.ids], dtype=np.int64)
+        k = len(self.ids)
+        # 1. The landmark rows of the sparse basis: (k, 3, 26), metres per unit contraction.
+        rows = (3 * self.vertices[:, None] + np.arange(3)[None, :]).ravel()
+        self.basis: F64 = np.asarray(face.basis[rows].toarray(), dtype=np.float64).reshape(k, 3, -1)
+        self.rest: F64 = np.asarray(face.rest[self.vertices], dtype=np.float64)
+        self.kin = PointKinematics.from_face(face, self.vertices)
+        self.mouth_width = _mouth_width(face)
+        # 2. Which rigid controls move any landmark: the others need no Jacobian column.
+        self.rigid_active: I64 = np.array([c for c in RIGID_INDEX if self.kin.moved_by(int(c)).any()],
+                                          dtype=np.int64)
+        self.lo_u: F64 = LO / SPAN
+        self.hi_u: F64 = HI / SPAN
+        self._paper = _PaperTables(self)
+
+    # -- forward ---------------------------------------------------------------------------------------
+
+    def points(self, r: ArrayLike | None = None) -> F64:
+        """(k, 3) positions of all the face's feature points (order ``ids``) for the face state ``r``
+        (default rest); the same as ``deform(face, r)[vertices]`` at a fraction of the cost."""
+        rs = np.zeros(N_CONTROLS) if r is None else clamp(r)
+        if rs.ndim != 1:
+            raise SolveError(f"points takes one face state (39,), got {rs.shape}")
+        return self._forward(rs)
+
+    def point_map(self, r: ArrayLike | None = None) -> dict[str, F64]:
+        """``{fdp: (3,) position}`` for the face state ``r`` (default rest)."""
+        return dict(zip(self.ids, self.points(r), strict=True))
+
+    def _forward(self, r: F64) -> F64:
+        """(k, 3) feature points for one state r (39,) inside its ranges."""
+        q = self.rest + self.basis @ r[LINEAR_INDEX]
+        return self.kin.chain(q, r)[0]
+
+    def _linearise(self, r: F64) -> tuple[F64, F64]:
+        """Feature points f (k, 3) at state r (39,) and the Jacobian df/dr (k, 3, 39).
+
+        The rigid map is p = A q + t per point for a fixed state (every vertex turns about fixed pivots by
+        angles set by its own weights), so the muscle columns are exactly A @ B; the rigid columns come
+        from the chain rule through the rigid parts (:meth:`PointKinematics.chain`).
+        """
+        q = self.rest + self.basis @ r[LINEAR_INDEX]
+        f, a, jac = self.kin.chain(q, r, jacobian=True)
+        assert a is not None and jac is not None
+        jac[:, :, LINEAR_INDEX] = np.einsum("kab,kbc->kac", a, self.basis)
+        return f, jac
+
+    def _affine(self, r: F64) -> tuple[F64, F64, F64]:
+        """The rigid map at state r (39,) as p = A q + t per point: (q (k, 3), A (k, 3, 3), t (k, 3))."""
+        q = self.rest + self.basis @ r[LINEAR_INDEX]
+        p, a, _ = self.kin.chain(q, r, jacobian=True)
+        assert a is not None
+        return q, a, p - np.einsum("kab,kb->ka", a, q)
+
+    # -- input ------------------------------------------------------------------------------------------
+
+    def _targets(self, targets: Mapping[str, ArrayLike], mode: str) -> tuple[I64, F64]:
+        if mode not in ("position", "displacement"):
+            raise SolveError(f"mode must be 'position' or 'displacement', got {mode!r}")
+        sel: list[int] = []
+        pos: list[F64] = []
+        for fdp, value in targets.items():
+            i = self.index.get(str(fdp))
+            if i is None:
+                raise SolveError(f"feature point {fdp!r} is not on face {self.face.name!r} "
+                                 f"(it has {', '.join(self.ids)})")
+            v = np.asarray(value, dtype=np.float64)
+            if v.shape != (3,) or not np.isfinite(v).all():
+                raise SolveError(f"target of feature point {fdp!r} must be three finite numbers, got {value!r}")
+            sel.append(i)
+            pos.append(v + self.rest[i] if mode == "displacement" else v)
+        if len(set(sel)) != len(sel):
+            raise SolveError("a feature point has two targets")
+        return np.array(sel, dtype=np.int64), np.array(pos, dtype=np.float64).reshape(-1, 3)
+
+    # -- solving ----------------------------------------------------------------------------------------
+
+    def solve(self, targets: Mapping[str, ArrayLike], *, previous: ArrayLike | None = None,
+              method: str = "lsq", mode: str = "position", weights: Mapping[str, float] | None = None,
+              lock: Iterable[str] = (), max_iter: int = 30, start: ArrayLike | None = None,
+              smooth: float | None = None) -> Solution:
+        """Solve the face state that puts the feature points at ``targets``.
+
+        Parameters
+        ----------
+        targets : ``{fdp: (3,) position}`` (``mode="position"``) or displacement from rest
+            (``mode="displacement"``), metres
+        previous : (39,) the state to stay close to (default rest); controls no target sees keep its values
+        method : "lsq" (bounded least squares over all controls) or "paper" (the paper's rules)
+        weights : optional ``{fdp: weight}`` (default 1): how much each target counts (lsq)
+        lock : names of controls held at their ``previous`` value
+        max_iter : Gauss-Newton steps at most (lsq)
+        start : (39,) where the iteration starts (default ``previous``); teach starts each key from the
+            solution of the key before
+        smooth : the pull toward ``previous`` (default the solver's ``smooth``)
+        """
+        prev = np.zeros(N_CONTROLS) if previous is None else clamp(previous)
+        if prev.ndim != 1:
+            raise SolveError(f"previous must be one face state (39,), got {prev.shape}")
+        sel, y = self._targets(targets, mode)
+        locked = np.zeros(N_CONTROLS, dtype=bool)
+        try:
+            locked[indices(lock)] = True
+        except MienError as e:
+            raise SolveError(f"lock: {e}") from None
+        if method == "lsq":
+            w = np.ones(len(sel))
+            if weights:
+                for fdp, wt in weights.items():
+                    if fdp in targets:
+                        w[list(targets).index(fdp)] = float(wt)
+            x0 = prev if start is None else clamp(start)
+            mu = self.smooth if smooth is None else float(smooth)
+            r, its, reached = self._lsq(sel, y, w, prev, x0, locked, max_iter, mu)
+        elif method == "paper":
+            r, its = self._paper.solve(sel, y, prev, locked)
+            reached = self._forward(r)[sel]
+        else:
+            raise SolveError(f"unknown solver {method!r} (expected one of {', '.join(METHODS)})")
+        res = np.linalg.norm(reached - y, axis=1)
+        return Solution(r, tuple(self.ids[i] for i in sel), y, reached, res, method, its, self.mouth_width)
+
+    def drag(self, previous: ArrayLike, moved: Mapping[str, ArrayLike], *, method: str = "lsq",
+             hold: bool | Iterable[str] = True, lock: Iterable[str] = (), max_iter: int = 2) -> Solution:
+        """One step of a point drag: the points in ``moved`` go to their new positions, every other
+        feature point (``hold=True``; or only the ids in ``hold``) is held where ``previous`` puts it.
+
+        ``previous`` is the face state before this step; a few Gauss-Newton steps from it suffice, since a
+        drag moves a little at a time.
+        """
+        prev = clamp(previous)
+        now = self.points(prev)
+        keep = self.ids if hold is True else () if hold is False else tuple(hold)
+        targets: dict[str, ArrayLike] = {k: now[self.index[k]] for k in keep if k in self.index}
+        targets.update(moved)
+        return self.solve(targets, previous=prev, method=method, lock=lock, max_iter=max_iter,
+                          smooth=self.drag_smooth)
+
+    def _lsq(self, sel: I64, y: F64, w: F64, prev: F64, x0: F64, locked: NDArray[np.bool_], max_iter: int,
+             smooth: float) -> tuple[F64, int, F64]:
+        """Damped Gauss-Newton in span-scaled controls u = r / span, each step a box QP (:func:`box_qp`).
+
+        Cost: sum_j w_j |f_j(r) - y_j|² / mw² + smooth² |u - u_prev|²; locked controls have lo = hi.
+        Returns (state (39,), steps, the selected points at the state (s, 3)).
+        """
+        lo, hi = self.lo_u.copy(), self.hi_u.copy()
+        u_prev = prev / SPAN
+        lo[locked] = hi[locked] = u_prev[locked]
+        u = np.clip(x0 / SPAN, lo, hi)
+        u[locked] = u_prev[locked]
+        scale = (np.sqrt(w) / self.mouth_width)[:, None, None]  # residuals in mouth widths
+        mu2 = smooth ** 2
+        eye = np.eye(N_CONTROLS)
+
+        def model(uu: F64) -> tuple[float, F64, F64, F64]:
+            """Cost, scaled residual (3s,), scaled Jacobian in u (3s, 39) and the points (s, 3) at uu."""
+            f, jac = self._linearise(uu * SPAN)
+            fs = f[sel]
+            res = ((fs - y)[:, :, None] * scale).reshape(-1)
+            jac_u = (jac[sel] * (SPAN[None, None, :] * scale)).reshape(-1, N_CONTROLS)
+            return float(res @ res + mu2 * np.sum((uu - u_prev) ** 2)), res, jac_u, fs
+
+        # Each trial point is linearised once: its residual gives the cost, its Jacobian the next step.
+        cost, res, jac, pts = model(u)
+        damp = 1e-6
+        its = 0
+        for its in range(1, max_iter + 1):  # noqa: B007 - the count is returned
+            h0 = jac.T @ jac
+            g0 = h0 @ u - jac.T @ res
+            step = gain = 0.0
+            while damp < 1e4:
+                u_new, _ = box_qp(h0 + (mu2 + damp) * eye, g0 + mu2 * u_prev + damp * u, lo, hi, u)
+                cost_new, res_new, jac_new, pts_new = model(u_new)
+                if cost_new <= cost + 1e-15:
+                    step = float(np.max(np.abs(u_new - u)))
+                    gain = cost - cost_new
+                    u, cost, res, jac, pts = u_new, cost_new, res_new, jac_new, pts_new
+                    damp = max(damp * 0.1, 1e-9)
+                    break
+                damp *= 10.0
+            # Stop when the step or the gain is negligible: 1e-7 of a span, 1e-12 of the cost.
+            if step < 1e-7 or gain <= 1e-12 * max(cost, 1e-30):
+                break
+        r: F64 = np.clip(u * SPAN, LO, HI)
+        return r, its, pts
+
+
+def _mouth_width(face: Face) -> float:
+    """8.3 to 8.4 at rest, else the rig's mouth width, else a quarter of the face height."""
+    lm = face.landmarks
+    if "8.3" in lm and "8.4" in lm:
+        d = float(np.linalg.norm(face.rest[lm["8.3"]] - face.rest[lm["8.4"]]))
+        if d > 0:
+            return d
+    if face.rig.jaw is not None and face.rig.jaw.mouth_width > 0:
+        return float(face.rig.jaw.mouth_width)
+    return max(face.height / 4.0, 1e-6)
+
+
+# ------------------------------------------------------------------------------------- the paper's rules
+
+
+class _PaperTables:
+    """Per-face tables for the paper's solver: which rigid part moves which point, which muscles and
+    sphincters cover it, and how near each muscle is."""
+
+    def __init__(self, s: Solver) -> None:
+        self.s = s
+        kin = s.kin
+        k = len(s.ids)
+        eps = _ZONE_EPS * s.mouth_width
+        strength = np.linalg.norm(s.basis, axis=1)  # (k, 26): metres per unit contraction
+        self.strength = strength
+        self.covers = strength > eps  # (k, 26)
+        n_lin = len(MUSCLE_NAMES_LIN)
+        self.muscle_cols = np.arange(n_lin)
+        self.sphincter_cols = np.arange(n_lin, len(LINEAR_NAMES))
+        # Distance from each point to each muscle's line segment, origin to insertion: "nearest" in eq. 3.
+        self.dist = np.full((k, n_lin), np.inf)
+        for j, name in enumerate(MUSCLE_NAMES_LIN):
+            m = s.face.rig.muscles.get(name)
+            if m is None:
+                continue
+            a, b = m.origin, m.insertion
+            t = np.clip(((s.rest - a) @ (b - a)) / float((b - a) @ (b - a)), 0.0, 1.0)
+            self.dist[:, j] = np.linalg.norm(s.rest - (a + t[:, None] * (b - a)), axis=1)
+        self.sphincter_centre = np.zeros((len(self.sphincter_cols), 3))
+        for i, col in enumerate(self.sphincter_cols):
+            sp = s.face.rig.sphincters.get(LINEAR_NAMES[col])
+            if sp is not None:
+                self.sphincter_centre[i] = sp.centre
+        # The independent parts and the points each is inverted from (SPEC.md section 5 step 2).
+        no_muscle = ~self.covers.any(axis=1)
+        rigid_w = np.zeros(k)
+        for h in [kin.jaw, kin.tongue, *kin.lids]:
+            if h is not None:
+                rigid_w = np.maximum(rigid_w, np.abs(h.weights))
+        for e in kin.eyes:
+            rigid_w = np.maximum(rigid_w, np.abs(e.weights))
+        self.parts: list[tuple[str, I64, NDArray[np.bool_]]] = []
+        if kin.head_weights is not None:
+            # The head from the points nothing else moves (skull, ears, nose bridge, eye corners).
+            pts = no_muscle & (rigid_w == 0) & (kin.head_weights > 0.99)
+            self.parts.append(("head", _idx(["head_pitch", "head_yaw", "head_roll"]), pts))
+        for e in kin.eyes:
+            self.parts.append(("eye", np.array([e.pitch, e.yaw], dtype=np.int64), e.weights > 0.5))
+        for h in kin.lids:
+            self.parts.append(("lid", np.array([h.control], dtype=np.int64), h.weights > 0.5))
+        if kin.jaw is not None:
+            self.parts.append(("jaw", _idx(["jaw_open", "jaw_thrust", "jaw_slide"]), kin.jaw.weights > 0.5))
+        if kin.tongue is not None:
+            self.parts.append(("tongue", np.array([kin.tongue.control], dtype=np.int64),
+                               kin.tongue.weights > 0.5))
+
+    def solve(self, sel: I64, y: F64, prev: F64, locked: NDArray[np.bool_], passes: int = 2) -> tuple[F64, int]:
+        s = self.s
+        r = prev.copy()
+        given = np.zeros(len(s.ids), dtype=bool)
+        given[sel] = True
+        tgt = np.zeros((len(s.ids), 3))
+        tgt[sel] = y
+        lin_seen = np.zeros(len(LINEAR_NAMES), dtype=bool)
+        for _ in range(passes):
+            # 1. Independent parts: invert each part's own forward equation from the points it moves
+            #    (damped Gauss-Newton over that part's controls only, everything else as it stands), in
+            #    the order of SPEC.md section 5.
+            for _name, ctrls, pts in self.parts:
+                use = pts & given
+                free = [int(c) for c in ctrls if not locked[c]]
+                if not use.any() or not free:
+                    continue
+                lock = np.ones(N_CONTROLS, dtype=bool)
+                lock[free] = False
+                part_sel = np.flatnonzero(use)
+                r, _, _ = s._lsq(part_sel, tgt[part_sel], np.ones(len(part_sel)), r, r, lock, 20, s.smooth)
+            # 2. Undo the rigid parts at every given point: what is left is the muscles' displacement.
+            c, seen = self._muscles(r, sel, y, locked)
+            lin_seen |= seen
+            r[LINEAR_INDEX] = np.where(seen, c, prev[LINEAR_INDEX])
+        return clamp(r), passes
+
+    def _muscles(self, r: F64, sel: I64, y: F64, locked: NDArray[np.bool_]) -> tuple[F64, NDArray[np.bool_]]:
+        """The 26 contractions from the pre-rigid displacements of the given points, by the paper's rules.
+
+        Returns (c (26,), seen (26,)): which contractions some point determined.
+        """
+        s = self.s
+        _, a, t = s._affine(r)
+        # The rigid map is p = A q + t per point: its inverse takes each target back before the rigid parts.
+        pre = np.linalg.solve(a[sel], (y - t[sel])[..., None])[..., 0]
+        dp = pre - s.rest[sel]  # (s, 3): each point's muscle displacement, ΔP of eq. 3
+        n_lin = len(self.muscle_cols)
+        num = np.zeros(len(LINEAR_NAMES))
+        den = np.zeros(len(LINEAR_NAMES))
+        deferred: list[tuple[int, int, F64]] = []  # (point, sphincter column, ΔP): wait for the muscles
+        for row, j in enumerate(sel):
+            d = dp[row]
+            cov_m = np.flatnonzero(self.covers[j, :n_lin])
+            cov_s = self.sphincter_cols[self.covers[j, n_lin:]]
+            if cov_s.size:
+                sc = int(cov_s[np.argmax(self.strength[j, cov_s])])
+                centre = self.sphincter_centre[sc - n_lin]
+                toward = float(d @ (centre - s.rest[j])) > 0.0
+                if cov_m.size == 0 or toward:
+                    # Moving toward the sphincter (or under it alone): the linear muscles come from the
+                    # other points first, the sphincter from what they leave.
+                    deferred.append((row, sc, d))
+                    continue
+                # Moving away from it: only the linear muscles act on this point.
+            if cov_m.size == 0:
+                continue
+            # Eq. 3: the two nearest muscles, the displacement split along their directions, lambda = 1.
+            near = cov_m[np.argsort(self.dist[j, cov_m])[:2]]
+            fields = s.basis[j][:, near]  # (3, 1 or 2): displacement per unit contraction
+            sol, *_ = np.linalg.lstsq(fields, d, rcond=None)
+            # Each estimate counts by the muscle's pull at the point, squared (its own least squares).
+            for col, cval in zip(near, sol, strict=True):
+                wt = float(self.strength[j, col] ** 2)
+                num[col] += wt * float(cval)
+                den[col] += wt
+        seen = den > 0
+        c = np.where(seen, num / np.where(seen, den, 1.0), 0.0)
+        c = np.clip(c, LO[LINEAR_INDEX], HI[LINEAR_INDEX])
+        lin_locked = locked[LINEAR_INDEX]
+        c = np.where(lin_locked, r[LINEAR_INDEX], c)
+        for row, sc, d in deferred:
+            j = int(sel[row])
+            rem = d - s.basis[j][:, :n_lin] @ c[:n_lin]
+            fld = s.basis[j][:, sc]
+            wt = float(fld @ fld)
+            num[sc] += float(rem @ fld)
+            den[sc] += wt
+            seen[sc] = True
+        for sc in self.sphincter_cols.tolist():
+            if den[sc] > 0 and not lin_locked[sc]:
+                c[sc] = float(np.clip(num[sc] / den[sc], LO[LINEAR_INDEX[sc]], HI[LINEAR_INDEX[sc]]))
+        return c, seen
+
+
+MUSCLE_NAMES_LIN: tuple[str, ...] = LINEAR_NAMES[:23]
+
+
+def _idx(names: list[str]) -> I64:
+    return np.array(indices(names), dtype=np.int64)
+
+
+# ------------------------------------------------------------------------------------------ conveniences
+
+_SOLVERS: weakref.WeakKeyDictionary[Face, Solver] = weakref.WeakKeyDictionary()
+
+
+def solver_for(face: Face) -> Solver:
+    """The :class:`Solver` of ``face``, built once and cached for as long as the face lives."""
+    s = _SOLVERS.get(face)
+    if s is None:
+        s = Solver(face)
+        _SOLVERS[face] = s
+    return s
+
+
+def solve_points(face: Face, targets: Mapping[str, ArrayLike], *, method: str = "lsq", mode: str = "position",
+                 previous: ArrayLike | None = None) -> Solution:
+    """One solve on ``face`` with its cached :class:`Solver`; see :meth:`Solver.solve`."""
+    return solver_for(face).solve(targets, method=method, mode=mode, previous=previous)
