@@ -1,0 +1,163 @@
+"""Cameras: the three standard views framed on a face, and the orbit / pan / zoom math of the studio.
+
+Math objects do math and hand bytes to GL, never the reverse (STYLE.md). Matrices are (4, 4) float64
+numpy arrays acting on column vectors; :meth:`Camera.gl_bytes` gives the column-major float32 bytes GLSL
+expects. Axes are SPEC.md section 1's: +y up, +z out of the face toward the viewer, +x to the subject's left.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from facecore.errors import MienError
+from facecore.face import Face
+
+F64 = NDArray[np.float64]
+
+#: View name -> (yaw, pitch) in degrees. Yaw turns the camera about +y from the front (+z) toward the
+#: subject's left (+x): three_quarter shows the subject's left cheek, side the left profile.
+VIEWS: dict[str, tuple[float, float]] = {"front": (0.0, 0.0), "three_quarter": (35.0, 5.0), "side": (90.0, 0.0)}
+
+
+def perspective(fov_y_deg: float, aspect: float, near: float, far: float) -> F64:
+    """OpenGL perspective projection (4, 4)."""
+    f = 1.0 / math.tan(math.radians(fov_y_deg) / 2.0)
+    m = np.zeros((4, 4))
+    m[0, 0] = f / aspect
+    m[1, 1] = f
+    m[2, 2] = (far + near) / (near - far)
+    m[2, 3] = 2.0 * far * near / (near - far)
+    m[3, 2] = -1.0
+    return m
+
+
+def look_at(eye: F64, target: F64, up: F64) -> F64:
+    """World -> view matrix (4, 4): the camera at ``eye`` looking at ``target``, ``up`` roughly up."""
+    fwd = target - eye
+    fwd = fwd / np.linalg.norm(fwd)
+    right = np.cross(fwd, up)
+    if np.linalg.norm(right) < 1e-9:  # looking straight along up: pick any perpendicular
+        right = np.cross(fwd, np.array([0.0, 0.0, 1.0]))
+    right = right / np.linalg.norm(right)
+    true_up = np.cross(right, fwd)
+    m = np.eye(4)
+    m[0, :3], m[1, :3], m[2, :3] = right, true_up, -fwd
+    m[:3, 3] = -m[:3, :3] @ eye
+    return m
+
+
+@dataclass
+class Camera:
+    """An orbit camera: ``target`` point, ``distance`` from it, ``yaw_deg`` / ``pitch_deg`` of the
+    viewing direction (see :data:`VIEWS`), vertical field of view ``fov_deg``."""
+
+    target: F64
+    distance: float
+    yaw_deg: float = 0.0
+    pitch_deg: float = 0.0
+    fov_deg: float = 25.0
+
+    # ------------------------------------------------------------------------------------ framing
+
+    @classmethod
+    def framed(cls, face: Face, view: str = "front", aspect: float = 1.0, margin: float = 1.12,
+               positions: F64 | None = None, fov_deg: float = 25.0) -> Camera:
+        """A camera looking at ``face`` from the standard ``view``, close enough that the head fills the
+        frame with ``margin`` (1 = touching) in both directions for the image ``aspect`` (width / height)."""
+        if view not in VIEWS:
+            raise MienError(f"unknown view {view!r}; expected one of {', '.join(VIEWS)}")
+        yaw, pitch = VIEWS[view]
+        pts = framing_points(face, positions)
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        cam = cls(target=(lo + hi) / 2.0, distance=1.0, yaw_deg=yaw, pitch_deg=pitch, fov_deg=fov_deg)
+        # Extent of the box corners across and up the view, and how deep it reaches toward the camera.
+        corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+        right, up, back = cam.basis()
+        rel = corners - cam.target
+        half_w = float(np.max(np.abs(rel @ right))) * margin
+        half_h = float(np.max(np.abs(rel @ up))) * margin
+        front = float(np.max(rel @ back))
+        t = math.tan(math.radians(fov_deg) / 2.0)
+        cam.distance = front + max(half_h / t, half_w / (t * aspect))
+        return cam
+
+    # ------------------------------------------------------------------------------------ matrices
+
+    def direction(self) -> F64:
+        """Unit vector from the target toward the camera."""
+        y, p = math.radians(self.yaw_deg), math.radians(self.pitch_deg)
+        return np.array([math.sin(y) * math.cos(p), math.sin(p), math.cos(y) * math.cos(p)])
+
+    def eye(self) -> F64:
+        return np.asarray(self.target, dtype=np.float64) + self.distance * self.direction()
+
+    def basis(self) -> tuple[F64, F64, F64]:
+        """(right, up, back) unit vectors of the camera in world space."""
+        v = self.view()
+        return v[0, :3].copy(), v[1, :3].copy(), v[2, :3].copy()
+
+    def view(self) -> F64:
+        return look_at(self.eye(), np.asarray(self.target, dtype=np.float64), np.array([0.0, 1.0, 0.0]))
+
+    def near_far(self) -> tuple[float, float]:
+        return self.distance * 0.02, self.distance * 20.0
+
+    def projection(self, aspect: float) -> F64:
+        near, far = self.near_far()
+        return perspective(self.fov_deg, aspect, near, far)
+
+    def view_projection(self, aspect: float) -> F64:
+        return self.projection(aspect) @ self.view()
+
+    @staticmethod
+    def gl_bytes(m: F64) -> bytes:
+        """Column-major float32 bytes of a (4, 4) matrix, what ``uniform mat4`` takes."""
+        return np.ascontiguousarray(m.T, dtype=np.float32).tobytes()
+
+    # ------------------------------------------------------------------------------------ interaction
+
+    def orbit(self, dx_px: float, dy_px: float, deg_per_px: float = 0.4) -> Camera:
+        """Turn about the target: dragging right turns the camera left around the face (the face seems to
+        turn with the mouse), dragging up looks from below. Pitch stays within +-89 degrees."""
+        pitch = float(np.clip(self.pitch_deg + dy_px * deg_per_px, -89.0, 89.0))
+        return replace(self, yaw_deg=(self.yaw_deg - dx_px * deg_per_px + 180.0) % 360.0 - 180.0,
+                       pitch_deg=pitch)
+
+    def pan(self, dx_px: float, dy_px: float, viewport_h_px: float) -> Camera:
+        """Move the target in the view plane so the point under the mouse follows it."""
+        right, up, _ = self.basis()
+        per_px = 2.0 * self.distance * math.tan(math.radians(self.fov_deg) / 2.0) / max(viewport_h_px, 1.0)
+        target = np.asarray(self.target, dtype=np.float64) - right * dx_px * per_px + up * dy_px * per_px
+        return replace(self, target=target)
+
+    def zoom(self, factor: float) -> Camera:
+        """Move toward (factor < 1) or away from the target; the distance stays positive."""
+        return replace(self, distance=max(self.distance * factor, 1e-4))
+
+    def ray(self, x_px: float, y_px: float, size: tuple[int, int]) -> tuple[F64, F64]:
+        """World-space (origin, unit direction) through pixel (x, y) of an image of ``size`` (w, h), with
+        y measured from the top, as mouse coordinates are."""
+        w, h = size
+        ndc_x = 2.0 * (x_px + 0.5) / w - 1.0
+        ndc_y = 1.0 - 2.0 * (y_px + 0.5) / h
+        t = math.tan(math.radians(self.fov_deg) / 2.0)
+        right, up, back = self.basis()
+        d = -back + right * ndc_x * t * (w / h) + up * ndc_y * t
+        return self.eye(), d / np.linalg.norm(d)
+
+
+def framing_points(face: Face, positions: F64 | None = None) -> F64:
+    """The points a view frames: the head without the base of the neck (head weight > 0.5 when the rig
+    has a head; otherwise the whole mesh)."""
+    pos = face.rest if positions is None else positions
+    head = face.rig.head
+    if head is not None:
+        sel = np.asarray(head.weights) > 0.5
+        if int(sel.sum()) >= 4:
+            out: F64 = pos[sel]
+            return out
+    return pos

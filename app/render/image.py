@@ -1,0 +1,52 @@
+"""``render_image``: one picture of a face in a face state, offscreen, for the CLI, docs and tests."""
+
+from __future__ import annotations
+
+import weakref
+from collections.abc import Iterable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from facecore.face import Face
+
+from .camera import Camera
+from .context import headless_context
+from .renderer import FaceRenderer
+
+# One renderer per face per process: building buffers and programs costs far more than a frame, and a GIF
+# renders many frames of one face.
+_renderers: weakref.WeakKeyDictionary[Face, FaceRenderer] = weakref.WeakKeyDictionary()
+
+
+def renderer_for(face: Face) -> FaceRenderer:
+    """The shared headless context's renderer for ``face`` (made on first use)."""
+    fr = _renderers.get(face)
+    if fr is None:
+        fr = FaceRenderer(headless_context(), face)
+        _renderers[face] = fr
+    return fr
+
+
+def render_image(face: Face, r: object, size: tuple[int, int] = (640, 640), view: str = "front", *,
+                 camera: Camera | None = None, overlays: Iterable[str] = (), wireframe: bool = False,
+                 supersample: int = 2) -> NDArray[np.uint8]:
+    """The face in state ``r`` (39,) as an (H, W, 3) uint8 image, top row first.
+
+    ``view``: front / three_quarter / side, framed on the rest head (so a turning head moves in a still
+    frame); ``camera`` overrides it. ``supersample``: render at that many times the size and average
+    down (anti-aliasing that works on every GL, llvmpipe included).
+    """
+    w, h = int(size[0]), int(size[1])
+    if w <= 0 or h <= 0:
+        raise ValueError(f"image size must be positive, got {size}")
+    fr = renderer_for(face)
+    fr.update(r)
+    cam = camera if camera is not None else Camera.framed(face, view, aspect=w / h)
+    s = max(1, int(supersample))
+    fr.draw(cam, (w * s, h * s), overlays=overlays, wireframe=wireframe)
+    img = fr.read_image()
+    if s > 1:
+        img = img.reshape(h, s, w, s, 3).astype(np.float32).mean(axis=(1, 3))
+        img = np.clip(img + 0.5, 0, 255).astype(np.uint8)
+    return img

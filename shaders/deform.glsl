@@ -1,0 +1,217 @@
+// SPEC.md section 2 on the GPU: the same deformation as facecore/deform.py, step for step.
+//
+// Included by deform.vert (transform feedback into the position buffer), shade.vert (only in the
+// DEFORM_IN_DRAW benchmark variant) and overlay.vert (muscle lines and feature points ride the face).
+// Every uniform here is written by app/render/packing.py:pack_rig; tests/test_gpu_packing.py checks that
+// the names declared below are exactly the names the packing writes.
+//
+// Per-vertex inputs are passed as arguments to deform_point() rather than declared here, so a caller can
+// deform points that are not mesh vertices (an overlay's muscle origin rides the head only).
+
+// N_CONTROLS and CTRL_<NAME> (each control's index in the face state) are #defined by the loader
+// (app/render/glsl.py) from facecore.controls, so the shader cannot drift from the Python order.
+const int N_MUSCLES = 23;
+const int N_SPHINCTERS = 3;
+const float HALF_PI = 1.57079632679489661923;
+
+// The raw face state and the control ranges: the shader clamps, exactly like facecore.controls.clamp.
+uniform float u_controls[N_CONTROLS];
+uniform float u_lo[N_CONTROLS];
+uniform float u_hi[N_CONTROLS];
+
+// 1. The 23 linear (Waters) muscles in facecore.controls.MUSCLE_NAMES order. u_muscle_mask indexes the
+// per-vertex masks (mask_a.xyzw, mask_b.xyzw); -1 marks a muscle the rig does not have.
+uniform vec3 u_origin[N_MUSCLES];
+uniform vec3 u_insertion[N_MUSCLES];
+uniform float u_zone_rad[N_MUSCLES];
+uniform float u_falloff_start[N_MUSCLES];
+uniform float u_falloff_end[N_MUSCLES];
+uniform int u_muscle_mask[N_MUSCLES];
+uniform int u_muscle_control[N_MUSCLES];
+
+// 2. Sphincters in facecore.controls.SPHINCTER_NAMES order. u_sph_frame holds the frame's rows as columns
+// (the packing uploads the row-major matrix), so q = frame @ v is `v * u_sph_frame[s]`.
+uniform vec3 u_sph_centre[N_SPHINCTERS];
+uniform mat3 u_sph_frame[N_SPHINCTERS];
+uniform vec2 u_sph_semi_axes[N_SPHINCTERS];
+uniform float u_sph_depth[N_SPHINCTERS];
+uniform float u_sph_squeeze[N_SPHINCTERS];
+uniform float u_sph_pucker[N_SPHINCTERS];
+uniform int u_sph_mask[N_SPHINCTERS];
+uniform int u_sph_control[N_SPHINCTERS];
+
+// 3. Jaw: a weighted hinge (weight in hinge_w.x) plus a translation in mouth widths.
+uniform int u_has_jaw;
+uniform vec3 u_jaw_pivot;
+uniform vec3 u_jaw_axis;
+uniform float u_jaw_angle_rad;
+uniform vec3 u_jaw_thrust_axis;
+uniform vec3 u_jaw_slide_axis;
+uniform float u_mouth_width;
+
+// 4. Eyelids, two slots in the rig's own order (weights hinge_w.y, hinge_w.z); u_lid_control is the index
+// of the closure control driving each slot, -1 for an empty slot.
+uniform vec3 u_lid_pivot[2];
+uniform vec3 u_lid_axis[2];
+uniform float u_lid_angle_rad[2];
+uniform int u_lid_control[2];
+
+// 5. Eyeballs, two slots in the rig's order (weights rigid_w.x, rigid_w.y): pitch, then yaw.
+uniform vec3 u_eye_centre[2];
+uniform vec3 u_eye_pitch_axis[2];
+uniform vec3 u_eye_yaw_axis[2];
+uniform int u_eye_pitch_control[2];
+uniform int u_eye_yaw_control[2];
+
+// 6. Tongue: a weighted hinge (weight hinge_w.w) whose root and axis ride on the jaw.
+uniform int u_has_tongue;
+uniform vec3 u_tongue_pivot;
+uniform vec3 u_tongue_axis;
+uniform float u_tongue_angle_rad;
+
+// 7. Head: columns of u_head_frame are the pitch (x), yaw (y) and roll (z) axes; weight rigid_w.z.
+uniform int u_has_head;
+uniform vec3 u_head_pivot;
+uniform mat3 u_head_frame;
+
+float control(int i) {
+    // facecore.deform clamps the whole state before anything else; so does every use here.
+    return clamp(u_controls[i], u_lo[i], u_hi[i]);
+}
+
+float mask_value(int m, vec4 mask_a, vec4 mask_b) {
+    return m < 4 ? mask_a[m] : mask_b[m - 4];
+}
+
+// Rodrigues rotation of p about the line through pivot along axis by ang radians (facecore.deform.rotate).
+vec3 rotate_about(vec3 p, vec3 pivot, vec3 axis, float ang) {
+    vec3 k = normalize(axis);
+    vec3 v = p - pivot;
+    float c = cos(ang);
+    float s = sin(ang);
+    return pivot + v * c + cross(k, v) * s + k * (dot(k, v) * (1.0 - c));
+}
+
+// facecore.deform.muscle_field for one muscle and one rest point, per unit contraction.
+vec3 muscle_field(vec3 rest, vec3 origin, vec3 insertion, float zone, float falloff_start,
+                  float falloff_end) {
+    vec3 axis = insertion - origin;
+    float len = length(axis);
+    vec3 axis_u = axis / len;
+    vec3 rel = rest - origin;
+    float dist = length(rel);
+    if (dist <= 0.0) {
+        return vec3(0.0);
+    }
+    vec3 n = rel / dist;
+    float cos_b = clamp(dot(n, axis_u), -1.0, 1.0);
+    // beta from atan(|sin|, cos), never acos: llvmpipe's acos is off by up to 1.6e-4 rad (TECH_NOTES).
+    // |sin| from the cross product keeps float32 accurate near beta = 0, where 1 - cos^2 cancels.
+    float sin_b = length(cross(n, axis_u));
+    float beta = atan(sin_b, cos_b);
+    float ang = beta < zone ? cos(beta / zone * HALF_PI) : 0.0;
+    float rad;
+    if (dist < falloff_start) {
+        rad = cos((1.0 - dist / falloff_start) * HALF_PI);
+    } else if (dist < falloff_end) {
+        rad = cos((dist - falloff_start) / (falloff_end - falloff_start) * HALF_PI);
+    } else {
+        rad = 0.0;
+    }
+    return n * (-len * ang * rad);
+}
+
+// facecore.deform.sphincter_field for one sphincter and one rest point, per unit contraction.
+vec3 sphincter_field(vec3 rest, int s) {
+    vec3 q = (rest - u_sph_centre[s]) * u_sph_frame[s];
+    vec2 ab = u_sph_semi_axes[s];
+    float e = sqrt((q.x / ab.x) * (q.x / ab.x) + (q.y / ab.y) * (q.y / ab.y));
+    float depth = u_sph_depth[s];
+    if (!(e < 1.0 && abs(q.z) < depth)) {
+        return vec3(0.0);
+    }
+    float f = (1.0 - e) * cos(min(abs(q.z) / depth, 1.0) * HALF_PI);
+    vec3 local = vec3(-u_sph_squeeze[s] * f * q.x, -u_sph_squeeze[s] * f * q.y, u_sph_pucker[s] * f);
+    return u_sph_frame[s] * local;
+}
+
+// The whole of SPEC.md section 2 for one point. mask_a/mask_b: the point's value of each rig mask;
+// hinge_w = (jaw, lid slot 0, lid slot 1, tongue) weights; rigid_w = (eye slot 0, eye slot 1, head).
+vec3 deform_point(vec3 rest, vec4 mask_a, vec4 mask_b, vec4 hinge_w, vec3 rigid_w) {
+    // 1-2. Linear part: every field from the rest position, summed (order-free, linear in c).
+    vec3 disp = vec3(0.0);
+    for (int m = 0; m < N_MUSCLES; ++m) {
+        int mk = u_muscle_mask[m];
+        float c = control(u_muscle_control[m]);
+        if (mk < 0 || c == 0.0) {
+            continue;
+        }
+        float w = mask_value(mk, mask_a, mask_b);
+        if (w == 0.0) {
+            continue;
+        }
+        disp += c * w * muscle_field(rest, u_origin[m], u_insertion[m], u_zone_rad[m], u_falloff_start[m],
+                                     u_falloff_end[m]);
+    }
+    for (int s = 0; s < N_SPHINCTERS; ++s) {
+        int mk = u_sph_mask[s];
+        float c = control(u_sph_control[s]);
+        if (mk < 0 || c == 0.0) {
+            continue;
+        }
+        float w = mask_value(mk, mask_a, mask_b);
+        if (w == 0.0) {
+            continue;
+        }
+        disp += c * w * sphincter_field(rest, s);
+    }
+    vec3 p = rest + disp;
+
+    // 3. Jaw: rotate about the hinge by weight * J1 * angle, then translate by weight * shift.
+    vec3 tongue_pivot = u_tongue_pivot;
+    vec3 tongue_axis = u_tongue_axis;
+    if (u_has_jaw != 0) {
+        float j_open = control(CTRL_JAW_OPEN);
+        vec3 shift = (control(CTRL_JAW_THRUST) * u_jaw_thrust_axis
+                      + control(CTRL_JAW_SLIDE) * u_jaw_slide_axis) * u_mouth_width;
+        float full = j_open * u_jaw_angle_rad;
+        p = rotate_about(p, u_jaw_pivot, u_jaw_axis, hinge_w.x * full);
+        p += hinge_w.x * shift;
+        // The tongue rides on the jaw: its root and axis move like a fully weighted jaw vertex.
+        tongue_pivot = rotate_about(u_tongue_pivot, u_jaw_pivot, u_jaw_axis, full) + shift;
+        tongue_axis = rotate_about(u_tongue_axis, vec3(0.0), u_jaw_axis, full);
+    }
+    // 4. Eyelids: closure times the rest opening angle, in the rig's order.
+    for (int k = 0; k < 2; ++k) {
+        if (u_lid_control[k] < 0) {
+            continue;
+        }
+        float w = k == 0 ? hinge_w.y : hinge_w.z;
+        float ang = w * (control(u_lid_control[k]) * u_lid_angle_rad[k]);
+        p = rotate_about(p, u_lid_pivot[k], u_lid_axis[k], ang);
+    }
+    // 5. Eyeballs: pitch, then yaw about the fixed vertical axis, each scaled by the eye weight.
+    for (int k = 0; k < 2; ++k) {
+        if (u_eye_pitch_control[k] < 0) {
+            continue;
+        }
+        float w = k == 0 ? rigid_w.x : rigid_w.y;
+        float pitch = radians(control(u_eye_pitch_control[k]));
+        float yaw = radians(control(u_eye_yaw_control[k]));
+        p = rotate_about(p, u_eye_centre[k], u_eye_pitch_axis[k], w * pitch);
+        p = rotate_about(p, u_eye_centre[k], u_eye_yaw_axis[k], w * yaw);
+    }
+    // 6. Tongue: the tip turns up about the (jaw-carried) root.
+    if (u_has_tongue != 0) {
+        float ang = hinge_w.w * (control(CTRL_TONGUE_RAISE) * u_tongue_angle_rad);
+        p = rotate_about(p, tongue_pivot, tongue_axis, ang);
+    }
+    // 7. Head: R_y(yaw) R_x(pitch) R_z(roll) about FDP 7.1, i.e. roll first, each angle times the weight.
+    if (u_has_head != 0) {
+        float w = rigid_w.z;
+        p = rotate_about(p, u_head_pivot, u_head_frame[2], w * radians(control(CTRL_HEAD_ROLL)));
+        p = rotate_about(p, u_head_pivot, u_head_frame[0], w * radians(control(CTRL_HEAD_PITCH)));
+        p = rotate_about(p, u_head_pivot, u_head_frame[1], w * radians(control(CTRL_HEAD_YAW)));
+    }
+    return p;
+}

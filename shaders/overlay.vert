@@ -1,0 +1,23 @@
+// Overlays (muscle lines and zones, sphincter ellipses, feature points). Each overlay point carries the
+// deformation inputs of where it sits: an insertion or feature point those of its skin vertex, so it moves
+// with the skin; a muscle origin or an ellipse only the head weight, so it rides the skull.
+#include "deform.glsl"
+
+in vec3 in_point;
+in vec4 in_mask_a;
+in vec4 in_mask_b;
+in vec4 in_hinge_w;
+in vec3 in_rigid_w;
+in vec4 in_color;
+
+uniform mat4 u_mvp;
+uniform float u_point_size;
+
+out vec4 v_color;
+
+void main() {
+    vec3 p = deform_point(in_point, in_mask_a, in_mask_b, in_hinge_w, in_rigid_w);
+    v_color = in_color;
+    gl_PointSize = u_point_size;
+    gl_Position = u_mvp * vec4(p, 1.0);
+}

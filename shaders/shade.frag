@@ -1,0 +1,130 @@
+// Shading an animator can judge an expression by: soft skin (wrapped, red-shifted diffuse, a faint sheen),
+// eyes with sclera, iris, limbus and pupil drawn from the eyeball's rest coordinates (so they turn with the
+// eye), glossy teeth, a wet tongue and a mouth that darkens with depth behind the lips.
+//
+// Materials come per part label (facecore.face.PARTS, extended by the head): u_part_kind picks the model,
+// u_part_color the albedo. Lighting is in view space: a key light above and to the camera's left, a fill
+// from the right, a rim from behind, and a sky/ground ambient.
+
+const int KIND_SKIN = 0;
+const int KIND_EYE = 1;
+const int KIND_TEETH = 2;
+const int KIND_CAVITY = 3;
+const int KIND_WET = 4;
+const int KIND_HAIR = 5;
+const int MAX_PARTS = 16;
+
+uniform int u_part_kind[MAX_PARTS];
+uniform vec3 u_part_color[MAX_PARTS];
+uniform int u_part_eye[MAX_PARTS];  // eye slot (0, 1) of an eye part, else -1
+uniform vec3 u_eye_centre_rest[2];
+uniform vec3 u_eye_forward[2];      // rest gaze direction of each eye slot
+uniform vec3 u_mouth_front;         // a rest point between the lips: how deep inside the mouth a point is
+uniform float u_mouth_depth;        // metres behind the lips over which the mouth falls into shadow
+uniform int u_mode;                 // 0 shaded, 1 flat wire colour
+uniform vec4 u_wire_color;
+
+in vec3 v_world;
+in vec3 v_normal_view;
+in vec3 v_pos_view;
+in vec3 v_rest;
+flat in int v_label;
+
+layout(location = 0) out vec4 f_color;
+layout(location = 1) out int f_id;        // triangle + 1 (0 = background), for picking
+layout(location = 2) out vec4 f_world;    // deformed world position, w = 1 on the mesh
+
+vec3 to_srgb(vec3 c) {
+    return pow(clamp(c, 0.0, 1.0), vec3(1.0 / 2.2));
+}
+
+vec3 srgb(vec3 c) {
+    return pow(c, vec3(2.2));
+}
+
+// Iris / pupil pattern on an eyeball: t = angle from the gaze axis (radians), phi = angle around it.
+vec3 eye_albedo(vec3 dir, vec3 fwd) {
+    float c = clamp(dot(dir, fwd), -1.0, 1.0);
+    vec3 side = normalize(abs(fwd.y) < 0.9 ? cross(fwd, vec3(0.0, 1.0, 0.0)) : cross(fwd, vec3(1.0, 0.0, 0.0)));
+    vec3 upv = cross(side, fwd);
+    vec3 t3 = dir - fwd * c;
+    float t = atan(length(t3), c);
+    float phi = atan(dot(t3, upv), dot(t3, side));
+    const float IRIS = 0.52;   // ~30 degrees: an 11.7 mm iris on a 24 mm eyeball
+    const float PUPIL = 0.20;
+    vec3 sclera = srgb(vec3(0.93, 0.91, 0.88));
+    // The sclera reddens slightly toward the corners (away from the iris).
+    sclera = mix(sclera, srgb(vec3(0.90, 0.80, 0.78)), smoothstep(0.9, 1.6, t));
+    float streak = 0.5 + 0.5 * sin(phi * 37.0) * sin(phi * 13.0 + t * 40.0);
+    vec3 iris = mix(srgb(vec3(0.22, 0.34, 0.42)), srgb(vec3(0.42, 0.52, 0.50)), streak * smoothstep(PUPIL, IRIS, t));
+    iris = mix(iris, srgb(vec3(0.45, 0.33, 0.18)), smoothstep(PUPIL + 0.08, PUPIL, t) * 0.6);  // warm collarette
+    iris *= mix(1.0, 0.35, smoothstep(IRIS - 0.10, IRIS, t));  // dark limbal ring
+    vec3 col = mix(iris, sclera, smoothstep(IRIS - 0.01, IRIS + 0.015, t));
+    col = mix(vec3(0.01), col, smoothstep(PUPIL - 0.015, PUPIL + 0.01, t));
+    return col;
+}
+
+void main() {
+    f_id = gl_PrimitiveID + 1;
+    f_world = vec4(v_world, 1.0);
+    if (u_mode == 1) {
+        f_color = u_wire_color;
+        return;
+    }
+    int label = clamp(v_label, 0, MAX_PARTS - 1);
+    int kind = u_part_kind[label];
+    vec3 albedo = srgb(u_part_color[label]);
+
+    vec3 n = normalize(v_normal_view);
+    if (!gl_FrontFacing) {
+        n = -n;  // inner walls of the mouth and lids seen from inside
+    }
+    vec3 v = normalize(-v_pos_view);
+
+    float cavity = 1.0;  // ambient occlusion of the mouth interior, from depth behind the lips
+    if (kind == KIND_CAVITY || kind == KIND_TEETH || kind == KIND_WET) {
+        float depth = max(u_mouth_front.z - v_rest.z, 0.0);
+        cavity = mix(0.18, 1.0, exp(-depth / max(u_mouth_depth, 1e-4)));
+    }
+    if (kind == KIND_EYE) {
+        int k = u_part_eye[label];
+        if (k >= 0) {
+            albedo = eye_albedo(normalize(v_rest - u_eye_centre_rest[k]), normalize(u_eye_forward[k]));
+        }
+    }
+
+    vec3 key_dir = normalize(vec3(-0.45, 0.55, 0.70));
+    vec3 fill_dir = normalize(vec3(0.70, 0.10, 0.50));
+    vec3 rim_dir = normalize(vec3(0.30, 0.40, -0.85));
+    vec3 key_col = vec3(1.00, 0.96, 0.90) * 2.2;
+    vec3 fill_col = vec3(0.55, 0.62, 0.75) * 0.7;
+    vec3 rim_col = vec3(0.9, 0.9, 1.0) * 0.6;
+
+    // Wrapped diffuse, wider in red: light bleeding under the skin softens the terminator.
+    vec3 wrap = kind == KIND_SKIN ? vec3(0.45, 0.25, 0.20) : (kind == KIND_WET ? vec3(0.3) : vec3(0.05));
+    vec3 nk = vec3(dot(n, key_dir));
+    vec3 diff_key = clamp((nk + wrap) / (1.0 + wrap), 0.0, 1.0);
+    vec3 diff_fill = clamp((vec3(dot(n, fill_dir)) + wrap) / (1.0 + wrap), 0.0, 1.0);
+    float sky = 0.5 + 0.5 * n.y;
+    vec3 ambient = mix(vec3(0.16, 0.13, 0.12), vec3(0.32, 0.34, 0.40), sky);
+
+    float shininess = 24.0;
+    float spec_amt = 0.05;
+    if (kind == KIND_EYE) { shininess = 400.0; spec_amt = 1.2; }
+    else if (kind == KIND_TEETH) { shininess = 80.0; spec_amt = 0.35; }
+    else if (kind == KIND_WET) { shininess = 90.0; spec_amt = 0.45; }
+    else if (kind == KIND_HAIR) { shininess = 10.0; spec_amt = 0.02; }
+    else if (kind == KIND_CAVITY) { shininess = 40.0; spec_amt = 0.1; }
+    vec3 h = normalize(key_dir + v);
+    float fres = 0.04 + 0.96 * pow(1.0 - max(dot(n, v), 0.0), 5.0);
+    float spec = spec_amt * pow(max(dot(n, h), 0.0), shininess) * (0.25 + fres) * step(0.0, dot(n, key_dir));
+    float rim = pow(clamp(1.0 - max(dot(n, v), 0.0), 0.0, 1.0), 3.0) * max(dot(n, rim_dir) + 0.4, 0.0);
+
+    vec3 col = albedo * (diff_key * key_col + diff_fill * fill_col + ambient) * cavity;
+    col += spec * key_col * cavity;
+    if (kind == KIND_SKIN) {
+        col += rim * rim_col * albedo * 0.8;
+    }
+    col = col / (1.0 + 0.25 * col);  // gentle highlight roll-off instead of clipping
+    f_color = vec4(to_srgb(col), 1.0);
+}

@@ -1,0 +1,129 @@
+"""The uniforms and vertex attributes the deformation shader declares are exactly what the packing
+writes (STYLE.md rule 6), with matching types and sizes; the compiled program agrees."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import facecore as fc
+from app.render.context import headless_context
+from app.render.glsl import declared, load_source
+from app.render.packing import (
+    DEFORM_ATTRIBUTES,
+    DEFORM_UNIFORMS,
+    MAX_MASKS,
+    RigPackingError,
+    controls_uniform,
+    pack_rig,
+)
+
+# GLSL type -> (components per element, numpy dtype kind) for the types the deformation uses.
+GLSL_TYPES = {"float": (1, "f"), "int": (1, "i"), "vec2": (2, "f"), "vec3": (3, "f"), "vec4": (4, "f"),
+              "mat3": (9, "f")}
+
+
+@pytest.fixture(scope="module")
+def packed():
+    return pack_rig(fc.synthetic_face())
+
+
+def _array_len(decl: str) -> int:
+    if "[" not in decl:
+        return 1
+    n = decl.split("[")[1].rstrip("]")
+    consts = {"N_CONTROLS": 39, "N_MUSCLES": 23, "N_SPHINCTERS": 3}
+    return consts[n] if n in consts else int(n)
+
+
+def test_declared_uniforms_are_exactly_the_packed_ones(packed):
+    decl = declared("deform.glsl", "uniform")
+    assert set(decl) == set(DEFORM_UNIFORMS)
+    assert set(packed.uniforms) == set(DEFORM_UNIFORMS)
+    assert list(decl) == list(DEFORM_UNIFORMS), "keep DEFORM_UNIFORMS in declaration order"
+    for name, typ in decl.items():
+        base = typ.split("[")[0]
+        comps, kind = GLSL_TYPES[base]
+        arr = packed.uniforms[name]
+        assert arr.dtype.kind == kind and arr.dtype.itemsize == 4, (name, arr.dtype)
+        assert arr.size == comps * _array_len(typ), (name, arr.size, typ)
+
+
+def test_declared_attributes_are_exactly_the_packed_ones(packed):
+    decl = declared("deform.vert", "in")
+    assert list(decl) == list(DEFORM_ATTRIBUTES)
+    assert list(packed.attributes) == list(DEFORM_ATTRIBUTES)
+    n = packed.n_vertices
+    for name, typ in decl.items():
+        comps, _ = GLSL_TYPES[typ]
+        assert DEFORM_ATTRIBUTES[name] == f"{comps}f"
+        a = packed.attributes[name]
+        assert a.shape == (n, comps) and a.dtype == np.float32 and a.flags.c_contiguous
+    assert packed.interleaved().shape == (n, sum(GLSL_TYPES[t][0] for t in decl.values()))
+
+
+@pytest.mark.gl
+def test_compiled_program_uses_only_packed_inputs(packed):
+    ctx = headless_context()
+    prog = ctx.program(vertex_shader=load_source("deform.vert"), varyings=["v_position"])
+    uniforms = {}
+    attributes = {}
+    for name in prog:
+        member = prog[name]
+        kind = type(member).__name__
+        if kind == "Uniform":
+            uniforms[name] = member
+        elif kind == "Attribute":
+            attributes[name] = member
+    assert set(uniforms) <= set(DEFORM_UNIFORMS)
+    assert set(attributes) == set(DEFORM_ATTRIBUTES)
+    for name, u in uniforms.items():
+        assert u.array_length * u.dimension == packed.uniforms[name].size, name
+    prog.release()
+
+
+def test_packing_follows_the_rig(packed):
+    face = fc.synthetic_face()
+    rig = face.rig
+    u = packed.uniforms
+    m = fc.MUSCLE_NAMES.index("zygomatic_major_l")
+    np.testing.assert_allclose(u["u_origin"].reshape(23, 3)[m], rig.muscles["zygomatic_major_l"].origin, rtol=1e-6)
+    assert u["u_zone_rad"][m] == pytest.approx(np.radians(rig.muscles["zygomatic_major_l"].zone_deg))
+    assert list(u["u_muscle_control"]) == [fc.INDEX[n] for n in fc.MUSCLE_NAMES]
+    np.testing.assert_allclose(packed.attributes["in_hinge_w"][:, 0], rig.jaw.hinge.weights, rtol=1e-6)
+    np.testing.assert_allclose(packed.attributes["in_rigid_w"][:, 2], rig.head.weights, rtol=1e-6)
+    assert u["u_has_jaw"][0] == 1 and u["u_has_tongue"][0] == 1 and u["u_has_head"][0] == 1
+    # The head frame goes up column-major: GLSL's column j is the frame's column j.
+    np.testing.assert_allclose(u["u_head_frame"].reshape(3, 3).T, rig.head.frame)
+
+
+def test_absent_parts_are_switched_off():
+    face = fc.synthetic_face(n_lat=8, n_lon=8)
+    rig = face.rig
+    rig.muscles.pop("procerus")
+    rig.sphincters.pop("orbicularis_oris")
+    rig.eyelids.pop("r")
+    rig.jaw = None
+    p = pack_rig(face)
+    assert p.uniforms["u_muscle_mask"][fc.MUSCLE_NAMES.index("procerus")] == -1
+    assert p.uniforms["u_sph_mask"][0] == -1
+    assert list(p.uniforms["u_lid_control"]) == [fc.INDEX["eyelid_l"], -1]
+    assert p.uniforms["u_has_jaw"][0] == 0
+    assert not p.attributes["in_hinge_w"][:, 0].any()
+
+
+def test_too_many_masks_is_one_clear_error():
+    face = fc.synthetic_face(n_lat=8, n_lon=8)
+    rig = face.rig
+    for k, m in enumerate(list(rig.muscles.values())[: MAX_MASKS + 1]):
+        m.mask = f"mask{k}"
+        rig.masks[m.mask] = np.ones(face.n_vertices)
+    with pytest.raises(RigPackingError, match="mask slots"):
+        pack_rig(face)
+
+
+def test_controls_are_not_clamped_by_the_packing():
+    r = fc.HI + 1.0
+    np.testing.assert_array_equal(controls_uniform(r), r.astype(np.float32))
+    with pytest.raises(fc.ControlError):
+        controls_uniform(np.full(39, np.inf))

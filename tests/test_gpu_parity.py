@@ -1,0 +1,110 @@
+"""The GPU deformation equals facecore.deform (SPEC.md section 2): positions within 1e-5 of the head's
+height and normals within 1e-3, for random states over all 39 controls, in range, at the range ends and
+out of range (the shader clamps exactly as facecore does). Runs headless through EGL (llvmpipe in CI)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import facecore as fc
+from app.render.context import headless_context
+from app.render.renderer import FaceRenderer
+
+pytestmark = pytest.mark.gl
+
+POS_TOL = 1e-5  # of the head's height
+NORMAL_TOL = 1e-3
+
+
+def builtin_or_synthetic() -> fc.Face:
+    """The built-in head; the synthetic face only while the head layer does not exist at all."""
+    try:
+        from facecore.head import default_face
+    except ImportError:
+        return fc.synthetic_face()
+    return default_face()
+
+
+@pytest.fixture(scope="module")
+def ctx():
+    return headless_context()
+
+
+@pytest.fixture(scope="module", params=["builtin", "synthetic"])
+def renderer(request, ctx):
+    face = builtin_or_synthetic() if request.param == "builtin" else fc.synthetic_face()
+    fr = FaceRenderer(ctx, face)
+    yield fr
+    fr.release()
+
+
+def states(seed: int = 7) -> list[tuple[str, np.ndarray]]:
+    rng = np.random.default_rng(seed)
+    lo, hi, span = fc.LO, fc.HI, fc.SPAN
+    out: list[tuple[str, np.ndarray]] = [("rest", fc.zeros()), ("all lo", lo.copy()), ("all hi", hi.copy())]
+    alt = np.where(np.arange(39) % 2 == 0, lo, hi)
+    out += [("alternating ends", alt), ("alternating ends, flipped", lo + hi - alt)]
+    for k in range(4):
+        out.append((f"random in range {k}", rng.uniform(lo, hi)))
+    for k in range(3):
+        # Beyond the ends by up to a whole span on either side: clamping decides the result.
+        out.append((f"random out of range {k}", rng.uniform(lo - span, hi + span)))
+    out.append(("far out of range", np.where(rng.random(39) < 0.5, lo - 10 * span, hi + 10 * span)))
+    # Each control group alone at its upper end (isolates a wrong step or order).
+    for group in fc.GROUPS:
+        r = fc.zeros()
+        idx = [c.index for c in fc.CONTROLS if c.group == group]
+        r[idx] = hi[idx]
+        out.append((f"{group} at hi", r))
+    # The rigid parts together at their lower ends, which turn the other way.
+    r = fc.zeros()
+    idx = [c.index for c in fc.CONTROLS if c.group in ("FJ", "FH", "FE")]
+    r[idx] = lo[idx]
+    out.append(("rigid at lo", r))
+    return out
+
+
+@pytest.mark.parametrize("label,r", states(), ids=[s[0] for s in states()])
+def test_positions_and_normals_match_cpu_reference(renderer: FaceRenderer, label: str, r: np.ndarray):
+    face = renderer.face
+    renderer.update(r)
+    got = renderer.positions()
+    want = fc.deform(face, r)
+    err = np.abs(got - want).max(axis=1)
+    worst = int(np.argmax(err))
+    assert err[worst] <= POS_TOL * face.height, (
+        f"{label}: vertex {worst} off by {err[worst]:.3g} m = {err[worst] / face.height:.3g} of the height")
+
+    n_got = renderer.normals()
+    n_want = fc.vertex_normals(want, face.faces)
+    nerr = np.abs(n_got - n_want).max(axis=1)
+    worst = int(np.argmax(nerr))
+    assert nerr[worst] <= NORMAL_TOL, f"{label}: normal of vertex {worst} off by {nerr[worst]:.3g}"
+
+
+def test_the_deformation_actually_moves_the_face(renderer: FaceRenderer):
+    """Guards against a parity test that passes because both sides do nothing (e.g. transform feedback
+    writing zeros, or a state that never reaches the shader)."""
+    face = renderer.face
+    renderer.update(fc.HI)
+    moved = np.linalg.norm(renderer.positions() - face.rest, axis=1)
+    assert moved.max() > 0.01 * face.height
+    assert np.count_nonzero(moved > 1e-4 * face.height) > face.n_vertices // 20
+
+
+def test_out_of_range_equals_its_clamped_state(renderer: FaceRenderer):
+    rng = np.random.default_rng(3)
+    r = rng.uniform(fc.LO - fc.SPAN, fc.HI + fc.SPAN)
+    renderer.update(r)
+    a = renderer.positions()
+    renderer.update(fc.clamp(r))
+    b = renderer.positions()
+    np.testing.assert_array_equal(a, b)
+
+
+def test_non_finite_state_is_a_control_error(renderer: FaceRenderer):
+    r = fc.zeros()
+    r[fc.INDEX["jaw_open"]] = np.nan
+    with pytest.raises(fc.ControlError):
+        renderer.update(r)
