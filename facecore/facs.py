@@ -167,7 +167,7 @@ def facs_state(code: str, *, default_intensity: str = DEFAULT_INTENSITY) -> Floa
     for au, k, side in parse_facs(code, default_intensity=default_intensity):
         total += au_state(au, k, side)
     # Rounded so that preset files read 0.16, not 0.16000000000000003 (0.4 x 0.4).
-    return np.round(np.clip(total, LO, HI), 9)
+    return np.asarray(np.round(np.clip(total, LO, HI), 9), dtype=np.float64)
 
 
 def facs_unit(

@@ -1,0 +1,89 @@
+"""``mien compose add|mul|seq``: MUL and ADD (the paper's section 3.2) and sequencing of unit files.
+
+    mien compose add A.yaml B.yaml -o OUT.yaml [--resample] [--fps 30]
+    mien compose mul 0.5 A.yaml -o OUT.yaml
+    mien compose seq A.yaml B.yaml [C.yaml ...] -o OUT.yaml [--transition 0.3]
+
+A unit argument is a file, or the name of a preset (``happy``, ``vowel_o``: presets/<name>.yaml). The
+helpers here (``unit_arg``, ``read_unit_arg``) are shared by ``mien info`` and ``mien segment``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from facecore.errors import MienError
+
+
+def unit_arg(arg: str) -> Path:
+    """A unit file path: ``arg`` itself when it exists, else the preset of that name."""
+    p = Path(arg)
+    if p.exists() or p.suffix in (".yaml", ".yml") or "/" in arg:
+        return p
+    try:
+        from app.resources import presets_dir
+
+        cand = presets_dir() / f"{arg}.yaml"
+    except FileNotFoundError:
+        return p
+    return cand if cand.is_file() else p
+
+
+def print_warnings(lines: list[str]) -> None:
+    for line in lines:
+        print(f"mien: warning: {line}", file=sys.stderr)
+
+
+def read_unit_arg(arg: str):  # type: ignore[no-untyped-def]
+    """Load a unit argument, printing its warnings (one line each)."""
+    from facecore.units import read_unit
+
+    unit, warns = read_unit(unit_arg(arg))
+    print_warnings(warns)
+    return unit
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = sub.add_parser("compose", help="combine motion units: add, mul, seq (writes a mien/unit@1 file)")
+    ops = p.add_subparsers(dest="op", metavar="OP", parser_class=type(p))
+    a = ops.add_parser("add", help="ADD: A + B key by key, clamped (same time sequence unless --resample)")
+    a.add_argument("a", metavar="A")
+    a.add_argument("b", metavar="B")
+    a.add_argument("-o", "--output", required=True, metavar="OUT.yaml")
+    a.add_argument("--resample", action="store_true", help="sample both on a common time sequence first")
+    a.add_argument("--fps", type=float, default=30.0, help="grid rate for --resample (default 30)")
+    a.add_argument("--name", help="name of the result (default A+B)")
+    a.set_defaults(func=run)
+    m = ops.add_parser("mul", help="MUL: every control of every key times LAMBDA > 0, clamped")
+    m.add_argument("lam", metavar="LAMBDA", type=float)
+    m.add_argument("a", metavar="A")
+    m.add_argument("-o", "--output", required=True, metavar="OUT.yaml")
+    m.add_argument("--name", help="name of the result")
+    m.set_defaults(func=run)
+    s = ops.add_parser("seq", help="A then B (then C ...), with a muscle-profile transition between states")
+    s.add_argument("units", metavar="UNIT", nargs="+")
+    s.add_argument("-o", "--output", required=True, metavar="OUT.yaml")
+    s.add_argument("--transition", type=float, default=0.3, help="seconds between differing states (0.3)")
+    s.add_argument("--name", help="name of the result")
+    s.set_defaults(func=run)
+    p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
+
+
+def run(args: argparse.Namespace) -> int:
+    from facecore.compose import add, concat, mul
+    from facecore.units import save_unit
+
+    if args.op == "add":
+        out = add(read_unit_arg(args.a), read_unit_arg(args.b), resample=args.resample, fps=args.fps,
+                  name=args.name)
+    elif args.op == "mul":
+        out = mul(args.lam, read_unit_arg(args.a), name=args.name)
+    else:
+        if len(args.units) < 2:
+            raise MienError("compose seq: give at least two units")
+        out = concat([read_unit_arg(u) for u in args.units], transition=args.transition, name=args.name)
+    save_unit(out, args.output)
+    print(f"{args.output}: {out.name}, {out.n_keys} keys, {out.duration:g} s")
+    return 0

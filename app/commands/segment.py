@@ -1,0 +1,45 @@
+"""``mien segment MOTION.yaml -o DIR``: split a motion into units where it comes to rest (section 3.1).
+
+Writes ``DIR/<name>_01.yaml``, ``DIR/<name>_02.yaml``, ... and prints one line per unit.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from facecore.errors import MienError
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = sub.add_parser("segment", help="split a motion into units where it comes to rest")
+    p.add_argument("motion", metavar="MOTION.yaml")
+    p.add_argument("-o", "--output", required=True, metavar="DIR", help="folder for the unit files")
+    p.add_argument("--threshold", type=float, default=0.05,
+                   help="rest when the range-scaled step between samples is below this (paper: 0.05)")
+    p.add_argument("--min-rest", type=float, default=0.2, help="ignore rests shorter than this, seconds (0.2)")
+    p.add_argument("--fps", type=float, default=None,
+                   help="sample rate (default: the motion's own step if it is sampled, else 30)")
+    p.add_argument("--name", help="base name of the units (default: the motion's name)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    import re
+    from pathlib import Path
+
+    from app.commands.compose import read_unit_arg
+    from facecore.segment import segment
+    from facecore.units import save_unit
+
+    unit = read_unit_arg(args.motion)
+    out = Path(args.output)
+    if out.exists() and not out.is_dir():
+        raise MienError(f"{out}: exists and is not a folder")
+    parts = segment(unit, threshold=args.threshold, min_rest=args.min_rest, fps=args.fps, name=args.name)
+    for u in parts:
+        path = out / (re.sub(r"[^A-Za-z0-9_.-]+", "_", u.name) + ".yaml")
+        save_unit(u, path)
+        seg = (u.provenance or {}).get("segment", {})
+        print(f"{path}: {seg.get('start', 0.0):.3f}..{seg.get('end', u.duration):.3f} s, {u.n_keys} keys")
+    print(f"{len(parts)} unit(s) from {args.motion}")
+    return 0
