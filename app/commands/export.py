@@ -1,0 +1,97 @@
+"""``mien export``: a motion unit to glTF (morph targets + animation), an MPEG-4 FAP file or CSV.
+
+    mien export UNIT.yaml -o OUT.glb|.gltf|.fap|.csv [--face FACE.yaml] [--fps N] [--tol T]
+
+* ``.glb`` / ``.gltf``: the face with one morph target per muscle and sphincter plus baked rotation
+  targets, and the unit sampled at ``--fps`` (default 30; the unit's own keys are always among the
+  samples). ``--tol`` is the baking tolerance as a fraction of the head height (default 1e-5, 0 keeps a
+  rotation target for every sample). See docs/interop.md.
+* ``.fap``: MPEG-4 FAPs at ``--fps`` (default 25) in the face's FAP units.
+* ``.csv``: one row per frame at ``--fps`` (default 30), one column per control.
+
+UNIT may be a preset name (``happy``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+import numpy as np
+
+from facecore.errors import MienError
+
+FORMATS = (".glb", ".gltf", ".fap", ".csv")
+DEFAULT_FPS = {".glb": 30.0, ".gltf": 30.0, ".fap": 25.0, ".csv": 30.0}
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = sub.add_parser("export", help="export a unit as glTF (.glb/.gltf), MPEG-4 FAPs (.fap) or CSV")
+    p.add_argument("unit", metavar="UNIT.yaml", help="a mien/unit@1 file or a preset name")
+    p.add_argument("-o", "--output", required=True, metavar="OUT.glb|.gltf|.fap|.csv")
+    p.add_argument("--face", metavar="FACE.yaml", help="a mien/face@1 file (default: the built-in head)")
+    p.add_argument("--fps", type=float, help="samples per second (default 30; 25 for .fap)")
+    p.add_argument("--tol", type=float, default=None,
+                   help="glTF: rotation baking tolerance, fraction of head height (default 1e-5)")
+    p.set_defaults(func=run)
+
+
+def sample_times(start: float, end: float, fps: float, keys: np.ndarray) -> np.ndarray:
+    """Uniform samples from ``start`` to ``end`` at ``fps`` merged with the unit's own key times."""
+    from facecore.motion import uniform_times
+
+    t = np.union1d(uniform_times(start, end, fps), keys)
+    keep = np.concatenate([[True], np.diff(t) > 1e-9])  # a key within a nanosecond of a sample is that sample
+    out: np.ndarray = t[keep]
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    from app.commands.compose import read_unit_arg
+    from app.render.output import resolve_face
+
+    out = Path(args.output)
+    fmt = out.suffix.lower()
+    if fmt not in FORMATS:
+        raise MienError(f"{out}: unknown export type {fmt or '(none)'!r}; use {', '.join(FORMATS)}")
+    fps = DEFAULT_FPS[fmt] if args.fps is None else float(args.fps)
+    if not (math.isfinite(fps) and 0 < fps <= 1000):
+        raise MienError(f"--fps {args.fps!r}: expected frames per second in (0, 1000]")
+    if args.tol is not None and not (math.isfinite(args.tol) and args.tol >= 0):
+        raise MienError(f"--tol {args.tol!r}: expected a fraction of the head height >= 0")
+    if args.tol is not None and fmt not in (".glb", ".gltf"):
+        raise MienError("--tol applies to glTF export only")
+    unit = read_unit_arg(args.unit)
+    name = getattr(unit, "name", "unit")
+
+    if fmt == ".csv":
+        from app.export.csv import write_csv
+        from facecore.motion import uniform_times
+
+        t = uniform_times(unit.start, unit.end, fps)
+        write_csv(out, t, unit.sample(t).reshape(len(t), -1))
+        print(f"wrote {out} ({len(t)} frames at {fps:g} fps, 39 controls)")
+        return 0
+
+    face = resolve_face(args.face)
+    if fmt == ".fap":
+        from facecore.fap import unit_to_fap, write_fap
+
+        stream = unit_to_fap(face, unit, fps)
+        write_fap(stream, out)
+        n_faps = int(stream.mask[0].sum()) if stream.n_frames else 0
+        print(f"wrote {out} ({stream.n_frames} frames at {fps:g} fps, {n_faps} FAPs, face {face.name!r})")
+        return 0
+
+    from app.export.gltf import DEFAULT_TOL, write_gltf
+
+    t = sample_times(unit.start, unit.end, fps, unit.times)
+    values = unit.sample(t).reshape(len(t), -1)
+    t = t - min(float(t[0]), 0.0)  # glTF animation times start at 0 or later
+    tol = DEFAULT_TOL if args.tol is None else float(args.tol)
+    baked = write_gltf(out, face, t, values, name=name, tol=tol)
+    n_rigid = len(baked.names) - 26
+    print(f"wrote {out} ({len(t)} keys, 26 muscle + {n_rigid} rotation targets, {face.n_vertices} vertices, "
+          f"baking error {baked.max_error / face.height:.1e} of head height)")
+    return 0
