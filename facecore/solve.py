@@ -474,7 +474,7 @@ class Solver:
         missing the target by ``drag_smooth`` mouth widths).
     """
 
-    def __init__(self, face: Face, *, smooth: float = 2e-3, drag_smooth: float = 0.03) -> None:
+    def __init__(self, face: Face, *, smooth: float = 2e-3, drag_smooth: float = 0.1) -> None:
         if not face.landmarks:
             raise SolveError(f"face {face.name!r} has no feature points to solve for")
         self.face = face
@@ -493,6 +493,13 @@ class Solver:
         # 2. Which rigid controls move any landmark: the others need no Jacobian column.
         self.rigid_active: I64 = np.array([c for c in RIGID_INDEX if self.kin.moved_by(int(c)).any()],
                                           dtype=np.int64)
+        # 3. How much each control moves the face's feature points, at rest, in mouth widths per span: the
+        #    regulariser weighs a change by the motion it causes (Marquardt's scaling), so a drag prefers
+        #    the local muscles under the dragged point to head turns and other moves that shift everything.
+        _, jac0 = self._linearise(np.zeros(N_CONTROLS))
+        motion = np.linalg.norm(jac0.reshape(-1, N_CONTROLS), axis=0) * SPAN / self.mouth_width
+        floor = 0.05 * float(np.median(motion[motion > 0])) if np.any(motion) else 1.0
+        self.reg_scale: F64 = np.maximum(motion, floor)  # controls that move no point still stay put
         self.lo_u: F64 = LO / SPAN
         self.hi_u: F64 = HI / SPAN
         self._paper = _PaperTables(self)
@@ -605,15 +612,21 @@ class Solver:
         return Solution(r, tuple(self.ids[i] for i in sel), y, reached, res, method, its, self.mouth_width)
 
     def drag(self, previous: ArrayLike, moved: Mapping[str, ArrayLike], *, method: str = "lsq",
-             hold: bool | Iterable[str] = True, lock: Iterable[str] = (), max_iter: int = 2) -> Solution:
+             hold: bool | Iterable[str] = True, anchor: ArrayLike | None = None, lock: Iterable[str] = (),
+             max_iter: int = 2) -> Solution:
         """One step of a point drag: the points in ``moved`` go to their new positions, every other
-        feature point (``hold=True``; or only the ids in ``hold``) is held where ``previous`` puts it.
+        feature point (``hold=True``; or only the ids in ``hold``) is held where ``anchor`` puts it.
 
-        ``previous`` is the face state before this step; a few Gauss-Newton steps from it suffice, since a
-        drag moves a little at a time.
+        Parameters
+        ----------
+        previous : (39,) the face state before this step: the solve starts there and stays close to it
+        moved : ``{fdp: (3,) position}`` of the dragged point(s)
+        anchor : (39,) the state whose feature points are held (default ``previous``). Pass the state at
+            the start of the gesture, so the held points do not creep over the many steps of one drag.
+        max_iter : Gauss-Newton steps; a drag moves a little at a time, so two are plenty
         """
         prev = clamp(previous)
-        now = self.points(prev)
+        now = self.points(prev if anchor is None else clamp(anchor))
         keep = self.ids if hold is True else () if hold is False else tuple(hold)
         targets: dict[str, ArrayLike] = {k: now[self.index[k]] for k in keep if k in self.index}
         targets.update(moved)
@@ -633,8 +646,7 @@ class Solver:
         u = np.clip(x0 / SPAN, lo, hi)
         u[locked] = u_prev[locked]
         scale = (np.sqrt(w) / self.mouth_width)[:, None, None]  # residuals in mouth widths
-        mu2 = smooth ** 2
-        eye = np.eye(N_CONTROLS)
+        mu2 = smooth ** 2 * self.reg_scale ** 2  # (39,)
 
         def model(uu: F64) -> tuple[float, F64, F64, F64]:
             """Cost, scaled residual (3s,), scaled Jacobian in u (3s, 39) and the points (s, 3) at uu."""
@@ -642,7 +654,7 @@ class Solver:
             fs = f[sel]
             res = ((fs - y)[:, :, None] * scale).reshape(-1)
             jac_u = (jac[sel] * (SPAN[None, None, :] * scale)).reshape(-1, N_CONTROLS)
-            return float(res @ res + mu2 * np.sum((uu - u_prev) ** 2)), res, jac_u, fs
+            return float(res @ res + np.sum(mu2 * (uu - u_prev) ** 2)), res, jac_u, fs
 
         # Each trial point is linearised once: its residual gives the cost, its Jacobian the next step.
         cost, res, jac, pts = model(u)
@@ -653,7 +665,7 @@ class Solver:
             g0 = h0 @ u - jac.T @ res
             step = gain = 0.0
             while damp < 1e4:
-                u_new, _ = box_qp(h0 + (mu2 + damp) * eye, g0 + mu2 * u_prev + damp * u, lo, hi, u)
+                u_new, _ = box_qp(h0 + np.diag(mu2 + damp), g0 + mu2 * u_prev + damp * u, lo, hi, u)
                 cost_new, res_new, jac_new, pts_new = model(u_new)
                 if cost_new <= cost + 1e-15:
                     step = float(np.max(np.abs(u_new - u)))
@@ -662,8 +674,8 @@ class Solver:
                     damp = max(damp * 0.1, 1e-9)
                     break
                 damp *= 10.0
-            # Stop when the step or the gain is negligible: 1e-7 of a span, 1e-12 of the cost.
-            if step < 1e-7 or gain <= 1e-12 * max(cost, 1e-30):
+            # Stop when the step or the gain is negligible: 1e-6 of a span, 1e-9 of the cost.
+            if step < 1e-6 or gain <= 1e-9 * max(cost, 1e-30):
                 break
         r: F64 = np.clip(u * SPAN, LO, HI)
         return r, its, pts
@@ -709,10 +721,12 @@ class _PaperTables:
             t = np.clip(((s.rest - a) @ (b - a)) / float((b - a) @ (b - a)), 0.0, 1.0)
             self.dist[:, j] = np.linalg.norm(s.rest - (a + t[:, None] * (b - a)), axis=1)
         self.sphincter_centre = np.zeros((len(self.sphincter_cols), 3))
+        self.sphincter_frame = np.repeat(np.eye(3)[None], len(self.sphincter_cols), axis=0)
         for i, col in enumerate(self.sphincter_cols):
             sp = s.face.rig.sphincters.get(LINEAR_NAMES[col])
             if sp is not None:
                 self.sphincter_centre[i] = sp.centre
+                self.sphincter_frame[i] = np.asarray(sp.frame, dtype=np.float64)
         # The independent parts and the points each is inverted from (SPEC.md section 5 step 2).
         no_muscle = ~self.covers.any(axis=1)
         rigid_w = np.zeros(k)
@@ -736,7 +750,7 @@ class _PaperTables:
             self.parts.append(("tongue", np.array([kin.tongue.control], dtype=np.int64),
                                kin.tongue.weights > 0.5))
 
-    def solve(self, sel: I64, y: F64, prev: F64, locked: NDArray[np.bool_], passes: int = 2) -> tuple[F64, int]:
+    def solve(self, sel: I64, y: F64, prev: F64, locked: NDArray[np.bool_], passes: int = 1) -> tuple[F64, int]:
         s = self.s
         r = prev.copy()
         given = np.zeros(len(s.ids), dtype=bool)
@@ -756,7 +770,7 @@ class _PaperTables:
                 lock = np.ones(N_CONTROLS, dtype=bool)
                 lock[free] = False
                 part_sel = np.flatnonzero(use)
-                r, _, _ = s._lsq(part_sel, tgt[part_sel], np.ones(len(part_sel)), r, r, lock, 20, s.smooth)
+                r, _, _ = s._lsq(part_sel, tgt[part_sel], np.ones(len(part_sel)), r, r, lock, 10, s.smooth)
             # 2. Undo the rigid parts at every given point: what is left is the muscles' displacement.
             c, seen = self._muscles(r, sel, y, locked)
             lin_seen |= seen
@@ -783,8 +797,9 @@ class _PaperTables:
             cov_s = self.sphincter_cols[self.covers[j, n_lin:]]
             if cov_s.size:
                 sc = int(cov_s[np.argmax(self.strength[j, cov_s])])
-                centre = self.sphincter_centre[sc - n_lin]
-                toward = float(d @ (centre - s.rest[j])) > 0.0
+                # Toward or away in the sphincter's own plane: its pucker (forward) is neither.
+                frame = self.sphincter_frame[sc - n_lin][:2]
+                toward = float((frame @ d) @ (frame @ (self.sphincter_centre[sc - n_lin] - s.rest[j]))) > 0.0
                 if cov_m.size == 0 or toward:
                     # Moving toward the sphincter (or under it alone): the linear muscles come from the
                     # other points first, the sphincter from what they leave.
