@@ -1,0 +1,555 @@
+"""The studio window: runner params, docking layout, menus, files, autosave, shortcuts, popups.
+
+``hello_imgui`` owns the window and the GL context; the renderer attaches to it in ``post_init``. The
+docking layout is remembered in the user's config folder (``paths.layout_path()``), disabled in tests
+and screenshots so they always see the default layout.
+
+Files: New / Open / Save / Save as (atomic, through :func:`facecore.yamlio.atomic_write_text`) / recent
+files, with a prompt before unsaved changes are lost. A bad file is a message in the studio, never a crash.
+The document is autosaved to the user's data folder while it has unsaved changes; the autosave is removed
+on a clean exit, so finding one at start means the last session crashed, and the studio offers to recover.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from imgui_bundle import hello_imgui, imgui, immapp
+
+from facecore.errors import MienError
+from facecore.yamlio import atomic_write_text, dump_yaml, load_document
+
+from . import paths
+from .document import Document, document_from_doc, document_to_doc, from_unit, load_studio, save_document
+from .panels import controls, curves, library, teach, timeline, viewport
+from .state import Popup, StudioState, load_face
+
+TITLE = "Mien studio"
+AUTOSAVE_SECONDS = 20.0
+
+
+# ------------------------------------------------------------------------------------------------ files
+
+
+def open_path(st: StudioState, path: str | os.PathLike[str]) -> bool:
+    """Open a studio document or a unit file (its frames become keys); a bad file is a message."""
+    p = Path(path).expanduser()
+    try:
+        doc = read_any(p, st.face, st.doc.face_path)
+    except MienError as e:
+        st.error(str(e))
+        return False
+    except OSError as e:
+        st.error(f"{p}: cannot read ({e.strerror})")
+        return False
+    replace_document(st, doc)
+    st.recent = paths.add_recent(p) if doc.path else st.recent
+    st.say(f"opened {p}")
+    return True
+
+
+def read_any(p: Path, face: Any = None, face_path: str | None = None) -> Document:
+    """A document from a ``mien/studio`` file, or a new one keyed from a ``mien/unit`` file.
+
+    ``face`` / ``face_path``: the face already loaded and where from; reused when the file names the same
+    face (None: the built-in head), so opening a file does not rebuild the head."""
+    from facecore.units import load_unit
+    from facecore.yamlio import load_yaml_text, read_file_bytes
+
+    raw = load_yaml_text(read_file_bytes(p), p)
+    schema = raw.get("schema", "") if isinstance(raw, dict) else ""
+    if isinstance(schema, str) and schema.startswith("mien/unit@"):
+        doc = from_unit(load_unit(p), face=None)
+        doc.path = None  # a unit is imported; saving writes a studio document
+    else:
+        doc = load_studio(p)
+        doc.path = p
+    if face is not None and doc.face_path == face_path:
+        doc._face = face
+    else:
+        doc._face = load_face(doc.face_path)
+    return doc
+
+
+def replace_document(st: StudioState, doc: Document) -> None:
+    face_changed = doc.face is not st.face
+    st.doc = doc
+    st.selected_keys.clear()
+    st.selected_clip = None
+    st.play.playing = False
+    st.set_time(0.0)
+    st.teach.residual = {}
+    st.needs_redraw = True
+    if face_changed:
+        viewport.rebuild_renderer(st)
+        if st.library is not None:
+            st.library.invalidate()
+
+
+def new_document(st: StudioState) -> None:
+    replace_document(st, Document(st.face, None))
+    st.say("new document")
+
+
+def save(st: StudioState, path: str | os.PathLike[str] | None = None) -> bool:
+    target = Path(path).expanduser() if path else st.doc.path
+    if target is None:
+        st.popups.append(Popup("save_as", path_input=str(Path.cwd() / f"{st.doc.name}.mien.yaml")))
+        return False
+    if target.suffix not in (".yaml", ".yml"):
+        target = target.with_name(target.name + ".mien.yaml")
+    try:
+        save_document(st.doc, target)
+    except (OSError, MienError) as e:
+        st.error(f"{target}: cannot save ({getattr(e, 'strerror', None) or e})")
+        return False
+    st.recent = paths.add_recent(target)
+    remove_autosave()
+    st.say(f"saved {target}")
+    return True
+
+
+def guard_unsaved(st: StudioState, then: str) -> None:
+    """Run ``then`` ("new", "open:<path>", "open_dialog", "quit") now, or after asking about unsaved work."""
+    if st.doc.dirty:
+        st.popups.append(Popup("unsaved", f"'{st.doc.name}' has unsaved changes.", then=then))
+    else:
+        do_then(st, then)
+
+
+def do_then(st: StudioState, then: str) -> None:
+    if then == "new":
+        new_document(st)
+    elif then.startswith("open:"):
+        open_path(st, then[5:])
+    elif then == "open_dialog":
+        st.popups.append(Popup("open", path_input=st.open_path_default()))
+    elif then == "quit":
+        st.exit_confirmed = True
+        remove_autosave()
+        hello_imgui.get_runner_params().app_shall_exit = True
+
+
+# --------------------------------------------------------------------------------------------- autosave
+
+
+def autosave(st: StudioState, now: float | None = None, force: bool = False) -> bool:
+    """Write the document to the autosave file if it changed since the last autosave (every
+    ``AUTOSAVE_SECONDS`` at most). Returns whether it wrote."""
+    now = time.perf_counter() if now is None else now
+    if st.screenshot_mode or not st.doc.dirty or st.doc.revision == st.autosave_revision:
+        return False
+    if not force and now - st.autosave_time < AUTOSAVE_SECONDS:
+        return False
+    doc = document_to_doc(st.doc)
+    doc["autosave_of"] = str(st.doc.path) if st.doc.path else None
+    try:
+        atomic_write_text(paths.autosave_path(), dump_yaml(doc))
+    except OSError as e:
+        st.say(f"autosave failed: {e.strerror}")
+        return False
+    st.autosave_revision = st.doc.revision
+    st.autosave_time = now
+    return True
+
+
+def remove_autosave() -> None:
+    try:
+        paths.autosave_path().unlink()
+    except FileNotFoundError:
+        pass
+    except OSError:
+        pass
+
+
+def recover(st: StudioState) -> bool:
+    """Load the autosave into a new document (dirty, so the animator saves it somewhere)."""
+    p = paths.autosave_path()
+    try:
+        raw, _ = load_document(p, "studio")
+        origin = raw.pop("autosave_of", None)
+        doc = document_from_doc(raw, p)
+    except MienError as e:
+        st.error(f"cannot recover: {e}")
+        return False
+    doc._face = load_face(doc.face_path) if doc.face_path else st.face
+    doc.path = Path(origin) if isinstance(origin, str) else None
+    replace_document(st, doc)
+    # Recovered work is unsaved work: one undoable step marks it dirty without changing anything else.
+    doc.history._serial += 1
+    doc.history._clean_serial = -1
+    st.say("recovered the autosaved document")
+    return True
+
+
+# ------------------------------------------------------------------------------------------ shortcuts
+
+
+def shortcuts(st: StudioState) -> None:
+    io = imgui.get_io()
+    if io.want_text_input or imgui.is_any_item_active():
+        return
+    k = imgui.Key
+    ctrl, shift = io.key_ctrl, io.key_shift
+    pressed = imgui.is_key_pressed
+    if ctrl:
+        if pressed(k.z, False):
+            label = st.doc.redo() if shift else st.doc.undo()
+            st.say(f"{'redo' if shift else 'undo'}: {label}" if label else "nothing to undo")
+        elif pressed(k.y, False):
+            label = st.doc.redo()
+            st.say(f"redo: {label}" if label else "nothing to redo")
+        elif pressed(k.s, False):
+            if shift:
+                st.popups.append(Popup("save_as", path_input=str(st.doc.path or Path.cwd() / "untitled.mien.yaml")))
+            else:
+                save(st)
+        elif pressed(k.o, False):
+            guard_unsaved(st, "open_dialog")
+        elif pressed(k.n, False):
+            guard_unsaved(st, "new")
+        return
+    if pressed(k.space, False):
+        st.toggle_play()
+    elif pressed(k.k, False):
+        names = st.keyable_controls()
+        if names:
+            st.run("key.add", controls=names, t=st.play.time)
+            st.say(f"keyed {len(names)} controls at {st.play.time:.2f} s")
+    elif pressed(k.left_arrow):
+        st.step(-1)
+    elif pressed(k.right_arrow):
+        st.step(1)
+    elif pressed(k.home, False):
+        st.set_time(0.0)
+    elif pressed(k.end, False):
+        st.set_time(st.doc.duration)
+    elif pressed(k.delete, False) or pressed(k.backspace, False):
+        timeline.delete_selection(st)
+
+
+# --------------------------------------------------------------------------------------------- menus
+
+
+def menus(st: StudioState) -> None:
+    file_menu(st)
+    view_menu(st)
+
+
+def view_menu(st: StudioState) -> None:
+    if imgui.begin_menu("View"):
+        for name, label in viewport.VIEW_LABELS:
+            if imgui.menu_item(f"{label} view", "", st.view.view == name)[0]:
+                size = st.fb_size if st.fb_size[1] > 0 else (16, 9)
+                viewport.frame_camera(st, name, size[0] / size[1])
+        c1, st.view.wireframe = imgui.menu_item("Wireframe", "", st.view.wireframe)
+        c2, st.view.show_muscles = imgui.menu_item("Muscles", "", st.view.show_muscles)
+        c3, st.view.show_points = imgui.menu_item("Feature points", "", st.view.show_points)
+        if c1 or c2 or c3:
+            st.needs_redraw = True
+        imgui.separator()
+        rp = hello_imgui.get_runner_params()
+        for w in rp.docking_params.dockable_windows:
+            if imgui.menu_item(w.label, "", w.is_visible)[0]:
+                w.is_visible = not w.is_visible
+        if imgui.menu_item("Restore default layout", "", False)[0]:
+            rp.docking_params.layout_reset = True
+        imgui.end_menu()
+
+
+def file_menu(st: StudioState) -> None:
+    if imgui.begin_menu("File"):
+        if imgui.menu_item("New", "Ctrl+N", False)[0]:
+            guard_unsaved(st, "new")
+        if imgui.menu_item("Open...", "Ctrl+O", False)[0]:
+            guard_unsaved(st, "open_dialog")
+        if imgui.begin_menu("Open recent", bool(st.recent)):
+            for p in st.recent:
+                if imgui.menu_item(p, "", False)[0]:
+                    guard_unsaved(st, f"open:{p}")
+            imgui.end_menu()
+        imgui.separator()
+        if imgui.menu_item("Save", "Ctrl+S", False)[0]:
+            save(st)
+        if imgui.menu_item("Save as...", "Ctrl+Shift+S", False)[0]:
+            st.popups.append(Popup("save_as", path_input=str(st.doc.path or Path.cwd() / "untitled.mien.yaml")))
+        imgui.separator()
+        if imgui.menu_item("Quit", "", False)[0]:
+            guard_unsaved(st, "quit")
+        imgui.end_menu()
+    if imgui.begin_menu("Edit"):
+        u, r = st.doc.history.undo_label(), st.doc.history.redo_label()
+        if imgui.menu_item(f"Undo {u or ''}", "Ctrl+Z", False, u is not None)[0]:
+            st.doc.undo()
+        if imgui.menu_item(f"Redo {r or ''}", "Ctrl+Shift+Z", False, r is not None)[0]:
+            st.doc.redo()
+        imgui.separator()
+        if imgui.menu_item("Key pose", "K", False)[0]:
+            teach.record_keys(st)
+        if imgui.menu_item("Reset pose", "", False)[0]:
+            st.run("controls.reset")
+        imgui.end_menu()
+    if imgui.begin_menu("Playback"):
+        if imgui.menu_item("Play / pause", "Space", st.play.playing)[0]:
+            st.toggle_play()
+        _, st.play.loop = imgui.menu_item("Loop", "", st.play.loop)
+        if imgui.menu_item("Step back", "Left", False)[0]:
+            st.step(-1)
+        if imgui.menu_item("Step forward", "Right", False)[0]:
+            st.step(1)
+        imgui.end_menu()
+
+
+def status_bar(st: StudioState) -> None:
+    doc = st.doc
+    name = doc.path.name if doc.path else doc.name
+    times = list(st.frame_times)[-60:]
+    ms = sorted(times)[len(times) // 2] if times else 0.0
+    imgui.text(f"{name}{' *' if doc.dirty else ''}  |  t = {st.play.time:.2f} s / {doc.duration:.2f} s  |  "
+               f"{ms:.1f} ms/frame  |  {st.status if time.perf_counter() - st.status_time < 8 else ''}")
+
+
+# --------------------------------------------------------------------------------------------- popups
+
+
+def popups(st: StudioState) -> None:
+    if not st.popups:
+        return
+    p = st.popups[0]
+    title = {"message": "Message", "unsaved": "Unsaved changes", "recover": "Recover",
+             "open": "Open", "save_as": "Save as"}[p.kind] + "###mien_popup"
+    if not imgui.is_popup_open("###mien_popup"):
+        imgui.open_popup(title)
+    imgui.set_next_window_size(imgui.ImVec2(560, 0))
+    if not imgui.begin_popup_modal(title, None, imgui.WindowFlags_.always_auto_resize)[0]:
+        return
+    done = False
+    if p.kind == "message":
+        imgui.text_wrapped(p.text)
+        done = imgui.button("OK##popup_ok", imgui.ImVec2(120, 0))
+    elif p.kind == "unsaved":
+        imgui.text(p.text)
+        imgui.text("Save them first?")
+        if imgui.button("Save##popup_save"):
+            done = True
+            if save(st) and p.then:
+                do_then(st, p.then)
+        imgui.same_line()
+        if imgui.button("Discard##popup_discard"):
+            done = True
+            if p.then:
+                do_then(st, p.then)
+        imgui.same_line()
+        done |= imgui.button("Cancel##popup_cancel")
+    elif p.kind == "recover":
+        imgui.text_wrapped(p.text)
+        if imgui.button("Recover##popup_recover"):
+            done = True
+            recover(st)
+        imgui.same_line()
+        if imgui.button("Discard##popup_discard"):
+            done = True
+            remove_autosave()
+    elif p.kind in ("open", "save_as"):
+        imgui.text("File path:")
+        imgui.set_next_item_width(540)
+        enter, p.path_input = imgui.input_text("##popup_path", p.path_input,
+                                               imgui.InputTextFlags_.enter_returns_true)
+        folder = Path(p.path_input).expanduser()
+        folder = folder if folder.is_dir() else folder.parent
+        if folder.is_dir():
+            imgui.begin_child("##popup_files", imgui.ImVec2(540, 180), imgui.ChildFlags_.borders)
+            try:
+                entries = sorted(folder.iterdir(), key=lambda e: (not e.is_dir(), e.name.lower()))
+            except OSError:
+                entries = []
+            if imgui.selectable("..##up", False)[0]:
+                p.path_input = str(folder.parent)
+            for e in entries[:300]:
+                if e.name.startswith(".") or not (e.is_dir() or e.suffix in (".yaml", ".yml")):
+                    continue
+                if imgui.selectable(e.name + ("/" if e.is_dir() else ""), False)[0]:
+                    p.path_input = str(e)
+            imgui.end_child()
+        verb = "Open" if p.kind == "open" else "Save"
+        if imgui.button(f"{verb}##popup_go") or enter:
+            target = Path(p.path_input).expanduser()
+            if target.is_dir():
+                p.path_input = str(target) + os.sep
+            else:
+                done = True
+                if p.kind == "open":
+                    open_path(st, target)
+                else:
+                    save(st, target)
+        imgui.same_line()
+        done |= imgui.button("Cancel##popup_cancel")
+    if done:
+        # The popup acted; a new one it queued (a message) shows next frame.
+        st.popups.remove(p)
+        imgui.close_current_popup()
+    imgui.end_popup()
+
+
+# ------------------------------------------------------------------------------------------ the runner
+
+
+def make_runner_params(st: StudioState, *, size: tuple[int, int] = (1600, 1000), remember_layout: bool = True,
+                       extra_gui: Callable[[], None] | None = None) -> hello_imgui.RunnerParams:
+    """Runner params for the studio on ``st``: window, docking layout, menus, status bar, callbacks."""
+    rp = hello_imgui.RunnerParams()
+    rp.app_window_params.window_title = TITLE
+    rp.app_window_params.window_geometry.size = size
+    rp.app_window_params.restore_previous_geometry = remember_layout
+    rp.imgui_window_params.default_imgui_window_type = \
+        hello_imgui.DefaultImGuiWindowType.provide_full_screen_dock_space
+    rp.imgui_window_params.enable_viewports = False
+    rp.imgui_window_params.show_menu_bar = True
+    rp.imgui_window_params.show_menu_app = False
+    rp.imgui_window_params.show_menu_view = False  # our View menu comes after File and Edit
+    rp.imgui_window_params.show_status_bar = True
+    rp.imgui_window_params.remember_status_bar_settings = False
+    rp.imgui_window_params.show_status_fps = False
+    if remember_layout:
+        rp.ini_folder_type = hello_imgui.IniFolderType.absolute_path
+        paths.config_dir().mkdir(parents=True, exist_ok=True)
+        rp.ini_filename = str(paths.layout_path())
+    else:
+        rp.ini_disable = True
+    # Idle at a low rate when nothing happens; playback turns idling off (see pre_new_frame).
+    rp.fps_idling.fps_idle = 12.0
+    rp.fps_idling.enable_idling = True
+
+    # 1. Docking: viewport in the middle, controls left, timeline + curves below, library + teach right.
+    rp.docking_params.docking_splits = [
+        hello_imgui.DockingSplit("MainDockSpace", "LeftSpace", imgui.Dir.left, 0.27),
+        hello_imgui.DockingSplit("MainDockSpace", "BottomSpace", imgui.Dir.down, 0.34),
+        hello_imgui.DockingSplit("MainDockSpace", "RightSpace", imgui.Dir.right, 0.28),
+    ]
+
+    def win(label: str, space: str, fn: Callable[[StudioState], None]) -> hello_imgui.DockableWindow:
+        w = hello_imgui.DockableWindow(label, space, lambda: _guarded(st, label, fn))
+        w.remember_is_visible = remember_layout
+        return w
+
+    rp.docking_params.dockable_windows = [
+        win("Viewport", "MainDockSpace", viewport.viewport_panel),
+        win("Controls", "LeftSpace", controls.controls_panel),
+        win("Timeline", "BottomSpace", timeline.timeline_panel),
+        win("Curves", "BottomSpace", curves.curves_panel),
+        win("Library", "RightSpace", library.library_panel),
+        win("Teach", "RightSpace", teach.teach_panel),
+    ]
+
+    # 2. Callbacks.
+    def post_init() -> None:
+        try:
+            viewport.init_gl(st)
+        except Exception as e:  # no GL 3.3: the studio still opens and says why
+            st.error(f"OpenGL: {e}")
+        if not st.screenshot_mode and paths.autosave_path().exists():
+            st.popups.append(Popup("recover", f"Mien found unsaved work from a session that ended without "
+                                              f"closing ({paths.autosave_path()}). Recover it?"))
+
+    def before_exit() -> None:
+        if st.exit_confirmed or not st.doc.dirty:
+            remove_autosave()
+        else:
+            autosave(st, force=True)
+        viewport.release_gl(st)
+
+    def pre_new_frame() -> None:
+        st.frame_tick()
+        st.tick()
+        rp.fps_idling.enable_idling = not st.play.playing
+
+    def show_gui() -> None:
+        shortcuts(st)
+        popups(st)
+        autosave(st)
+        if extra_gui is not None:
+            extra_gui()
+
+    def confirm_exit() -> bool:
+        # Called before NewFrame: no ImGui here. Ask in a popup and exit from there.
+        if st.doc.dirty and not st.exit_confirmed:
+            st.popups.append(Popup("unsaved", f"'{st.doc.name}' has unsaved changes.", then="quit"))
+            return False
+        return True
+
+    rp.callbacks.post_init = post_init
+    rp.callbacks.before_exit = before_exit
+    rp.callbacks.pre_new_frame = pre_new_frame
+    rp.callbacks.show_gui = show_gui
+    rp.callbacks.show_menus = lambda: menus(st)
+    rp.callbacks.show_status = lambda: status_bar(st)
+    rp.callbacks.confirm_exit = confirm_exit
+    return rp
+
+
+def _guarded(st: StudioState, label: str, fn: Callable[[StudioState], None]) -> None:
+    """Run one panel; a bug in a panel becomes a message instead of taking the studio down."""
+    try:
+        fn(st)
+    except MienError as e:
+        st.error(str(e))
+    except Exception as e:
+        if os.environ.get("MIEN_STUDIO_RAISE"):
+            raise
+        st.error(f"{label}: internal error: {e.__class__.__name__}: {e}")
+
+
+def add_ons() -> immapp.AddOnsParams:
+    return immapp.AddOnsParams(with_implot=True)
+
+
+def make_state(file: str | None = None, face_path: str | None = None, *, screenshot_mode: bool = False
+               ) -> StudioState:
+    """The app state for ``mien studio [FILE] [--face FACE]``: errors in FILE become a message."""
+    face = load_face(face_path)
+    st = StudioState(Document(face, face_path), screenshot_mode=screenshot_mode)
+    st.recent = paths.load_recent()
+    if file:
+        open_path(st, file)
+        if face_path is not None and st.doc.face_path is None:
+            st.doc._face, st.doc._face_path = face, face_path
+    return st
+
+
+def run(file: str | None = None, face_path: str | None = None, size: tuple[int, int] = (1600, 1000)) -> int:
+    st = make_state(file, face_path)
+    immapp.run(make_runner_params(st, size=size), add_ons())
+    return 0
+
+
+def screenshot(out: str | os.PathLike[str], file: str | None = None, face_path: str | None = None,
+               frames: int = 8, size: tuple[int, int] = (1600, 1000),
+               setup: Callable[[StudioState], None] | None = None) -> StudioState:
+    """Open the studio, render ``frames`` frames, save a PNG of the window to ``out`` and close."""
+    import numpy as np
+    from PIL import Image
+
+    st = make_state(file, face_path, screenshot_mode=True)
+    count = {"n": 0}
+
+    def extra() -> None:
+        if count["n"] == 0 and setup is not None:
+            setup(st)
+        count["n"] += 1
+        if count["n"] >= frames:
+            hello_imgui.get_runner_params().app_shall_exit = True
+
+    rp = make_runner_params(st, size=size, remember_layout=False, extra_gui=extra)
+    rp.fps_idling.enable_idling = False
+    immapp.run(rp, add_ons())
+    img = np.asarray(hello_imgui.final_app_window_screenshot())
+    Path(out).parent.mkdir(parents=True, exist_ok=True)
+    Image.fromarray(np.ascontiguousarray(img[..., :3])).save(out)
+    return st
+
+
+__all__ = ["make_runner_params", "make_state", "open_path", "run", "save", "screenshot"]

@@ -1,0 +1,221 @@
+"""The studio's one app state: the document plus everything about the session that is not saved.
+
+Panels read the document and the state and issue commands (:meth:`Document.run`); they keep no model state
+of their own. What lives here and not in the document: the playhead and playback, selections, the camera
+and overlays, the GL objects, teach mode's drag, the library's cache, messages, and frame timing.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+import facecore as fc
+from facecore.errors import MienError
+
+from .document import Document
+
+F64 = NDArray[np.float64]
+
+STEP_FPS = 30.0  # arrow keys step one frame at this rate
+
+
+def load_face(path: str | None) -> Any:
+    """The face for ``path`` (None: the built-in head), through the head helper's resolver when present."""
+    try:
+        from app.faces import resolve_face
+    except ImportError:
+        resolve_face = None
+    if resolve_face is not None:
+        return resolve_face(path)
+    if path is not None:
+        return fc.load_face(path)
+    try:
+        return fc.default_face()
+    except (AttributeError, ImportError):
+        return fc.synthetic_face()
+
+
+@dataclass
+class Playback:
+    time: float = 0.0
+    playing: bool = False
+    loop: bool = True
+    speed: float = 1.0
+    last_tick: float = 0.0  # perf_counter of the last advanced frame
+
+
+@dataclass
+class ViewSettings:
+    view: str = "front"
+    wireframe: bool = False
+    show_muscles: bool = False
+    show_points: bool = False
+    size: tuple[int, int] = (0, 0)
+
+
+@dataclass
+class TeachState:
+    active: bool = False
+    solver: str = "lsq"
+    hold_others: bool = True
+    point: str | None = "8.3"
+    dragging: str | None = None
+    drag_origin: F64 | None = None  # world position of the dragged point when the drag began
+    drag_start_state: F64 | None = None
+    held: dict[str, F64] = field(default_factory=dict)
+    residual: dict[str, float] = field(default_factory=dict)
+    worst: float = 0.0
+    last_solve_ms: float = 0.0
+
+
+@dataclass
+class Popup:
+    """A modal question or message, shown by the app shell."""
+
+    kind: str  # "message", "unsaved", "recover", "open", "save_as"
+    text: str = ""
+    then: str | None = None  # for "unsaved": what to do after Save / Discard ("new", "open:<path>", "quit")
+    path_input: str = ""
+
+
+class StudioState:
+    """Everything the panels share. One per window."""
+
+    def __init__(self, doc: Document | None = None, *, screenshot_mode: bool = False) -> None:
+        self.doc = doc if doc is not None else Document(load_face(None))
+        if self.doc.face is None:
+            self.doc._face = load_face(self.doc.face_path)
+        self.play = Playback()
+        self.view = ViewSettings()
+        self.teach = TeachState()
+        self.mirror = False
+        self.filter_text = ""
+        self.selected_keys: set[tuple[str, float]] = set()
+        self.selected_clip: int | None = None
+        self.curve_controls: list[str] = []  # shown in the curves panel
+        self.drags: dict[int, Any] = {}  # widget id -> drag in progress (timeline keys and clips)
+        self.popups: list[Popup] = []
+        self.status = ""
+        self.status_time = 0.0
+        self.recent: list[str] = []
+        self.screenshot_mode = screenshot_mode
+        self.quit_requested = False
+        self.exit_confirmed = False
+        # GL side, filled by the viewport in post_init
+        self.gl: Any = None
+        self.renderer: Any = None
+        self.camera: Any = None
+        self.fbo: Any = None
+        self.tex: Any = None
+        self.fb_size: tuple[int, int] = (0, 0)
+        self.needs_redraw = True
+        self.deformed_revision = -1
+        self.shown_state: F64 = fc.zeros()
+        self.draws = 0  # viewport redraws, for the "idle viewport does not redraw" test
+        self.deforms = 0
+        self._cpu_positions: tuple[bytes, F64] | None = None
+        # library
+        self.library: Any = None
+        # timing
+        self.frame_times: deque[float] = deque(maxlen=600)
+        self._last_frame = time.perf_counter()
+        self.autosave_revision = -1
+        self.autosave_time = time.perf_counter()
+
+    # 1. The face.
+    @property
+    def face(self) -> Any:
+        return self.doc.face
+
+    # 2. Messages.
+    def say(self, text: str) -> None:
+        """A one-line status message (shown in the status bar for a few seconds)."""
+        self.status = text
+        self.status_time = time.perf_counter()
+
+    def error(self, text: str) -> None:
+        """A message box: bad files and failed commands end up here, never as a crash."""
+        self.popups.append(Popup("message", text))
+        self.say(text)
+
+    def run(self, name: str, /, **kwargs: Any) -> Any:
+        """``doc.run`` with user errors turned into a message instead of an exception."""
+        try:
+            return self.doc.run(name, **kwargs)
+        except MienError as e:
+            self.error(str(e))
+            return None
+
+    # 3. Time.
+    def set_time(self, t: float) -> None:
+        """Move the playhead; animated controls follow their curves (live edits are dropped)."""
+        t = max(0.0, float(t))
+        if t != self.play.time or self.doc.keys:
+            self.play.time = t
+            self.doc.sync_to_time(t)
+
+    def step(self, frames: int) -> None:
+        self.play.playing = False
+        self.set_time(round(self.play.time * STEP_FPS + frames) / STEP_FPS)
+
+    def toggle_play(self) -> None:
+        self.play.playing = not self.play.playing
+        self.play.last_tick = time.perf_counter()
+        if self.play.playing and self.play.time >= self.doc.duration - 1e-9:
+            self.set_time(0.0)
+
+    def tick(self, now: float | None = None) -> None:
+        """Advance playback by the wall time since the last tick (times the speed)."""
+        now = time.perf_counter() if now is None else now
+        if not self.play.playing:
+            self.play.last_tick = now
+            return
+        dt = (now - self.play.last_tick) * self.play.speed
+        self.play.last_tick = now
+        t = self.play.time + dt
+        end = self.doc.duration
+        if t > end:
+            if self.play.loop:
+                t = t % end if end > 0 else 0.0
+            else:
+                t = end
+                self.play.playing = False
+        self.set_time(t)
+
+    # 4. What is shown.
+    def current_state(self) -> F64:
+        """(39,) the face state the viewport shows now: the pose plus clips at the playhead."""
+        return self.doc.shown(self.play.time)
+
+    def positions(self) -> F64:
+        """(V, 3) deformed positions of what is shown: read back from the renderer's buffer when there is
+        one (what is on screen), else the CPU reference."""
+        if self.renderer is not None and hasattr(self.renderer, "positions"):
+            self.renderer.update(self.current_state())
+            return np.asarray(self.renderer.positions(), dtype=np.float64)
+        r = self.current_state()
+        key = r.tobytes()
+        if self._cpu_positions is None or self._cpu_positions[0] != key:
+            self._cpu_positions = (key, fc.deform(self.face, r))
+        return self._cpu_positions[1]
+
+    # 5. Frame timing.
+    def frame_tick(self) -> None:
+        now = time.perf_counter()
+        self.frame_times.append((now - self._last_frame) * 1000.0)
+        self._last_frame = now
+
+    def keyable_controls(self) -> list[str]:
+        """What K keys: every animated control and every control away from rest."""
+        pose = self.doc.pose
+        return [n for i, n in enumerate(fc.NAMES) if n in self.doc.keys or pose[i] != 0.0]
+
+    def open_path_default(self) -> str:
+        return str(self.doc.path.parent) if self.doc.path else str(Path.cwd())
