@@ -100,7 +100,8 @@ vec3 muscle_field(vec3 rest, vec3 origin, vec3 insertion, float zone, float fall
     vec3 axis_u = axis / len;
     vec3 rel = rest - origin;
     float dist = length(rel);
-    if (dist <= 0.0) {
+    // Outside the falloff end the radial factor is 0: skip the trigonometry (most of the face, most muscles).
+    if (dist <= 0.0 || dist >= falloff_end) {
         return vec3(0.0);
     }
     vec3 n = rel / dist;
@@ -135,34 +136,44 @@ vec3 sphincter_field(vec3 rest, int s) {
     return u_sph_frame[s] * local;
 }
 
-// The whole of SPEC.md section 2 for one point. mask_a/mask_b: the point's value of each rig mask;
-// hinge_w = (jaw, lid slot 0, lid slot 1, tongue) weights; rigid_w = (eye slot 0, eye slot 1, head).
-vec3 deform_point(vec3 rest, vec4 mask_a, vec4 mask_b, vec4 hinge_w, vec3 rigid_w) {
+// The whole of SPEC.md section 2 for one point. linear: bit m of .x is set when muscle m can move the point
+// (within its falloff end and zone, mask non-zero), bit s of .y likewise for sphincter s, precomputed from
+// the rest pose by the packing: a clear bit's field is exactly 0 there, so skipping it changes nothing, and
+// the loops run only over the few muscles that reach the point (a shader's branches do not skip work on
+// SIMD hardware such as llvmpipe, but a shorter loop does). mask_a/mask_b: the point's value of each rig
+// mask; hinge_w = (jaw, lid slot 0, lid slot 1, tongue) weights; rigid_w = (eye slot 0, eye slot 1, head).
+int lowest_bit(uint bits) {
+    // Index of the lowest set bit: log2 of a power of two is exact in float32 (GLSL 3.30 has no findLSB).
+    uint low = bits & (~bits + 1u);
+    return int(log2(float(low)) + 0.5);
+}
+
+vec3 deform_point(vec3 rest, uvec2 linear, vec4 mask_a, vec4 mask_b, vec4 hinge_w, vec3 rigid_w) {
     // 1-2. Linear part: every field from the rest position, summed (order-free, linear in c).
     vec3 disp = vec3(0.0);
-    for (int m = 0; m < N_MUSCLES; ++m) {
+    uint bits = linear.x;
+    while (bits != 0u) {
+        int m = lowest_bit(bits);
+        bits &= bits - 1u;
         int mk = u_muscle_mask[m];
         float c = control(u_muscle_control[m]);
         if (mk < 0 || c == 0.0) {
             continue;
         }
         float w = mask_value(mk, mask_a, mask_b);
-        if (w == 0.0) {
-            continue;
-        }
         disp += c * w * muscle_field(rest, u_origin[m], u_insertion[m], u_zone_rad[m], u_falloff_start[m],
                                      u_falloff_end[m]);
     }
-    for (int s = 0; s < N_SPHINCTERS; ++s) {
+    bits = linear.y;
+    while (bits != 0u) {
+        int s = lowest_bit(bits);
+        bits &= bits - 1u;
         int mk = u_sph_mask[s];
         float c = control(u_sph_control[s]);
         if (mk < 0 || c == 0.0) {
             continue;
         }
         float w = mask_value(mk, mask_a, mask_b);
-        if (w == 0.0) {
-            continue;
-        }
         disp += c * w * sphincter_field(rest, s);
     }
     vec3 p = rest + disp;

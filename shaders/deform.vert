@@ -3,6 +3,7 @@
 #include "deform.glsl"
 
 in vec3 in_rest;
+in uvec2 in_linear;
 in vec4 in_mask_a;
 in vec4 in_mask_b;
 in vec4 in_hinge_w;
@@ -11,5 +12,5 @@ in vec3 in_rigid_w;
 out vec3 v_position;
 
 void main() {
-    v_position = deform_point(in_rest, in_mask_a, in_mask_b, in_hinge_w, in_rigid_w);
+    v_position = deform_point(in_rest, in_linear, in_mask_a, in_mask_b, in_hinge_w, in_rigid_w);
 }

@@ -4,6 +4,7 @@
 #include "deform.glsl"
 
 in vec3 in_point;
+in uvec2 in_linear;
 in vec4 in_mask_a;
 in vec4 in_mask_b;
 in vec4 in_hinge_w;
@@ -16,7 +17,7 @@ uniform float u_point_size;
 out vec4 v_color;
 
 void main() {
-    vec3 p = deform_point(in_point, in_mask_a, in_mask_b, in_hinge_w, in_rigid_w);
+    vec3 p = deform_point(in_point, in_linear, in_mask_a, in_mask_b, in_hinge_w, in_rigid_w);
     v_color = in_color;
     gl_PointSize = u_point_size;
     gl_Position = u_mvp * vec4(p, 1.0);

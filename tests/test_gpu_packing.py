@@ -20,7 +20,7 @@ from app.render.packing import (
 
 # GLSL type -> (components per element, numpy dtype kind) for the types the deformation uses.
 GLSL_TYPES = {"float": (1, "f"), "int": (1, "i"), "vec2": (2, "f"), "vec3": (3, "f"), "vec4": (4, "f"),
-              "mat3": (9, "f")}
+              "mat3": (9, "f"), "uvec2": (2, "u")}
 
 
 @pytest.fixture(scope="module")
@@ -55,10 +55,10 @@ def test_declared_attributes_are_exactly_the_packed_ones(packed):
     assert list(packed.attributes) == list(DEFORM_ATTRIBUTES)
     n = packed.n_vertices
     for name, typ in decl.items():
-        comps, _ = GLSL_TYPES[typ]
-        assert DEFORM_ATTRIBUTES[name] == f"{comps}f"
+        comps, kind = GLSL_TYPES[typ]
+        assert DEFORM_ATTRIBUTES[name] == f"{comps}{kind}"
         a = packed.attributes[name]
-        assert a.shape == (n, comps) and a.dtype == np.float32 and a.flags.c_contiguous
+        assert a.shape == (n, comps) and a.dtype.kind == kind and a.dtype.itemsize == 4 and a.flags.c_contiguous
     assert packed.interleaved().shape == (n, sum(GLSL_TYPES[t][0] for t in decl.values()))
 
 
@@ -127,3 +127,22 @@ def test_controls_are_not_clamped_by_the_packing():
     np.testing.assert_array_equal(controls_uniform(r), r.astype(np.float32))
     with pytest.raises(fc.ControlError):
         controls_uniform(np.full(39, np.inf))
+
+
+def test_linear_bits_cover_every_vertex_a_field_moves():
+    """A vertex whose bit is clear must have exactly zero field on the CPU: the shader skips it."""
+    from facecore.deform import linear_fields
+
+    face = fc.synthetic_face()
+    p = pack_rig(face)
+    bits = p.attributes["in_linear"]
+    fields = linear_fields(face.rest, face.rig)
+    for j, f in enumerate(fields):
+        col, bit = (0, j) if j < 23 else (1, j - 23)
+        on = (bits[:, col] >> np.uint32(bit)) & np.uint32(1)
+        moved = np.abs(f).max(axis=1) > 0
+        assert not np.any(moved & (on == 0)), f"field {j} moves vertices its bit skips"
+        assert on.sum() < 0.6 * face.n_vertices, "the reach should be local"
+    # And the interleaved rig buffer keeps the bits exactly.
+    inter = p.interleaved()
+    np.testing.assert_array_equal(inter[:, 3:5].view(np.uint32), bits)

@@ -9,6 +9,9 @@ the compiled program. The arrays come straight from the :class:`facecore.rig.Rig
 Layout of the per-vertex data (V vertices, float32):
 
 - ``in_rest`` (V, 3): rest positions.
+- ``in_linear`` (V, 2) uint32: bit m of column 0 is set where muscle m can move the vertex (inside its
+  falloff end and zone, mask non-zero), bit s of column 1 likewise for sphincter s. Everywhere else the
+  field is exactly 0 (facecore.deform's own cut-offs), so the shader loops only over the set bits.
 - ``in_mask_a``, ``in_mask_b`` (V, 4): up to :data:`MAX_MASKS` rig masks used by the muscles and
   sphincters, in :attr:`PackedRig.mask_names` order; ``u_muscle_mask[m]`` / ``u_sph_mask[s]`` index them.
 - ``in_hinge_w`` (V, 4): jaw, eyelid slot 0, eyelid slot 1 and tongue weights.
@@ -51,8 +54,13 @@ DEFORM_UNIFORMS: tuple[str, ...] = (
 
 #: Every vertex attribute of shaders/deform.vert with its moderngl buffer format.
 DEFORM_ATTRIBUTES: dict[str, str] = {
-    "in_rest": "3f", "in_mask_a": "4f", "in_mask_b": "4f", "in_hinge_w": "4f", "in_rigid_w": "3f",
+    "in_rest": "3f", "in_linear": "2u", "in_mask_a": "4f", "in_mask_b": "4f", "in_hinge_w": "4f",
+    "in_rigid_w": "3f",
 }
+
+# Slack on the reach tests: a vertex within float32 rounding of a cut-off is evaluated rather than skipped
+# (its field is ~0 either way; this only keeps the GPU from ever skipping a vertex the CPU moves).
+_REACH_SLACK = 1e-5
 
 
 class RigPackingError(MienError):
@@ -64,12 +72,12 @@ class PackedRig:
     """What :func:`pack_rig` writes.
 
     uniforms : name -> float32 / int32 array, flat, in the memory layout ``moderngl.Uniform.write`` takes
-    attributes : name -> (V, k) float32, C-contiguous
+    attributes : name -> (V, k) float32 (``in_linear``: uint32), C-contiguous
     mask_names : the rig masks behind mask slots 0.. (``in_mask_a.x`` is slot 0)
     """
 
     uniforms: dict[str, NDArray[np.generic]]
-    attributes: dict[str, F32]
+    attributes: dict[str, NDArray[np.generic]]
     mask_names: tuple[str, ...]
 
     @property
@@ -77,10 +85,14 @@ class PackedRig:
         return len(self.attributes["in_rest"])
 
     def interleaved(self, rows: NDArray[np.integer] | None = None) -> F32:
-        """The attributes of ``rows`` (default every vertex) side by side, (n, 18) float32, in
-        DEFORM_ATTRIBUTES order: the layout of the renderer's rig buffer."""
-        cols = [self.attributes[n] if rows is None else self.attributes[n][rows] for n in DEFORM_ATTRIBUTES]
-        return np.ascontiguousarray(np.hstack(cols), dtype=np.float32)
+        """The attributes of ``rows`` (default every vertex) side by side, (n, 20) float32, in
+        DEFORM_ATTRIBUTES order: the layout of the renderer's rig buffer. The uint32 columns are stored
+        bit for bit (viewed as float32), which is what the buffer format ``2u`` reads back."""
+        cols = []
+        for name in DEFORM_ATTRIBUTES:
+            a = self.attributes[name] if rows is None else self.attributes[name][rows]
+            cols.append(a.view(np.float32) if a.dtype == np.uint32 else a)
+        return np.ascontiguousarray(np.hstack(cols))
 
 
 def _f(a: object, n: int | None = None) -> F32:
@@ -125,6 +137,8 @@ def pack_rig(face: Face) -> PackedRig:
         masks[:, k] = rig.mask(name)
     slot = {name: k for k, name in enumerate(used)}
 
+    rest = face.rest
+    linear_bits = np.zeros((n, 2), dtype=np.uint32)
     origin = np.zeros((23, 3))
     insertion = np.tile([0.0, 0.0, 1.0], (23, 1))
     zone = np.ones(23)
@@ -139,6 +153,8 @@ def pack_rig(face: Face) -> PackedRig:
         zone[i] = np.radians(m.zone_deg)
         fs[i], fe[i] = m.falloff_start, m.falloff_end
         mmask[i] = slot[m.mask]
+        linear_bits[muscle_reach(rest, m.origin, m.insertion, m.zone_deg, m.falloff_end)
+                    & (rig.mask(m.mask) != 0.0), 0] |= np.uint32(1 << i)
     u.update({"u_origin": _f(origin), "u_insertion": _f(insertion), "u_zone_rad": _f(zone),
               "u_falloff_start": _f(fs), "u_falloff_end": _f(fe), "u_muscle_mask": _i(mmask),
               "u_muscle_control": _i([INDEX[m] for m in MUSCLE_NAMES])})
@@ -155,6 +171,8 @@ def pack_rig(face: Face) -> PackedRig:
         centre[i], frame[i], axes[i] = s.centre, np.asarray(s.frame), s.semi_axes
         depth[i], squeeze[i], pucker[i] = s.depth, s.squeeze, s.pucker
         smask[i] = slot[s.mask]
+        linear_bits[sphincter_reach(rest, s.centre, np.asarray(s.frame), s.semi_axes, s.depth)
+                    & (rig.mask(s.mask) != 0.0), 1] |= np.uint32(1 << i)
     # frame row-major: GLSL reads it column-major, so its columns are the frame's rows (see deform.glsl).
     u.update({"u_sph_centre": _f(centre), "u_sph_frame": _f(frame), "u_sph_semi_axes": _f(axes),
               "u_sph_depth": _f(depth), "u_sph_squeeze": _f(squeeze), "u_sph_pucker": _f(pucker),
@@ -214,10 +232,38 @@ def pack_rig(face: Face) -> PackedRig:
               "u_head_frame": _f((np.eye(3) if hd is None else np.asarray(hd.frame)).T)})
 
     attributes = {
-        "in_rest": face.rest, "in_mask_a": masks[:, :4], "in_mask_b": masks[:, 4:],
+        "in_rest": face.rest, "in_linear": linear_bits, "in_mask_a": masks[:, :4], "in_mask_b": masks[:, 4:],
         "in_hinge_w": hinge_w, "in_rigid_w": rigid_w,
     }
-    att32 = {k: np.ascontiguousarray(v, dtype=np.float32) for k, v in attributes.items()}
+    att32: dict[str, NDArray[np.generic]] = {
+        k: np.ascontiguousarray(v, dtype=np.uint32 if v.dtype == np.uint32 else np.float32)
+        for k, v in attributes.items()}
     assert tuple(u) == DEFORM_UNIFORMS or set(u) == set(DEFORM_UNIFORMS), sorted(set(u) ^ set(DEFORM_UNIFORMS))
     assert tuple(att32) == tuple(DEFORM_ATTRIBUTES)
     return PackedRig(u, att32, tuple(used))
+
+
+def muscle_reach(rest: NDArray[np.float64], origin: NDArray[np.float64], insertion: NDArray[np.float64],
+                 zone_deg: float, falloff_end: float) -> NDArray[np.bool_]:
+    """(V,) bool: where facecore.deform.muscle_field can be non-zero (0 < D < Rf and beta < zone), with
+    a little slack so rounding never skips a vertex the CPU moves."""
+    axis = insertion - origin
+    axis_u = axis / np.linalg.norm(axis)
+    rel = rest - origin
+    dist = np.linalg.norm(rel, axis=1)
+    safe = np.where(dist > 0.0, dist, 1.0)
+    cos_b = np.clip((rel @ axis_u) / safe, -1.0, 1.0)
+    beta = np.arctan2(np.sqrt(np.maximum(1.0 - cos_b * cos_b, 0.0)), cos_b)
+    out: NDArray[np.bool_] = ((dist > 0.0) & (dist < falloff_end * (1.0 + _REACH_SLACK))
+                              & (beta < np.radians(zone_deg) + _REACH_SLACK))
+    return out
+
+
+def sphincter_reach(rest: NDArray[np.float64], centre: NDArray[np.float64], frame: NDArray[np.float64],
+                    semi_axes: NDArray[np.float64], depth: float) -> NDArray[np.bool_]:
+    """(V,) bool: where facecore.deform.sphincter_field can be non-zero (inside the ellipse and the depth
+    limit), with slack."""
+    q = (rest - centre) @ frame.T
+    e = np.sqrt((q[:, 0] / semi_axes[0]) ** 2 + (q[:, 1] / semi_axes[1]) ** 2)
+    out: NDArray[np.bool_] = (e < 1.0 + _REACH_SLACK) & (np.abs(q[:, 2]) < depth * (1.0 + _REACH_SLACK))
+    return out

@@ -281,14 +281,28 @@ class FaceRenderer:
         if self._controls is None:
             self._controls = controls_uniform(np.zeros(39))
         self.revision += 1
+        self.deform_pass()
+        self.normal_pass()
+        self._dirty = False
+        return True
+
+    def deform_pass(self) -> None:
+        """Transform feedback of ``deform.vert``: the current state's positions into the position buffer."""
+        assert self._controls is not None
         self.deform_program["u_controls"].write(self._controls.tobytes())  # type: ignore[union-attr]
         self._program_rev[id(self.deform_program)] = self.revision
-        ctx = self.ctx
-        prev = ctx.fbo
+        prev = self.ctx.fbo
         # A complete framebuffer must be bound or transform feedback writes zeros on surfaceless EGL.
         self._tiny.use()
         self.deform_vao.transform(self.position_buffer, mode=moderngl.POINTS, vertices=self.n_vertices)
-        self.position_texture.write(self.position_buffer)
+        if prev is not None:
+            prev.use()
+
+    def normal_pass(self) -> None:
+        """Transform feedback of ``normals.vert``: normals of the positions now in the position buffer."""
+        prev = self.ctx.fbo
+        self._tiny.use()
+        self.position_texture.write(self.position_buffer)  # GPU-side copy (pixel unpack buffer)
         self.position_texture.use(0)
         self.corner_texture.use(1)
         self.normals_program["u_positions"].value = 0  # type: ignore[union-attr]
@@ -296,8 +310,6 @@ class FaceRenderer:
         self.normals_vao.transform(self.normal_buffer, mode=moderngl.POINTS, vertices=self.n_vertices)
         if prev is not None:
             prev.use()
-        self._dirty = False
-        return True
 
     def positions(self) -> F64:
         """Deformed positions (V, 3) float64, read back from the position buffer."""
@@ -458,11 +470,11 @@ class FaceRenderer:
 
     def _build_overlays(self) -> tuple[moderngl.VertexArray | None, dict[str, tuple[int, int, int]]]:
         """One buffer of overlay vertices; ranges[layer] = (mode, first, count). Each vertex is
-        (point (3), the 15 deformation inputs, rgba (4)) = 22 floats."""
+        (point (3), the 17 deformation inputs, rgba (4)) = 24 four-byte values."""
         face = self.face
         rig = face.rig
-        att = self.packed.interleaved()  # (V, 18): rest (3), masks (8), hinge weights (4), rigid (3)
-        head_col = 17  # rigid_w.z: the head (neck) weight
+        att = self.packed.interleaved()  # (V, 20): rest 3, linear bits 2, masks 8, hinge weights 4, rigid 3
+        head_col = att.shape[1] - 1  # rigid_w.z: the head (neck) weight
         skin = np.flatnonzero(face.labels == PARTS.index("skin")) if face.labels is not None else np.arange(0)
         if skin.size == 0:
             skin = np.arange(face.n_vertices)
@@ -480,15 +492,23 @@ class FaceRenderer:
                 return int(skin[np.argmin(np.linalg.norm(face.rest[skin] - p, axis=1))])
             return int(skin[tree.query(p)[1]])
 
-        def skin_point(p: F64, vi: int, rgba: Sequence[float]) -> list[float]:
-            return [*p, *att[vi, 3:], *rgba]
+        all_bits = np.array([(1 << 23) - 1, (1 << 3) - 1], dtype=np.uint32).view(np.float32)
 
-        def bone_point(p: F64, vi: int, rgba: Sequence[float]) -> list[float]:
-            inputs = np.zeros(15)
-            inputs[head_col - 3] = att[vi, head_col]  # the head weight only: bone rides the skull
-            return [*p, *inputs, *rgba]
+        def skin_point(p: F64, vi: int, rgba: Sequence[float]) -> F32:
+            # Rides the skin: the vertex's masks and weights; every muscle is tested (a handful of points).
+            row = att[vi].copy()
+            row[:3] = p
+            row[3:5] = all_bits
+            return np.concatenate([row, np.asarray(rgba, dtype=np.float32)])
 
-        layers: dict[str, list[list[float]]] = {k: [] for k in OVERLAYS}
+        def bone_point(p: F64, vi: int, rgba: Sequence[float]) -> F32:
+            # Rides the skull: no muscle, no jaw or lid, only the head (neck) weight.
+            row = np.zeros(att.shape[1], dtype=np.float32)
+            row[:3] = p
+            row[head_col] = att[vi, head_col]
+            return np.concatenate([row, np.asarray(rgba, dtype=np.float32)])
+
+        layers: dict[str, list[F32]] = {k: [] for k in OVERLAYS}
         self._muscle_ranges: dict[str, tuple[int, int]] = {}
         red, zone_col, sph_col, pt_col = (0.95, 0.25, 0.2, 1.0), (1.0, 0.75, 0.3, 0.55), (1.0, 0.85, 0.2, 0.9), \
             (0.2, 0.9, 1.0, 1.0)
@@ -526,7 +546,7 @@ class FaceRenderer:
         for _fdp, vi in sorted(face.landmarks.items()):
             layers["points"].append(skin_point(face.rest[vi], vi, pt_col))
 
-        rows: list[list[float]] = []
+        rows: list[F32] = []
         ranges: dict[str, tuple[int, int, int]] = {}
         for layer in OVERLAYS:
             mode = moderngl.POINTS if layer == "points" else moderngl.LINES
@@ -535,7 +555,7 @@ class FaceRenderer:
         self._layer_first = {k: v[1] for k, v in ranges.items()}
         if not rows:
             return None, ranges
-        data = np.asarray(rows, dtype=np.float32)
+        data = np.ascontiguousarray(np.stack(rows))
         self.overlay_buffer = self.ctx.buffer(data.tobytes())
         self._write_rig(self.overlay_program)
         vao = self.ctx.vertex_array(

@@ -1,0 +1,191 @@
+"""GPU rows: what deforming once per change (transform feedback) buys, and how the deformation scales.
+
+1. At 1280x720 on the built-in head, in one run: a frame that draws an unchanged face (no deformation),
+   a frame whose controls changed (deformation + normal passes, then the draw), and a frame with the
+   whole muscle loop in the drawing vertex shader (what a single-pass renderer does every frame); the
+   ratios between them.
+2. The deformation pass alone at about 10k, 100k and 1M vertices (the head, midpoint-subdivided up to
+   the size; the synthetic face where the head is larger than the size) against the CPU reference
+   ``facecore.deform`` on the same mesh.
+
+Frame times end with ``ctx.finish()`` so the GPU's work is inside the measurement.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+import facecore as fc
+from facecore.face import Face
+from facecore.rig import Rig
+
+from . import BenchContext, Row, median_ms
+
+F64 = NDArray[np.float64]
+
+
+def subdivide(face: Face) -> Face:
+    """One midpoint subdivision: every triangle becomes four, per-vertex rig arrays are averaged along
+    each split edge (so the rig stays the same function of position up to the linear blend), muscles and
+    ellipses are unchanged, old vertices keep their indices (and so the feature points)."""
+    f = face.faces
+    n = face.n_vertices
+    edges = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
+    uniq, inv = np.unique(edges, axis=0, return_inverse=True)
+    inv = inv.reshape(3, -1)
+    mid = n + inv  # (3, F): new vertex of edge ab, bc, ca of each triangle
+    ab, bc, ca = mid
+    a, b, c = f[:, 0], f[:, 1], f[:, 2]
+    faces = np.concatenate([np.stack([a, ab, ca], 1), np.stack([ab, b, bc], 1), np.stack([ca, bc, c], 1),
+                            np.stack([ab, bc, ca], 1)])
+
+    def grow(w: F64) -> F64:
+        w = np.asarray(w, dtype=np.float64)
+        out: F64 = np.concatenate([w, 0.5 * (w[uniq[:, 0]] + w[uniq[:, 1]])])
+        return out
+
+    rest = np.vstack([face.rest, 0.5 * (face.rest[uniq[:, 0]] + face.rest[uniq[:, 1]])])
+    rig = face.rig
+    new = Rig(
+        n_vertices=len(rest),
+        muscles=dict(rig.muscles),
+        sphincters=dict(rig.sphincters),
+        jaw=None if rig.jaw is None else replace(
+            rig.jaw, hinge=replace(rig.jaw.hinge, weights=grow(rig.jaw.hinge.weights))),
+        eyelids={k: replace(h, weights=grow(h.weights)) for k, h in rig.eyelids.items()},
+        eyes={k: replace(e, weights=grow(e.weights)) for k, e in rig.eyes.items()},
+        tongue=None if rig.tongue is None else replace(rig.tongue, weights=grow(rig.tongue.weights)),
+        head=None if rig.head is None else replace(rig.head, weights=grow(rig.head.weights)),
+        masks={k: grow(v) for k, v in rig.masks.items()},
+    )
+    assert face.labels is not None
+    labels = np.concatenate([face.labels, face.labels[uniq[:, 0]]])
+    return Face(rest, faces, new, dict(face.landmarks), labels, f"{face.name} x4")
+
+
+def builtin_head() -> tuple[str, Face]:
+    try:
+        from facecore.head import default_face  # type: ignore[import-not-found,unused-ignore]
+    except ImportError:
+        return "synthetic face (no built-in head yet)", fc.synthetic_face(n_lat=200, n_lon=256)
+    head: Face = default_face()
+    return "built-in head", head
+
+
+def sized_faces(head: Face, targets: list[int]) -> list[tuple[str, Face]]:
+    """A face of about each target vertex count: the head subdivided until within a factor 2 of it, or
+    the synthetic face when even the head is far larger."""
+    out: list[tuple[str, Face]] = []
+    for target in targets:
+        if head.n_vertices > 2 * target:
+            side = int(np.sqrt(target))
+            out.append(("synthetic", fc.synthetic_face(n_lat=side, n_lon=side + side % 2)))
+            continue
+        f = head
+        label = "head"
+        while f.n_vertices * 4 <= 2 * target:
+            f = subdivide(f)
+            label += " x4"
+        out.append((label, f))
+    return out
+
+
+def _frame_rows(ctx: BenchContext, gl: object, label: str, face: Face) -> list[Row]:
+    from app.render.camera import Camera
+    from app.render.renderer import FaceRenderer
+
+    size = (1280, 720)
+    fr = FaceRenderer(gl, face)  # type: ignore[arg-type]
+    cam = Camera.framed(face, "three_quarter", aspect=size[0] / size[1])
+    rng = np.random.default_rng(5)
+    states = [rng.uniform(fc.LO, fc.HI) for _ in range(2)]
+    n = ctx.repeat(15, 4)
+    finish = gl.finish  # type: ignore[attr-defined]
+
+    def unchanged() -> None:
+        fr.update(states[0])
+        fr.draw(cam, size, background=None)
+        finish()
+
+    flip = [0]
+
+    def changed() -> None:
+        flip[0] ^= 1
+        fr.update(states[flip[0]])
+        fr.draw(cam, size, background=None)
+        finish()
+
+    def in_shader() -> None:
+        fr.update(states[0])
+        fr.draw_deform_in_shader(cam, size)
+        finish()
+
+    t_same = median_ms(unchanged, n)
+    t_changed = median_ms(changed, n)
+    t_heavy = median_ms(in_shader, n)
+    fr.release()
+    v = f"{face.n_vertices} vertices, 1280x720, {label}"
+    return [
+        Row("gpu frame, unchanged face (draw only)", t_same, "ms", v),
+        Row("gpu frame, controls changed (deform + normals + draw)", t_changed, "ms", v),
+        Row("gpu frame, muscle loop in the drawing vertex shader", t_heavy, "ms", v),
+        Row("gpu ratio changed / unchanged frame", t_changed / t_same, "x", "same run"),
+        Row("gpu ratio muscle-loop-in-draw / unchanged frame", t_heavy / t_same, "x", "same run"),
+        Row("gpu ratio muscle-loop-in-draw / changed frame", t_heavy / t_changed, "x", "same run; > 1: buffer wins"),
+    ]
+
+
+def _scaling_rows(ctx: BenchContext, gl: object, head: Face) -> list[Row]:
+    from app.render.renderer import FaceRenderer
+
+    targets = [10_000, 100_000] if ctx.quick else [10_000, 100_000, 1_000_000]
+    rng = np.random.default_rng(9)
+    states = [rng.uniform(fc.LO, fc.HI) for _ in range(2)]
+    rows: list[Row] = []
+    finish = gl.finish  # type: ignore[attr-defined]
+    for label, face in sized_faces(head, targets):
+        fr = FaceRenderer(gl, face)  # type: ignore[arg-type]
+        n_rep = ctx.repeat(10 if face.n_vertices < 500_000 else 5, 3)
+        flip = [0]
+
+        def deform_only(fr: FaceRenderer = fr, flip: list[int] = flip) -> None:
+            flip[0] ^= 1
+            fr.update(states[flip[0]])
+            fr.deform_pass()
+            finish()
+
+        def deform_and_normals(fr: FaceRenderer = fr, flip: list[int] = flip) -> None:
+            flip[0] ^= 1
+            fr.update(states[flip[0]])
+            fr.ensure_deformed()
+            finish()
+
+        t_gpu = median_ms(deform_only, n_rep)
+        t_gpu_n = median_ms(deform_and_normals, n_rep)
+        fr.release()
+        _ = face.basis  # built once per rig; not part of a frame
+        t_cpu = median_ms(lambda f=face: fc.deform(f, states[0]), max(3, n_rep // 2), warmup=1)
+        v = f"{face.n_vertices} vertices ({label})"
+        k = f"{face.n_vertices / 1000:.0f}k"
+        rows += [
+            Row(f"gpu deform pass alone, {k} vertices", t_gpu, "ms", v),
+            Row(f"gpu deform + normal passes, {k} vertices", t_gpu_n, "ms", v),
+            Row(f"cpu facecore.deform, {k} vertices", t_cpu, "ms", v),
+            Row(f"gpu deform pass speed-up vs cpu, {k} vertices", t_cpu / t_gpu, "x", "same run"),
+        ]
+    return rows
+
+
+def rows(ctx: BenchContext) -> list[Row]:
+    from app.render.context import headless_context
+
+    gl = headless_context()
+    renderer = gl.info.get("GL_RENDERER", "?")
+    label, head = builtin_head()
+    out = [Row("gpu renderer: " + str(renderer), 0.0, "", "the GL implementation these rows ran on")]
+    out += _frame_rows(ctx, gl, label, head)
+    out += _scaling_rows(ctx, gl, head)
+    return out

@@ -1,0 +1,87 @@
+"""``mien docs-images DIR``: remake every picture in the docs from the built-in head and the presets.
+
+    mien docs-images docs            # what `make docs` runs
+
+Writes, into DIR: the head at rest from three views (``head_front.png``, ``head_three_quarter.png``,
+``head_side.png``), the paper's experiments as end states (``happy.png``, ``sad.png``, ``vowel_o.png``,
+``happy_o.png``, ``sad_o.png``, ``bittersweet.png``, like its figures 4 to 10) and all six in one sheet
+(``experiments.png``), the yawn as ``yawn.gif``, and the rig overlays and wireframe (``rig_overlay.png``,
+``head_wireframe.png``) for docs/rendering.md. Every file is rewritten atomically.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from facecore.errors import MienError
+
+EXPERIMENTS: tuple[str, ...] = ("happy", "sad", "vowel_o", "happy_o", "sad_o", "bittersweet")
+VIEW_FILES: dict[str, str] = {"front": "head_front.png", "three_quarter": "head_three_quarter.png",
+                              "side": "head_side.png"}
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = sub.add_parser("docs-images", help="remake every picture of the docs (make docs)")
+    p.add_argument("dir", metavar="DIR", help="where to write them (the repository's docs/)")
+    p.add_argument("--size", default="512x512", metavar="WxH", help="still size (default 512x512)")
+    p.add_argument("--gif-size", default="320x320", metavar="WxH", help="yawn GIF size (default 320x320)")
+    p.add_argument("--fps", type=float, default=20.0, help="yawn GIF frame rate (default 20)")
+    p.add_argument("--face", metavar="FACE.yaml", help="a mien/face@1 file (default: the built-in head)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    import facecore as fc
+    from app.commands.compose import read_unit_arg
+    from app.commands.sheet import contact_sheet
+    from app.render.camera import Camera
+    from app.render.image import render_image
+    from app.render.output import Progress, parse_size, resolve_face, write_gif, write_png
+    from facecore.motion import uniform_times
+
+    out = Path(args.dir)
+    if out.exists() and not out.is_dir():
+        raise MienError(f"{out}: not a folder")
+    out.mkdir(parents=True, exist_ok=True)
+    size = parse_size(args.size)
+    gif_size = parse_size(args.gif_size)
+    face = resolve_face(args.face)
+    rest = fc.zeros()
+    written: list[str] = []
+
+    def save(name: str, img) -> None:  # type: ignore[no-untyped-def]
+        write_png(out / name, img)
+        written.append(name)
+
+    # 1. The head at rest from the three standard views.
+    for view, name in VIEW_FILES.items():
+        save(name, render_image(face, rest, size, view))
+    save("head_wireframe.png", render_image(face, rest, size, "three_quarter", wireframe=True))
+    save("rig_overlay.png", render_image(face, rest, size, "front",
+                                         overlays=("muscles", "sphincters", "points")))
+
+    # 2. The paper's experiments (section 6 of SPEC.md), end states, front view.
+    camera = Camera.framed(face, "front", aspect=size[0] / size[1])
+    cells = []
+    for unit_name in EXPERIMENTS:
+        unit = read_unit_arg(unit_name)
+        img = render_image(face, unit.end_state, size, camera=camera)
+        save(f"{unit_name}.png", img)
+        cells.append(img)
+    small = [c[::2, ::2] for c in cells]
+    save("experiments.png", contact_sheet(small, list(EXPERIMENTS), columns=3))
+
+    # 3. The yawn, the paper's taught motion, as a GIF.
+    yawn = read_unit_arg("yawn")
+    times = uniform_times(yawn.start, yawn.end, float(args.fps))
+    cam3 = Camera.framed(face, "three_quarter", aspect=gif_size[0] / gif_size[1])
+    bar = Progress(len(times), "yawn.gif")
+    frames = []
+    for k, r in enumerate(yawn.sample(times)):
+        frames.append(render_image(face, r, gif_size, camera=cam3))
+        bar.step(k + 1)
+    write_gif(out / "yawn.gif", frames, float(args.fps))
+    written.append("yawn.gif")
+    print(f"wrote {len(written)} pictures to {out}: {', '.join(written)}")
+    return 0

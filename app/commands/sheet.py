@@ -1,0 +1,95 @@
+"""``mien sheet``: a labelled grid of the end states of several units, to compare presets at a glance.
+
+    mien sheet UNIT.yaml [UNIT.yaml ...] -o SHEET.png [--size WxH] [--columns N] [--view VIEW] [--face F]
+
+Each cell is one unit's end state rendered at ``--size`` (default 320x320) with the unit's name under it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from app.commands.compose import read_unit_arg
+from facecore.errors import MienError
+
+U8 = NDArray[np.uint8]
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    from app.render.camera import VIEWS
+
+    p = sub.add_parser("sheet", help="a labelled grid of units' end states in one PNG")
+    p.add_argument("units", nargs="+", metavar="UNIT.yaml", help="mien/unit@1 files or preset names")
+    p.add_argument("-o", "--output", required=True, metavar="SHEET.png")
+    p.add_argument("--size", default="320x320", metavar="WxH", help="size of each cell (default 320x320)")
+    p.add_argument("--columns", type=int, help="cells per row (default: a near-square grid)")
+    p.add_argument("--view", choices=list(VIEWS), default="front")
+    p.add_argument("--face", metavar="FACE.yaml", help="a mien/face@1 file (default: the built-in head)")
+    p.set_defaults(func=run)
+
+
+def label_font(px: int):  # type: ignore[no-untyped-def]
+    """Pillow's built-in scalable font at ``px`` pixels (a bitmap font on very old Pillow)."""
+    from PIL import ImageFont
+
+    try:
+        return ImageFont.load_default(size=px)
+    except TypeError:  # pragma: no cover - Pillow < 10.1
+        return ImageFont.load_default()
+
+
+def contact_sheet(cells: Sequence[U8], labels: Sequence[str], columns: int | None = None,
+                  background: tuple[int, int, int] = (28, 29, 33)) -> U8:
+    """Cells (all (h, w, 3)) in a grid, each with its label in a strip underneath; (H, W, 3) uint8."""
+    from PIL import Image, ImageDraw
+
+    if not cells:
+        raise MienError("a sheet needs at least one unit")
+    h, w = cells[0].shape[:2]
+    cols = columns or math.ceil(math.sqrt(len(cells)))
+    cols = max(1, min(cols, len(cells)))
+    rows = math.ceil(len(cells) / cols)
+    strip = max(18, h // 9)
+    pad = max(4, w // 40)
+    sheet = Image.new("RGB", (cols * w + (cols + 1) * pad, rows * (h + strip) + (rows + 1) * pad), background)
+    draw = ImageDraw.Draw(sheet)
+    font = label_font(int(strip * 0.62))
+    for k, (cell, label) in enumerate(zip(cells, labels, strict=True)):
+        x0 = pad + (k % cols) * (w + pad)
+        y0 = pad + (k // cols) * (h + strip + pad)
+        sheet.paste(Image.fromarray(cell), (x0, y0))
+        box = draw.textbbox((0, 0), label, font=font)
+        tw = box[2] - box[0]
+        draw.text((x0 + (w - tw) // 2, y0 + h + (strip - (box[3] - box[1])) // 2 - box[1]), label,
+                  fill=(225, 225, 230), font=font)
+    return np.asarray(sheet, dtype=np.uint8)
+
+
+def run(args: argparse.Namespace) -> int:
+    from app.render.camera import Camera
+    from app.render.image import render_image
+    from app.render.output import Progress, parse_size, resolve_face, write_png
+
+    if not str(args.output).lower().endswith(".png"):
+        raise MienError(f"{args.output}: a sheet is written as .png")
+    if args.columns is not None and args.columns < 1:
+        raise MienError(f"--columns {args.columns}: expected at least 1")
+    size = parse_size(args.size)
+    units = [read_unit_arg(u) for u in args.units]
+    face = resolve_face(args.face)
+    camera = Camera.framed(face, args.view, aspect=size[0] / size[1])
+    cells = []
+    bar = Progress(len(units), "sheet") if len(units) > 1 else None
+    for k, unit in enumerate(units):
+        cells.append(render_image(face, unit.end_state, size, camera=camera))
+        if bar is not None:
+            bar.step(k + 1)
+    labels = [getattr(u, "name", None) or str(a) for u, a in zip(units, args.units, strict=True)]
+    write_png(args.output, contact_sheet(cells, labels, args.columns))
+    print(f"wrote {args.output} ({len(cells)} units)")
+    return 0

@@ -1,0 +1,152 @@
+"""Writing rendered frames (PNG, GIF, MP4), sizes from the command line, progress, and which face to use.
+
+Shared by ``mien render``, ``mien sheet`` and ``mien docs-images``. Every write is atomic: a half-written
+picture never replaces a good one.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import sys
+import tempfile
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TextIO
+
+import numpy as np
+from numpy.typing import NDArray
+
+from facecore.errors import MienError
+from facecore.face import Face
+from facecore.yamlio import atomic_write_bytes
+
+U8 = NDArray[np.uint8]
+FORMATS = (".png", ".gif", ".mp4")
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """``"640x480"`` -> (640, 480); one clear error otherwise."""
+    parts = text.lower().replace("×", "x").split("x")
+    try:
+        w, h = (int(p) for p in parts)
+    except ValueError:
+        raise MienError(f"--size {text!r}: expected WIDTHxHEIGHT in pixels, e.g. 640x480") from None
+    if not (8 <= w <= 8192 and 8 <= h <= 8192):
+        raise MienError(f"--size {text!r}: width and height must be between 8 and 8192 pixels")
+    return w, h
+
+
+def output_format(path: str | os.PathLike[str]) -> str:
+    ext = Path(path).suffix.lower()
+    if ext not in FORMATS:
+        raise MienError(f"{path}: unknown output type {ext or '(none)'!r}; use .png, .gif or .mp4")
+    return ext
+
+
+def resolve_face(path: str | os.PathLike[str] | None) -> Face:
+    """The face ``--face`` names, or the built-in head. Uses the studio's ``app.faces.resolve_face`` when
+    it exists (one rule for every command); otherwise a mien/face@1 file or the built-in head (the
+    synthetic test face only while the head layer is missing)."""
+    try:
+        from app.faces import resolve_face as resolve  # type: ignore[import-not-found,unused-ignore]
+    except ImportError:
+        resolve = None
+    if resolve is not None:
+        face: Face = resolve(None if path is None else str(path))
+        return face
+    import facecore as fc
+
+    if path is not None:
+        return fc.load_face(path)
+    try:
+        from facecore.head import default_face  # type: ignore[import-not-found,unused-ignore]
+    except ImportError:
+        return fc.synthetic_face()
+    out: Face = default_face()
+    return out
+
+
+def encode_png(img: U8) -> bytes:
+    from PIL import Image
+
+    buf = io.BytesIO()
+    Image.fromarray(img).save(buf, format="PNG", optimize=True)
+    return buf.getvalue()
+
+
+def write_png(path: str | os.PathLike[str], img: U8) -> None:
+    atomic_write_bytes(path, encode_png(img))
+
+
+def write_gif(path: str | os.PathLike[str], frames: Sequence[U8], fps: float) -> None:
+    """An endlessly looping GIF. One palette shared by all frames (taken from the middle frame, where the
+    motion is), so the skin does not flicker between frames."""
+    from PIL import Image
+
+    if not frames:
+        raise MienError(f"{path}: no frames to write")
+    pal_src = Image.fromarray(frames[len(frames) // 2]).quantize(colors=255, method=Image.Quantize.MEDIANCUT)
+    images = [Image.fromarray(f).quantize(palette=pal_src, dither=Image.Dither.FLOYDSTEINBERG) for f in frames]
+    buf = io.BytesIO()
+    duration = max(int(round(1000.0 / fps)), 20)  # browsers treat < 20 ms as 100 ms
+    images[0].save(buf, format="GIF", save_all=True, append_images=images[1:], duration=duration, loop=0,
+                   optimize=False, disposal=1)
+    atomic_write_bytes(path, buf.getvalue())
+
+
+def write_mp4(path: str | os.PathLike[str], frames: Sequence[U8], fps: float) -> None:
+    """H.264 MP4 through imageio-ffmpeg's bundled ffmpeg (works offline). Frames must have even sizes."""
+    import imageio.v2 as iio
+
+    target = Path(path)
+    fd, tmp = tempfile.mkstemp(suffix=".mp4", dir=target.parent if str(target.parent) else ".")
+    os.close(fd)
+    try:
+        writer = iio.get_writer(tmp, format="FFMPEG", mode="I", fps=fps, codec="libx264", quality=8,
+                                pixelformat="yuv420p", macro_block_size=2, ffmpeg_log_level="error")
+        try:
+            for f in frames:
+                writer.append_data(f)
+        finally:
+            writer.close()
+        os.replace(tmp, target)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def even_size(size: tuple[int, int]) -> tuple[int, int]:
+    """H.264 in yuv420p needs even width and height: round up."""
+    return size[0] + size[0] % 2, size[1] + size[1] % 2
+
+
+class Progress:
+    """A one-line text progress bar on stderr (redrawn in place on a terminal, a few lines otherwise)."""
+
+    def __init__(self, total: int, label: str, stream: TextIO | None = None, width: int = 30) -> None:
+        self.total = max(total, 1)
+        self.label = label
+        self.stream = stream if stream is not None else sys.stderr
+        self.width = width
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.t0 = time.perf_counter()
+        self._last_decile = -1
+
+    def step(self, done: int) -> None:
+        frac = min(done / self.total, 1.0)
+        filled = int(round(frac * self.width))
+        bar = "#" * filled + "." * (self.width - filled)
+        elapsed = time.perf_counter() - self.t0
+        line = f"{self.label} [{bar}] {done}/{self.total} frames, {elapsed:.1f} s"
+        if self.tty:
+            self.stream.write("\r" + line + ("\n" if done >= self.total else ""))
+            self.stream.flush()
+        else:
+            decile = int(frac * 10)
+            if decile != self._last_decile or done >= self.total:
+                self._last_decile = decile
+                self.stream.write(line + "\n")
+                self.stream.flush()
