@@ -110,7 +110,8 @@ class KeyReport:
 class TeachResult:
     """What :func:`teach` made: the sampled unit, the solved key states and the per-key report."""
 
-    unit: Unit
+    unit: Unit  # sampled at equal steps (step 4)
+    keyed: Unit  # the solved keys, linear between them (eq. 5): what the samples are taken from
     key_times: F64  # (n,)
     key_states: F64  # (n, 39)
     report: list[KeyReport]
@@ -311,13 +312,13 @@ def teach(face: Face, spec: TeachSpec, solver: str = "lsq", fps: float = 30.0, *
         report.append(KeyReport(key.t, sol.worst, sol.worst_id, sol.worst / s.mouth_width, sol.residual_map()))
     times = np.array([k.t for k in spec.keys])
     # Steps 3 and 4: each control piecewise linear through its key values (eq. 5), sampled at equal steps.
-    keyed = Unit(times, states, "linear", name=spec.name)
+    keyed = Unit(times, states, "linear", name=spec.name, description=f"the {len(times)} taught keys")
     sampled = keyed.resample(fps) if len(times) > 1 else keyed
     desc = spec.description or f"taught from {len(times)} keys of feature points ({solver} solver)"
     unit = Unit(sampled.times, sampled.values, "linear", name=spec.name, description=desc,
                 provenance={"teach": {"file": Path(spec.source).name, "solver": solver, "fps": float(fps),
                                       "keys": [float(t) for t in times]}})
-    return TeachResult(unit, times, states, report, solver)
+    return TeachResult(unit, keyed, times, states, report, solver)
 
 
 def teach_file(path: str | os.PathLike[str], *, solver: str = "lsq", fps: float = 30.0,
