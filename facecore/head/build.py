@@ -1,0 +1,151 @@
+"""Assemble the built-in head: skin, eyeballs, teeth, gums, tongue; labels, feature points and the rig.
+
+``build_head()`` is deterministic (pure numpy on fixed numbers) and takes about a second; ``facecore.head``
+caches its result (see :mod:`facecore.head.cache`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..deform import rotate
+from ..face import PARTS, Face
+from ..template import face_frame, fit_rig, jaw_hinge
+from . import design as D
+from .generate import build_skin, skin_shapes
+from .landmarks import skin_landmarks
+from .parts import eyeball, gum_mesh, mirror_part, teeth_mesh, tongue_mesh
+
+F64 = NDArray[np.float64]
+I64 = NDArray[np.int64]
+
+_FLIP = np.array([-1.0, 1.0, 1.0])
+
+
+@dataclass
+class HeadMesh:
+    """Everything the generator makes, before the rig: per-vertex arrays over all parts."""
+
+    rest: F64
+    faces: I64
+    labels: NDArray[np.int16]
+    mirror: I64  # (V,) index of each vertex's mirror image
+    landmarks: dict[str, int]
+
+
+def _smoothstep(e0: float, e1: float, x: F64) -> F64:
+    t = np.clip((x - e0) / (e1 - e0), 0.0, 1.0)
+    out: F64 = t * t * (3.0 - 2.0 * t)
+    return out
+
+
+def _skin_labels(pos: F64) -> NDArray[np.int16]:
+    """Part label per skin vertex from the primitive each lies on: lips (vermilion), lids, mouth (inside)."""
+    sh = skin_shapes()
+    lab = np.full(len(pos), PARTS.index("skin"), dtype=np.int16)
+    x, y, z = pos[:, 0], pos[:, 1], pos[:, 2]
+    # Inside the mouth: behind the lips' inner edge or within the cavity primitive.
+    d_mouth = sh["mouth"].at(pos)
+    slit_y = D.STOMION_Y - 0.0012 * (x / D.MOUTH_HALF_WIDTH) ** 2
+    in_slit = (np.abs(y - slit_y) < D.SLIT_HALF + 0.0008) & (np.abs(x) < D.MOUTH_HALF_WIDTH + 0.001)
+    lips = (np.minimum(sh["upper_lip"].at(pos), sh["lower_lip"].at(pos)) < 0.0012) & (z > 0.08)
+    lab[lips | (in_slit & (z > 0.078))] = PARTS.index("lips")
+    lab[(d_mouth < 0.0012) | (in_slit & (z <= 0.078))] = PARTS.index("mouth")
+    # Lids: the shell around each eye, in front of the eye centre.
+    for s in (1.0, -1.0):
+        c = D.EYE_CENTRE * np.array([s, 1.0, 1.0])
+        r = np.linalg.norm(pos - c, axis=1)
+        shell = (r < D.EYE_RADIUS + D.LID_GAP + D.LID_THICKNESS + 0.0012) & (z > c[2] - 0.004)
+        lab[shell] = PARTS.index("lids")
+    return lab
+
+
+def _close_lips(pos: F64, lab: NDArray[np.int16]) -> F64:
+    """Bring the lips together across the slit they were meshed with, to ``LIP_CLOSE_GAP``.
+
+    A vertex at height d above the parting line (d from the slit's half-width up) moves toward it by
+    m(d) = (t - gap/2) (1 - smoothstep(t, t + 4 mm, |d|)); d - m(d) is increasing, so nothing folds over.
+    """
+    x, y, z = pos[:, 0], pos[:, 1], pos[:, 2]
+    w = D.MOUTH_HALF_WIDTH
+    yc = D.STOMION_Y - 0.0012 * (x / w) ** 2
+    t = D.SLIT_HALF * np.clip(1.0 - (np.abs(x) / w) ** 4, 0.25, 1.0)
+    d = y - yc
+    m = (t - 0.5 * D.LIP_CLOSE_GAP) * (1.0 - _smoothstep(0.0, 0.004, np.abs(d) - t))
+    sel = np.isin(lab, [PARTS.index("lips"), PARTS.index("mouth")]) & (np.abs(x) < w + 0.004) & (z > 0.066)
+    # Fade out toward the back of the slit, where it opens into the cavity.
+    m = m * _smoothstep(0.066, 0.074, z) * sel
+    out = pos.copy()
+    out[:, 1] -= np.sign(d) * np.minimum(m, np.abs(d) - 0.5 * D.LIP_CLOSE_GAP).clip(0.0)
+    return out
+
+
+def build_mesh() -> HeadMesh:
+    """Generate every part and put them in one vertex array, with labels, mirror map and feature points."""
+    # 1. skin
+    skin, skin_f, skin_m = build_skin()
+    skin_lab = _skin_labels(skin)
+    skin = _close_lips(skin, skin_lab)
+    pos_list: list[F64] = [skin]
+    face_list: list[I64] = [skin_f]
+    lab_list: list[NDArray[np.int16]] = [skin_lab]
+    mir_list: list[I64] = [skin_m]
+    offset = len(skin)
+
+    def add(p: F64, f: I64, labels: NDArray[np.int16], mirror: I64) -> int:
+        nonlocal offset
+        start = offset
+        pos_list.append(p)
+        face_list.append(f + start)
+        lab_list.append(labels.astype(np.int16))
+        mir_list.append(mirror + start)
+        offset += len(p)
+        return start
+
+    # 2. eyeballs: the left one and its mirror image
+    ev, ef, names = eyeball(D.EYE_CENTRE)
+    elab = np.array([PARTS.index(str(nm)) for nm in names], dtype=np.int16)
+    ne = len(ev)
+    rv, rf = mirror_part(ev, ef)
+    left_start = offset
+    add(ev, ef, elab, np.arange(ne) + ne)  # its mirror is the right eye, added next
+    add(rv, rf, elab, np.arange(ne) - ne)
+    # 3. feature points on the skin so far (they fix the jaw hinge the lower teeth are placed around)
+    lm = skin_landmarks(skin, skin_lab, skin_m)
+    lm["3.5"] = left_start  # the front pole of each eyeball: the pupil
+    lm["3.6"] = left_start + ne
+    pts = {k: np.vstack(pos_list)[v] for k, v in lm.items()}
+    fr = face_frame(pts)
+    hinge = jaw_hinge(fr, pts)
+    # 4. teeth and gums; the lower row is modelled in occlusion and opened to its rest about the hinge
+    for upper in (True, False):
+        tv, tf, tm = teeth_mesh(upper)
+        gv, gf, gm = gum_mesh(upper)
+        if not upper:
+            ang = np.radians(D.REST_OPENING_DEG)
+            tv = rotate(tv, hinge, fr.ex, ang)
+            gv = rotate(gv, hinge, fr.ex, ang)
+        add(tv, tf, np.full(len(tv), PARTS.index("upper_teeth" if upper else "lower_teeth")), tm)
+        add(gv, gf, np.full(len(gv), PARTS.index("gums")), gm)
+    # 5. tongue, also resting with the lower jaw
+    uv, uf, um = tongue_mesh()
+    uv = rotate(uv, hinge, fr.ex, np.radians(D.REST_OPENING_DEG))
+    add(uv, uf, np.full(len(uv), PARTS.index("tongue")), um)
+    rest = np.vstack(pos_list)
+    # Exact symmetry after the rotations (rounding): re-average every vertex with its mirror image.
+    mirror = np.concatenate(mir_list)
+    rest = 0.5 * (rest + rest[mirror] * _FLIP)
+    return HeadMesh(rest, np.vstack(face_list), np.concatenate(lab_list), mirror, lm)
+
+
+def build_head() -> tuple[Face, I64]:
+    """The built-in head as a rigged :class:`Face`, and its vertex mirror map."""
+    m = build_mesh()
+    pivot = D.HEAD_PIVOT.copy()
+    rig = fit_rig(m.rest, m.faces, m.landmarks, m.labels, head_pivot=None)
+    del pivot
+    face = Face(m.rest, m.faces, rig, m.landmarks, m.labels, name="mien head")
+    return face, m.mirror

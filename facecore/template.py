@@ -1,0 +1,511 @@
+"""The rig template: every muscle, sphincter, hinge, mask and weight placed from MPEG-4 feature points.
+
+This is what makes the model independent of the mesh (SPEC.md section 2, last paragraph): nothing here
+knows the coordinates of any particular head. Each muscle's insertion and origin is a feature point (or a
+blend of two) plus an offset measured in the face's own units, snapped to the skin and, for origins, sunk
+under it toward the bone. The built-in head is rigged by this same template (``facecore.head``), and
+``mien rig`` uses it for any mesh whose feature points are known.
+
+Face frame and units (``FaceFrame``): x from the right pupil to the left (3.6 -> 3.5), y up from the chin
+(2.1) to the eyes, orthogonalised, z = x cross y (out of the face). Offsets along x and z are in eye
+separations ``es`` (ES0, 3.5 to 3.6), along y in eye-to-chin heights ``eh``. A head scaled anisotropically
+therefore gets a rig scaled the same way.
+
+Required feature points (``REQUIRED``) are the ones the template reads; the rest of SPEC.md section 3 is
+optional (stored when given, used when present: 7.1 for the head pivot, 10.x for the jaw hinge, 8.5-8.8
+and 2.10 refine the lips and chin, otherwise they are interpolated).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .deform import vertex_normals
+from .errors import MienError
+from .face import PARTS
+from .rig import Eye, Head, Hinge, Jaw, Muscle, Rig, Sphincter
+
+F64 = NDArray[np.float64]
+I64 = NDArray[np.int64]
+
+# Feature points the template cannot do without, in SPEC.md order.
+REQUIRED: tuple[str, ...] = (
+    "2.1", "2.2", "2.3", "3.1", "3.2", "3.3", "3.4", "3.5", "3.6", "3.7", "3.8", "3.11", "3.12",
+    "4.1", "4.2", "4.3", "4.4", "4.5", "4.6", "8.1", "8.2", "8.3", "8.4", "9.3", "9.15",
+)
+
+# Parts that are skin for the muscles (everything the muscles may pull); the rest are rigid parts.
+SKIN_PARTS: tuple[str, ...] = ("skin", "lids", "lips", "mouth")
+EYE_PARTS: tuple[str, ...] = tuple(p for p in ("eye_l", "eye_r", "sclera", "iris", "pupil") if p in PARTS)
+
+# Template constants (fractions of es / eh), tuned on the built-in head so that they reproduce its anatomy
+# and then fixed: the template is one set of rules, not per-mesh numbers.
+EYEBALL_DEPTH = 0.19  # eye centre behind the pupil, in es (12 mm for ES0 = 64 mm)
+JAW_OPEN_DEG = 16.0  # jaw_open = 1 (SPEC.md: "1 = full opening"); incisors ~ 27 mm apart
+LID_CLOSE_OVERSHOOT = 1.0  # the lid angle at closure 1 is exactly the rest opening
+
+
+@dataclass(frozen=True)
+class FaceFrame:
+    """The face's own frame from its feature points: origin between the pupils, unit axes, units."""
+
+    origin: F64
+    ex: F64
+    ey: F64
+    ez: F64
+    es: float  # eye separation (m)
+    eh: float  # eye-to-chin height (m)
+
+    @property
+    def rot(self) -> F64:
+        """(3, 3) rows ex, ey, ez: world -> frame directions."""
+        return np.stack([self.ex, self.ey, self.ez])
+
+    def local(self, p: F64) -> F64:
+        """Points (..., 3) in frame units: (x / es, y / eh, z / es) relative to the origin."""
+        q = (np.asarray(p) - self.origin) @ self.rot.T
+        out: F64 = q / np.array([self.es, self.eh, self.es])
+        return out
+
+    def world_offset(self, d: object) -> F64:
+        """An offset (dx [es], dy [eh], dz [es]) as a world vector."""
+        dx, dy, dz = (float(v) for v in np.asarray(d, dtype=np.float64))
+        out: F64 = self.ex * dx * self.es + self.ey * dy * self.eh + self.ez * dz * self.es
+        return out
+
+
+def face_frame(points: Mapping[str, F64]) -> FaceFrame:
+    """The frame of :class:`FaceFrame` from feature point positions (needs 3.5, 3.6, 2.1)."""
+    pl, pr, chin = (np.asarray(points[k], dtype=np.float64) for k in ("3.5", "3.6", "2.1"))
+    ex = pl - pr
+    es = float(np.linalg.norm(ex))
+    if es <= 0:
+        raise MienError("feature points 3.5 and 3.6 (the pupils) coincide")
+    ex = ex / es
+    mid = 0.5 * (pl + pr)
+    up = mid - chin
+    up = up - (up @ ex) * ex
+    eh = float(np.linalg.norm(up))
+    if eh <= 0:
+        raise MienError("feature point 2.1 (chin) lies on the line through the pupils")
+    ey = up / eh
+    ez = np.cross(ex, ey)
+    return FaceFrame(mid, ex, ey, ez, es, eh)
+
+
+def _smoothstep(e0: float, e1: float, x: F64) -> F64:
+    t = np.clip((x - e0) / (e1 - e0), 0.0, 1.0)
+    out: F64 = t * t * (3.0 - 2.0 * t)
+    return out
+
+
+class _Fitter:
+    """Geometry queries on one mesh: snapping to the skin and sinking points toward the bone."""
+
+    def __init__(self, rest: F64, faces: I64, labels: NDArray[np.int16], landmarks: Mapping[str, int]) -> None:
+        self.rest = rest
+        self.faces = faces
+        self.labels = labels
+        self.n = len(rest)
+        skin_ids = [PARTS.index(p) for p in SKIN_PARTS]
+        self.skin = np.isin(labels, skin_ids)
+        if not self.skin.any():
+            self.skin = np.ones(self.n, dtype=bool)
+        self.normals = vertex_normals(rest, faces)
+        self.p = {k: rest[v] for k, v in landmarks.items()}
+        self.frame = face_frame(self.p)
+        from scipy.spatial import cKDTree
+
+        # The outer skin only (not the inside of the mouth or the eye pockets) for snapping muscle ends.
+        outer = self.skin & ~np.isin(labels, [PARTS.index("mouth")])
+        self.outer_idx = np.flatnonzero(outer)
+        self.tree = cKDTree(rest[self.outer_idx])
+        self.loc = self.frame.local(rest)
+
+    def P(self, k: str) -> F64:  # noqa: N802 - FDP ids read as names
+        return self.p[k]
+
+    def snap(self, q: F64) -> tuple[F64, F64]:
+        """The outer-skin vertex nearest to ``q`` and its normal."""
+        _, i = self.tree.query(q)
+        v = int(self.outer_idx[int(i)])
+        return self.rest[v].copy(), self.normals[v].copy()
+
+    def point(self, anchor: F64, offset: tuple[float, float, float], depth: float = 0.0) -> F64:
+        """``anchor`` plus a frame offset, snapped to the skin, then ``depth`` es under it (bone)."""
+        q = anchor + self.frame.world_offset(offset)
+        s, nrm = self.snap(q)
+        out: F64 = s - nrm * depth * self.frame.es
+        return out
+
+
+def _mirror(pt: str) -> str:
+    """The feature point on the other side (odd ids are the subject's left, SPEC.md section 3; 11.2/11.3
+    are the exception: 11.2 is right, 11.3 left)."""
+    g, i = pt.split(".")
+    n = int(i)
+    if g == "11":
+        return {"2": "11.3", "3": "11.2"}.get(i, pt)
+    pairs = {"2": [(4, 5), (6, 7), (8, 9)], "3": [(1, 2), (3, 4), (5, 6), (7, 8), (9, 10), (11, 12), (13, 14)],
+             "4": [(1, 2), (3, 4), (5, 6)], "5": [(1, 2), (3, 4)], "8": [(3, 4), (5, 6), (7, 8), (9, 10)],
+             "9": [(1, 2), (4, 5), (6, 7), (13, 14)], "10": [(1, 2), (3, 4), (5, 6), (7, 8), (9, 10)]}
+    for a, b in pairs.get(g, []):
+        if n == a:
+            return f"{g}.{b}"
+        if n == b:
+            return f"{g}.{a}"
+    return pt
+
+
+# Muscles of the subject's left side: (name, insertion anchor, insertion offset, origin anchor, origin
+# offset, origin depth [es], zone_deg, falloff_end / length, mask). An anchor is one FDP id or "a|b|t", the
+# point t of the way from a to b. Offsets are (dx [es] toward the subject's left, dy [eh] up, dz [es] out);
+# for the right side dx flips. Anatomy after Waters (1987) and Gray's: origins on bone, insertions in skin.
+_MUSCLES_L: list[tuple[str, str, tuple[float, float, float], str, tuple[float, float, float], float, float,
+                       float, str]] = [
+    ("frontalis_inner", "4.1", (0.02, 0.10, 0.0), "4.1", (0.03, 0.50, 0.0), 0.08, 30.0, 1.45, "brow"),
+    ("frontalis_outer", "4.3|4.5|0.6", (0.0, 0.09, 0.0), "4.3|4.5|0.6", (-0.03, 0.48, 0.0), 0.08, 30.0, 1.45,
+     "brow"),
+    ("corrugator", "4.3", (-0.02, 0.04, 0.0), "4.1", (-0.13, -0.05, 0.0), 0.10, 25.0, 1.7, "brow"),
+    ("nasalis", "3.11|9.1|0.55", (-0.02, 0.0, 0.0), "9.1", (0.10, -0.02, 0.0), 0.08, 25.0, 1.6, "upper"),
+    ("levator_labii_nasi", "9.1", (0.0, -0.02, 0.0), "3.11", (-0.02, -0.18, 0.0), 0.08, 22.0, 1.35, "upper"),
+    ("levator_labii", "8.5", (0.0, 0.03, 0.0), "3.3", (-0.04, -0.22, 0.0), 0.10, 22.0, 1.35, "upper"),
+    ("zygomatic_major", "8.3", (0.04, 0.01, 0.0), "5.3", (0.22, 0.02, 0.0), 0.10, 28.0, 1.3, "skin"),
+    ("risorius", "8.3", (0.04, 0.0, 0.0), "8.3", (0.62, 0.02, 0.0), 0.06, 22.0, 1.3, "skin"),
+    ("depressor_anguli", "8.3", (0.03, -0.03, 0.0), "8.3", (0.14, -0.36, 0.0), 0.08, 24.0, 1.3, "skin"),
+    ("depressor_labii", "8.7", (0.0, -0.02, 0.0), "8.7", (0.08, -0.30, 0.0), 0.08, 24.0, 1.35, "lower"),
+    ("mentalis", "2.1", (0.08, 0.20, 0.0), "8.2", (0.09, -0.10, 0.0), 0.16, 30.0, 1.5, "lower"),
+]
+
+
+def _anchor(fit: _Fitter, spec: str, side: int) -> F64:
+    def pt(k: str) -> F64:
+        k = k if side > 0 else _mirror(k)
+        return fit.P(k)
+
+    if "|" in spec:
+        a, b, t = spec.split("|")
+        out: F64 = (1 - float(t)) * pt(a) + float(t) * pt(b)
+        return out
+    return pt(spec)
+
+
+def estimate_optional(points: dict[str, F64]) -> dict[str, F64]:
+    """Fill in the optional feature points the template uses from the required ones (when not given)."""
+    p = dict(points)
+    for oc, c in (("8.5", "8.3"), ("8.6", "8.4")):
+        if oc not in p:
+            p[oc] = 0.5 * (p["8.1"] + p[c])
+    for oc, c in (("8.7", "8.3"), ("8.8", "8.4")):
+        if oc not in p:
+            p[oc] = 0.5 * (p["8.2"] + p[c])
+    for nos, sign in (("9.1", 1.0), ("9.2", -1.0)):
+        if nos not in p:
+            f = face_frame(p)
+            p[nos] = p["9.15"] + f.ex * sign * 0.2 * f.es + f.ey * 0.06 * f.eh
+    for ck, eye, sign in (("5.3", "3.7", 1.0), ("5.4", "3.8", -1.0)):
+        if ck not in p:
+            f = face_frame(p)
+            p[ck] = p[eye] + f.ey * (-0.25 * f.eh) + f.ex * sign * 0.05 * f.es
+    if "2.10" not in p:
+        p["2.10"] = 0.5 * (p["2.1"] + p["8.2"])
+    return p
+
+
+def missing_required(landmarks: Mapping[str, object]) -> list[str]:
+    return [k for k in REQUIRED if k not in landmarks]
+
+
+def fit_rig(rest: F64, faces: I64, landmarks: Mapping[str, int], labels: NDArray[np.int16] | None = None,
+            *, head_pivot: F64 | None = None) -> Rig:
+    """Fit the template to a mesh.
+
+    Parameters
+    ----------
+    rest : (V, 3) float64 rest positions, metres, any rigid frame (the face frame comes from the points)
+    faces : (F, 3) int64 triangles
+    landmarks : FDP id -> vertex index; must cover ``REQUIRED``
+    labels : (V,) int16 indices into ``PARTS``; eyeballs (eye_l/eye_r or sclera/iris/pupil), teeth, gums and
+        tongue get their rigid rigs when present; None means all skin
+    head_pivot : (3,) the top of the spine (FDP 7.1) when known as an interior point; otherwise it is
+        placed from 7.1 on the skin of the nape (or estimated from the ears / eyes)
+
+    Returns the :class:`Rig`, validated.
+    """
+    missing = missing_required(landmarks)
+    if missing:
+        raise MienError(f"missing required feature points: {', '.join(missing)}")
+    rest = np.asarray(rest, dtype=np.float64)
+    faces = np.asarray(faces, dtype=np.int64)
+    lab = np.zeros(len(rest), dtype=np.int16) if labels is None else np.asarray(labels, dtype=np.int16)
+    fit = _Fitter(rest, faces, lab, landmarks)
+    fit.p = estimate_optional(fit.p)
+    fr = fit.frame
+    n = len(rest)
+    loc = fit.loc
+    skin = fit.skin.astype(np.float64)
+
+    # 1. masks: which side of the lip parting line, and the brow (not the lower lid or the eyeball).
+    upper = _upper_side(fit)
+    masks = {"skin": skin, "upper": skin * upper, "lower": skin * (1.0 - upper), "brow": skin * _brow(fit)}
+
+    # 2. linear muscles
+    muscles: dict[str, Muscle] = {}
+    for base, ia, io, oa, oo, depth, zone, fe, mask in _MUSCLES_L:
+        for side, suffix in ((1, "_l"), (-1, "_r")):
+            ins = fit.point(_anchor(fit, ia, side), (side * io[0], io[1], io[2]))
+            org = fit.point(_anchor(fit, oa, side), (side * oo[0], oo[1], oo[2]), depth)
+            length = float(np.linalg.norm(ins - org))
+            muscles[base + suffix] = Muscle(base + suffix, org, ins, zone, length, fe * length, mask)
+    glab = 0.5 * (fit.P("4.1") + fit.P("4.2"))
+    ins = fit.point(glab, (0.0, 0.0, 0.0))
+    org = fit.point(0.5 * (fit.P("3.11") + fit.P("3.12")), (0.0, -0.12, 0.0), 0.08)
+    length = float(np.linalg.norm(ins - org))
+    muscles["procerus"] = Muscle("procerus", org, ins, 28.0, length, 1.5 * length, "brow")
+    muscles = {k: muscles[k] for k in sorted(muscles, key=_muscle_order)}
+
+    # 3. sphincters
+    mw = float(np.linalg.norm(fit.P("8.3") - fit.P("8.4")))
+    mouth_c = 0.5 * (fit.P("8.1") + fit.P("8.2"))
+    nose_to_mouth = float(abs((fit.P("9.15") - mouth_c) @ fr.ey))
+    sph = {"orbicularis_oris": Sphincter("orbicularis_oris", mouth_c - fr.ez * 0.05 * fr.es, fr.rot.copy(),
+                                         np.array([0.66 * mw, 1.05 * nose_to_mouth]), 0.32 * fr.es, 0.32,
+                                         0.16 * fr.es, "skin")}
+    eyes: dict[str, Eye] = {}
+    eyelids: dict[str, Hinge] = {}
+    eye_parts = np.isin(lab, [PARTS.index(p) for p in EYE_PARTS])
+    for side, s in (("l", 1.0), ("r", -1.0)):
+        pup = fit.P("3.5" if s > 0 else "3.6")
+        outer_c, inner_c = (fit.P("3.7"), fit.P("3.11")) if s > 0 else (fit.P("3.8"), fit.P("3.12"))
+        width = float(np.linalg.norm(outer_c - inner_c))
+        on_side = eye_parts & (loc[:, 0] * s > 0)
+        centre = _eye_centre(fit, on_side, pup)
+        # Orbicularis oculi: an ellipse over the orbit, a little wider than the fissure.
+        sph[f"orbicularis_oculi_{side}"] = Sphincter(
+            f"orbicularis_oculi_{side}", pup + fr.ez * 0.02 * fr.es, fr.rot.copy(),
+            np.array([0.95 * width, 0.78 * width]), 0.36 * fr.es, 0.20, 0.0, "orbit")
+        if on_side.any():
+            eyes[side] = Eye(centre, -fr.ex, fr.ey.copy(), on_side.astype(np.float64))
+        eyelids[side] = _eyelid(fit, side, centre)
+    masks["orbit"] = skin * _orbit_mask(fit, eyelids)
+
+    # 4. jaw, tongue, head
+    hinge = jaw_hinge(fr, fit.p)
+    jaw_w = _jaw_weights(fit, hinge, upper)
+    jaw = Jaw(Hinge(hinge, fr.ex.copy(), jaw_w, JAW_OPEN_DEG), fr.ez.copy(), fr.ex.copy(), mw)
+    tongue = _tongue(fit)
+    pivot = head_pivot if head_pivot is not None else estimate_head_pivot(fr, fit.p)
+    yb = float(loc[:, 1].min()) * fr.eh
+    yp = float((pivot - fr.origin) @ fr.ey)
+    ny = loc[:, 1] * fr.eh
+    head_w = _smoothstep(yb + 0.15 * (yp - yb), yp + 0.1 * fr.eh, ny)
+    head = Head(np.asarray(pivot, dtype=np.float64), np.stack([fr.ex, fr.ey, fr.ez], axis=1), head_w)
+    rig = Rig(n, muscles, sph, jaw, eyelids, eyes, tongue, head, masks)
+    rig.validate()
+    return rig
+
+
+def _muscle_order(name: str) -> int:
+    from .controls import MUSCLE_NAMES
+
+    return MUSCLE_NAMES.index(name)
+
+
+def jaw_hinge(fr: FaceFrame, p: Mapping[str, F64]) -> F64:
+    """The temporomandibular joint axis point on the midline: in front of and above the ear lobes when the
+    ears are known (10.9 / 10.10, the lower ear attachment), else below and behind the eyes."""
+    if "10.9" in p and "10.10" in p:
+        ear = 0.5 * (p["10.9"] + p["10.10"])
+        out: F64 = ear + fr.ez * 0.20 * fr.es + fr.ey * 0.10 * fr.eh
+    else:
+        out = fr.origin + fr.ez * (-0.98 * fr.es) + fr.ey * (-0.16 * fr.eh)
+    # On the midline (x = 0 in the frame): the hinge axis is x, so only its y and z matter.
+    out = out - ((out - fr.origin) @ fr.ex) * fr.ex
+    return out
+
+
+def estimate_head_pivot(fr: FaceFrame, p: Mapping[str, F64]) -> F64:
+    """FDP 7.1, the top of the spine, from 7.1 on the nape skin (moved 0.75 es forward into the neck), or,
+    without 7.1, below the ears / behind the mouth."""
+    if "7.1" in p:
+        q = p["7.1"] + fr.ez * 0.75 * fr.es
+    elif "10.5" in p and "10.6" in p:
+        q = 0.5 * (p["10.5"] + p["10.6"]) + fr.ey * (-0.22 * fr.eh) + fr.ez * (-0.25 * fr.es)
+    else:
+        q = fr.origin + fr.ey * (-0.55 * fr.eh) + fr.ez * (-1.35 * fr.es)
+    out: F64 = q - ((q - fr.origin) @ fr.ex) * fr.ex
+    return out
+
+
+def _lip_line(fit: _Fitter) -> tuple[float, float, float]:
+    """The lip parting curve in frame units, y = y0 + k x^2: (y0, k, corner |x|)."""
+    fr = fit.frame
+    l2, l3 = fr.local(fit.P("2.2")), fr.local(fit.P("2.3"))
+    c3, c4 = fr.local(fit.P("8.3")), fr.local(fit.P("8.4"))
+    y0 = 0.5 * (l2[1] + l3[1])
+    xc = 0.5 * (abs(c3[0]) + abs(c4[0]))
+    yc = 0.5 * (c3[1] + c4[1])
+    return float(y0), float((yc - y0) / (xc * xc)), float(xc)
+
+
+def _upper_side(fit: _Fitter) -> F64:
+    """(V,) 1 above the lip parting line, 0 below, a sharp step between the lips that widens past the
+    corners into the cheeks so the skin there follows both."""
+    y0, k, xc = _lip_line(fit)
+    x, y = fit.loc[:, 0], fit.loc[:, 1]
+    sep = (y - (y0 + k * np.minimum(x * x, xc * xc))) * fit.frame.eh
+    beyond = np.maximum(np.abs(x) - 0.85 * xc, 0.0) * fit.frame.es
+    width = 0.0008 + 0.9 * beyond
+    out: F64 = _smoothstep(-width, width, sep)
+    return out
+
+
+def _brow(fit: _Fitter) -> F64:
+    """(V,) 1 over the forehead and brows, fading to 0 at the upper lid margin and below the eyes."""
+    y = fit.loc[:, 1] * fit.frame.eh
+    ym = 0.5 * (fit.frame.local(fit.P("3.1"))[1] + fit.frame.local(fit.P("3.2"))[1]) * fit.frame.eh
+    yb = 0.5 * (fit.frame.local(fit.P("4.3"))[1] + fit.frame.local(fit.P("4.4"))[1]) * fit.frame.eh
+    out: F64 = _smoothstep(ym + 0.05 * (yb - ym), ym + 0.6 * (yb - ym), y)
+    return out
+
+
+def _eye_centre(fit: _Fitter, eye_vertices: NDArray[np.bool_], pupil: F64) -> F64:
+    """The eyeball's centre: a least-squares sphere through its sclera (or all its) vertices when the mesh
+    has an eyeball, else EYEBALL_DEPTH behind the pupil."""
+    fr = fit.frame
+    if eye_vertices.sum() >= 10:
+        sel = eye_vertices
+        if "sclera" in PARTS:
+            scl = eye_vertices & (fit.labels == PARTS.index("sclera"))
+            if scl.sum() >= 10:
+                sel = scl
+        pts = fit.rest[sel]
+        a = np.hstack([2 * pts, np.ones((len(pts), 1))])
+        b = (pts ** 2).sum(axis=1)
+        sol = np.linalg.lstsq(a, b, rcond=None)[0]
+        c: F64 = sol[:3]
+        return c
+    out: F64 = pupil - fr.ez * EYEBALL_DEPTH * fr.es
+    return out
+
+
+def _elev(fit: _Fitter, centre: F64) -> tuple[F64, F64, F64]:
+    """Per vertex, relative to an eye centre in the face frame: elevation about x (deg, + up, 0 straight
+    ahead), the angle from the forward axis (deg) and the frame-x offset (m)."""
+    fr = fit.frame
+    v = (fit.rest - centre) @ fr.rot.T
+    el = np.degrees(np.arctan2(v[:, 1], v[:, 2]))
+    fwd = np.degrees(np.arctan2(np.hypot(v[:, 0], v[:, 1]), v[:, 2]))
+    return el, fwd, v[:, 0]
+
+
+def _eyelid(fit: _Fitter, side: str, centre: F64) -> Hinge:
+    """The upper lid: a hinge about the eye's horizontal axis through its centre, turning by the rest
+    opening angle (3.1 to 3.3 seen from the centre) at closure 1.
+
+    Rotating about the eyeball's own centre keeps every lid vertex at its distance from the centre, so a
+    lid shaped around the eyeball cannot enter it. Across the fissure the weight is the opening there over
+    the opening in the middle (0 at the corners), so the whole margin meets the lower lid, not just 3.1.
+    """
+    fr = fit.frame
+    s = 1.0 if side == "l" else -1.0
+    up, lo = ("3.1", "3.3") if side == "l" else ("3.2", "3.4")
+    outer_c, inner_c = (fit.P("3.7"), fit.P("3.11")) if side == "l" else (fit.P("3.8"), fit.P("3.12"))
+    el, fwd, xo = _elev(fit, centre)
+    e_up = float(_elev_point(fr, centre, fit.P(up)))
+    e_lo = float(_elev_point(fr, centre, fit.P(lo)))
+    angle = (e_up - e_lo) * LID_CLOSE_OVERSHOOT
+    xi = float((inner_c - centre) @ fr.ex)
+    xe = float((outer_c - centre) @ fr.ex)
+    x_mid = float((fit.P(up) - centre) @ fr.ex)
+    # Across: the opening profile of an almond, 1 at 3.1's x, 0 at the corners.
+    u = np.where(xo * s < x_mid * s, (xo - xi) / (x_mid - xi), (xe - xo) / (xe - x_mid))
+    across = np.clip(u, 0.0, 1.0) ** 0.8
+    dist = np.linalg.norm(fit.rest - centre, axis=1)
+    r_lid = float(np.linalg.norm(fit.P(up) - centre))
+    # Along: full from just below the margin to the lid crease, fading to 0 toward the brow.
+    along = _smoothstep(e_up - 6.0, e_up - 2.0, el) * (1.0 - _smoothstep(e_up + 22.0, e_up + 52.0, el))
+    near = 1.0 - _smoothstep(r_lid + 0.06 * fr.es, r_lid + 0.16 * fr.es, dist)
+    front = 1.0 - _smoothstep(70.0, 95.0, fwd)  # the back of the eye pocket stays put
+    w = across * along * near * front * fit.skin
+    axis = fr.ex.copy()
+    return Hinge(centre.copy(), axis, w, angle)
+
+
+def _elev_point(fr: FaceFrame, centre: F64, p: F64) -> float:
+    v = fr.rot @ (p - centre)
+    return float(np.degrees(np.arctan2(v[1], v[2])))
+
+
+def _orbit_mask(fit: _Fitter, eyelids: Mapping[str, Hinge]) -> F64:
+    """(V,) where orbicularis oculi may pull: the skin around the eyes, eased off right at the lid margins
+    so a squint narrows the eye without pushing the margins into the eyeball."""
+    w = np.ones(fit.n)
+    fr = fit.frame
+    for side, h in eyelids.items():
+        up = fit.P("3.1" if side == "l" else "3.2")
+        r_lid = float(np.linalg.norm(up - h.pivot))
+        d = np.linalg.norm(fit.rest - h.pivot, axis=1)
+        w = w * (0.35 + 0.65 * _smoothstep(r_lid - 0.005 * fr.es, r_lid + 0.08 * fr.es, d))
+    return w
+
+
+def _jaw_weights(fit: _Fitter, hinge: F64, upper: F64) -> F64:
+    """(V,) the jaw weight: 1 on the lower lip, chin, lower teeth and gums and the tongue, 0 on the upper
+    face, smooth over the cheeks and down the throat.
+
+    In the side view, the skin below the line from the hinge to the mouth corner rides with the jaw; near
+    the lips the lip parting line decides sharply (``upper``), farther out the blend widens to ~15 degrees.
+    """
+    fr = fit.frame
+    rel = (fit.rest - hinge) @ fr.rot.T
+    ang = np.degrees(np.arctan2(rel[:, 1], rel[:, 2]))
+    c = fr.rot @ (0.5 * (fit.P("8.3") + fit.P("8.4")) - hinge)
+    corner = float(np.degrees(np.arctan2(c[1], c[2]))) - 1.5
+    below = 1.0 - _smoothstep(corner - 9.0, corner + 9.0, ang)
+    # The neck below the chin and the nape follow the head, not the jaw.
+    throat = _smoothstep(-112.0, -72.0, ang)
+    behind = _smoothstep(-0.05 * fr.es, 0.25 * fr.es, rel[:, 2])
+    far = below * throat * behind
+    # Blend from the sharp lip rule (around the mouth) to the wide one (cheeks).
+    _, _, xc = _lip_line(fit)
+    x, z = fit.loc[:, 0], fit.loc[:, 2]
+    zc = float(fit.frame.local(fit.P("8.3"))[2])
+    near_mouth = (1.0 - _smoothstep(0.9 * xc, 1.6 * xc, np.abs(x))) * _smoothstep(zc - 0.55, zc - 0.25, z)
+    near_mouth = near_mouth * _smoothstep(-1.05, -0.85, fit.loc[:, 1] - float(fit.frame.local(fit.P("2.1"))[1]))
+    w = near_mouth * (1.0 - upper) + (1.0 - near_mouth) * far
+    w = w * fit.skin
+    lab = fit.labels
+    for part in ("lower_teeth", "tongue"):
+        w[lab == PARTS.index(part)] = 1.0
+    # Gums: the lower ones (below the lip line) ride with the jaw.
+    gums = lab == PARTS.index("gums")
+    w[gums] = 1.0 - np.round(upper[gums]) if gums.any() else w[gums]
+    out: F64 = np.clip(w, 0.0, 1.0)
+    return out
+
+
+def _tongue(fit: _Fitter) -> Hinge | None:
+    """The tongue tip's hinge: about the tongue root (its back end), angle enough to lift the tip to the
+    palate (the upper gum line), weight growing toward the tip."""
+    t = fit.labels == PARTS.index("tongue")
+    if t.sum() < 10:
+        return None
+    fr = fit.frame
+    loc = (fit.rest - fr.origin) @ fr.rot.T
+    zt = loc[t, 2]
+    root_z, tip_z = float(zt.min()), float(zt.max())
+    mid_y = float(np.median(loc[t, 1]))
+    root = fr.origin + fr.ez * root_z + fr.ey * mid_y
+    gums = fit.labels == PARTS.index("gums")
+    palate_y = float(loc[gums, 1].max()) if gums.any() else mid_y + 0.25 * fr.es
+    tip_y = float(loc[t, 1][np.argmax(zt)])
+    length = tip_z - root_z
+    angle = float(np.degrees(np.arctan2(palate_y - tip_y, length)))
+    w = np.zeros(fit.n)
+    w[t] = np.clip((zt - root_z) / length, 0.0, 1.0) ** 1.3
+    return Hinge(root, -fr.ex.copy(), w, max(angle, 5.0))
