@@ -102,7 +102,7 @@ def parse_csv(text: str | bytes, path: object = "<csv>") -> tuple[F64, F64]:
                 values[k, idx] = x
         if k and not times[k] > times[k - 1]:
             raise FileFormatError(path, f"line {ln}, column {t_col + 1} (time)",
-                                  f"{times[k]!r} does not increase on {times[k - 1]!r}")
+                                  f"{float(times[k])!r} does not increase on {float(times[k - 1])!r}")
     return times, values
 
 
