@@ -74,15 +74,15 @@ class Camera:
         pts = framing_points(face, positions)
         lo, hi = pts.min(axis=0), pts.max(axis=0)
         cam = cls(target=(lo + hi) / 2.0, distance=1.0, yaw_deg=yaw, pitch_deg=pitch, fov_deg=fov_deg)
-        # Extent of the box corners across and up the view, and how deep it reaches toward the camera.
-        corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+        # Each point must fit inside the frustum: seen from the distance d, a point at depth b toward the
+        # camera and offset x across the view is at x / (d - b) of the half-angle's tangent.
         right, up, back = cam.basis()
-        rel = corners - cam.target
-        half_w = float(np.max(np.abs(rel @ right))) * margin
-        half_h = float(np.max(np.abs(rel @ up))) * margin
-        front = float(np.max(rel @ back))
+        rel = pts - cam.target
         t = math.tan(math.radians(fov_deg) / 2.0)
-        cam.distance = front + max(half_h / t, half_w / (t * aspect))
+        b = rel @ back
+        need_w = b + np.abs(rel @ right) * margin / (t * aspect)
+        need_h = b + np.abs(rel @ up) * margin / t
+        cam.distance = float(max(need_w.max(), need_h.max(), b.max() * 1.5, 1e-3))
         return cam
 
     # ------------------------------------------------------------------------------------ matrices
@@ -137,6 +137,16 @@ class Camera:
     def zoom(self, factor: float) -> Camera:
         """Move toward (factor < 1) or away from the target; the distance stays positive."""
         return replace(self, distance=max(self.distance * factor, 1e-4))
+
+    def project(self, points: F64, size: tuple[int, int]) -> F64:
+        """Pixel coordinates (n, 2) (x right, y down from the top, as mouse coordinates) of world
+        ``points`` (n, 3) in an image of ``size`` (w, h); the inverse of :meth:`ray`."""
+        w, h = size
+        p = np.atleast_2d(np.asarray(points, dtype=np.float64))
+        clip = np.hstack([p, np.ones((len(p), 1))]) @ self.view_projection(w / h).T
+        ndc = clip[:, :2] / clip[:, 3:4]
+        out: F64 = np.stack([(ndc[:, 0] + 1.0) * 0.5 * w - 0.5, (1.0 - ndc[:, 1]) * 0.5 * h - 0.5], axis=1)
+        return out
 
     def ray(self, x_px: float, y_px: float, size: tuple[int, int]) -> tuple[F64, F64]:
         """World-space (origin, unit direction) through pixel (x, y) of an image of ``size`` (w, h), with

@@ -117,6 +117,12 @@ def corner_lists(faces: NDArray[np.integer], n_vertices: int) -> tuple[NDArray[n
     return adjacency, corners
 
 
+def _restore(fbo: moderngl.Framebuffer | None) -> None:
+    """Re-bind the caller's framebuffer, unless it has been released meanwhile."""
+    if fbo is not None and type(fbo.mglo).__name__ != "InvalidObject":
+        fbo.use()
+
+
 def _texture_rows(n: int) -> int:
     return max(1, math.ceil(n / TEXTURE_WIDTH))
 
@@ -295,8 +301,7 @@ class FaceRenderer:
         # A complete framebuffer must be bound or transform feedback writes zeros on surfaceless EGL.
         self._tiny.use()
         self.deform_vao.transform(self.position_buffer, mode=moderngl.POINTS, vertices=self.n_vertices)
-        if prev is not None:
-            prev.use()
+        _restore(prev)
 
     def normal_pass(self) -> None:
         """Transform feedback of ``normals.vert``: normals of the positions now in the position buffer."""
@@ -308,8 +313,7 @@ class FaceRenderer:
         self.normals_program["u_positions"].value = 0  # type: ignore[union-attr]
         self.normals_program["u_corners"].value = 1  # type: ignore[union-attr]
         self.normals_vao.transform(self.normal_buffer, mode=moderngl.POINTS, vertices=self.n_vertices)
-        if prev is not None:
-            prev.use()
+        _restore(prev)
 
     def positions(self) -> F64:
         """Deformed positions (V, 3) float64, read back from the position buffer."""
@@ -431,8 +435,7 @@ class FaceRenderer:
 
         ctx.disable(moderngl.BLEND)
         ctx.enable(moderngl.DEPTH_TEST)
-        if prev is not None:
-            prev.use()
+        _restore(prev)
         return None if target is None else target.color
 
     def read_image(self) -> NDArray[np.uint8]:
@@ -455,10 +458,12 @@ class FaceRenderer:
         if not (0 <= x < w and 0 <= y < h):
             return None
         gy = h - 1 - y  # GL rows run bottom-up
-        tri = int(np.frombuffer(t.ids.read(viewport=(x, gy, 1, 1)), dtype=np.int32)[0]) - 1
+        vp = (x, gy, 1, 1)
+        tri = int(np.frombuffer(t.fbo_pick.read(vp, components=1, attachment=1, dtype="i4"), dtype=np.int32)[0]) - 1
         if tri < 0 or tri >= self.n_triangles:
             return None
-        hit = np.frombuffer(t.world.read(viewport=(x, gy, 1, 1)), dtype=np.float32)[:3].astype(np.float64)
+        raw = t.fbo_pick.read(vp, components=4, attachment=2, dtype="f4")
+        hit = np.frombuffer(raw, dtype=np.float32)[:3].astype(np.float64)
         corners = self.face.faces[tri]
         pts = np.stack([self.vertex_position(int(v)) for v in corners])
         vi = int(corners[int(np.argmin(np.linalg.norm(pts - hit, axis=1)))])
@@ -630,8 +635,7 @@ class FaceRenderer:
         prog["u_view"].write(Camera.gl_bytes(camera.view()))
         prog["u_mode"].value = 0
         self._heavy["vao"].render(moderngl.TRIANGLES)
-        if prev is not None:
-            prev.use()
+        _restore(prev)
 
     # ------------------------------------------------------------------------------------ lifetime
 

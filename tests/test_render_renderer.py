@@ -1,0 +1,178 @@
+"""FaceRenderer behaviour: deform only on change, draw into its own texture or a caller's framebuffer,
+picking, overlays, wireframe, and pictures that show what they should (eyes, skin, background)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import facecore as fc
+from app.render.camera import Camera
+from app.render.context import NoGLContextError, headless_context
+from app.render.image import render_image
+from app.render.renderer import FaceRenderer, corner_lists, part_material
+
+pytestmark = pytest.mark.gl
+
+SIZE = (160, 160)
+
+
+@pytest.fixture(scope="module")
+def face():
+    return fc.synthetic_face()
+
+
+@pytest.fixture(scope="module")
+def ctx():
+    return headless_context()
+
+
+@pytest.fixture(scope="module")
+def fr(ctx, face):
+    r = FaceRenderer(ctx, face)
+    yield r
+    r.release()
+
+
+def pupil(face: fc.Face, side: str) -> np.ndarray:
+    e = face.rig.eyes[side]
+    pts = face.rest[face.labels == fc.face.PARTS.index(f"eye_{side}")]
+    return e.centre + np.array([0.0, 0.0, np.linalg.norm(pts - e.centre, axis=1).max()])
+
+
+def test_update_deforms_only_when_the_state_changes(fr):
+    r = fc.zeros()
+    r[fc.INDEX["jaw_open"]] = 0.5
+    fr.update(r)
+    fr.ensure_deformed()
+    rev = fr.revision
+    assert fr.update(r.copy()) is False
+    cam = Camera.framed(fr.face, "front")
+    fr.draw(cam, SIZE)
+    fr.positions()
+    assert fr.revision == rev, "an unchanged state must not run the deformation again"
+    r2 = r.copy()
+    r2[fc.INDEX["jaw_open"]] = 0.6
+    assert fr.update(r2) is True
+    assert fr.revision == rev, "the deformation is lazy: it runs at the next draw or read-back"
+    fr.draw(cam, SIZE)
+    assert fr.revision == rev + 1
+
+
+def test_corner_lists_reproduce_vertex_normals(face):
+    adjacency, corners = corner_lists(face.faces, face.n_vertices)
+    assert adjacency[:, 1].sum() == 3 * len(face.faces)
+    p = face.rest
+    n = np.zeros_like(p)
+    for v in range(0, face.n_vertices, 97):
+        s, c = adjacency[v]
+        b, cc = corners[s:s + c, 0], corners[s:s + c, 1]
+        n[v] = np.cross(p[b] - p[v], p[cc] - p[v]).sum(axis=0)
+    ref = fc.vertex_normals(p, face.faces)
+    sel = np.arange(0, face.n_vertices, 97)
+    np.testing.assert_allclose(n[sel] / np.linalg.norm(n[sel], axis=1, keepdims=True), ref[sel], atol=1e-9)
+
+
+def test_picture_shows_skin_eyes_and_background(face):
+    img = render_image(face, fc.zeros(), SIZE, "front", supersample=1)
+    assert img.shape == (SIZE[1], SIZE[0], 3) and img.dtype == np.uint8
+    centre = img[SIZE[1] // 2, SIZE[0] // 2].astype(int)
+    assert centre[0] > centre[1] > centre[2] and centre[0] > 150, f"skin should be warm and light: {centre}"
+    corner = img[2, 2].astype(int)
+    assert abs(corner[0] - corner[2]) < 40 and corner.max() < 140, f"background should be a dark grey: {corner}"
+    cam = Camera.framed(face, "front", aspect=1.0)
+    for side in ("l", "r"):
+        x, y = cam.project(pupil(face, side)[None], SIZE)[0]
+        patch = img[int(y) - 1:int(y) + 2, int(x) - 1:int(x) + 2].astype(int)
+        assert patch.min() < 60, f"the {side} pupil should be dark, got {patch.min()}"
+
+
+def test_eyes_turn_with_the_gaze(face):
+    cam = Camera.framed(face, "front", aspect=1.0)
+    r = fc.zeros()
+    r[fc.INDEX["eye_yaw_l"]] = r[fc.INDEX["eye_yaw_r"]] = 35.0
+    img = render_image(face, r, SIZE, camera=cam, supersample=1)
+    x, y = cam.project(pupil(face, "l")[None], SIZE)[0]
+    assert img[int(y), int(x)].min() > 60, "after a 35 degree turn the rest pupil spot shows iris or sclera"
+
+
+def test_overlays_and_wireframe_change_the_picture(face):
+    base = render_image(face, fc.zeros(), SIZE, supersample=1).astype(int)
+    over = render_image(face, fc.zeros(), SIZE, overlays=("muscles", "points"), supersample=1).astype(int)
+    wire = render_image(face, fc.zeros(), SIZE, wireframe=True, supersample=1).astype(int)
+    red = (over[..., 0] - over[..., 1] > 120) & ~(base[..., 0] - base[..., 1] > 120)
+    assert red.sum() > 30, "muscle lines are drawn in red"
+    assert (wire.sum(axis=2) < base.sum(axis=2) - 30).sum() > 200, "wireframe darkens the edges"
+    with pytest.raises(ValueError, match="unknown overlay"):
+        render_image(face, fc.zeros(), SIZE, overlays=("bones",))
+
+
+def test_pick_finds_the_triangle_under_the_pixel(fr, face):
+    fr.update(fc.zeros())
+    cam = Camera.framed(face, "front", aspect=1.0)
+    fr.draw(cam, SIZE, pick=True)
+    assert fr.pick(1, 1) is None  # background
+    assert fr.pick(-5, 3) is None and fr.pick(SIZE[0] + 3, 3) is None
+    x, y = cam.project(pupil(face, "l")[None], SIZE)[0]
+    hit = fr.pick(x, y)
+    assert hit is not None and hit.part == "eye_l"
+    assert np.linalg.norm(hit.position - pupil(face, "l")) < 0.004
+    assert hit.vertex in face.faces[hit.triangle]
+    # The picked point is on the deformed surface: open the jaw and pick the chin.
+    r = fc.zeros()
+    r[fc.INDEX["jaw_open"]] = 1.0
+    fr.update(r)
+    chin = face.landmarks["2.1"]
+    fr.draw(cam, SIZE, pick=True)
+    moved = fr.vertex_position(chin)
+    x, y = cam.project(moved[None], SIZE)[0]
+    hit = fr.pick(x, y)
+    assert hit is not None and np.linalg.norm(hit.position - moved) < 0.006
+
+
+def test_draw_into_a_callers_framebuffer(ctx, fr, face):
+    """The studio draws into its own framebuffer; the renderer restores the caller's binding."""
+    fbo = ctx.simple_framebuffer(SIZE)
+    other = ctx.simple_framebuffer((4, 4))
+    other.use()
+    assert fr.draw(Camera.framed(face, "front"), SIZE, framebuffer=fbo) is None
+    assert ctx.fbo == other
+    img = np.frombuffer(fbo.read(components=3), dtype=np.uint8).reshape(SIZE[1], SIZE[0], 3)
+    assert img[SIZE[1] // 2, SIZE[0] // 2, 0] > 150
+    with pytest.raises(RuntimeError, match="pick"):
+        fr.pick(10, 10)
+    fbo.release()
+    other.release()
+
+
+def test_supersampling_smooths_edges(face):
+    a = render_image(face, fc.zeros(), SIZE, supersample=1).astype(int)
+    b = render_image(face, fc.zeros(), SIZE, supersample=2).astype(int)
+    # Same picture...
+    assert np.abs(a - b).mean() < 6
+    # ...with softer steps along the silhouette: a hard step J split in two costs J^2 / 2 in this sum.
+    energy = lambda im: (np.diff(im.sum(axis=2), axis=1).astype(float) ** 2).sum()  # noqa: E731
+    assert energy(b) < 0.85 * energy(a)
+
+
+def test_materials_cover_every_part_name():
+    assert part_material("upper_teeth")[0] == part_material("molar_teeth")[0]
+    assert part_material("mouth")[1][0] < 0.5, "the mouth cavity is dark"
+    assert part_material("brows")[1][0] < 0.4
+    assert part_material("something_new") == part_material("skin")
+
+
+def test_no_context_is_one_line_naming_the_packages(monkeypatch):
+    import moderngl
+
+    import app.render.context as c
+
+    def boom(*a, **k):
+        raise Exception("eglGetDisplay failed\nmore detail")
+
+    monkeypatch.setattr(moderngl, "create_standalone_context", boom)
+    with pytest.raises(NoGLContextError) as e:
+        c.headless_context(shared=False)
+    msg = str(e.value)
+    assert "\n" not in msg and "libegl1" in msg and "libgl1-mesa-dri" in msg and "eglGetDisplay" in msg
+    assert isinstance(e.value, fc.MienError)
