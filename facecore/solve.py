@@ -51,7 +51,8 @@ I64 = NDArray[np.int64]
 Method = Literal["lsq", "paper"]
 Mode = Literal["position", "displacement"]
 
-__all__ = ["METHODS", "Solution", "SolveError", "Solver", "box_qp", "solve_points", "solver_for"]
+__all__ = ["METHODS", "Solution", "SolveError", "Solver", "box_qp", "random_states", "round_trip_errors",
+           "solve_points", "solver_for"]
 
 METHODS: tuple[str, ...] = ("lsq", "paper")
 
@@ -151,6 +152,11 @@ class PointKinematics:
     head_frame: F64 | None = None
     head_weights: F64 | None = None
     _op_cache: list[_Op] | None = None
+    _rot_slot: dict[int, int] = field(default_factory=dict)
+    _rot_control: I64 = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    _rot_scale: F64 = field(default_factory=lambda: np.zeros((0, 0)))
+    _rot_kx: F64 = field(default_factory=lambda: np.zeros((0, 1, 3, 3)))
+    _rot_kx2: F64 = field(default_factory=lambda: np.zeros((0, 1, 3, 3)))
 
     @classmethod
     def from_face(cls, face: Face, vertices: I64) -> PointKinematics:
@@ -251,6 +257,13 @@ class PointKinematics:
                 ops.append(_Op("rot", INDEX[name], self.head_weights * deg, self.head_pivot,
                                self.head_frame[:, col] / np.linalg.norm(self.head_frame[:, col])))
         self._op_cache = ops
+        # The fixed-axis rotations, stacked, so one call builds all their per-point matrices (chain).
+        rot = [i for i, op in enumerate(ops) if op.kind == "rot"]
+        self._rot_slot = {i: k for k, i in enumerate(rot)}
+        self._rot_control = np.array([ops[i].control for i in rot], dtype=np.int64)
+        self._rot_scale = np.array([ops[i].scale for i in rot]).reshape(len(rot), self.n)
+        self._rot_kx = np.array([ops[i].kx for i in rot]).reshape(len(rot), 1, 3, 3)
+        self._rot_kx2 = np.array([ops[i].kx2 for i in rot]).reshape(len(rot), 1, 3, 3)
         return ops
 
     def chain(self, q: F64, r: F64, jacobian: bool = False) -> tuple[F64, F64 | None, F64 | None]:
@@ -277,7 +290,17 @@ class PointKinematics:
         derivs: list[list[tuple[int, F64]]] = []
         tongue_pivot, tongue_axis = None, None
         jaw_open = 0.0
-        for op in self._ops():
+        ops = self._ops()
+        # All the active fixed-axis rotations' per-point matrices at once (Rodrigues: I + sin K + (1-cos) K²).
+        values = r[self._rot_control]
+        act = np.flatnonzero(values)
+        slot_of = np.full(len(values), -1)
+        slot_of[act] = np.arange(len(act))
+        if act.size:
+            ang = self._rot_scale[act] * values[act, None]
+            rms = (_I3 + np.sin(ang)[..., None, None] * self._rot_kx[act]
+                   + (1.0 - np.cos(ang))[..., None, None] * self._rot_kx2[act])
+        for i, op in enumerate(ops):
             v = float(r[op.control])
             d: list[tuple[int, F64]] = []
             if op.kind == "shift":
@@ -302,7 +325,12 @@ class PointKinematics:
                 pivot, axis = tongue_pivot, tongue_axis
             kx, kx2 = (op.kx, op.kx2) if axis is op.axis else (_skew(axis), None)
             assert kx is not None
-            if v != 0.0:
+            slot = self._rot_slot.get(i, -1)
+            if slot >= 0 and slot_of[slot] >= 0:
+                rm = rms[slot_of[slot]]
+                x = pivot + np.einsum("nab,nb->na", rm, x - pivot)
+                mats.append(rm)
+            elif v != 0.0:
                 ang = op.scale * v
                 sn, cs = np.sin(ang), np.cos(ang)
                 rm = _I3 + sn[:, None, None] * kx + (1.0 - cs)[:, None, None] * (kx @ kx if kx2 is None else kx2)
@@ -503,6 +531,7 @@ class Solver:
         self.lo_u: F64 = LO / SPAN
         self.hi_u: F64 = HI / SPAN
         self._paper = _PaperTables(self)
+        self._anchor: tuple[bytes, F64] = (b"", self.rest)
 
     # -- forward ---------------------------------------------------------------------------------------
 
@@ -546,23 +575,31 @@ class Solver:
     # -- input ------------------------------------------------------------------------------------------
 
     def _targets(self, targets: Mapping[str, ArrayLike], mode: str) -> tuple[I64, F64]:
+        """(ids (s,) into ``ids``, target positions (s, 3)) from ``{fdp: position or displacement}``."""
         if mode not in ("position", "displacement"):
             raise SolveError(f"mode must be 'position' or 'displacement', got {mode!r}")
-        sel: list[int] = []
-        pos: list[F64] = []
-        for fdp, value in targets.items():
-            i = self.index.get(str(fdp))
-            if i is None:
-                raise SolveError(f"feature point {fdp!r} is not on face {self.face.name!r} "
-                                 f"(it has {', '.join(self.ids)})")
-            v = np.asarray(value, dtype=np.float64)
-            if v.shape != (3,) or not np.isfinite(v).all():
-                raise SolveError(f"target of feature point {fdp!r} must be three finite numbers, got {value!r}")
-            sel.append(i)
-            pos.append(v + self.rest[i] if mode == "displacement" else v)
-        if len(set(sel)) != len(sel):
+        index = self.index
+        try:
+            sel = np.fromiter((index[k] for k in targets), dtype=np.int64, count=len(targets))
+        except KeyError as e:
+            raise SolveError(f"feature point {e.args[0]!r} is not on face {self.face.name!r} "
+                             f"(it has {', '.join(self.ids)})") from None
+        try:
+            pos = np.array(list(targets.values()), dtype=np.float64).reshape(len(sel), 3)
+            ok = bool(np.isfinite(pos).all())
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            for fdp, value in targets.items():  # the slow path only to name the culprit
+                v = np.asarray(value, dtype=np.float64) if _numeric(value) else np.zeros(0)
+                if v.shape != (3,) or not np.isfinite(v).all():
+                    raise SolveError(f"target of feature point {fdp!r} must be three finite numbers, "
+                                     f"got {value!r}")
+        if len(np.unique(sel)) != len(sel):
             raise SolveError("a feature point has two targets")
-        return np.array(sel, dtype=np.int64), np.array(pos, dtype=np.float64).reshape(-1, 3)
+        if mode == "displacement":
+            pos = pos + self.rest[sel]
+        return sel, pos
 
     # -- solving ----------------------------------------------------------------------------------------
 
@@ -626,7 +663,12 @@ class Solver:
         max_iter : Gauss-Newton steps; a drag moves a little at a time, so two are plenty
         """
         prev = clamp(previous)
-        now = self.points(prev if anchor is None else clamp(anchor))
+        held = prev if anchor is None else clamp(anchor)
+        # One gesture holds one anchor over many steps: keep its feature points.
+        key = held.tobytes()
+        if self._anchor[0] != key:
+            self._anchor = (key, self.points(held))
+        now = self._anchor[1]
         keep = self.ids if hold is True else () if hold is False else tuple(hold)
         targets: dict[str, ArrayLike] = {k: now[self.index[k]] for k in keep if k in self.index}
         targets.update(moved)
@@ -648,29 +690,37 @@ class Solver:
         scale = (np.sqrt(w) / self.mouth_width)[:, None, None]  # residuals in mouth widths
         mu2 = smooth ** 2 * self.reg_scale ** 2  # (39,)
 
-        def model(uu: F64) -> tuple[float, F64, F64, F64]:
-            """Cost, scaled residual (3s,), scaled Jacobian in u (3s, 39) and the points (s, 3) at uu."""
-            f, jac = self._linearise(uu * SPAN)
-            fs = f[sel]
-            res = ((fs - y)[:, :, None] * scale).reshape(-1)
-            jac_u = (jac[sel] * (SPAN[None, None, :] * scale)).reshape(-1, N_CONTROLS)
-            return float(res @ res + np.sum(mu2 * (uu - u_prev) ** 2)), res, jac_u, fs
+        def cost_of(uu: F64) -> tuple[float, F64, F64]:
+            """Cost, scaled residual (3s,) and the points (s, 3) at uu."""
+            fs = self._forward(uu * SPAN)[sel]
+            res = ((fs - y) * scale[:, :, 0]).reshape(-1)
+            return float(res @ res + np.sum(mu2 * (uu - u_prev) ** 2)), res, fs
 
-        # Each trial point is linearised once: its residual gives the cost, its Jacobian the next step.
-        cost, res, jac, pts = model(u)
+        def jacobian(uu: F64) -> tuple[F64, F64]:
+            """The scaled Jacobian in u (3s, 39) at uu, and the points there (s, 3)."""
+            f, jac = self._linearise(uu * SPAN)
+            out: F64 = (jac[sel] * (SPAN[None, None, :] * scale)).reshape(-1, N_CONTROLS)
+            return out, f[sel]
+
+        # A trial point costs one forward pass; the Jacobian is taken only where a step starts.
+        jac, pts = jacobian(u)
+        res = ((pts - y) * scale[:, :, 0]).reshape(-1)
+        cost = float(res @ res + np.sum(mu2 * (u - u_prev) ** 2))
         damp = 1e-6
         its = 0
         for its in range(1, max_iter + 1):  # noqa: B007 - the count is returned
+            if its > 1:
+                jac, _ = jacobian(u)
             h0 = jac.T @ jac
             g0 = h0 @ u - jac.T @ res
             step = gain = 0.0
             while damp < 1e4:
                 u_new, _ = box_qp(h0 + np.diag(mu2 + damp), g0 + mu2 * u_prev + damp * u, lo, hi, u)
-                cost_new, res_new, jac_new, pts_new = model(u_new)
+                cost_new, res_new, pts_new = cost_of(u_new)
                 if cost_new <= cost + 1e-15:
                     step = float(np.max(np.abs(u_new - u)))
                     gain = cost - cost_new
-                    u, cost, res, jac, pts = u_new, cost_new, res_new, jac_new, pts_new
+                    u, cost, res, pts = u_new, cost_new, res_new, pts_new
                     damp = max(damp * 0.1, 1e-9)
                     break
                 damp *= 10.0
@@ -679,6 +729,14 @@ class Solver:
                 break
         r: F64 = np.clip(u * SPAN, LO, HI)
         return r, its, pts
+
+
+def _numeric(value: object) -> bool:
+    try:
+        np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        return False
+    return True
 
 
 def _mouth_width(face: Face) -> float:
@@ -861,3 +919,34 @@ def solve_points(face: Face, targets: Mapping[str, ArrayLike], *, method: str = 
                  previous: ArrayLike | None = None) -> Solution:
     """One solve on ``face`` with its cached :class:`Solver`; see :meth:`Solver.solve`."""
     return solver_for(face).solve(targets, method=method, mode=mode, previous=previous)
+
+
+# ----------------------------------------------------------------------------------- round-trip checks
+
+ROUND_TRIP_RIGID: tuple[str, ...] = ("eyelid_l", "eyelid_r", "eye_pitch_l", "eye_pitch_r", "eye_yaw_l",
+                                     "eye_yaw_r", "jaw_open", "jaw_thrust", "jaw_slide")
+
+
+def random_states(n: int, seed: int = 0) -> F64:
+    """(n, 39) random reachable face states for round trips: each of the 26 muscles and sphincters on with
+    probability 1/2 at a uniform contraction in its range, jaw (open, thrust, slide), lids and eyes uniform
+    in their ranges; tongue and head at rest."""
+    rng = np.random.default_rng(seed)
+    out = np.zeros((n, N_CONTROLS))
+    for r in out:
+        on = rng.uniform(size=len(LINEAR_INDEX)) < 0.5
+        r[LINEAR_INDEX] = rng.uniform(0.0, 1.0, len(LINEAR_INDEX)) * HI[LINEAR_INDEX] * on
+        for name in ROUND_TRIP_RIGID:
+            i = INDEX[name]
+            r[i] = rng.uniform(LO[i], HI[i])
+    return out
+
+
+def round_trip_errors(solver: Solver, states: ArrayLike, method: str = "lsq") -> F64:
+    """Forward each state (n, 39) to all the feature points, solve back from rest, and return the feature
+    point errors (n, k) as fractions of the mouth width."""
+    rs = clamp(states)
+    out = np.zeros((len(rs), len(solver.ids)))
+    for i, r in enumerate(np.atleast_2d(rs)):
+        out[i] = solver.solve(solver.point_map(r), method=method).relative
+    return out

@@ -1,0 +1,85 @@
+"""Inverse kinematics and teaching (issue 5): drag-step speed of both solvers, round-trip accuracy, the
+paper's yawn taught from points. On the built-in head when it is available, else the synthetic face."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+import facecore as fc
+from facecore.face import Face
+from facecore.solve import Solver, random_states, round_trip_errors
+
+from . import BenchContext, Row
+
+YAWN_T = [0.75, 1.25, 1.5, 2.25, 2.5]
+YAWN_JAW = [0.4, 0.8, 0.95, 1.0, 0.0]
+YAWN_LID = [0.0, 1.0, 1.0, 1.0, 0.0]
+
+
+def _face() -> tuple[str, Face]:
+    try:
+        from facecore.head import default_face
+
+        return "built-in head", default_face()
+    except ImportError:
+        return "synthetic", fc.synthetic_face()
+
+
+def drag_times(solver: Solver, method: str, steps: int) -> list[float]:
+    """Seconds per drag step: one point moved 0.3 mm a step, every other feature point held, for a few
+    points in turn (mouth corner, upper lip, inner brow, chin), each drag starting from a mild smile."""
+    times: list[float] = []
+    base = fc.from_mapping({"zygomatic_major_l": 0.05, "zygomatic_major_r": 0.05, "jaw_open": 0.1})
+    moves = {"8.3": (1, 1, 0), "2.2": (0, 1, 0), "4.1": (0, 1, 0), "2.1": (0, -1, 0)}
+    for fdp, d in moves.items():
+        if fdp not in solver.index:
+            continue
+        state = base.copy()
+        start = solver.points(base)[solver.index[fdp]]
+        step = 3e-4 * np.asarray(d, dtype=np.float64) / np.linalg.norm(d)
+        solver.drag(state, {fdp: start + step}, method=method, anchor=base)  # warm caches
+        for k in range(1, steps + 1):
+            t0 = time.perf_counter()
+            sol = solver.drag(state, {fdp: start + k * step}, method=method, anchor=base)
+            times.append(time.perf_counter() - t0)
+            state = sol.state
+    return times
+
+
+def rows(ctx: BenchContext) -> list[Row]:
+    label, face = _face()
+    solver = Solver(face)
+    out: list[Row] = []
+    # 1. Dragging: one point moved, the rest held.
+    steps = ctx.repeat(25, 6)
+    for method in ("lsq", "paper"):
+        t = drag_times(solver, method, steps)
+        note = "target <= 2 ms" if method == "lsq" else "the paper's rules, for comparison"
+        out.append(Row(f"solve drag step {method} median ({label})", 1e3 * float(np.median(t)), "ms",
+                       f"{len(t)} steps; {note}"))
+    # 2. Round trips: random reachable states -> feature points -> solved back.
+    n = ctx.repeat(200, 30)
+    states = random_states(n, seed=5)
+    for method in ("lsq", "paper"):
+        e = round_trip_errors(solver, states, method) * 100.0
+        tgt = " (target <= 1 %)" if method == "lsq" else ""
+        out.append(Row(f"solve round trip {method} median point error ({label})", float(np.median(e)), "% MW",
+                       f"{n} states x {e.shape[1]} points{tgt}"))
+        tgt = " (target <= 3 %)" if method == "lsq" else ""
+        out.append(Row(f"solve round trip {method} p95 point error ({label})", float(np.percentile(e, 95)),
+                       "% MW", f"mouth width 8.3-8.4 = {solver.mouth_width * 1e3:.1f} mm{tgt}"))
+    # 3. The paper's yawn, taught from the feature points its key states put on the face.
+    from facecore.teach import spec_from_states, teach
+
+    keys = np.array([fc.from_mapping({"jaw_open": j, "eyelid_l": e, "eyelid_r": e})
+                     for j, e in zip(YAWN_JAW, YAWN_LID, strict=True)])
+    spec = spec_from_states(face, YAWN_T, keys, name="yawn")
+    cols = [fc.INDEX["jaw_open"], fc.INDEX["eyelid_l"], fc.INDEX["eyelid_r"]]
+    for method in ("lsq", "paper"):
+        res = teach(face, spec, method, solver_obj=solver)
+        err = float(np.abs(res.key_states[:, cols] - keys[:, cols]).max())
+        out.append(Row(f"teach yawn worst jaw/eyelid error {method} ({label})", err, "",
+                       "target <= 0.02 at every key" if method == "lsq" else "paper's solver"))
+    return out
