@@ -341,26 +341,43 @@ def estimate_head_pivot(fr: FaceFrame, p: Mapping[str, F64]) -> F64:
     return out
 
 
-def _lip_line(fit: _Fitter) -> tuple[float, float, float]:
-    """The lip parting curve in frame units, y = y0 + k x^2: (y0, k, corner |x|)."""
+def _lip_line(fit: _Fitter) -> tuple[float, float, float, float]:
+    """The lip parting curve in frame units, y = y0 + k x^2, least squares through the inner lip points
+    (2.2/2.3 midpoint, 2.6/2.8 and 2.7/2.9 midpoints, the inner corners 2.4/2.5, when given; the outer
+    corners 8.3/8.4 otherwise). Returns (y0, k, corner |x| [es], rest gap between the lips [m])."""
     fr = fit.frame
-    l2, l3 = fr.local(fit.P("2.2")), fr.local(fit.P("2.3"))
-    c3, c4 = fr.local(fit.P("8.3")), fr.local(fit.P("8.4"))
-    y0 = 0.5 * (l2[1] + l3[1])
-    xc = 0.5 * (abs(c3[0]) + abs(c4[0]))
-    yc = 0.5 * (c3[1] + c4[1])
-    return float(y0), float((yc - y0) / (xc * xc)), float(xc)
+    p = fit.p
+    pts = [0.5 * (p["2.2"] + p["2.3"])]
+    for a, b in (("2.6", "2.8"), ("2.7", "2.9")):
+        if a in p and b in p:
+            pts.append(0.5 * (p[a] + p[b]))
+    corners = [p[k] for k in ("2.4", "2.5") if k in p] or [p["8.3"], p["8.4"]]
+    loc = fr.local(np.array(pts + corners))
+    a = np.stack([np.ones(len(loc)), loc[:, 0] ** 2], axis=1)
+    y0, k = np.linalg.lstsq(a, loc[:, 1], rcond=None)[0]
+    xc = float(np.mean(np.abs(fr.local(np.array([p["8.3"], p["8.4"]]))[:, 0])))
+    gap = float(abs((p["2.2"] - p["2.3"]) @ fr.ey))
+    return float(y0), float(k), xc, gap
 
 
 def _upper_side(fit: _Fitter) -> F64:
-    """(V,) 1 above the lip parting line, 0 below, a sharp step between the lips that widens past the
-    corners into the cheeks so the skin there follows both."""
-    y0, k, xc = _lip_line(fit)
+    """(V,) 1 above the lip parting line, 0 below.
+
+    Between the lips the two sides are told apart by their normals: the underside of the upper lip faces
+    down, the top of the lower lip up, however close together the lips are at rest; a height threshold
+    alone would split a closed mouth's 0.3 mm gap only if the parting line were known that exactly.
+    Elsewhere the height above the parting line decides, with a step that widens past the corners into
+    the cheeks so the skin there follows both lips.
+    """
+    y0, k, xc, gap = _lip_line(fit)
     x, y = fit.loc[:, 0], fit.loc[:, 1]
     sep = (y - (y0 + k * np.minimum(x * x, xc * xc))) * fit.frame.eh
     beyond = np.maximum(np.abs(x) - 0.85 * xc, 0.0) * fit.frame.es
-    width = 0.0008 + 0.9 * beyond
+    width = max(0.5 * gap, 0.0005) + 0.9 * beyond
     out: F64 = _smoothstep(-width, width, sep)
+    ny = fit.normals @ fit.frame.ey
+    slit = (np.abs(sep) < 0.04 * fit.frame.es) & (np.abs(x) < xc) & (np.abs(ny) > 0.35)
+    out[slit] = (ny[slit] < 0).astype(np.float64)
     return out
 
 
@@ -412,7 +429,6 @@ def _eyelid(fit: _Fitter, side: str, centre: F64) -> Hinge:
     the opening in the middle (0 at the corners), so the whole margin meets the lower lid, not just 3.1.
     """
     fr = fit.frame
-    s = 1.0 if side == "l" else -1.0
     up, lo = ("3.1", "3.3") if side == "l" else ("3.2", "3.4")
     outer_c, inner_c = (fit.P("3.7"), fit.P("3.11")) if side == "l" else (fit.P("3.8"), fit.P("3.12"))
     el, fwd, xo = _elev(fit, centre)
@@ -422,18 +438,50 @@ def _eyelid(fit: _Fitter, side: str, centre: F64) -> Hinge:
     xi = float((inner_c - centre) @ fr.ex)
     xe = float((outer_c - centre) @ fr.ex)
     x_mid = float((fit.P(up) - centre) @ fr.ex)
-    # Across: the opening profile of an almond, 1 at 3.1's x, 0 at the corners.
-    u = np.where(xo * s < x_mid * s, (xo - xi) / (x_mid - xi), (xe - xo) / (xe - x_mid))
-    across = np.clip(u, 0.0, 1.0) ** 0.8
     dist = np.linalg.norm(fit.rest - centre, axis=1)
     r_lid = float(np.linalg.norm(fit.P(up) - centre))
+    across = _lid_profile(fit, el, fwd, xo, dist, r_lid, (xi, x_mid, xe), e_up, e_lo)
     # Along: full from just below the margin to the lid crease, fading to 0 toward the brow.
-    along = _smoothstep(e_up - 6.0, e_up - 2.0, el) * (1.0 - _smoothstep(e_up + 22.0, e_up + 52.0, el))
-    near = 1.0 - _smoothstep(r_lid + 0.06 * fr.es, r_lid + 0.16 * fr.es, dist)
+    along = _smoothstep(e_up - 6.0, e_up - 2.0, el) * (1.0 - _smoothstep(e_up + 24.0, e_up + 44.0, el))
+    near = 1.0 - _smoothstep(r_lid + 0.03 * fr.es, r_lid + 0.09 * fr.es, dist)
     front = 1.0 - _smoothstep(70.0, 95.0, fwd)  # the back of the eye pocket stays put
     w = across * along * near * front * fit.skin
     axis = fr.ex.copy()
     return Hinge(centre.copy(), axis, w, angle)
+
+
+def _lid_profile(fit: _Fitter, el: F64, fwd: F64, xo: F64, dist: F64, r_lid: float,
+                 xs: tuple[float, float, float], e_up: float, e_lo: float) -> F64:
+    """(V,) the lid angle each vertex needs over the angle at 3.1, from its frame-x across the fissure.
+
+    Measured on the mesh where the lid opening is a hole: per column across the eye, the lowest elevation of
+    the upper lid's edge minus the highest of the lower lid's. A mesh with no hole there (the eye skinned
+    over) gets an almond profile through the corners instead.
+    """
+    xi, x_mid, xe = xs
+    lo_x, hi_x = min(xi, xe), max(xi, xe)
+    ring = fit.skin & (np.abs(dist - r_lid) < 0.05 * fit.frame.es) & (fwd < 65.0)
+    e_mid = 0.5 * (e_up + e_lo)
+    nb = 24
+    edges = np.linspace(lo_x, hi_x, nb + 1)
+    centres = 0.5 * (edges[1:] + edges[:-1])
+    opening = np.full(nb, np.nan)
+    for b in range(nb):
+        col = ring & (xo >= edges[b]) & (xo < edges[b + 1])
+        upv, lov = el[col & (el > e_mid)], el[col & (el <= e_mid)]
+        if upv.size and lov.size:
+            opening[b] = upv.min() - lov.max()
+    angle = e_up - e_lo
+    at_mid = float(np.interp(x_mid, centres[np.isfinite(opening)], opening[np.isfinite(opening)])
+                   ) if np.isfinite(opening).sum() >= 3 else 0.0
+    if at_mid > 0.5 * angle:
+        ok = np.isfinite(opening)
+        prof = np.interp(xo, centres[ok], np.clip(opening[ok], 0.0, None) / at_mid, left=0.0, right=0.0)
+    else:
+        u = np.where((xo - x_mid) * (xi - x_mid) > 0, (xo - xi) / (x_mid - xi), (xe - xo) / (xe - x_mid))
+        prof = np.sin(0.5 * np.pi * np.clip(u, 0.0, 1.0)) ** 0.6
+    out: F64 = np.clip(prof, 0.0, 1.1)
+    return out
 
 
 def _elev_point(fr: FaceFrame, centre: F64, p: F64) -> float:
@@ -472,7 +520,7 @@ def _jaw_weights(fit: _Fitter, hinge: F64, upper: F64) -> F64:
     behind = _smoothstep(-0.05 * fr.es, 0.25 * fr.es, rel[:, 2])
     far = below * throat * behind
     # Blend from the sharp lip rule (around the mouth) to the wide one (cheeks).
-    _, _, xc = _lip_line(fit)
+    _, _, xc, _ = _lip_line(fit)
     x, z = fit.loc[:, 0], fit.loc[:, 2]
     zc = float(fit.frame.local(fit.P("8.3"))[2])
     near_mouth = (1.0 - _smoothstep(0.9 * xc, 1.6 * xc, np.abs(x))) * _smoothstep(zc - 0.55, zc - 0.25, z)

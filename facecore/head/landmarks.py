@@ -57,8 +57,8 @@ def skin_landmarks(pos: F64, lab: NDArray[np.int16], mirror: I64) -> dict[str, i
     # Chin, lips (inner then outer), nose: midline points on the seam.
     lm["2.1"] = best(seam & (z > 0.055) & (y < -0.09), -y, "2.1")
     lm["2.10"] = best(seam & (y > -0.108) & (y < -0.088), z, "2.10")
-    lm["2.2"] = best(seam & lips & (y > yc) & (y - yc < 0.0012), z, "2.2")
-    lm["2.3"] = best(seam & lips & (y < yc) & (yc - y < 0.0012), z, "2.3")
+    lm["2.2"] = best(seam & lips & (y > yc) & (y - yc < 0.0005), z, "2.2")
+    lm["2.3"] = best(seam & lips & (y < yc) & (yc - y < 0.0005), z, "2.3")
     lm["8.1"] = best(seam & (y > yc + 0.002) & (y < yc + 0.013), z, "8.1")
     lm["8.2"] = best(seam & (y < yc - 0.002) & (y > yc - 0.015), z, "8.2")
     lm["9.3"] = best(seam & (y > -0.045) & (y < 0.0), z, "9.3")
@@ -68,8 +68,8 @@ def skin_landmarks(pos: F64, lab: NDArray[np.int16], mirror: I64) -> dict[str, i
     lm["2.4"] = best(slit & (x > 0), x, "2.4")
     x24 = float(x[lm["2.4"]])
     band = np.abs(x - 0.5 * x24) < 0.0009
-    lm["2.6"] = best(lips & band & (y > yc) & (y - yc < 0.0012), z, "2.6")
-    lm["2.8"] = best(lips & band & (y < yc) & (yc - y < 0.0012), z, "2.8")
+    lm["2.6"] = best(lips & band & (y > yc) & (y - yc < 0.0006), z, "2.6")
+    lm["2.8"] = best(lips & band & (y < yc) & (yc - y < 0.0006), z, "2.8")
     corner = (lab == PARTS.index("lips")) & (np.abs(y - yc) < 0.0025) & (z > 0.07) & (x > 0)
     lm["8.3"] = best(corner, x, "8.3")
     x83 = float(x[lm["8.3"]])
