@@ -468,6 +468,7 @@ def make_runner_params(st: StudioState, *, size: tuple[int, int] = (1600, 1000),
         rp.fps_idling.enable_idling = not st.play.playing
 
     def show_gui() -> None:
+        st.run_gui_calls()
         shortcuts(st)
         popups(st)
         autosave(st)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import time
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -123,6 +124,8 @@ class StudioState:
         self._cpu_positions: tuple[bytes, F64] | None = None
         # library
         self.library: Any = None
+        # work that must run on the GUI thread (GL calls), queued by tests and tools from other threads
+        self.gui_calls: list[tuple[Callable[[], Any], dict[str, Any]]] = []
         # timing
         self.frame_times: deque[float] = deque(maxlen=600)
         self._last_frame = time.perf_counter()
@@ -206,7 +209,23 @@ class StudioState:
             self._cpu_positions = (key, fc.deform(self.face, r))
         return self._cpu_positions[1]
 
-    # 5. Frame timing.
+    # 5. GL work from another thread (the test engine runs tests in its own thread).
+    def on_gui(self, fn: Callable[[], Any]) -> dict[str, Any]:
+        """Queue ``fn`` to run on the GUI thread at the next frame; the returned dict gets ``result`` (or
+        ``error``) once it ran."""
+        box: dict[str, Any] = {}
+        self.gui_calls.append((fn, box))
+        return box
+
+    def run_gui_calls(self) -> None:
+        while self.gui_calls:
+            fn, box = self.gui_calls.pop(0)
+            try:
+                box["result"] = fn()
+            except Exception as e:  # handed back to the caller, which decides
+                box["error"] = e
+
+    # 6. Frame timing.
     def frame_tick(self) -> None:
         now = time.perf_counter()
         self.frame_times.append((now - self._last_frame) * 1000.0)

@@ -155,8 +155,9 @@ class Library:
             cam = Camera.framed(st.face, "front", 1.0, margin=1.02)
             st.renderer.update(frame)
             st.renderer.draw(cam, (THUMB, THUMB), framebuffer=e.fbo, background=((0.3, 0.32, 0.36), (0.2, 0.21, 0.24)))
+            # Give the renderer back the viewport's state (it deforms again lazily, before the next read).
+            st.renderer.update(st.current_state())
             st.gl.screen.use()
-            st.needs_redraw = True  # the renderer now holds the thumbnail's state; the viewport redeforms
             return
 
 

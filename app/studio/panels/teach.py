@@ -3,8 +3,8 @@
 The viewport shows every MPEG-4 feature point as a small handle (``##fdp_8.3``) while teach mode is on.
 Dragging one moves its target in the camera's image plane at the point's depth; on every drag step the
 chosen solver (``facecore.solve``: bounded least squares or the paper's rules) solves the 39 controls for
-that target, with the other points held where they were when the drag began (optional), starting from
-and regularised toward the state at the start of the drag. The result goes into the pose through
+that target (``Solver.drag``), with the other points held where they were when the drag began (optional),
+starting from and regularised toward the state of the previous step. The result goes into the pose through
 ``controls.set``; the whole drag is one undo step. "Record keys" keys the pose at the playhead.
 """
 
@@ -73,23 +73,23 @@ def drag_target(st: StudioState, dx_px: float, dy_px: float, size: tuple[int, in
     return out
 
 
-def drag_to(st: StudioState, fdp: str, dx_px: float, dy_px: float, size: tuple[int, int]) -> None:
+def drag_to(st: StudioState, fdp: str, dx_px: float, dy_px: float, size: tuple[int, int]) -> Any:
     """One drag step: solve and put the solution into the pose (inside the open gesture)."""
     t = st.teach
     if t.drag_origin is None or t.drag_start_state is None:
-        return
-    target = drag_target(st, dx_px, dy_px, size)
-    solve_to(st, {fdp: target}, hold=t.held if t.hold_others else {})
+        return None
+    return solve_drag(st, {fdp: drag_target(st, dx_px, dy_px, size)})
 
 
-def solve_to(st: StudioState, targets: dict[str, np.ndarray], hold: dict[str, np.ndarray]) -> Any:
-    """Solve for ``targets`` (plus the ``hold`` targets) and apply the state to the pose."""
+def solve_drag(st: StudioState, moved: dict[str, np.ndarray]) -> Any:
+    """``Solver.drag``: the ``moved`` points go to their targets, the others (if held) stay where the
+    state at the start of the drag put them; the solve starts from the current state. The solution goes
+    into the pose with ``controls.set``."""
     t = st.teach
     start = t.drag_start_state if t.drag_start_state is not None else st.current_state()
-    all_targets = {**hold, **targets}
     t0 = time.perf_counter()
     try:
-        sol = solver(st).solve(all_targets, previous=start, method=t.solver)
+        sol = solver(st).drag(st.current_state(), moved, method=t.solver, hold=t.hold_others, anchor=start)
     except MienError as e:
         st.error(str(e))
         return None

@@ -1,0 +1,332 @@
+"""The studio in a real window (Xvfb), driven by imgui's test engine.
+
+Each test builds the app state, runs the real runner params with a test function, and checks the
+document, the deformed mesh (read back from the renderer's GPU buffer on the GUI thread) and files.
+Run under ``xvfb-run -a -s "-screen 0 1600x1000x24"`` (``make test`` does); without a display they skip.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+pytestmark = [
+    pytest.mark.gui,
+    pytest.mark.skipif(not os.environ.get("DISPLAY"),
+                       reason="GUI tests need a display: run under xvfb-run -a -s '-screen 0 1600x1000x24' "
+                              "(make test does)"),
+]
+
+imgui_bundle = pytest.importorskip("imgui_bundle")
+from imgui_bundle import imgui  # noqa: E402
+from imgui_bundle.immapp import testing  # noqa: E402
+
+import facecore as fc  # noqa: E402
+from app.studio import app as studio  # noqa: E402
+from app.studio.document import Document, load_studio  # noqa: E402
+from app.studio.state import StudioState  # noqa: E402
+
+ZM_L = "zygomatic_major_l"
+SIZE = (1500, 950)
+
+
+@pytest.fixture(autouse=True)
+def user_dirs(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """Keep the studio's config and data folders (layout, recent files, autosave, units) in tmp."""
+    monkeypatch.setenv("MIEN_CONFIG_DIR", str(tmp_path / "config"))
+    monkeypatch.setenv("MIEN_DATA_DIR", str(tmp_path / "data"))
+    monkeypatch.setenv("MIEN_STUDIO_RAISE", "1")
+    return tmp_path
+
+
+@pytest.fixture(scope="module")
+def face() -> fc.Face:
+    return fc.synthetic_face()
+
+
+def new_state(face: fc.Face) -> StudioState:
+    st = StudioState(Document(face, None), screenshot_mode=True)
+    return st
+
+
+def run_app(st: StudioState, test: Callable[[Any], None], size: tuple[int, int] = SIZE) -> None:
+    rp = studio.make_runner_params(st, size=size, remember_layout=False)
+    testing.run(test_function=test, runner_params=rp, add_ons_params=studio.add_ons())
+
+
+def on_gui(ctx: Any, st: StudioState, fn: Callable[[], Any]) -> Any:
+    """Run ``fn`` on the GUI thread (GL calls) and return its result."""
+    box = st.on_gui(fn)
+    for _ in range(20):
+        ctx.yield_()
+        if "result" in box or "error" in box:
+            break
+    if "error" in box:
+        raise box["error"]
+    assert "result" in box, "the GUI thread did not run the call"
+    return box["result"]
+
+
+def gpu_positions(ctx: Any, st: StudioState) -> np.ndarray:
+    return np.asarray(on_gui(ctx, st, lambda: st.renderer.positions().copy()))
+
+
+# ----------------------------------------------------------------------------------------------- tests
+
+
+def test_slider_drag_changes_mesh_one_undo_step_and_undo_restores(face: fc.Face) -> None:
+    st = new_state(face)
+    out: dict[str, Any] = {}
+
+    def test(ctx: Any) -> None:
+        ctx.set_ref("//Controls")
+        ctx.yield_(2)
+        out["before"] = st.doc.snapshot()
+        out["p0"] = gpu_positions(ctx, st)
+        ctx.item_drag_with_delta(ZM_L, imgui.ImVec2(80, 0))
+        ctx.yield_(2)
+        out["value"] = st.doc.value(ZM_L)
+        out["steps"] = len(st.doc.history.undo_stack)
+        out["p1"] = gpu_positions(ctx, st)
+        out["cpu1"] = fc.deform(face, st.current_state())
+        ctx.key_press(imgui.Key.mod_ctrl | imgui.Key.z)
+        ctx.yield_(2)
+        out["after_undo"] = st.doc.snapshot()
+        out["p2"] = gpu_positions(ctx, st)
+        ctx.key_press(imgui.Key.mod_ctrl | imgui.Key.mod_shift | imgui.Key.z)
+        ctx.yield_(2)
+        out["redo_value"] = st.doc.value(ZM_L)
+
+    run_app(st, test)
+    assert out["value"] > 0.02
+    assert out["steps"] == 1, "one drag must be one undo step"
+    moved = np.abs(out["p1"] - out["p0"]).max()
+    assert moved > 1e-4 * face.height
+    # what the GPU drew is the CPU reference deformation (float32 precision)
+    np.testing.assert_allclose(out["p1"], out["cpu1"], atol=1e-5 * face.height)
+    assert out["after_undo"] == out["before"]
+    np.testing.assert_array_equal(out["p2"], out["p0"])
+    assert out["redo_value"] == pytest.approx(out["value"])
+
+
+def test_two_keys_play_back_the_midpoint(face: fc.Face) -> None:
+    st = new_state(face)
+    out: dict[str, Any] = {}
+
+    def test(ctx: Any) -> None:
+        ctx.item_input_value("//Controls/jaw_open", 0.2)
+        ctx.item_click("//Controls/K##key_jaw_open")
+        ctx.item_input_value("//Timeline/s##time", 1.0)
+        ctx.item_input_value("//Controls/jaw_open", 0.8)
+        ctx.item_click("//Controls/K##key_jaw_open")
+        ctx.item_input_value("//Timeline/s##time", 0.5)
+        ctx.yield_(2)
+        out["mid"] = st.doc.value("jaw_open")
+        out["gpu"] = gpu_positions(ctx, st)
+        out["cpu"] = fc.deform(face, st.current_state())
+        out["keys"] = st.doc.keys_of("jaw_open")
+        # playback: from 0, play until past the midpoint, pause, compare with the curve there
+        ctx.item_click("//Timeline/|<##start")
+        ctx.item_click("//Timeline/Play##play")
+        for _ in range(400):
+            ctx.yield_()
+            if st.play.time > 0.3:
+                break
+        ctx.key_press(imgui.Key.space)
+        ctx.yield_()
+        out["play_t"] = st.play.time
+        out["play_v"] = st.doc.value("jaw_open")
+        out["curve_v"] = float(st.doc.curve("jaw_open", np.array([st.play.time]))[0])
+
+    run_app(st, test)
+    k0, k1 = out["keys"]
+    assert (k0.t, k1.t) == (0.0, 1.0)
+    assert (k0.value, k1.value) == (pytest.approx(0.2), pytest.approx(0.8))  # slider values are float32
+    assert out["mid"] == pytest.approx((k0.value + k1.value) / 2, abs=1e-12)
+    np.testing.assert_allclose(out["gpu"], out["cpu"], atol=1e-5 * face.height)
+    assert out["play_t"] > 0.3
+    assert out["play_v"] == pytest.approx(out["curve_v"], abs=1e-12)
+    assert out["play_v"] == pytest.approx(k0.value + (k1.value - k0.value) * out["play_t"], abs=1e-12)
+
+
+def test_dragging_point_8_3_up_raises_zygomatic_major_l(face: fc.Face) -> None:
+    st = new_state(face)
+    out: dict[str, Any] = {}
+
+    def test(ctx: Any) -> None:
+        ctx.item_click("//Viewport/Teach")
+        ctx.yield_(3)
+        out["before"] = st.doc.snapshot()
+        ctx.item_drag_with_delta("//Viewport/##fdp_8.3", imgui.ImVec2(0, -25))
+        ctx.yield_(2)
+        out["zm"] = st.doc.value(ZM_L)
+        out["zm_r"] = st.doc.value("zygomatic_major_r")
+        out["steps"] = len(st.doc.history.undo_stack)
+        out["residual"] = dict(st.teach.residual)
+        ctx.window_focus("//Teach")
+        ctx.item_click("//Teach/Record keys##teach_record")
+        out["keyed"] = ZM_L in st.doc.keys
+        st.doc.undo()
+        st.doc.undo()
+        out["after_undo"] = st.doc.snapshot()
+
+    run_app(st, test)
+    assert out["zm"] > 0.01, "dragging the left mouth corner up must contract zygomatic_major_l"
+    assert out["zm"] > out["zm_r"]
+    assert out["steps"] == 1, "one point drag must be one undo step"
+    assert out["residual"]
+    assert out["keyed"]
+    assert out["after_undo"] == out["before"]
+
+
+def test_save_reopen_compare(face: fc.Face, tmp_path: Path) -> None:
+    st = new_state(face)
+    path = tmp_path / "scene.mien.yaml"
+    out: dict[str, Any] = {}
+
+    def test(ctx: Any) -> None:
+        ctx.item_input_value("//Controls/head_yaw", 20.0)
+        ctx.item_input_value("//Controls/jaw_open", 0.4)
+        ctx.item_click("//Controls/K##key_jaw_open")
+        ctx.key_press(imgui.Key.mod_ctrl | imgui.Key.s)  # no path yet: asks for one
+        ctx.yield_(2)
+        ctx.item_input_value("//###mien_popup/##popup_path", str(path))  # Enter saves
+        ctx.yield_(2)
+        out["saved"] = st.doc.snapshot()
+        out["dirty"] = st.doc.dirty
+        ctx.item_input_value("//Controls/head_yaw", -30.0)  # an unsaved change, then reopen
+        ctx.key_press(imgui.Key.mod_ctrl | imgui.Key.o)
+        ctx.yield_(2)
+        ctx.item_click("//###mien_popup/Discard##popup_discard")
+        ctx.yield_(2)
+        ctx.item_input_value("//###mien_popup/##popup_path", str(path))  # Enter opens
+        ctx.yield_(2)
+        out["reopened"] = st.doc.snapshot()
+        out["path"] = st.doc.path
+
+    run_app(st, test)
+    assert path.exists() and not out["dirty"]
+    assert out["reopened"] == out["saved"]
+    assert Path(out["path"]) == path
+    assert load_studio(path).snapshot() == out["saved"]
+
+
+def test_library_add_equals_facecore_add(face: fc.Face, user_dirs: Path) -> None:
+    from app.resources import presets_dir
+    from facecore.units import load_unit
+
+    st = new_state(face)
+    out: dict[str, Any] = {}
+
+    def test(ctx: Any) -> None:
+        ctx.set_ref("//Library")
+        ctx.yield_(2)
+        ctx.combo_click("##add_a/happy")
+        ctx.combo_click("##add_b/vowel_o")
+        ctx.item_click("ADD##add_go")
+        ctx.yield_(2)
+        out["files"] = sorted((user_dirs / "data" / "units").glob("*.yaml"))
+        ctx.item_input_value("##mul_lambda", 0.5)
+        ctx.combo_click("##mul_source/happy")
+        ctx.item_click("MUL##mul_go")
+        ctx.yield_(2)
+        out["files2"] = sorted((user_dirs / "data" / "units").glob("*.yaml"))
+        out["popups"] = [p.text for p in st.popups]
+
+    run_app(st, test)
+    assert out["popups"] == []
+    assert len(out["files"]) == 1
+    made = load_unit(out["files"][0])
+    ref = fc.add(load_unit(presets_dir() / "happy.yaml"), load_unit(presets_dir() / "vowel_o.yaml"))
+    np.testing.assert_array_equal(made.times, ref.times)
+    np.testing.assert_array_equal(made.values, ref.values)
+    assert made.interpolation == ref.interpolation
+    mul = [p for p in out["files2"] if p not in out["files"]]
+    assert len(mul) == 1
+    np.testing.assert_array_equal(load_unit(mul[0]).values,
+                                  fc.mul(0.5, load_unit(presets_dir() / "happy.yaml")).values)
+
+
+def test_unit_dropped_on_the_timeline_becomes_a_clip(face: fc.Face) -> None:
+    st = new_state(face)
+    out: dict[str, Any] = {}
+
+    def test(ctx: Any) -> None:
+        ctx.yield_(3)
+        ctx.item_drag_and_drop("//Library/##unit_preset_happy", "//Timeline/##track_0")
+        ctx.yield_(2)
+        out["clips"] = [(c.name, c.track) for c in st.doc.clips]
+        out["state"] = st.doc.evaluate(st.doc.clips[0].end) if st.doc.clips else None
+
+    run_app(st, test)
+    assert out["clips"] == [("happy", 0)]
+    assert out["state"][fc.INDEX[ZM_L]] > 0.0
+
+
+def test_panel_screenshots_are_not_blank(face: fc.Face, tmp_path: Path) -> None:
+    from PIL import Image
+
+    st = new_state(face)
+    st.doc.run("key.add", controls=["jaw_open"], t=0.0, values={"jaw_open": 0.1})
+    st.doc.run("key.add", controls=["jaw_open"], t=1.0, values={"jaw_open": 0.6})
+    st.curve_controls.append("jaw_open")
+    shots: dict[str, Path] = {}
+
+    def test(ctx: Any) -> None:
+        ctx.yield_(5)
+        for panel in ("Viewport", "Controls", "Timeline", "Curves", "Library", "Teach"):
+            ctx.window_focus(f"//{panel}")
+            ctx.yield_(4)  # library thumbnails render one per frame
+            p = tmp_path / f"{panel}.png"
+            testing.capture(ctx, str(p), window=panel)
+            shots[panel] = p
+
+    run_app(st, test)
+    for panel, p in shots.items():
+        img = np.asarray(Image.open(p).convert("RGB"), dtype=np.float64)
+        assert img.shape[0] > 50 and img.shape[1] > 50, panel
+        # not one flat colour: a real panel has text, widgets or the face in it
+        assert img.std() > 8.0, f"{panel} screenshot looks blank (std {img.std():.1f})"
+        assert len(np.unique(img.reshape(-1, 3), axis=0)) > 20, panel
+
+
+def test_bad_file_is_a_message_not_a_crash(face: fc.Face, tmp_path: Path) -> None:
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("schema: mien/studio@1\nkeys: {jaw_open: [[0, nope]]}\n")
+    st = new_state(face)
+    out: dict[str, Any] = {}
+
+    def test(ctx: Any) -> None:
+        studio.open_path(st, bad)
+        ctx.yield_(3)
+        out["popup"] = [p.text for p in st.popups]
+        ctx.item_click("//###mien_popup/OK##popup_ok")
+        ctx.yield_(2)
+        out["after"] = list(st.popups)
+
+    run_app(st, test)
+    assert len(out["popup"]) == 1 and "keys.jaw_open[0].value" in out["popup"][0] and str(bad) in out["popup"][0]
+    assert out["after"] == []
+
+
+def test_idle_viewport_does_not_redraw(face: fc.Face) -> None:
+    st = new_state(face)
+    out: dict[str, Any] = {}
+
+    def test(ctx: Any) -> None:
+        ctx.yield_(5)
+        d0, f0 = st.draws, st.deforms
+        ctx.yield_(10)
+        out["idle"] = (st.draws - d0, st.deforms - f0)
+        ctx.item_input_value("//Controls/jaw_open", 0.5)
+        ctx.yield_(2)
+        out["changed"] = (st.draws - d0, st.deforms - f0)
+
+    run_app(st, test)
+    assert out["idle"] == (0, 0)
+    assert out["changed"][0] >= 1 and out["changed"][1] >= 1
