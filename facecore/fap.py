@@ -499,6 +499,15 @@ class FapMapping:
             rows.append(s.sign * face.basis[3 * v + s.axis].toarray().ravel() / self.fapu.metres(s.unit))
         self.matrix: F64 = np.array(rows, dtype=np.float64).reshape(len(self.measured), len(LINEAR_INDEX))
 
+    def visibility(self) -> F64:
+        """(26,) for each linear control (``LINEAR_NAMES`` order), its largest displacement along a measured
+        FAP's axis as a fraction of its largest skin displacement: near 0 means no FAP can carry it."""
+        units = np.array([self.fapu.metres(FAPS[n - 1].unit) for n in self.measured])
+        along = np.abs(self.matrix * units[:, None]).max(axis=0) if self.measured else np.zeros(len(LINEAR_INDEX))
+        skin = np.abs(self.face.basis).max(axis=0).toarray().ravel()
+        out: F64 = np.divide(along, skin, out=np.zeros_like(along), where=skin > 0)
+        return out
+
     @property
     def transmitted(self) -> list[int]:
         """The FAP numbers :meth:`encode` writes for this face, in order."""

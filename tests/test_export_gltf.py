@@ -196,3 +196,19 @@ def test_cli_exports_a_preset_on_a_face_file(synth: fc.Face, tmp_path: Path, cap
     _check_validator(out)
     assert main(["export", "yawn", "-o", str(tmp_path / "x.obj"), "--face", str(face_file)]) == 2
     assert "unknown export type" in capsys.readouterr().err
+
+
+def test_builtin_head(tmp_path: Path) -> None:
+    """The built-in head (~76k vertices): valid, and the read-back matches deform at every key."""
+    face = fc.default_face()
+    t = np.array([0.0, 0.4, 1.0])
+    v = np.zeros((3, fc.N_CONTROLS))
+    v[1] = fc.from_mapping({"jaw_open": 0.8, "eyelid_l": 1.0, "zygomatic_major_r": 0.3, "tongue_raise": 0.5,
+                            "eye_yaw_l": 15.0, "head_yaw": 20.0})
+    v[2] = fc.from_mapping({"orbicularis_oris": 1.0, "head_pitch": -10.0, "eyelid_r": 0.5})
+    p = tmp_path / "head.glb"
+    write_gltf(p, face, t, v)
+    _check_validator(p)
+    pos = read_gltf(p).positions_at_keys()
+    for k in range(3):
+        assert np.abs(pos[k] - fc.deform(face, v[k])).max() / face.height < 1e-6

@@ -179,8 +179,7 @@ def test_preset_roundtrip_within_stated_tolerance(face: Face, mapping: F.FapMapp
         assert np.abs(a[:, fc.INDEX[c]] - b[:, fc.INDEX[c]]).max() <= tol, c
     jaw = fc.INDEX["jaw_open"]
     assert np.abs(a[:, jaw] - b[:, jaw]).max() <= 2e-3
-    seen = np.abs(mapping.matrix).max(axis=0) * fc.HI[_LIN] > 1.0  # moves some feature point > 1 unit
-    hidden = _LIN[~seen]
+    hidden = _LIN[mapping.visibility() < 0.05]
     a_seen = a.copy()
     a_seen[:, hidden] = 0.0
     worst = 0.0
@@ -193,8 +192,7 @@ _LIN = np.array([fc.INDEX[n] for n in fc.MUSCLE_NAMES + fc.SPHINCTER_NAMES])
 
 
 def test_hidden_muscles_are_the_ones_no_feature_point_sees(mapping: F.FapMapping) -> None:
-    seen = np.abs(mapping.matrix).max(axis=0) * fc.HI[_LIN] > 1.0
-    hidden = {fc.NAMES[i] for i in _LIN[~seen]}
+    hidden = {fc.NAMES[i] for i in _LIN[mapping.visibility() < 0.05]}
     assert hidden == {"nasalis_l", "nasalis_r"}, hidden
 
 
@@ -402,3 +400,29 @@ def test_export_needs_the_fap_feature_points(synth: fc.Face, tmp_path: Path, cap
     fc.save_face(synth, f)
     assert main(["export", "happy", "-o", str(tmp_path / "h.fap"), "--face", str(f)]) == 2
     assert "lacks feature point(s) 3.3, 9.15" in capsys.readouterr().err
+
+
+def test_builtin_head_roundtrip() -> None:
+    """The paper's presets through FAPs on the built-in head, with the same tolerance as above; muscles that
+    move no feature point along a FAP axis by 5 % of their largest skin displacement are invisible to FAPs
+    and left out of the mesh comparison."""
+    face = fc.default_face()
+    m = F.FapMapping(face)
+    hidden = _LIN[m.visibility() < 0.05]
+    for name in PAPER:
+        stream, again, (unit, unit2, _) = _roundtrip(face, m, name)  # type: ignore[misc]
+        assert np.abs(np.round(again.values) - np.round(stream.values)).max() <= 1.0, name
+        a, b = unit.sample(stream.times + unit.start), unit2.sample(again.times)
+        a[:, hidden] = 0.0
+        worst = max(float(np.abs(fc.deform(face, a[k]) - fc.deform(face, b[k])).max())
+                    for k in range(0, stream.n_frames, 6))
+        assert worst / face.height < 2e-3, (name, worst / face.height)
+
+
+def test_export_warns_about_muscles_no_fap_carries(face_file: Path, tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["export", "sad", "-o", str(tmp_path / "s.fap"), "--face", str(face_file)]) == 0
+    err = capsys.readouterr().err
+    assert "nasalis_l, nasalis_r move(s) no MPEG-4 feature point" in err and err.count("\n") == 1
+    assert main(["export", "happy", "-o", str(tmp_path / "h.fap"), "--face", str(face_file)]) == 0
+    assert capsys.readouterr().err == ""

@@ -76,10 +76,18 @@ def run(args: argparse.Namespace) -> int:
 
     face = resolve_face(args.face)
     if fmt == ".fap":
-        from facecore.fap import unit_to_fap, write_fap
+        from app.commands.compose import print_warnings
+        from facecore.deform import LINEAR_INDEX, LINEAR_NAMES
+        from facecore.fap import FapMapping, unit_to_fap, write_fap
 
-        stream = unit_to_fap(face, unit, fps)
+        mapping = FapMapping(face)
+        stream = unit_to_fap(face, unit, fps, mapping=mapping)
         write_fap(stream, out)
+        used = np.abs(unit.values[:, LINEAR_INDEX]).max(axis=0) > 0
+        lost = [n for n, u, v in zip(LINEAR_NAMES, used, mapping.visibility(), strict=True) if u and v < 0.05]
+        if lost:
+            print_warnings([f"{out}: {', '.join(lost)} move(s) no MPEG-4 feature point of face {face.name!r} "
+                            f"along a FAP axis: that part of the motion is not in the file"])
         n_faps = int(stream.mask[0].sum()) if stream.n_frames else 0
         print(f"wrote {out} ({stream.n_frames} frames at {fps:g} fps, {n_faps} FAPs, face {face.name!r})")
         return 0
