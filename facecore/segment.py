@@ -24,7 +24,9 @@ from .units import Unit
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["DEFAULT_MIN_REST", "DEFAULT_THRESHOLD", "find_rests", "rest_steps", "segment", "split_points"]
+__all__ = [
+    "DEFAULT_MIN_REST", "DEFAULT_THRESHOLD", "find_rests", "rest_steps", "segment", "segment_motion", "split_points",
+]
 
 DEFAULT_THRESHOLD = 0.05  # the paper's Δf threshold (section 3.1)
 DEFAULT_MIN_REST = 0.2  # seconds
@@ -149,3 +151,8 @@ def segment(
             provenance={"segment": {"source": base, "index": len(units), "start": float(m.times[a]),
                                     "end": float(m.times[b])}}))
     return units
+
+
+# ``facecore.segment`` is this module once it has been imported, so the lazy package export of the function
+# is under this second name: ``facecore.segment_motion(motion)``.
+segment_motion = segment
