@@ -502,12 +502,16 @@ class Solver:
         missing the target by ``drag_smooth`` mouth widths).
     """
 
-    def __init__(self, face: Face, *, smooth: float = 2e-3, drag_smooth: float = 0.1) -> None:
+    def __init__(self, face: Face, *, smooth: float = 2e-3, drag_smooth: float = 0.1, hold_weight: float = 0.1,
+                 hold_radius: float = 0.3, reg_floor: float = 0.5) -> None:
         if not face.landmarks:
             raise SolveError(f"face {face.name!r} has no feature points to solve for")
         self.face = face
         self.smooth = float(smooth)
         self.drag_smooth = float(drag_smooth)
+        self.hold_weight = float(hold_weight)
+        self.hold_radius = float(hold_radius)
+        self.depth_weight = 0.01
         self.ids: tuple[str, ...] = tuple(sorted(face.landmarks, key=fdp_sort_key))
         self.index: dict[str, int] = {k: i for i, k in enumerate(self.ids)}
         self.vertices: I64 = np.array([face.landmarks[k] for k in self.ids], dtype=np.int64)
@@ -526,7 +530,7 @@ class Solver:
         #    the local muscles under the dragged point to head turns and other moves that shift everything.
         _, jac0 = self._linearise(np.zeros(N_CONTROLS))
         motion = np.linalg.norm(jac0.reshape(-1, N_CONTROLS), axis=0) * SPAN / self.mouth_width
-        floor = 0.05 * float(np.median(motion[motion > 0])) if np.any(motion) else 1.0
+        floor = reg_floor * float(np.median(motion[motion > 0])) if np.any(motion) else 1.0
         self.reg_scale: F64 = np.maximum(motion, floor)  # controls that move no point still stay put
         self.lo_u: F64 = LO / SPAN
         self.hi_u: F64 = HI / SPAN
@@ -606,7 +610,8 @@ class Solver:
     def solve(self, targets: Mapping[str, ArrayLike], *, previous: ArrayLike | None = None,
               method: str = "lsq", mode: str = "position", weights: Mapping[str, float] | None = None,
               lock: Iterable[str] = (), max_iter: int = 30, start: ArrayLike | None = None,
-              smooth: float | None = None) -> Solution:
+              smooth: float | None = None, view: ArrayLike | None = None,
+              view_ids: Iterable[str] | None = None) -> Solution:
         """Solve the face state that puts the feature points at ``targets``.
 
         Parameters
@@ -621,6 +626,10 @@ class Solver:
         start : (39,) where the iteration starts (default ``previous``); teach starts each key from the
             solution of the key before
         smooth : the pull toward ``previous`` (default the solver's ``smooth``)
+        view : (3,) a viewing direction: for targets picked on a screen, which fix two coordinates and not
+            the depth, the residual along it counts only ``depth_weight`` (lsq). ``residual`` still reports
+            the full 3-D distance.
+        view_ids : the targets ``view`` applies to (default all)
         """
         prev = np.zeros(N_CONTROLS) if previous is None else clamp(previous)
         if prev.ndim != 1:
@@ -632,14 +641,23 @@ class Solver:
         except MienError as e:
             raise SolveError(f"lock: {e}") from None
         if method == "lsq":
-            w = np.ones(len(sel))
-            if weights:
-                for fdp, wt in weights.items():
-                    if fdp in targets:
-                        w[list(targets).index(fdp)] = float(wt)
+            w = np.ones(len(sel)) if not weights else np.array([float(weights.get(k, 1.0)) for k in targets])
+            if not (np.isfinite(w).all() and (w >= 0).all()):
+                raise SolveError("target weights must be finite and >= 0")
             x0 = prev if start is None else clamp(start)
             mu = self.smooth if smooth is None else float(smooth)
-            r, its, reached = self._lsq(sel, y, w, prev, x0, locked, max_iter, mu)
+            metric = None
+            if view is not None:
+                v = np.asarray(view, dtype=np.float64).reshape(-1)
+                if v.shape != (3,) or not np.isfinite(v).all() or not np.linalg.norm(v) > 0:
+                    raise SolveError(f"view must be a non-zero 3-vector, got {view!r}")
+                v = v / np.linalg.norm(v)
+                # sqrt: the metric multiplies the residual, whose square the cost adds.
+                squash = np.eye(3) - (1.0 - np.sqrt(self.depth_weight)) * np.outer(v, v)
+                on = np.ones(len(sel), dtype=bool) if view_ids is None else np.isin(
+                    np.array(list(targets)), list(view_ids))
+                metric = np.where(on[:, None, None], squash, np.eye(3))
+            r, its, reached = self._lsq(sel, y, w, prev, x0, locked, max_iter, mu, metric)
         elif method == "paper":
             r, its = self._paper.solve(sel, y, prev, locked)
             reached = self._forward(r)[sel]
@@ -650,7 +668,7 @@ class Solver:
 
     def drag(self, previous: ArrayLike, moved: Mapping[str, ArrayLike], *, method: str = "lsq",
              hold: bool | Iterable[str] = True, anchor: ArrayLike | None = None, lock: Iterable[str] = (),
-             max_iter: int = 2) -> Solution:
+             max_iter: int = 2, view: ArrayLike | None = None) -> Solution:
         """One step of a point drag: the points in ``moved`` go to their new positions, every other
         feature point (``hold=True``; or only the ids in ``hold``) is held where ``anchor`` puts it.
 
@@ -661,6 +679,8 @@ class Solver:
         anchor : (39,) the state whose feature points are held (default ``previous``). Pass the state at
             the start of the gesture, so the held points do not creep over the many steps of one drag.
         max_iter : Gauss-Newton steps; a drag moves a little at a time, so two are plenty
+        view : (3,) the camera's viewing direction: a point dragged on the screen is asked to follow the
+            mouse across the screen, its depth left to the muscles (:meth:`solve`'s ``view``)
         """
         prev = clamp(previous)
         held = prev if anchor is None else clamp(anchor)
@@ -672,14 +692,24 @@ class Solver:
         keep = self.ids if hold is True else () if hold is False else tuple(hold)
         targets: dict[str, ArrayLike] = {k: now[self.index[k]] for k in keep if k in self.index}
         targets.update(moved)
+        # Held points near a dragged one are held less (weight ~ distance²): the skin there moves with it.
+        near = np.array([self.index[k] for k in moved if k in self.index], dtype=np.int64)
+        if near.size:
+            gap = np.linalg.norm(self.rest[:, None, :] - self.rest[near][None, :, :], axis=2).min(axis=1)
+            fall = np.minimum(1.0, (gap / (self.hold_radius * self.mouth_width)) ** 2) * self.hold_weight
+        else:
+            fall = np.full(len(self.ids), self.hold_weight)
+        weights = {k: float(fall[self.index[k]]) for k in keep if k not in moved and k in self.index}
         return self.solve(targets, previous=prev, method=method, lock=lock, max_iter=max_iter,
-                          smooth=self.drag_smooth)
+                          smooth=self.drag_smooth, weights=weights, view=view, view_ids=list(moved))
 
     def _lsq(self, sel: I64, y: F64, w: F64, prev: F64, x0: F64, locked: NDArray[np.bool_], max_iter: int,
-             smooth: float) -> tuple[F64, int, F64]:
+             smooth: float, metric: F64 | None = None) -> tuple[F64, int, F64]:
         """Damped Gauss-Newton in span-scaled controls u = r / span, each step a box QP (:func:`box_qp`).
 
-        Cost: sum_j w_j |f_j(r) - y_j|² / mw² + smooth² |u - u_prev|²; locked controls have lo = hi.
+        Cost: sum_j w_j |M_j (f_j(r) - y_j)|² / mw² + smooth² sum_c (s_c (u_c - u_prev_c))², s the
+        regulariser's per-control scale; M_j (s, 3, 3) an optional metric per target (default I);
+        locked controls have lo = hi.
         Returns (state (39,), steps, the selected points at the state (s, 3)).
         """
         lo, hi = self.lo_u.copy(), self.hi_u.copy()
@@ -690,21 +720,31 @@ class Solver:
         scale = (np.sqrt(w) / self.mouth_width)[:, None, None]  # residuals in mouth widths
         mu2 = smooth ** 2 * self.reg_scale ** 2  # (39,)
 
+        def residual(fs: F64) -> F64:
+            d = fs - y
+            if metric is not None:
+                d = np.einsum("sab,sb->sa", metric, d)
+            out: F64 = (d * scale[:, :, 0]).reshape(-1)
+            return out
+
         def cost_of(uu: F64) -> tuple[float, F64, F64]:
             """Cost, scaled residual (3s,) and the points (s, 3) at uu."""
             fs = self._forward(uu * SPAN)[sel]
-            res = ((fs - y) * scale[:, :, 0]).reshape(-1)
+            res = residual(fs)
             return float(res @ res + np.sum(mu2 * (uu - u_prev) ** 2)), res, fs
 
         def jacobian(uu: F64) -> tuple[F64, F64]:
             """The scaled Jacobian in u (3s, 39) at uu, and the points there (s, 3)."""
             f, jac = self._linearise(uu * SPAN)
-            out: F64 = (jac[sel] * (SPAN[None, None, :] * scale)).reshape(-1, N_CONTROLS)
+            js = jac[sel]
+            if metric is not None:
+                js = np.einsum("sab,sbc->sac", metric, js)
+            out: F64 = (js * (SPAN[None, None, :] * scale)).reshape(-1, N_CONTROLS)
             return out, f[sel]
 
         # A trial point costs one forward pass; the Jacobian is taken only where a step starts.
         jac, pts = jacobian(u)
-        res = ((pts - y) * scale[:, :, 0]).reshape(-1)
+        res = residual(pts)
         cost = float(res @ res + np.sum(mu2 * (u - u_prev) ** 2))
         damp = 1e-6
         its = 0

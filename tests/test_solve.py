@@ -186,8 +186,20 @@ def test_drag_moves_the_point_and_holds_the_rest(solver: Solver) -> None:
     assert np.linalg.norm(now["8.3"] - goal) < 0.5 * np.linalg.norm(goal - start["8.3"])
     assert np.linalg.norm(now["8.3"] - start["8.3"]) > 0.003
     assert state[fc.INDEX["zygomatic_major_l"]] > 0.02  # the muscle that pulls the corner up and out
-    for fdp in ("3.5", "3.6", "4.1", "4.2", "8.4"):
+    for fdp in ("4.1", "4.2", "4.5", "4.6", "8.4"):
         assert np.linalg.norm(now[fdp] - start[fdp]) < 0.2 * np.linalg.norm(now["8.3"] - start["8.3"]), fdp
+
+
+def test_drag_in_screen_space_leaves_depth_to_the_muscles(solver: Solver) -> None:
+    start = solver.point_map()
+    goal = start["4.5"] + np.array([0.0, 0.003, 0.0])  # outer brow up 3 mm on the screen
+    plain = solver.drag(fc.zeros(), {"4.5": goal}, max_iter=10)
+    screen = solver.drag(fc.zeros(), {"4.5": goal}, max_iter=10, view=(0.0, 0.0, -1.0))
+    across = [np.linalg.norm((s.reached[s.ids.index("4.5")] - goal)[:2]) for s in (plain, screen)]
+    assert across[1] < across[0]
+    assert screen.state[fc.INDEX["frontalis_outer_l"]] > plain.state[fc.INDEX["frontalis_outer_l"]]
+    with pytest.raises(SolveError, match="view"):
+        solver.drag(fc.zeros(), {"4.5": goal}, view=(0.0, 0.0, 0.0))
 
 
 def test_drag_is_fast_and_both_solvers_report_residuals(solver: Solver) -> None:
