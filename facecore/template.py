@@ -178,7 +178,7 @@ _MUSCLES_L: list[tuple[str, str, tuple[float, float, float], str, tuple[float, f
     ("risorius", "8.3", (0.04, 0.0, 0.0), "8.3", (0.62, 0.02, 0.0), 0.06, 22.0, 1.3, "skin"),
     ("depressor_anguli", "8.3", (0.03, -0.03, 0.0), "8.3", (0.14, -0.36, 0.0), 0.08, 24.0, 1.3, "skin"),
     ("depressor_labii", "8.7", (0.0, -0.02, 0.0), "8.7", (0.08, -0.30, 0.0), 0.08, 24.0, 1.35, "lower"),
-    ("mentalis", "2.1", (0.08, 0.20, 0.0), "8.2", (0.09, -0.10, 0.0), 0.16, 30.0, 1.5, "lower"),
+    ("mentalis", "2.1", (0.05, 0.13, 0.0), "8.2", (0.06, -0.10, 0.0), 0.16, 40.0, 1.6, "lower@side"),
 ]
 
 
@@ -254,16 +254,22 @@ def fit_rig(rest: F64, faces: I64, landmarks: Mapping[str, int], labels: NDArray
     masks = {"skin": skin, "upper": skin * upper, "lower": skin * (1.0 - upper), "brow": skin * _brow(fit)}
 
     # 2. linear muscles
+    # Per-side masks for muscles next to the midline: a soft half (mentalis_l must not pull the right).
+    half = _smoothstep(-0.06, 0.06, loc[:, 0])
+    for base_mask in ("lower",):
+        masks[f"{base_mask}_l"] = masks[base_mask] * half
+        masks[f"{base_mask}_r"] = masks[base_mask] * (1.0 - half)
     muscles: dict[str, Muscle] = {}
-    for base, ia, io, oa, oo, depth, zone, fe, mask in _MUSCLES_L:
+    for base, ia, io, oa, oo, depth, zone, fe, mask_spec in _MUSCLES_L:
         for side, suffix in ((1, "_l"), (-1, "_r")):
+            mask = mask_spec.replace("@side", suffix)
             ins = fit.point(_anchor(fit, ia, side), (side * io[0], io[1], io[2]))
             org = fit.point(_anchor(fit, oa, side), (side * oo[0], oo[1], oo[2]), depth)
             length = float(np.linalg.norm(ins - org))
             muscles[base + suffix] = Muscle(base + suffix, org, ins, zone, length, fe * length, mask)
     glab = 0.5 * (fit.P("4.1") + fit.P("4.2"))
-    ins = fit.point(glab, (0.0, 0.0, 0.0))
-    org = fit.point(0.5 * (fit.P("3.11") + fit.P("3.12")), (0.0, -0.12, 0.0), 0.08)
+    ins = _on_midline(fr, fit.point(glab, (0.0, 0.0, 0.0)))
+    org = _on_midline(fr, fit.point(0.5 * (fit.P("3.11") + fit.P("3.12")), (0.0, -0.12, 0.0), 0.08))
     length = float(np.linalg.norm(ins - org))
     muscles["procerus"] = Muscle("procerus", org, ins, 28.0, length, 1.5 * length, "brow")
     muscles = {k: muscles[k] for k in sorted(muscles, key=_muscle_order)}
@@ -273,7 +279,7 @@ def fit_rig(rest: F64, faces: I64, landmarks: Mapping[str, int], labels: NDArray
     mouth_c = 0.5 * (fit.P("8.1") + fit.P("8.2"))
     nose_to_mouth = float(abs((fit.P("9.15") - mouth_c) @ fr.ey))
     sph = {"orbicularis_oris": Sphincter("orbicularis_oris", mouth_c - fr.ez * 0.05 * fr.es, fr.rot.copy(),
-                                         np.array([0.66 * mw, 1.05 * nose_to_mouth]), 0.32 * fr.es, 0.32,
+                                         np.array([0.8 * mw, 1.05 * nose_to_mouth]), 0.32 * fr.es, 0.35,
                                          0.16 * fr.es, "skin")}
     eyes: dict[str, Eye] = {}
     eyelids: dict[str, Hinge] = {}
@@ -307,6 +313,13 @@ def fit_rig(rest: F64, faces: I64, landmarks: Mapping[str, int], labels: NDArray
     rig = Rig(n, muscles, sph, jaw, eyelids, eyes, tongue, head, masks)
     rig.validate()
     return rig
+
+
+def _on_midline(fr: FaceFrame, p: F64) -> F64:
+    """``p`` moved along the frame's x onto the midline (a midline muscle on a symmetric face stays
+    exactly symmetric, whichever of two equally near vertices the snap found)."""
+    out: F64 = p - ((p - fr.origin) @ fr.ex) * fr.ex
+    return out
 
 
 def _muscle_order(name: str) -> int:

@@ -44,8 +44,8 @@ LID_THICKNESS = 0.0030  # >= 2.5-3 mm or marching cubes tears the shell (TECH_NO
 # Lid margins as angles (degrees) of elevation seen from the eye centre, and the corner positions.
 UPPER_LID_DEG = 20.0  # upper margin covers the top ~1.5 mm of the iris
 LOWER_LID_DEG = -26.0  # lower margin at the bottom of the iris
-EYE_INNER_X = 0.0165  # en, medial canthus (x)
-EYE_OUTER_X = 0.0455  # ex, lateral canthus (x)
+EYE_INNER_X = 0.0145  # en, medial canthus (x)
+EYE_OUTER_X = 0.0462  # ex, lateral canthus (x)
 OUTER_CANTHUS_RISE = 0.0015  # the outer corner sits a little higher (canthal tilt)
 
 # ---- mouth
@@ -83,8 +83,8 @@ UPPER_ARCH = (0.0265, 0.034)  # a, b
 LOWER_ARCH = (0.0235, 0.032)
 UPPER_INCISAL_Y = STOMION_Y - 0.0016  # upper incisal edge, just below the lip line: shows when the lips part
 UPPER_INCISOR_Z = 0.0800  # labial face of the upper central incisors at the edge
-OVERBITE = 0.0015  # in occlusion the lower incisal edges sit this far above the upper ones ...
-OVERJET = 0.0024  # ... and this far behind their labial face
+OVERBITE = 0.0005  # in occlusion the lower incisal edges sit this far above the upper ones ...
+OVERJET = 0.0036  # ... and this far behind their labial face (clear of the upper incisors' lingual face)
 # (name, mesiodistal width, crown height, labio-lingual thickness) from the midline back, upper and lower
 # (rounded textbook crown sizes, Wheeler's Dental Anatomy).
 UPPER_TEETH = [("i1", 0.0086, 0.0105, 0.0070), ("i2", 0.0066, 0.0090, 0.0062), ("c", 0.0076, 0.0100, 0.0080),

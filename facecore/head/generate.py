@@ -81,9 +81,13 @@ def skin_shapes() -> dict[str, Shape]:
     }
 
 
-def skin_grid() -> Grid:
-    """Sample the skin's signed distance field on the half grid (x >= 0)."""
-    g = Grid(X_SAMPLES, Y_SAMPLES, Z_SAMPLES)
+def skin_grid(coarsen: float = 1.0) -> Grid:
+    """Sample the skin's signed distance field on the half grid (x >= 0); ``coarsen`` > 1 spaces the
+    samples that much wider (a different, coarser mesh of the same head: tests use it as a remesh)."""
+    if coarsen == 1.0:
+        g = Grid(X_SAMPLES, Y_SAMPLES, Z_SAMPLES)
+    else:
+        g = Grid(*(_coarser(a, coarsen) for a in (X_SAMPLES, Y_SAMPLES, Z_SAMPLES)))
     c = D.EYE_CENTRE
     s = skin_shapes()
     # 1. cranium and forehead
@@ -156,9 +160,16 @@ def _ear() -> Shape:
                  np.minimum(plate.lo, lobe.lo), np.maximum(plate.hi, lobe.hi))
 
 
-def build_skin() -> tuple[F64, I64, I64]:
+def _coarser(a: F64, factor: float) -> F64:
+    """Resample sample positions ``a`` with ``factor`` times the spacing (same first and last sample)."""
+    n = max(4, int(round((len(a) - 1) / factor)) + 1)
+    out: F64 = np.interp(np.linspace(0.0, len(a) - 1.0, n), np.arange(len(a), dtype=np.float64), a)
+    return out
+
+
+def build_skin(coarsen: float = 1.0) -> tuple[F64, I64, I64]:
     """The skin mesh: positions (V, 3), faces (F, 3), mirror map (V,)."""
-    g = skin_grid()
+    g = skin_grid(coarsen)
     pos, faces, mirror = march_half(g)
     pos, faces, mirror = keep_largest(pos, faces, mirror)
     pos = taubin(pos, faces, mirror, iterations=4)

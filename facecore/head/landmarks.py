@@ -77,10 +77,13 @@ def skin_landmarks(pos: F64, lab: NDArray[np.int16], mirror: I64) -> dict[str, i
     lm["8.5"] = best(band & (y > yc + 0.002) & (y < yc + 0.013) & outer, z, "8.5")
     lm["8.7"] = best(band & (y < yc - 0.002) & (y > yc - 0.015) & outer, z, "8.7")
     # Eyes: lid margins above and below the pupil, corners of the fissure.
-    col = lids & (np.abs(x - c[0]) < 0.0012) & (z > c[2] + 0.006)
-    lm["3.1"] = best(col & (y > c[1]), -y, "3.1")
-    lm["3.3"] = best(col & (y < c[1]), y, "3.3")
+    # The margins at mid-thickness of the lid, so closing the upper lid lands it on the lower one.
     r_mid = D.EYE_RADIUS + D.LID_GAP + 0.5 * D.LID_THICKNESS
+    rr = np.linalg.norm(pos - c, axis=1)
+    el = np.arctan2(y - c[1], z - c[2])
+    col = lids & (np.abs(x - c[0]) < 0.0012) & (z > c[2] + 0.006) & (np.abs(rr - r_mid) < 0.0007)
+    lm["3.1"] = best(col & (y > c[1]), -el, "3.1")
+    lm["3.3"] = best(col & (y < c[1]), el, "3.3")
     for fdp, xc, rise in (("3.7", D.EYE_OUTER_X, D.OUTER_CANTHUS_RISE), ("3.11", D.EYE_INNER_X, -0.0005)):
         dx = xc - c[0]
         dz = np.sqrt(max(r_mid ** 2 - dx ** 2, 0.0))

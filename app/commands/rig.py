@@ -1,0 +1,37 @@
+"""``mien rig MESH --landmarks LANDMARKS.yaml -o FACE.yaml``: rig any head mesh from its feature points.
+
+The mesh is anything trimesh reads (OBJ, PLY, GLB, OFF, STL); the landmarks file maps MPEG-4 FDP ids to
+vertex indices or [x, y, z] points (see :mod:`facecore.meshio`). The rig comes from the same template as the
+built-in head's (:mod:`facecore.template`); the result is one ``mien/face@1`` file for ``--face``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = sub.add_parser("rig", help="rig a head mesh from its MPEG-4 feature points (writes mien/face@1)",
+                       description=__doc__.split("\n\n")[0] if __doc__ else None)
+    p.add_argument("mesh", metavar="MESH", help="the head mesh (OBJ, PLY, GLB, OFF or STL)")
+    p.add_argument("--landmarks", "-l", metavar="LANDMARKS.yaml", required=True,
+                   help="FDP id -> vertex index or [x, y, z] (mien/landmarks@1)")
+    p.add_argument("-o", "--output", metavar="FACE.yaml", required=True, help="where to write the rigged face")
+    p.add_argument("--name", help="the face's name (default: the mesh file's name)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from facecore.face import save_face
+    from facecore.meshio import rig_mesh
+
+    face = rig_mesh(args.mesh, args.landmarks, name=args.name)
+    save_face(face, args.output)
+    rig = face.rig
+    parts = [p for p, present in (("eyes", bool(rig.eyes)), ("jaw", rig.jaw is not None),
+                                  ("tongue", rig.tongue is not None)) if present]
+    print(f"mien rig: {face.n_vertices} vertices, {len(face.landmarks)} feature points, "
+          f"{len(rig.muscles)} muscles, {len(rig.sphincters)} sphincters, {', '.join(parts)} -> {args.output}",
+          file=sys.stderr)
+    return 0
