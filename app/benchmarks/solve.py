@@ -59,17 +59,27 @@ def rows(ctx: BenchContext) -> list[Row]:
         note = "target <= 2 ms" if method == "lsq" else "the paper's rules, for comparison"
         out.append(Row(f"solve drag step {method} median ({label})", 1e3 * float(np.median(t)), "ms",
                        f"{len(t)} steps; {note}"))
-    # 2. Round trips: random reachable states -> feature points -> solved back.
+    # 2. Round trips: random reachable states -> feature points -> solved back. Over all points (the
+    #    issue's figure) and over the points the state moved at all (the skull and ears never move, which
+    #    flatters the first median).
     n = ctx.repeat(200, 30)
     states = random_states(n, seed=5)
+    moved = np.array([np.linalg.norm(solver.points(r) - solver.rest, axis=1) for r in states])
+    moved = moved > 1e-4 * solver.mouth_width
     for method in ("lsq", "paper"):
         e = round_trip_errors(solver, states, method) * 100.0
-        tgt = " (target <= 1 %)" if method == "lsq" else ""
-        out.append(Row(f"solve round trip {method} median point error ({label})", float(np.median(e)), "% MW",
-                       f"{n} states x {e.shape[1]} points{tgt}"))
-        tgt = " (target <= 3 %)" if method == "lsq" else ""
-        out.append(Row(f"solve round trip {method} p95 point error ({label})", float(np.percentile(e, 95)),
-                       "% MW", f"mouth width 8.3-8.4 = {solver.mouth_width * 1e3:.1f} mm{tgt}"))
+        lsq = method == "lsq"
+        out += [
+            Row(f"solve round trip {method} median point error ({label})", float(np.median(e)), "% MW",
+                f"{n} states x {e.shape[1]} points" + (" (target <= 1 %)" if lsq else "")),
+            Row(f"solve round trip {method} p95 point error ({label})", float(np.percentile(e, 95)), "% MW",
+                f"mouth width 8.3-8.4 = {solver.mouth_width * 1e3:.1f} mm" + (" (target <= 3 %)" if lsq else "")),
+            Row(f"solve round trip {method} max point error ({label})", float(e.max()), "% MW", ""),
+            Row(f"solve round trip {method} median error, moved points ({label})", float(np.median(e[moved])),
+                "% MW", f"{int(moved.sum())} point samples the state moved"),
+            Row(f"solve round trip {method} p95 error, moved points ({label})",
+                float(np.percentile(e[moved], 95)), "% MW", ""),
+        ]
     # 3. The paper's yawn, taught from the feature points its key states put on the face.
     from facecore.teach import spec_from_states, teach
 
