@@ -21,26 +21,13 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.set_defaults(func=run)
 
 
-def _face(arg: str) -> object:
-    try:
-        from app.faces import resolve_face  # the head helper's resolver: names and paths
-    except ImportError:
-        from facecore.face import load_face
-
-        return load_face(arg)
-    return resolve_face(arg)
-
-
 def run(args: argparse.Namespace) -> int:
-    from facecore.errors import MienError
-    from facecore.face import Face
+    from app.faces import resolve_face
     from facecore.teach import load_teach, teach, teach_face
     from facecore.units import save_unit
 
     spec = load_teach(args.teach)
-    face = _face(args.face) if args.face else teach_face(spec)
-    if not isinstance(face, Face):
-        raise MienError(f"{args.face}: not a face")
+    face = resolve_face(args.face) if args.face else teach_face(spec)
     result = teach(face, spec, args.solver, args.fps)
     for key in result.report:
         print(key.line())
