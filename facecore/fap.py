@@ -68,7 +68,7 @@ F64 = NDArray[np.float64]
 
 __all__ = [
     "AU_RAD", "DEFAULT_FAP_FPS", "FAPS", "FAP_BY_NAME", "N_FAPS", "FapImport", "FapMapping", "FapSpec",
-    "FapStream", "Fapu", "fap_to_unit", "fapu", "format_fap", "parse_fap", "read_fap", "unit_to_fap",
+    "FapStream", "Fapu", "fap_source", "fap_to_unit", "fapu", "format_fap", "parse_fap", "read_fap", "unit_to_fap",
     "write_fap",
 ]
 
@@ -189,6 +189,17 @@ _DIRECT: dict[int, str] = {3: "jaw_open", 14: "jaw_thrust", 15: "jaw_slide", 19:
                            44: "tongue_raise", 48: "head_pitch", 49: "head_yaw", 50: "head_roll"}
 # FAPs with no counterpart in this model: read, reported, not used.
 _UNSUPPORTED = frozenset({1, 2, 27, 28, 29, 30, 43, 45, 46, 47})
+
+
+def fap_source(number: int) -> str:
+    """How FAP ``number`` relates to our controls, in words: ``"direct: jaw_open"``, ``"measured: +y of
+    2.3"`` or ``"not used"`` (the table in docs/interop.md is made of these)."""
+    s = FAPS[number - 1]
+    if number in _DIRECT:
+        return f"direct: {_DIRECT[number]}"
+    if number in _UNSUPPORTED or s.axis < 0:
+        return "not used"
+    return f"measured: {'+' if s.sign > 0 else '-'}{'xyz'[s.axis]} of {s.fdp}"
 
 
 # ------------------------------------------------------------------------------------------ FAP units

@@ -426,3 +426,12 @@ def test_export_warns_about_muscles_no_fap_carries(face_file: Path, tmp_path: Pa
     assert "nasalis_l, nasalis_r move(s) no MPEG-4 feature point" in err and err.count("\n") == 1
     assert main(["export", "happy", "-o", str(tmp_path / "h.fap"), "--face", str(face_file)]) == 0
     assert capsys.readouterr().err == ""
+
+
+def test_docs_table_matches_the_code() -> None:
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "interop.md").read_text()
+    block = doc.split("<!-- fap-table")[1].split("<!-- /fap-table -->")[0]
+    rows = [ln for ln in block.splitlines() if ln.startswith("| ") and ln[2].isdigit()]
+    want = [f"| {s.number} | {s.name} | {s.unit or '-'} | {s.direction or '-'}{' (U)' if s.unidirectional else ''} "
+            f"| {s.fdp or '-'} | {F.fap_source(s.number)} |" for s in F.FAPS]
+    assert rows == want
