@@ -3,11 +3,11 @@
 // frame, with rest normals: only the benchmark builds that variant, to measure what the buffer saves.
 #ifdef DEFORM_IN_DRAW
 #include "deform.glsl"
-in uvec2 in_linear;
+in uvec3 in_bits;
 in vec4 in_mask_a;
 in vec4 in_mask_b;
-in vec4 in_hinge_w;
-in vec3 in_rigid_w;
+in vec4 in_hinge_dw;
+in vec3 in_rigid_dw;
 #else
 in vec3 in_position;
 #endif
@@ -26,7 +26,7 @@ flat out int v_label;
 
 void main() {
 #ifdef DEFORM_IN_DRAW
-    vec3 p = deform_point(in_rest, in_linear, in_mask_a, in_mask_b, in_hinge_w, in_rigid_w);
+    vec3 p = vec3(deform_point(real3(in_rest), in_bits, in_mask_a, in_mask_b, in_hinge_dw, in_rigid_dw));
 #else
     vec3 p = in_position;
 #endif

@@ -13,6 +13,7 @@ from app.render.packing import (
     DEFORM_ATTRIBUTES,
     DEFORM_UNIFORMS,
     MAX_MASKS,
+    REAL_UNIFORMS,
     RigPackingError,
     controls_uniform,
     pack_rig,
@@ -20,7 +21,7 @@ from app.render.packing import (
 
 # GLSL type -> (components per element, numpy dtype kind) for the types the deformation uses.
 GLSL_TYPES = {"float": (1, "f"), "int": (1, "i"), "vec2": (2, "f"), "vec3": (3, "f"), "vec4": (4, "f"),
-              "mat3": (9, "f"), "uvec2": (2, "u")}
+              "mat3": (9, "f"), "uvec3": (3, "u"), "real3": (3, "f")}
 
 
 @pytest.fixture(scope="module")
@@ -45,7 +46,9 @@ def test_declared_uniforms_are_exactly_the_packed_ones(packed):
         base = typ.split("[")[0]
         comps, kind = GLSL_TYPES[base]
         arr = packed.uniforms[name]
-        assert arr.dtype.kind == kind and arr.dtype.itemsize == 4, (name, arr.dtype)
+        size = 8 if base == "real3" else 4  # pack_rig defaults to the fp64 variant: positions in double
+        assert arr.dtype.kind == kind and arr.dtype.itemsize == size, (name, arr.dtype)
+        assert (base == "real3") == (name in REAL_UNIFORMS), name
         assert arr.size == comps * _array_len(typ), (name, arr.size, typ)
 
 
@@ -63,9 +66,12 @@ def test_declared_attributes_are_exactly_the_packed_ones(packed):
 
 
 @pytest.mark.gl
-def test_compiled_program_uses_only_packed_inputs(packed):
+@pytest.mark.parametrize("fp64", [True, False])
+def test_compiled_program_uses_only_packed_inputs(fp64):
     ctx = headless_context()
-    prog = ctx.program(vertex_shader=load_source("deform.vert"), varyings=["v_position"])
+    packed = pack_rig(fc.synthetic_face(), fp64=fp64)
+    defines = {"MIEN_FP64": 1} if fp64 else {}
+    prog = ctx.program(vertex_shader=load_source("deform.vert", defines), varyings=["v_position", "v_position_lo"])
     uniforms = {}
     attributes = {}
     for name in prog:
@@ -79,6 +85,8 @@ def test_compiled_program_uses_only_packed_inputs(packed):
     assert set(attributes) == set(DEFORM_ATTRIBUTES)
     for name, u in uniforms.items():
         assert u.array_length * u.dimension == packed.uniforms[name].size, name
+        double = u.gl_type in (0x140A, 0x8FFC, 0x8FFD, 0x8FFE)  # GL_DOUBLE, DOUBLE_VEC2/3/4
+        assert double == (packed.uniforms[name].dtype == np.float64), name
     prog.release()
 
 
@@ -90,8 +98,16 @@ def test_packing_follows_the_rig(packed):
     np.testing.assert_allclose(u["u_origin"].reshape(23, 3)[m], rig.muscles["zygomatic_major_l"].origin, rtol=1e-6)
     assert u["u_zone_rad"][m] == pytest.approx(np.radians(rig.muscles["zygomatic_major_l"].zone_deg))
     assert list(u["u_muscle_control"]) == [fc.INDEX[n] for n in fc.MUSCLE_NAMES]
-    np.testing.assert_allclose(packed.attributes["in_hinge_w"][:, 0], rig.jaw.hinge.weights, rtol=1e-6)
-    np.testing.assert_allclose(packed.attributes["in_rigid_w"][:, 2], rig.head.weights, rtol=1e-6)
+    # Rigid weights = nearest integer (bits of in_bits.z) + the small rest (in_hinge_dw / in_rigid_dw).
+    k = (packed.attributes["in_bits"][:, 2:3] >> np.arange(7, dtype=np.uint32)) & np.uint32(1)
+    w = k + np.hstack([packed.attributes["in_hinge_dw"], packed.attributes["in_rigid_dw"]])
+    np.testing.assert_allclose(w[:, 0], rig.jaw.hinge.weights, atol=1e-7)
+    np.testing.assert_allclose(w[:, 6], rig.head.weights, atol=1e-7)
+    assert np.abs(packed.attributes["in_rigid_dw"]).max() <= 0.5
+    # Rest positions as a float pair that sums back to float64 exactly enough.
+    pair = packed.attributes["in_rest"].astype(np.float64) + packed.attributes["in_rest_lo"]
+    np.testing.assert_allclose(pair, face.rest, rtol=0, atol=1e-14)
+    assert u["u_origin"].dtype == np.float64 and pack_rig(face, fp64=False).uniforms["u_origin"].dtype == np.float32
     assert u["u_has_jaw"][0] == 1 and u["u_has_tongue"][0] == 1 and u["u_has_head"][0] == 1
     # The head frame goes up column-major: GLSL's column j is the frame's column j.
     np.testing.assert_allclose(u["u_head_frame"].reshape(3, 3).T, rig.head.frame)
@@ -109,7 +125,7 @@ def test_absent_parts_are_switched_off():
     assert p.uniforms["u_sph_mask"][0] == -1
     assert list(p.uniforms["u_lid_control"]) == [fc.INDEX["eyelid_l"], -1]
     assert p.uniforms["u_has_jaw"][0] == 0
-    assert not p.attributes["in_hinge_w"][:, 0].any()
+    assert not p.attributes["in_hinge_dw"][:, 0].any() and not (p.attributes["in_bits"][:, 2] & 1).any()
 
 
 def test_too_many_masks_is_one_clear_error():
@@ -135,7 +151,7 @@ def test_linear_bits_cover_every_vertex_a_field_moves():
 
     face = fc.synthetic_face()
     p = pack_rig(face)
-    bits = p.attributes["in_linear"]
+    bits = p.attributes["in_bits"]
     fields = linear_fields(face.rest, face.rig)
     for j, f in enumerate(fields):
         col, bit = (0, j) if j < 23 else (1, j - 23)
@@ -145,4 +161,4 @@ def test_linear_bits_cover_every_vertex_a_field_moves():
         assert on.sum() < 0.6 * face.n_vertices, "the reach should be local"
     # And the interleaved rig buffer keeps the bits exactly.
     inter = p.interleaved()
-    np.testing.assert_array_equal(inter[:, 3:5].view(np.uint32), bits)
+    np.testing.assert_array_equal(inter[:, 6:9].view(np.uint32), bits)

@@ -59,6 +59,22 @@ def test_update_deforms_only_when_the_state_changes(fr):
     assert fr.revision == rev + 1
 
 
+def test_deforming_in_the_drawing_shader_draws_the_same_face(fr, face):
+    """The benchmark's single-pass variant must draw the same deformed face (it uses rest normals, so
+    only the silhouette is compared)."""
+    r = fc.zeros()
+    r[fc.INDEX["jaw_open"]] = 1.0
+    r[fc.INDEX["head_yaw"]] = 30.0
+    fr.update(r)
+    cam = Camera.framed(face, "front")
+    fr.draw(cam, SIZE, background=None)  # cleared to black
+    a = fr.read_image().sum(axis=2) > 0
+    fr.draw_deform_in_shader(cam, SIZE)
+    b = fr.read_image().astype(int)
+    b = np.abs(b - np.array([41, 43, 48])).sum(axis=2) > 6  # not the clear colour
+    assert a.sum() > 1000 and (a ^ b).sum() < 0.02 * a.sum()
+
+
 def test_corner_lists_reproduce_vertex_normals(face):
     adjacency, corners = corner_lists(face.faces, face.n_vertices)
     assert adjacency[:, 1].sum() == 3 * len(face.faces)

@@ -3,8 +3,8 @@
 Shaders are files, never Python strings (STYLE.md rule 6). Each stage file is plain GLSL without a
 ``#version`` line; :func:`load_source` prepends ``#version 330 core`` (the lowest version with everything
 used: transform feedback, ``texelFetch``, integer attributes, fragment output locations, so it also runs on
-macOS's 4.1), the caller's ``#define`` variants and ``N_CONTROLS`` / ``CTRL_<NAME>`` from
-:mod:`facecore.controls`.
+macOS's 4.1; ``#version 400 core`` for the ``MIEN_FP64`` variant), the caller's ``#define`` variants and
+``N_CONTROLS`` / ``CTRL_<NAME>`` from :mod:`facecore.controls`.
 """
 
 from __future__ import annotations
@@ -19,6 +19,8 @@ from facecore.controls import INDEX, N_CONTROLS
 from ..resources import shader_path
 
 GLSL_VERSION = "#version 330 core"
+#: With the MIEN_FP64 define (double-precision positions in the deformation): GL 4.0.
+GLSL_VERSION_FP64 = "#version 400 core"
 _INCLUDE = re.compile(r'^\s*#include\s+"([^"]+)"\s*$', re.MULTILINE)
 
 
@@ -48,7 +50,7 @@ def expand_includes(name: str, _seen: tuple[str, ...] = ()) -> str:
 
 def load_source(name: str, defines: Mapping[str, object] | None = None) -> str:
     """Compilable GLSL for ``shaders/<name>``: version line, defines, then the expanded file."""
-    lines = [GLSL_VERSION]
+    lines = [GLSL_VERSION_FP64 if defines and "MIEN_FP64" in defines else GLSL_VERSION]
     for key, value in {**control_defines(), **(defines or {})}.items():
         lines.append(f"#define {key} {value}")
     lines.append("#line 1")

@@ -8,14 +8,18 @@ the compiled program. The arrays come straight from the :class:`facecore.rig.Rig
 
 Layout of the per-vertex data (V vertices, float32):
 
-- ``in_rest`` (V, 3): rest positions.
-- ``in_linear`` (V, 2) uint32: bit m of column 0 is set where muscle m can move the vertex (inside its
-  falloff end and zone, mask non-zero), bit s of column 1 likewise for sphincter s. Everywhere else the
+- ``in_rest``, ``in_rest_lo`` (V, 3): rest positions as a float pair, hi = float32(rest) and
+  lo = float32(rest - hi), so the fp64 shader variant gets the float64 rest position back exactly.
+- ``in_bits`` (V, 3) uint32: bit m of column 0 is set where muscle m can move the vertex (inside its
+  falloff end and zone, mask non-zero), bit s of column 1 likewise for sphincter s; everywhere else the
   field is exactly 0 (facecore.deform's own cut-offs), so the shader loops only over the set bits.
+  Column 2: the nearest integer k (0 or 1) of each rigid weight, bits :data:`WEIGHT_BITS`.
 - ``in_mask_a``, ``in_mask_b`` (V, 4): up to :data:`MAX_MASKS` rig masks used by the muscles and
   sphincters, in :attr:`PackedRig.mask_names` order; ``u_muscle_mask[m]`` / ``u_sph_mask[s]`` index them.
-- ``in_hinge_w`` (V, 4): jaw, eyelid slot 0, eyelid slot 1 and tongue weights.
-- ``in_rigid_w`` (V, 3): eyeball slot 0, eyeball slot 1 and head (neck) weights.
+- ``in_hinge_dw`` (V, 4): jaw, eyelid slot 0, eyelid slot 1 and tongue weights minus their k.
+- ``in_rigid_dw`` (V, 3): eyeball slot 0, eyeball slot 1 and head (neck) weights minus their k.
+  Splitting w = k + dw lets the shader share the trigonometry of k * angle across a part (a tooth row
+  with a head weight of 0.999 keeps its exact shape) and round only the small dw * angle.
 
 Eyelid and eye slots follow the rig's own order (``rig.eyelids`` / ``rig.eyes``), because the CPU applies
 them in that order and rotations about different pivots do not commute.
@@ -52,11 +56,20 @@ DEFORM_UNIFORMS: tuple[str, ...] = (
     "u_has_head", "u_head_pivot", "u_head_frame",
 )
 
+#: The uniforms declared ``real3``: float64 in the fp64 variant (positions), float32 otherwise.
+REAL_UNIFORMS: tuple[str, ...] = (
+    "u_origin", "u_insertion", "u_sph_centre", "u_jaw_pivot", "u_lid_pivot", "u_eye_centre", "u_tongue_pivot",
+    "u_head_pivot",
+)
+
 #: Every vertex attribute of shaders/deform.vert with its moderngl buffer format.
 DEFORM_ATTRIBUTES: dict[str, str] = {
-    "in_rest": "3f", "in_linear": "2u", "in_mask_a": "4f", "in_mask_b": "4f", "in_hinge_w": "4f",
-    "in_rigid_w": "3f",
+    "in_rest": "3f", "in_rest_lo": "3f", "in_bits": "3u", "in_mask_a": "4f", "in_mask_b": "4f",
+    "in_hinge_dw": "4f", "in_rigid_dw": "3f",
 }
+
+#: Bit of ``in_bits.z`` holding each rigid weight's nearest integer, in weight-column order.
+WEIGHT_BITS: tuple[str, ...] = ("jaw", "lid slot 0", "lid slot 1", "tongue", "eye slot 0", "eye slot 1", "head")
 
 # Slack on the reach tests: a vertex within float32 rounding of a cut-off is evaluated rather than skipped
 # (its field is ~0 either way; this only keeps the GPU from ever skipping a vertex the CPU moves).
@@ -72,13 +85,15 @@ class PackedRig:
     """What :func:`pack_rig` writes.
 
     uniforms : name -> float32 / int32 array, flat, in the memory layout ``moderngl.Uniform.write`` takes
-    attributes : name -> (V, k) float32 (``in_linear``: uint32), C-contiguous
+    attributes : name -> (V, k) float32 (``in_bits``: uint32), C-contiguous
     mask_names : the rig masks behind mask slots 0.. (``in_mask_a.x`` is slot 0)
+    fp64 : packed for the MIEN_FP64 shader variant
     """
 
     uniforms: dict[str, NDArray[np.generic]]
     attributes: dict[str, NDArray[np.generic]]
     mask_names: tuple[str, ...]
+    fp64: bool = True
 
     @property
     def n_vertices(self) -> int:
@@ -95,10 +110,9 @@ class PackedRig:
         return np.ascontiguousarray(np.hstack(cols))
 
 
-def _f(a: object, n: int | None = None) -> F32:
-    out = np.ascontiguousarray(np.asarray(a, dtype=np.float64).ravel(), dtype=np.float32)
-    assert n is None or out.size == n, (out.size, n)
-    return out
+def _f(a: object) -> NDArray[np.float64]:
+    """Flat float64 here; :func:`pack_rig` narrows to float32 at the end, except positions in fp64."""
+    return np.ascontiguousarray(np.asarray(a, dtype=np.float64).ravel())
 
 
 def _i(a: object) -> I32:
@@ -111,12 +125,13 @@ def controls_uniform(r: object) -> F32:
     a = check_state(r)
     if a.ndim != 1:
         raise ValueError(f"one face state (39,) expected, got {a.shape}")
-    return _f(a, N_CONTROLS)
+    return np.ascontiguousarray(a, dtype=np.float32)
 
 
-def pack_rig(face: Face) -> PackedRig:
+def pack_rig(face: Face, *, fp64: bool = True) -> PackedRig:
     """Every uniform (:data:`DEFORM_UNIFORMS`) and vertex attribute (:data:`DEFORM_ATTRIBUTES`) of the
-    deformation shader for ``face``, with ``u_controls`` at the rest state."""
+    deformation shader for ``face``, with ``u_controls`` at the rest state. ``fp64``: for the shader's
+    MIEN_FP64 variant (the :data:`REAL_UNIFORMS` as float64)."""
     rig = face.rig
     n = face.n_vertices
 
@@ -138,7 +153,7 @@ def pack_rig(face: Face) -> PackedRig:
     slot = {name: k for k, name in enumerate(used)}
 
     rest = face.rest
-    linear_bits = np.zeros((n, 2), dtype=np.uint32)
+    linear_bits = np.zeros((n, 3), dtype=np.uint32)
     origin = np.zeros((23, 3))
     insertion = np.tile([0.0, 0.0, 1.0], (23, 1))
     zone = np.ones(23)
@@ -231,16 +246,25 @@ def pack_rig(face: Face) -> PackedRig:
               "u_head_pivot": _f(np.zeros(3) if hd is None else hd.pivot),
               "u_head_frame": _f((np.eye(3) if hd is None else np.asarray(hd.frame)).T)})
 
+    for name, arr in u.items():
+        if arr.dtype == np.float64 and not (fp64 and name in REAL_UNIFORMS):
+            u[name] = np.ascontiguousarray(arr, dtype=np.float32)
+    # Rigid weights as nearest integer (a bit) + small rest, see the module docstring.
+    weights = np.hstack([hinge_w, rigid_w])
+    k = (weights >= 0.5).astype(np.uint32)
+    linear_bits[:, 2] = (k << np.arange(len(WEIGHT_BITS), dtype=np.uint32)).sum(axis=1, dtype=np.uint32)
+    dw = weights - k
+    hi = face.rest.astype(np.float32)
     attributes = {
-        "in_rest": face.rest, "in_linear": linear_bits, "in_mask_a": masks[:, :4], "in_mask_b": masks[:, 4:],
-        "in_hinge_w": hinge_w, "in_rigid_w": rigid_w,
+        "in_rest": hi, "in_rest_lo": face.rest - hi.astype(np.float64), "in_bits": linear_bits,
+        "in_mask_a": masks[:, :4], "in_mask_b": masks[:, 4:], "in_hinge_dw": dw[:, :4], "in_rigid_dw": dw[:, 4:],
     }
     att32: dict[str, NDArray[np.generic]] = {
         k: np.ascontiguousarray(v, dtype=np.uint32 if v.dtype == np.uint32 else np.float32)
         for k, v in attributes.items()}
     assert tuple(u) == DEFORM_UNIFORMS or set(u) == set(DEFORM_UNIFORMS), sorted(set(u) ^ set(DEFORM_UNIFORMS))
     assert tuple(att32) == tuple(DEFORM_ATTRIBUTES)
-    return PackedRig(u, att32, tuple(used))
+    return PackedRig(u, att32, tuple(used), fp64)
 
 
 def muscle_reach(rest: NDArray[np.float64], origin: NDArray[np.float64], insertion: NDArray[np.float64],
@@ -252,7 +276,7 @@ def muscle_reach(rest: NDArray[np.float64], origin: NDArray[np.float64], inserti
     rel = rest - origin
     dist = np.linalg.norm(rel, axis=1)
     safe = np.where(dist > 0.0, dist, 1.0)
-    cos_b = np.clip((rel @ axis_u) / safe, -1.0, 1.0)
+    cos_b = np.clip((rel @ axis_u) / safe, -1.0, 1.0)  # as facecore.deform.muscle_field
     beta = np.arctan2(np.sqrt(np.maximum(1.0 - cos_b * cos_b, 0.0)), cos_b)
     out: NDArray[np.bool_] = ((dist > 0.0) & (dist < falloff_end * (1.0 + _REACH_SLACK))
                               & (beta < np.radians(zone_deg) + _REACH_SLACK))

@@ -117,6 +117,20 @@ def corner_lists(faces: NDArray[np.integer], n_vertices: int) -> tuple[NDArray[n
     return adjacency, corners
 
 
+def rig_format(used: Iterable[str]) -> tuple[str, list[str]]:
+    """moderngl buffer format for the interleaved rig buffer when a program reads only the attributes
+    ``used``: the others become padding. Returns (format, attribute names in order)."""
+    used = set(used)
+    parts, names = [], []
+    for name, fmt in DEFORM_ATTRIBUTES.items():
+        if name in used:
+            parts.append(fmt)
+            names.append(name)
+        else:
+            parts.append(f"{4 * int(fmt[0])}x")
+    return " ".join(parts), names
+
+
 def _restore(fbo: moderngl.Framebuffer | None) -> None:
     """Re-bind the caller's framebuffer, unless it has been released meanwhile."""
     if fbo is not None and type(fbo.mglo).__name__ != "InvalidObject":
@@ -140,16 +154,19 @@ class FaceRenderer:
     Deformation happens lazily on the next draw / read-back after a change, never per frame.
     """
 
-    def __init__(self, ctx: moderngl.Context, face: Face) -> None:
+    def __init__(self, ctx: moderngl.Context, face: Face, *, fp64: bool | None = None) -> None:
         if ctx.version_code < 330:
             raise RuntimeError(f"FaceRenderer needs OpenGL 3.3, the context has {ctx.version_code}")
         self.ctx = ctx
         self.face = face
-        self.packed: PackedRig = pack_rig(face)
+        # Double-precision positions in the deformation wherever the context has GL 4.0 (deform.glsl).
+        self.fp64 = ctx.version_code >= 400 if fp64 is None else bool(fp64)
+        self._defines: dict[str, object] = {"MIEN_FP64": 1} if self.fp64 else {}
+        self.packed: PackedRig = pack_rig(face, fp64=self.fp64)
         n = face.n_vertices
         self.n_vertices = n
         self.n_triangles = len(face.faces)
-        self._rows = _texture_rows(n)
+        self._rows = _texture_rows(2 * n)  # two texels (hi, lo) per vertex
         self._controls: F32 | None = None
         self._dirty = True
         self.revision = 0  # bumps every time the deformation actually runs
@@ -158,21 +175,23 @@ class FaceRenderer:
         self._heavy: dict[str, Any] | None = None
 
         # 1. Programs: deformation and normal passes (transform feedback), drawing, overlays, backdrop.
-        self.deform_program = ctx.program(vertex_shader=load_source("deform.vert"), varyings=["v_position"])
+        d = self._defines
+        self.deform_program = ctx.program(vertex_shader=load_source("deform.vert", d),
+                                          varyings=["v_position", "v_position_lo"])
         self.normals_program = ctx.program(vertex_shader=load_source("normals.vert"), varyings=["v_normal"])
         self.shade_program = ctx.program(vertex_shader=load_source("shade.vert"),
                                          fragment_shader=load_source("shade.frag"))
-        self.overlay_program = ctx.program(vertex_shader=load_source("overlay.vert"),
+        self.overlay_program = ctx.program(vertex_shader=load_source("overlay.vert", d),
                                            fragment_shader=load_source("overlay.frag"))
         self.background_program = ctx.program(vertex_shader=load_source("background.vert"),
                                               fragment_shader=load_source("background.frag"))
         self._write_rig(self.deform_program)
 
-        # 2. Buffers. The position buffer is padded to whole texture rows so it can be copied into the
-        # position texture the normal pass reads.
+        # 2. Buffers. The position buffer holds (hi, lo) float triples per vertex (24 bytes), padded to
+        # whole texture rows so it can be copied into the position texture the normal pass reads.
         rig_rows = self.packed.interleaved()
         self.rig_buffer = ctx.buffer(rig_rows.tobytes())
-        self.position_buffer = ctx.buffer(reserve=self._rows * TEXTURE_WIDTH * 12)
+        self.position_buffer = ctx.buffer(reserve=self._rows * TEXTURE_WIDTH * 12)  # = 24 bytes per vertex
         self.normal_buffer = ctx.buffer(reserve=max(n, 1) * 12)
         assert face.labels is not None
         self.label_buffer = ctx.buffer(np.ascontiguousarray(face.labels, dtype=np.int32).tobytes())
@@ -191,10 +210,10 @@ class FaceRenderer:
         fmt = " ".join(DEFORM_ATTRIBUTES.values())
         self.deform_vao = ctx.vertex_array(self.deform_program, [(self.rig_buffer, fmt, *DEFORM_ATTRIBUTES)])
         self.normals_vao = ctx.vertex_array(self.normals_program, [(self.adjacency_buffer, "2i", "in_adjacency")])
-        stride_rest = 4 * (sum(int(f[0]) for f in DEFORM_ATTRIBUTES.values()) - 3)
+        stride_rest = 4 * (sum(int(f[0]) for f in DEFORM_ATTRIBUTES.values()) - 3)  # after in_rest
         self.draw_vao = ctx.vertex_array(
             self.shade_program,
-            [(self.position_buffer, "3f", "in_position"), (self.normal_buffer, "3f", "in_normal"),
+            [(self.position_buffer, "3f 12x", "in_position"), (self.normal_buffer, "3f", "in_normal"),
              (self.rig_buffer, f"3f {stride_rest}x", "in_rest"), (self.label_buffer, "1i", "in_label")],
             index_buffer=self.index_buffer, index_element_size=4)
         self._tiny = ctx.simple_framebuffer((1, 1))
@@ -316,10 +335,13 @@ class FaceRenderer:
         _restore(prev)
 
     def positions(self) -> F64:
-        """Deformed positions (V, 3) float64, read back from the position buffer."""
+        """Deformed positions (V, 3) float64, read back from the position buffer (hi + lo: with fp64 they
+        match facecore.deform to ~1e-12 m)."""
         self.ensure_deformed()
-        raw = self.position_buffer.read(size=self.n_vertices * 12)
-        return np.frombuffer(raw, dtype=np.float32).reshape(-1, 3).astype(np.float64)
+        raw = self.position_buffer.read(size=self.n_vertices * 24)
+        pair = np.frombuffer(raw, dtype=np.float32).reshape(-1, 2, 3).astype(np.float64)
+        out: F64 = pair[:, 0] + pair[:, 1]
+        return out
 
     def normals(self) -> F64:
         """Unit normals (V, 3) of the deformed surface, read back from the normal buffer."""
@@ -330,8 +352,10 @@ class FaceRenderer:
     def vertex_position(self, i: int) -> F64:
         """One deformed vertex, read without copying the whole buffer."""
         self.ensure_deformed()
-        raw = self.position_buffer.read(size=12, offset=12 * int(i))
-        return np.frombuffer(raw, dtype=np.float32).astype(np.float64)
+        raw = self.position_buffer.read(size=24, offset=24 * int(i))
+        pair = np.frombuffer(raw, dtype=np.float32).reshape(2, 3).astype(np.float64)
+        out: F64 = pair[0] + pair[1]
+        return out
 
     # ------------------------------------------------------------------------------------ drawing
 
@@ -475,11 +499,16 @@ class FaceRenderer:
 
     def _build_overlays(self) -> tuple[moderngl.VertexArray | None, dict[str, tuple[int, int, int]]]:
         """One buffer of overlay vertices; ranges[layer] = (mode, first, count). Each vertex is
-        (point (3), the 17 deformation inputs, rgba (4)) = 24 four-byte values."""
+        (point (3), the 18 other deformation inputs, rgba (4)) = 25 four-byte values."""
         face = self.face
         rig = face.rig
-        att = self.packed.interleaved()  # (V, 20): rest 3, linear bits 2, masks 8, hinge weights 4, rigid 3
-        head_col = att.shape[1] - 1  # rigid_w.z: the head (neck) weight
+        # (V, 21): rest 3, bits 3, masks 8, hinge dw 4, rigid dw 3 (the overlay has no rest_lo).
+        names = [n for n in DEFORM_ATTRIBUTES if n != "in_rest_lo"]
+        full = self.packed.interleaved()
+        att = np.concatenate([full[:, :3], full[:, 6:]], axis=1)
+        bits = self.packed.attributes["in_bits"]
+        head_col = att.shape[1] - 1  # rigid_dw.z: the head (neck) weight minus its nearest integer
+        head_bit = np.uint32(1 << 6)
         skin = np.flatnonzero(face.labels == PARTS.index("skin")) if face.labels is not None else np.arange(0)
         if skin.size == 0:
             skin = np.arange(face.n_vertices)
@@ -503,13 +532,14 @@ class FaceRenderer:
             # Rides the skin: the vertex's masks and weights; every muscle is tested (a handful of points).
             row = att[vi].copy()
             row[:3] = p
-            row[3:5] = all_bits
+            row[3:5] = all_bits  # .z (the rigid weights' integer parts) stays the vertex's
             return np.concatenate([row, np.asarray(rgba, dtype=np.float32)])
 
         def bone_point(p: F64, vi: int, rgba: Sequence[float]) -> F32:
             # Rides the skull: no muscle, no jaw or lid, only the head (neck) weight.
             row = np.zeros(att.shape[1], dtype=np.float32)
             row[:3] = p
+            row[5:6] = np.array([bits[vi, 2] & head_bit], dtype=np.uint32).view(np.float32)
             row[head_col] = att[vi, head_col]
             return np.concatenate([row, np.asarray(rgba, dtype=np.float32)])
 
@@ -565,8 +595,8 @@ class FaceRenderer:
         self._write_rig(self.overlay_program)
         vao = self.ctx.vertex_array(
             self.overlay_program,
-            [(self.overlay_buffer, " ".join(DEFORM_ATTRIBUTES.values()) + " 4f",
-              "in_point", *list(DEFORM_ATTRIBUTES)[1:], "in_color")])
+            [(self.overlay_buffer, " ".join(DEFORM_ATTRIBUTES[n] for n in names) + " 4f",
+              "in_point", *names[1:], "in_color")])
         return vao, ranges
 
     def _draw_overlays(self, mvp: F64, overlays: tuple[str, ...], highlight: str | None, h: int) -> None:
@@ -609,14 +639,14 @@ class FaceRenderer:
         benchmark's comparison for deform-once-then-draw. Same target and state as :meth:`draw`."""
         ctx = self.ctx
         if self._heavy is None:
-            prog = ctx.program(vertex_shader=load_source("shade.vert", {"DEFORM_IN_DRAW": 1}),
+            prog = ctx.program(vertex_shader=load_source("shade.vert", {**self._defines, "DEFORM_IN_DRAW": 1}),
                                fragment_shader=load_source("shade.frag"))
             self._write_rig(prog)
             self._write_materials(prog)
             rest_normals = vertex_normals(self.face.rest, self.face.faces).astype(np.float32)
             nbuf = ctx.buffer(rest_normals.tobytes())
-            fmt = " ".join(DEFORM_ATTRIBUTES.values())
-            vao = ctx.vertex_array(prog, [(self.rig_buffer, fmt, *DEFORM_ATTRIBUTES), (nbuf, "3f", "in_normal"),
+            fmt, names = rig_format(n for n in DEFORM_ATTRIBUTES if n in prog)
+            vao = ctx.vertex_array(prog, [(self.rig_buffer, fmt, *names), (nbuf, "3f", "in_normal"),
                                           (self.label_buffer, "1i", "in_label")],
                                    index_buffer=self.index_buffer, index_element_size=4)
             self._heavy = {"prog": prog, "vao": vao, "nbuf": nbuf}
