@@ -68,7 +68,7 @@ def load_mesh(path: str | os.PathLike[str]) -> tuple[F64, I64]:
         mesh = trimesh.load(p, force="mesh", process=False, maintain_order=True)
         if p.lower().endswith(".stl"):
             # STL is a triangle soup: its vertex numbers mean nothing, and the rig needs shared vertices.
-            mesh.merge_vertices()
+            mesh.merge_vertices()  # type: ignore[attr-defined]
     except Exception as e:  # trimesh raises many kinds for bad files; the user needs one line
         raise FileFormatError(p, "", f"not a mesh trimesh can read ({e.__class__.__name__}: {e})"[:300]) from None
     verts = np.asarray(getattr(mesh, "vertices", np.zeros((0, 3))), dtype=np.float64)

@@ -97,7 +97,7 @@ def face_frame(points: Mapping[str, F64]) -> FaceFrame:
     return FaceFrame(mid, ex, ey, ez, es, eh)
 
 
-def _smoothstep(e0: float, e1: float, x: F64) -> F64:
+def _smoothstep(e0: float | F64, e1: float | F64, x: F64) -> F64:
     t = np.clip((x - e0) / (e1 - e0), 0.0, 1.0)
     out: F64 = t * t * (3.0 - 2.0 * t)
     return out
@@ -127,7 +127,8 @@ class _Fitter:
         self.loc = self.frame.local(rest)
 
     def P(self, k: str) -> F64:  # noqa: N802 - FDP ids read as names
-        return self.p[k]
+        out: F64 = self.p[k]
+        return out
 
     def snap(self, q: F64) -> tuple[F64, F64]:
         """The outer-skin vertex nearest to ``q`` and its normal."""
@@ -170,7 +171,7 @@ _MUSCLES_L: list[tuple[str, str, tuple[float, float, float], str, tuple[float, f
     ("frontalis_inner", "4.1", (0.02, 0.10, 0.0), "4.1", (0.03, 0.50, 0.0), 0.08, 30.0, 1.45, "brow"),
     ("frontalis_outer", "4.3|4.5|0.6", (0.0, 0.09, 0.0), "4.3|4.5|0.6", (-0.03, 0.48, 0.0), 0.08, 30.0, 1.45,
      "brow"),
-    ("corrugator", "4.3", (-0.02, 0.04, 0.0), "4.1", (-0.13, -0.05, 0.0), 0.10, 25.0, 1.7, "brow"),
+    ("corrugator", "4.3", (-0.02, 0.04, 0.0), "4.1", (-0.13, -0.05, 0.0), 0.10, 36.0, 1.7, "brow"),
     ("nasalis", "3.11|9.1|0.55", (-0.02, 0.0, 0.0), "9.1", (0.10, -0.02, 0.0), 0.08, 25.0, 1.6, "upper"),
     ("levator_labii_nasi", "9.1", (0.0, -0.02, 0.0), "3.11", (-0.02, -0.18, 0.0), 0.08, 22.0, 1.35, "upper"),
     ("levator_labii", "8.5", (0.0, 0.03, 0.0), "3.3", (-0.04, -0.22, 0.0), 0.10, 22.0, 1.35, "upper"),
@@ -271,7 +272,7 @@ def fit_rig(rest: F64, faces: I64, landmarks: Mapping[str, int], labels: NDArray
     ins = _on_midline(fr, fit.point(glab, (0.0, 0.0, 0.0)))
     org = _on_midline(fr, fit.point(0.5 * (fit.P("3.11") + fit.P("3.12")), (0.0, -0.12, 0.0), 0.08))
     length = float(np.linalg.norm(ins - org))
-    muscles["procerus"] = Muscle("procerus", org, ins, 28.0, length, 1.5 * length, "brow")
+    muscles["procerus"] = Muscle("procerus", org, ins, 36.0, length, 1.5 * length, "brow")
     muscles = {k: muscles[k] for k in sorted(muscles, key=_muscle_order)}
 
     # 3. sphincters
@@ -284,19 +285,19 @@ def fit_rig(rest: F64, faces: I64, landmarks: Mapping[str, int], labels: NDArray
     eyes: dict[str, Eye] = {}
     eyelids: dict[str, Hinge] = {}
     eye_parts = np.isin(lab, [PARTS.index(p) for p in EYE_PARTS])
-    for side, s in (("l", 1.0), ("r", -1.0)):
+    for eye_side, s in (("l", 1.0), ("r", -1.0)):
         pup = fit.P("3.5" if s > 0 else "3.6")
         outer_c, inner_c = (fit.P("3.7"), fit.P("3.11")) if s > 0 else (fit.P("3.8"), fit.P("3.12"))
         width = float(np.linalg.norm(outer_c - inner_c))
         on_side = eye_parts & (loc[:, 0] * s > 0)
         centre = _eye_centre(fit, on_side, pup)
         # Orbicularis oculi: an ellipse over the orbit, a little wider than the fissure.
-        sph[f"orbicularis_oculi_{side}"] = Sphincter(
-            f"orbicularis_oculi_{side}", pup + fr.ez * 0.02 * fr.es, fr.rot.copy(),
+        sph[f"orbicularis_oculi_{eye_side}"] = Sphincter(
+            f"orbicularis_oculi_{eye_side}", pup + fr.ez * 0.02 * fr.es, fr.rot.copy(),
             np.array([0.95 * width, 0.78 * width]), 0.36 * fr.es, 0.20, 0.0, "orbit")
         if on_side.any():
-            eyes[side] = Eye(centre, -fr.ex, fr.ey.copy(), on_side.astype(np.float64))
-        eyelids[side] = _eyelid(fit, side, centre)
+            eyes[eye_side] = Eye(centre, -fr.ex, fr.ey.copy(), on_side.astype(np.float64))
+        eyelids[eye_side] = _eyelid(fit, eye_side, centre)
     masks["orbit"] = skin * _orbit_mask(fit, eyelids)
 
     # 4. jaw, tongue, head
@@ -366,8 +367,8 @@ def _lip_line(fit: _Fitter) -> tuple[float, float, float, float]:
             pts.append(0.5 * (p[a] + p[b]))
     corners = [p[k] for k in ("2.4", "2.5") if k in p] or [p["8.3"], p["8.4"]]
     loc = fr.local(np.array(pts + corners))
-    a = np.stack([np.ones(len(loc)), loc[:, 0] ** 2], axis=1)
-    y0, k = np.linalg.lstsq(a, loc[:, 1], rcond=None)[0]
+    design = np.stack([np.ones(len(loc)), loc[:, 0] ** 2], axis=1)
+    y0, k = np.linalg.lstsq(design, loc[:, 1], rcond=None)[0]
     xc = float(np.mean(np.abs(fr.local(np.array([p["8.3"], p["8.4"]]))[:, 0])))
     gap = float(abs((p["2.2"] - p["2.3"]) @ fr.ey))
     return float(y0), float(k), xc, gap

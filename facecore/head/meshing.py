@@ -31,7 +31,7 @@ def march_half(grid: Grid) -> tuple[F64, I64, I64]:
     vals = grid.values.copy()
     vals[vals == 0.0] = 1e-9  # a sample exactly on the surface makes degenerate triangles
     # The x = 0 plane must be open so the seam is a boundary: pad with nothing on that side.
-    vi, fi, _, _ = marching_cubes(vals, level=0.0, allow_degenerate=False)
+    vi, fi, _, _ = marching_cubes(vals, level=0.0, allow_degenerate=False)  # type: ignore[no-untyped-call]
     pos = index_to_world(vi.astype(np.float64), grid.xs, grid.ys, grid.zs)
     fi = fi.astype(np.int64)
     on_seam = vi[:, 0] == 0.0

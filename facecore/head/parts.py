@@ -12,6 +12,8 @@ from numpy.typing import NDArray
 
 from . import design as D
 from .meshing import march_half, mirror_part, taubin
+
+__all__ = ["eyeball", "gum_mesh", "mirror_part", "teeth_mesh", "tongue_mesh"]
 from .sdf import F64, Grid, Shape, axis_samples, capsule, ellipsoid, smin
 
 I64 = NDArray[np.int64]
@@ -42,7 +44,9 @@ def eyeball(centre: F64, n_lon: int = 36) -> tuple[F64, I64, NDArray[np.str_]]:
     back = np.array([[0.0, 0.0, -r]])
     pos = np.vstack([front, ring.reshape(-1, 3), back]) + centre
     nr = len(rings)
-    idx = lambda i, j: 1 + i * n_lon + (j % n_lon)  # noqa: E731
+    def idx(i: int, j: int) -> int:
+        return 1 + i * n_lon + (j % n_lon)
+
     f: list[tuple[int, int, int]] = []
     for j in range(n_lon):
         f.append((0, idx(0, j), idx(0, j + 1)))

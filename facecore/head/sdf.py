@@ -210,8 +210,8 @@ def axis_samples(knots: list[tuple[float, float]], end: float) -> F64:
         out.append(out[-1] + float(np.interp(out[-1], kp, ks)))
     # Stretch uniformly so the last sample lands exactly on ``end``.
     a = np.array(out, dtype=np.float64)
-    a = kp[0] + (a - kp[0]) * (end - kp[0]) / (a[-1] - kp[0])
-    return a
+    res: F64 = kp[0] + (a - kp[0]) * (end - kp[0]) / (a[-1] - kp[0])
+    return res
 
 
 def index_to_world(verts_idx: F64, xs: F64, ys: F64, zs: F64) -> F64:
