@@ -464,6 +464,7 @@ def make_runner_params(st: StudioState, *, size: tuple[int, int] = (1600, 1000),
 
     def pre_new_frame() -> None:
         st.frame_tick()
+        st.panel_log.append(dict(st.panel_ms))
         st.tick()
         rp.fps_idling.enable_idling = not st.play.playing
 
@@ -494,6 +495,7 @@ def make_runner_params(st: StudioState, *, size: tuple[int, int] = (1600, 1000),
 
 def _guarded(st: StudioState, label: str, fn: Callable[[StudioState], None]) -> None:
     """Run one panel; a bug in a panel becomes a message instead of taking the studio down."""
+    t0 = time.perf_counter()
     try:
         fn(st)
     except MienError as e:
@@ -502,6 +504,8 @@ def _guarded(st: StudioState, label: str, fn: Callable[[StudioState], None]) -> 
         if os.environ.get("MIEN_STUDIO_RAISE"):
             raise
         st.error(f"{label}: internal error: {e.__class__.__name__}: {e}")
+    finally:
+        st.panel_ms[label] = (time.perf_counter() - t0) * 1000.0
 
 
 def add_ons() -> immapp.AddOnsParams:

@@ -58,7 +58,8 @@ class ViewSettings:
     wireframe: bool = False
     show_muscles: bool = False
     show_points: bool = False
-    size: tuple[int, int] = (0, 0)
+    # resolution factor of the viewport while a widget is dragged or playback runs (1 = always full)
+    interactive_scale: float = 0.5
 
 
 @dataclass
@@ -117,7 +118,7 @@ class StudioState:
         self.tex: Any = None
         self.fb_size: tuple[int, int] = (0, 0)
         self.needs_redraw = True
-        self.deformed_revision = -1
+        self.render_scale = 1.0
         self.shown_state: F64 = fc.zeros()
         self.draws = 0  # viewport redraws, for the "idle viewport does not redraw" test
         self.deforms = 0
@@ -128,6 +129,8 @@ class StudioState:
         self.gui_calls: list[tuple[Callable[[], Any], dict[str, Any]]] = []
         # timing
         self.frame_times: deque[float] = deque(maxlen=600)
+        self.panel_ms: dict[str, float] = {}  # time each panel took in the last frame
+        self.panel_log: deque[dict[str, float]] = deque(maxlen=600)
         self._last_frame = time.perf_counter()
         self.autosave_revision = -1
         self.autosave_time = time.perf_counter()

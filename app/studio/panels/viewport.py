@@ -123,10 +123,16 @@ def viewport_panel(st: StudioState) -> None:
     if size != st.fb_size:
         st.fb_size = size
         st.needs_redraw = True
+    # While something is being dragged or played, draw at a reduced resolution (llvmpipe's cost is mostly
+    # per pixel); the full-resolution frame follows as soon as the interaction ends.
+    scale = st.view.interactive_scale if (imgui.is_any_item_active() or st.play.playing) else 1.0
+    if scale != st.render_scale:
+        st.needs_redraw = True
     if st.needs_redraw or st.tex is None:
-        st.tex = st.renderer.draw(st.camera, size, overlays=_overlays(st), wireframe=st.view.wireframe,
-                                  pick=st.teach.active, background=BACKGROUND,
-                                  highlight=st.hover_muscle if hasattr(st, "hover_muscle") else None)
+        st.render_scale = scale
+        draw_size = (max(16, int(size[0] * scale)), max(16, int(size[1] * scale)))
+        st.tex = st.renderer.draw(st.camera, draw_size, overlays=_overlays(st), wireframe=st.view.wireframe,
+                                  pick=st.teach.active, background=BACKGROUND)
         st.gl.screen.use()  # or ImGui would draw into the renderer's framebuffer
         st.needs_redraw = False
         st.draws += 1
@@ -169,7 +175,7 @@ def _camera_input(st: StudioState, size: tuple[int, int], origin: Any) -> None:
 
 def _pick_point(st: StudioState, x: float, y: float) -> None:
     try:
-        hit = st.renderer.pick(x, y)
+        hit = st.renderer.pick(x * st.render_scale, y * st.render_scale)
     except RuntimeError:
         return
     if hit is None:
