@@ -48,8 +48,10 @@ if TYPE_CHECKING:
 
 F64 = NDArray[np.float64]
 
+# ``teach`` itself is left out: ``facecore.teach`` is this module, so the lazy package export would
+# shadow it; ``facecore.teach_motion`` is the same function.
 __all__ = ["FDP_IDS", "TEACH_SCHEMA", "KeyReport", "TeachKey", "TeachResult", "TeachSpec", "load_teach",
-           "save_teach", "spec_from_states", "teach", "teach_face", "teach_file", "teach_from_doc",
+           "save_teach", "spec_from_states", "teach_face", "teach_file", "teach_from_doc", "teach_motion",
            "teach_to_doc"]
 
 TEACH_SCHEMA = "mien/teach@1"
@@ -326,3 +328,6 @@ def teach_file(path: str | os.PathLike[str], *, solver: str = "lsq", fps: float 
     """Load a teach file and teach it on ``face`` (default: the face the file names)."""
     spec = load_teach(path)
     return teach(face if face is not None else teach_face(spec), spec, solver, fps)
+
+
+teach_motion = teach
