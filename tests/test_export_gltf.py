@@ -212,3 +212,16 @@ def test_builtin_head(tmp_path: Path) -> None:
     pos = read_gltf(p).positions_at_keys()
     for k in range(3):
         assert np.abs(pos[k] - fc.deform(face, v[k])).max() / face.height < 1e-6
+
+
+def test_cli_no_normals(synth: fc.Face, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    face_file = tmp_path / "face.yaml"
+    fc.save_face(synth, face_file)
+    a, b = tmp_path / "a.glb", tmp_path / "b.glb"
+    assert main(["export", "happy", "-o", str(a), "--face", str(face_file)]) == 0
+    assert main(["export", "happy", "-o", str(b), "--face", str(face_file), "--no-normals"]) == 0
+    assert "NORMAL" in _glb_json(a) and "NORMAL" not in _glb_json(b)
+    assert b.stat().st_size < 0.7 * a.stat().st_size
+    capsys.readouterr()
+    assert main(["export", "happy", "-o", str(tmp_path / "h.csv"), "--no-normals"]) == 2
+    assert "apply to glTF export only" in capsys.readouterr().err

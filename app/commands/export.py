@@ -1,11 +1,11 @@
 """``mien export``: a motion unit to glTF (morph targets + animation), an MPEG-4 FAP file or CSV.
 
-    mien export UNIT.yaml -o OUT.glb|.gltf|.fap|.csv [--face FACE.yaml] [--fps N] [--tol T]
+    mien export UNIT.yaml -o OUT.glb|.gltf|.fap|.csv [--face FACE.yaml] [--fps N] [--tol T] [--no-normals]
 
 * ``.glb`` / ``.gltf``: the face with one morph target per muscle and sphincter plus baked rotation
   targets, and the unit sampled at ``--fps`` (default 30; the unit's own keys are always among the
   samples). ``--tol`` is the baking tolerance as a fraction of the head height (default 1e-5, 0 keeps a
-  rotation target for every sample). See docs/interop.md.
+  rotation target for every sample). ``--no-normals`` halves the file. See docs/interop.md.
 * ``.fap``: MPEG-4 FAPs at ``--fps`` (default 25) in the face's FAP units.
 * ``.csv``: one row per frame at ``--fps`` (default 30), one column per control.
 
@@ -34,6 +34,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--fps", type=float, help="samples per second (default 30; 25 for .fap)")
     p.add_argument("--tol", type=float, default=None,
                    help="glTF: rotation baking tolerance, fraction of head height (default 1e-5)")
+    p.add_argument("--no-normals", action="store_true",
+                   help="glTF: leave out the normals and their morph deltas (about half the file)")
     p.set_defaults(func=run)
 
 
@@ -60,8 +62,8 @@ def run(args: argparse.Namespace) -> int:
         raise MienError(f"--fps {args.fps!r}: expected frames per second in (0, 1000]")
     if args.tol is not None and not (math.isfinite(args.tol) and args.tol >= 0):
         raise MienError(f"--tol {args.tol!r}: expected a fraction of the head height >= 0")
-    if args.tol is not None and fmt not in (".glb", ".gltf"):
-        raise MienError("--tol applies to glTF export only")
+    if (args.tol is not None or args.no_normals) and fmt not in (".glb", ".gltf"):
+        raise MienError("--tol and --no-normals apply to glTF export only")
     unit = read_unit_arg(args.unit)
     name = getattr(unit, "name", "unit")
 
@@ -98,8 +100,9 @@ def run(args: argparse.Namespace) -> int:
     values = unit.sample(t).reshape(len(t), -1)
     t = t - min(float(t[0]), 0.0)  # glTF animation times start at 0 or later
     tol = DEFAULT_TOL if args.tol is None else float(args.tol)
-    baked = write_gltf(out, face, t, values, name=name, tol=tol)
+    baked = write_gltf(out, face, t, values, name=name, tol=tol, normals=not args.no_normals)
     n_rigid = len(baked.names) - 26
-    print(f"wrote {out} ({len(t)} keys, 26 muscle + {n_rigid} rotation targets, {face.n_vertices} vertices, "
-          f"baking error {baked.max_error / face.height:.1e} of head height)")
+    mb = out.stat().st_size / 1e6
+    print(f"wrote {out} ({mb:.1f} MB: {len(t)} keys, 26 muscle + {n_rigid} rotation targets, {face.n_vertices} "
+          f"vertices, baking error {baked.max_error / face.height:.1e} of head height)")
     return 0
