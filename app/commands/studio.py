@@ -19,6 +19,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--screenshot", metavar="OUT.png", help="render --frames frames, save the window, exit")
     p.add_argument("--frames", type=int, default=12, metavar="N", help="frames before --screenshot (12)")
     p.add_argument("--size", default="1600x1000", metavar="WxH", help="window size (1600x1000)")
+    p.add_argument("--time", type=float, default=None, metavar="T",
+                   help="with --screenshot: put the playhead at T seconds (or 'end' of FILE with --time -1)")
     p.set_defaults(func=run)
 
 
@@ -42,7 +44,8 @@ def run(args: argparse.Namespace) -> int:
         raise MienError(f"the studio cannot start: {e} (reinstall mien with its GUI dependencies)") from None
     try:
         if args.screenshot:
-            studio.screenshot(args.screenshot, args.file, args.face, frames=args.frames, size=size)
+            studio.screenshot(args.screenshot, args.file, args.face, frames=args.frames, size=size,
+                              at_time=args.time)
             print(f"wrote {args.screenshot}")
             return 0
         return studio.run(args.file, args.face, size=size)

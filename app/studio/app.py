@@ -532,13 +532,18 @@ def run(file: str | None = None, face_path: str | None = None, size: tuple[int, 
 
 
 def screenshot(out: str | os.PathLike[str], file: str | None = None, face_path: str | None = None,
-               frames: int = 8, size: tuple[int, int] = (1600, 1000),
+               frames: int = 8, size: tuple[int, int] = (1600, 1000), at_time: float | None = None,
                setup: Callable[[StudioState], None] | None = None) -> StudioState:
-    """Open the studio, render ``frames`` frames, save a PNG of the window to ``out`` and close."""
+    """Open the studio, render ``frames`` frames, save a PNG of the window to ``out`` and close.
+
+    ``at_time``: put the playhead there first (a unit's expression is at its end, not at 0); a negative
+    value means the end of the document."""
     import numpy as np
     from PIL import Image
 
     st = make_state(file, face_path, screenshot_mode=True)
+    if at_time is not None:
+        st.set_time(st.doc.duration if at_time < 0 else at_time)
     count = {"n": 0}
 
     def extra() -> None:

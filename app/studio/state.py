@@ -67,6 +67,7 @@ class TeachState:
     active: bool = False
     solver: str = "lsq"
     hold_others: bool = True
+    all_points: bool = False
     point: str | None = "8.3"
     dragging: str | None = None
     drag_origin: F64 | None = None  # world position of the dragged point when the drag began
@@ -161,7 +162,8 @@ class StudioState:
 
     # 3. Time.
     def set_time(self, t: float) -> None:
-        """Move the playhead; animated controls follow their curves (live edits are dropped)."""
+        """Move the playhead (clamped at 0); animated controls follow their curves (live edits are
+        dropped)."""
         t = max(0.0, float(t))
         if t != self.play.time or self.doc.keys:
             self.play.time = t

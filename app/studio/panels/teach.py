@@ -23,6 +23,12 @@ from facecore.errors import MienError
 from ..state import StudioState
 
 SOLVERS = (("lsq", "Least squares (all controls)"), ("paper", "Paper's rules (section 2.3)"))
+# The FDP groups MPEG-4 animation moves on the face (SPEC.md section 3): chin and inner lips, eyes, brows,
+# cheeks, outer lips, nose. The others (ears, skull, head pivot) are rigging points, hidden by default.
+FACE_GROUPS = ("2", "3", "4", "5", "8", "9")
+# Points closer than this (fraction of the mouth width, at rest) to the dragged one are not held: they
+# are its neighbours on the same lip or lid and should follow it, not fight it.
+NEIGHBOUR_RADIUS = 0.3
 
 
 def solver(st: StudioState) -> Any:
@@ -32,12 +38,25 @@ def solver(st: StudioState) -> Any:
 
 
 def point_ids(st: StudioState) -> list[str]:
+    """The feature points teach mode offers (the face-animation groups unless "all points" is on)."""
     if not st.face.landmarks:
         return []
     try:
-        return list(solver(st).ids)
+        ids = list(solver(st).ids)
     except MienError:
         return []
+    if st.teach.all_points:
+        return ids
+    return [i for i in ids if i.split(".")[0] in FACE_GROUPS]
+
+
+def held_points(st: StudioState, fdp: str) -> list[str]:
+    """The points held still while ``fdp`` is dragged: all others but its near neighbours."""
+    s = solver(st)
+    rest = s.rest
+    here = rest[s.index[fdp]]
+    radius = NEIGHBOUR_RADIUS * float(s.mouth_width)
+    return [k for k in s.ids if k != fdp and float(np.linalg.norm(rest[s.index[k]] - here)) > radius]
 
 
 def point_positions(st: StudioState, ids: list[str]) -> np.ndarray:
@@ -89,7 +108,10 @@ def solve_drag(st: StudioState, moved: dict[str, np.ndarray]) -> Any:
     start = t.drag_start_state if t.drag_start_state is not None else st.current_state()
     t0 = time.perf_counter()
     try:
-        sol = solver(st).drag(st.current_state(), moved, method=t.solver, hold=t.hold_others, anchor=start)
+        hold: list[str] | bool = False
+        if t.hold_others:
+            hold = sorted(set.intersection(*(set(held_points(st, k)) for k in moved)))
+        sol = solver(st).drag(st.current_state(), moved, method=t.solver, hold=hold, anchor=start)
     except MienError as e:
         st.error(str(e))
         return None
@@ -133,6 +155,12 @@ def teach_panel(st: StudioState) -> None:
     if c:
         t.solver = SOLVERS[idx][0]
     _, t.hold_others = imgui.checkbox("Hold the other points", t.hold_others)
+    if imgui.is_item_hovered():
+        imgui.set_tooltip("Points farther than 0.3 mouth widths from the dragged one stay where they were")
+    imgui.same_line()
+    c, t.all_points = imgui.checkbox("All points", t.all_points)
+    if c:
+        st.needs_redraw = True
     ids = point_ids(st)
     if not ids:
         imgui.text_disabled("This face has no feature points.")
