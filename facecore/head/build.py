@@ -50,7 +50,8 @@ def _skin_labels(pos: F64) -> NDArray[np.int16]:
     # Inside the mouth: behind the lips' inner edge or within the cavity primitive.
     d_mouth = sh["mouth"].at(pos)
     slit_y = D.STOMION_Y - 0.0012 * (x / D.MOUTH_HALF_WIDTH) ** 2
-    in_slit = (np.abs(y - slit_y) < D.SLIT_HALF + 0.0008) & (np.abs(x) < D.MOUTH_HALF_WIDTH + 0.001)
+    in_slit = ((np.abs(y - slit_y) < D.SLIT_HALF + 0.0008) & (np.abs(x) < D.MOUTH_HALF_WIDTH + 0.001)
+               & (z > 0.06))
     lips = (np.minimum(sh["upper_lip"].at(pos), sh["lower_lip"].at(pos)) < 0.0012) & (z > 0.08)
     lab[lips | (in_slit & (z > 0.078))] = PARTS.index("lips")
     lab[(d_mouth < 0.0012) | (in_slit & (z <= 0.078))] = PARTS.index("mouth")

@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from . import design as D
 from .meshing import keep_largest, march_half, taubin
-from .sdf import F64, Grid, Shape, axis_samples, capsule, ellipsoid, sphere
+from .sdf import F64, Grid, Shape, axis_samples, capsule, ellipsoid, smax, smin, sphere, union
 
 I64 = NDArray[np.int64]
 
@@ -69,12 +69,28 @@ def _lip_slit() -> Shape:
                  np.array([w + 0.002, D.STOMION_Y + 0.006, 0.13]))
 
 
+def _chain(points: list[F64] | F64, r0: float, r1: float | None = None, k: float = 0.0) -> Shape:
+    """Capsules through consecutive ``points``, radius tapering from ``r0`` to ``r1``: a tube."""
+    pts = [np.asarray(p, dtype=np.float64) for p in points]
+    r1_ = r0 if r1 is None else r1
+    rs = np.linspace(r0, r1_, len(pts))
+    caps = [capsule(pts[i], pts[i + 1], float(rs[i]), float(rs[i + 1])) for i in range(len(pts) - 1)]
+    return union(*caps, k=k)
+
+
 def skin_shapes() -> dict[str, Shape]:
-    """Named primitives whose neighbourhoods label the skin (lips, lids, mouth cavity, nose, ears)."""
+    """Named primitives whose neighbourhoods label the skin (lips, lids, mouth cavity, ears)."""
     c = D.EYE_CENTRE
+    # Upper lip: two halves tilted down toward the corners (the Cupid's bow between them) and a tubercle;
+    # lower lip: two fuller halves with a faint dip in the middle.
+    upper = union(ellipsoid([0.0078, -0.0603, 0.0878], [0.0168, 0.0056, 0.0080], roll=-9.0),
+                  ellipsoid([-0.0078, -0.0603, 0.0878], [0.0168, 0.0056, 0.0080], roll=9.0),
+                  ellipsoid([0.0, -0.0628, 0.0905], [0.0055, 0.0035, 0.0045]), k=0.004)
+    lower = union(ellipsoid([0.0068, -0.0738, 0.0862], [0.0160, 0.0070, 0.0090], roll=7.0),
+                  ellipsoid([-0.0068, -0.0738, 0.0862], [0.0160, 0.0070, 0.0090], roll=-7.0), k=0.004)
     return {
-        "upper_lip": ellipsoid([0.0, -0.0605, 0.0875], [0.0225, 0.0062, 0.0085]),
-        "lower_lip": ellipsoid([0.0, -0.0735, 0.0865], [0.0205, 0.0072, 0.0088]),
+        "upper_lip": upper,
+        "lower_lip": lower,
         "mouth": ellipsoid([0.0, -0.069, 0.056], [0.030, 0.016, 0.032]),
         "lid_shell": sphere(c, D.EYE_RADIUS + D.LID_GAP + D.LID_THICKNESS),
         "ear": _ear(),
@@ -91,40 +107,41 @@ def skin_grid(coarsen: float = 1.0) -> Grid:
     c = D.EYE_CENTRE
     s = skin_shapes()
     # 1. cranium and forehead
-    g.add(ellipsoid([0.0, 0.030, -0.012], [0.0735, 0.097, 0.098]))
-    g.add(ellipsoid([0.0, 0.046, 0.022], [0.060, 0.062, 0.066]), k=0.02)
-    # 2. midface (maxilla), cheekbones and cheeks
-    g.add(ellipsoid([0.0, -0.028, 0.030], [0.056, 0.060, 0.056]), k=0.02)
-    g.add(ellipsoid([0.047, -0.012, 0.052], [0.019, 0.0125, 0.02], yaw=25), k=0.012)
-    g.add(capsule([0.052, -0.010, 0.040], [0.066, -0.011, 0.002], 0.008, 0.006), k=0.012)
-    g.add(ellipsoid([0.036, -0.040, 0.056], [0.024, 0.026, 0.024]), k=0.015)
+    g.add(_cranium())
+    # 2. midface (maxilla), cheekbones, the zygomatic arch and soft cheeks
+    g.add(ellipsoid([0.0, -0.028, 0.030], [0.057, 0.060, 0.056]), k=0.02)
+    g.add(ellipsoid([0.046, -0.011, 0.053], [0.019, 0.012, 0.019], yaw=28), k=0.014)
+    g.add(capsule([0.052, -0.010, 0.040], [0.066, -0.011, 0.002], 0.0062, 0.0052), k=0.016)
+    g.add(ellipsoid([0.035, -0.039, 0.055], [0.026, 0.028, 0.019]), k=0.026)
     # 3. mandible: body from the angle to the chin, the ramus up to the joint, the chin
-    g.add(capsule([0.049, -0.078, -0.004], [0.016, -0.099, 0.068], 0.011, 0.013), k=0.02)
-    g.add(capsule([0.050, -0.078, -0.004], [0.054, -0.025, 0.002], 0.011, 0.010), k=0.015)
-    g.add(ellipsoid([0.0, -0.099, 0.073], [0.019, 0.015, 0.016]), k=0.012)
+    g.add(capsule([0.048, -0.079, -0.004], [0.017, -0.100, 0.067], 0.0105, 0.0125), k=0.022)
+    g.add(capsule([0.049, -0.079, -0.004], [0.054, -0.025, 0.002], 0.0105, 0.010), k=0.016)
+    g.add(ellipsoid([0.0, -0.0995, 0.0745], [0.0195, 0.0150, 0.0160]), k=0.012)
     # 4. muzzle over the teeth
-    g.add(ellipsoid([0.0, -0.063, 0.067], [0.031, 0.031, 0.024]), k=0.015)
-    # 5. neck: elliptic cylinder from under the skull to below the cut
-    g.add(_neck(), k=0.025)
-    # 6. brow ridge and nose
-    g.add(capsule([0.0, 0.019, 0.086], [0.046, 0.022, 0.074], 0.0085, 0.0065), k=0.012)
-    g.add(capsule([0.0, 0.006, 0.088], [0.0, -0.024, 0.104], 0.0055, 0.0072), k=0.008)
-    g.add(ellipsoid([0.0, -0.020, 0.088], [0.011, 0.019, 0.013]), k=0.008)
-    g.add(sphere([0.0, -0.0285, 0.1045], 0.0085), k=0.006)
-    g.add(ellipsoid([0.0135, -0.0375, 0.0925], [0.0068, 0.0068, 0.0088], yaw=20), k=0.005)
-    g.add(capsule([0.0, -0.035, 0.103], [0.0, -0.0435, 0.0955], 0.0038, 0.0036), k=0.004)
-    # 7. lips over the muzzle
-    g.add(s["upper_lip"], k=0.005)
-    g.add(s["lower_lip"], k=0.005)
+    g.add(ellipsoid([0.0, -0.063, 0.067], [0.031, 0.031, 0.024]), k=0.016)
+    # 5. neck: elliptic cylinder from inside the skull to below the cut
+    g.add(_neck(), k=0.03)
+    # 6. brow ridge (a soft bar, strongest over the inner brow) and nose
+    g.add(capsule([0.0, 0.0185, 0.0865], [0.043, 0.0215, 0.0745], 0.0070, 0.0048), k=0.014)
+    g.add(capsule([0.0, 0.001, 0.0868], [0.0, -0.023, 0.1035], 0.0046, 0.0066), k=0.010)
+    g.add(ellipsoid([0.0, -0.020, 0.088], [0.0112, 0.019, 0.013]), k=0.008)
+    g.add(ellipsoid([0.0, -0.0285, 0.1045], [0.0092, 0.0078, 0.0085]), k=0.006)
+    g.add(ellipsoid([0.0124, -0.0366, 0.0926], [0.0049, 0.0059, 0.0088], yaw=30, pitch=8), k=0.0065)
+    g.add(capsule([0.0, -0.0345, 0.1035], [0.0, -0.0415, 0.0960], 0.0036, 0.0031), k=0.004)
+    # 7. lips over the muzzle; a shallow philtrum above the upper lip
+    g.add(s["upper_lip"], k=0.0045)
+    g.add(s["lower_lip"], k=0.0045)
+    g.cut(capsule([0.0, -0.0470, 0.0935], [0.0, -0.0575, 0.0962], 0.0016, 0.0022), k=0.0025)
     # 8. ears
     g.add(s["ear"], k=0.004)
-    # 9. eye: recess the socket, add the lid shell, hollow it, open the almond
+    # 9. eye: recess the socket, add the lid shell, hollow it, open the almond; a crease above the lid
     g.cut(ellipsoid([c[0] + 0.002, c[1] + 0.001, c[2] + 0.020], [0.019, 0.015, 0.012]), k=0.006)
     g.add(s["lid_shell"], k=0.003)
+    g.cut(_lid_crease(c), k=0.0015)
     g.cut(sphere(c, D.EYE_RADIUS + D.LID_GAP))
     g.cut(_eye_opening(c), k=0.0)
-    # 10. nostrils (blind pockets) and the mouth: cavity and slit
-    g.cut(ellipsoid([0.0075, -0.0405, 0.0975], [0.0032, 0.0028, 0.0058], yaw=-15, pitch=-20))
+    # 10. nostrils (blind pockets opening downward) and the mouth: cavity and slit
+    g.cut(ellipsoid([0.0072, -0.0410, 0.0978], [0.0030, 0.0024, 0.0052], yaw=-15, pitch=-25))
     g.cut(s["mouth"], k=0.002)
     g.cut(_lip_slit())
     # 11. flat cut at the base of the neck keeps the skin closed
@@ -132,16 +149,50 @@ def skin_grid(coarsen: float = 1.0) -> Grid:
     return g
 
 
+def _cranium() -> Shape:
+    """The skull's dome: one ellipsoid whose front is pushed forward by a smooth bump over the forehead.
+
+    One warped surface rather than a forehead ellipsoid blended onto the cranium: two nearly coincident
+    surfaces blend into a plateau with visible edges (a flat, shiny patch under a key light)."""
+    cc = np.array([0.0, 0.030, -0.012])
+    r = np.array([0.0740, 0.097, 0.098])
+
+    def fn(x: F64, y: F64, z: F64) -> F64:
+        push = 0.0042 * np.exp(-(((y - 0.050) / 0.040) ** 2) - (x / 0.050) ** 2) * np.clip((z - 0.02) / 0.05, 0, 1)
+        lx, ly, lz = (x - cc[0]) / r[0], (y - cc[1]) / r[1], (z - push - cc[2]) / r[2]
+        k0 = np.sqrt(lx * lx + ly * ly + lz * lz)
+        k1 = np.sqrt((lx / r[0]) ** 2 + (ly / r[1]) ** 2 + (lz / r[2]) ** 2)
+        out: F64 = k0 * (k0 - 1.0) / np.maximum(k1, 1e-12)
+        return out
+
+    return Shape(fn, cc - r - 0.006, cc + r + 0.006)
+
+
+def _lid_crease(c: F64) -> Shape:
+    """The upper lid crease (supratarsal fold): a thin groove along the top of the lid shell, ~ 9 mm
+    above the margin, so the lid reads as a fold under the brow rather than a ball."""
+    r = D.EYE_RADIUS + D.LID_GAP + D.LID_THICKNESS + 0.0003
+    pts = []
+    for t in np.linspace(-1.0, 1.0, 9):
+        x = c[0] + 0.0125 * t + 0.001
+        el = np.radians(44.0 - 9.0 * t * t)
+        dx = x - c[0]
+        rr = np.sqrt(max(r * r - dx * dx, 1e-8))
+        pts.append(np.array([x, c[1] + rr * np.sin(el), c[2] + rr * np.cos(el)]))
+    return _chain(pts, 0.0011, 0.0009)
+
+
 def _neck() -> Shape:
-    a, b, zc = 0.055, 0.060, -0.022
+    a, b, zc, top = 0.054, 0.059, -0.024, -0.02
 
     def fn(x: F64, y: F64, z: F64) -> F64:
         r = np.sqrt((x / a) ** 2 + ((z - zc) / b) ** 2)
         d = (r - 1.0) * min(a, b)
-        out: F64 = np.maximum(d, y + 0.045)
+        # A rounded top deep inside the skull, so the join with the head leaves no ridge.
+        out: F64 = smax(d, y - top, 0.04)
         return out
 
-    return Shape(fn, np.array([-a, -0.3, zc - b]), np.array([a, -0.045, zc + b]))
+    return Shape(fn, np.array([-a, -0.3, zc - b]), np.array([a, top + 0.01, zc + b]))
 
 
 def _below(y0: float) -> Shape:
@@ -153,11 +204,30 @@ def _below(y0: float) -> Shape:
 
 
 def _ear() -> Shape:
-    """A left ear: a tilted plate with a rolled rim (helix), a hollow bowl (concha) and a lobe."""
-    plate = ellipsoid([0.072, -0.008, -0.006], [0.008, 0.030, 0.018], yaw=-25, pitch=-12)
-    lobe = ellipsoid([0.071, -0.032, 0.0], [0.006, 0.009, 0.008], yaw=-25)
-    return Shape(lambda x, y, z: np.minimum(plate(x, y, z), lobe(x, y, z)),
-                 np.minimum(plate.lo, lobe.lo), np.maximum(plate.hi, lobe.hi))
+    """A left ear: a tilted plate with a rolled rim (helix) round its top and back, a bowl (concha) in
+    front of the rim, and a lobe."""
+    ctr = np.array([0.0705, -0.009, -0.008])
+    yaw, pitch = -25.0, -14.0
+    plate = ellipsoid(ctr, [0.0048, 0.029, 0.0165], yaw=yaw, pitch=pitch)
+    # The plate's own axes: u along its length (up, tilted back), v across (forward), n out of the head.
+    from .sdf import _rotation
+
+    rot = _rotation(yaw, pitch, 0.0)
+    u, v, n = rot[:, 1], rot[:, 2], rot[:, 0]
+    rim_pts = [ctr + u * 0.0265 * np.sin(t) + v * 0.0145 * np.cos(t) + n * 0.0030
+               for t in np.radians(np.linspace(-35.0, 215.0, 14))]
+    rim = _chain(rim_pts, 0.0026, 0.0020, k=0.002)
+    lobe = ellipsoid(ctr - u * 0.024 + v * 0.004, [0.0048, 0.0085, 0.0075], yaw=yaw)
+    bowl = ellipsoid(ctr + n * 0.0060 + v * 0.0030 - u * 0.002, [0.0045, 0.0115, 0.0075], yaw=yaw, pitch=pitch)
+    lo = np.minimum(np.minimum(plate.lo, rim.lo), lobe.lo)
+    hi = np.maximum(np.maximum(plate.hi, rim.hi), lobe.hi)
+
+    def fn(x: F64, y: F64, z: F64) -> F64:
+        d = smin(smin(plate(x, y, z), rim(x, y, z), 0.003), lobe(x, y, z), 0.004)
+        out: F64 = smax(d, -bowl(x, y, z), 0.0015)
+        return out
+
+    return Shape(fn, lo, hi)
 
 
 def _coarser(a: F64, factor: float) -> F64:
@@ -173,4 +243,7 @@ def build_skin(coarsen: float = 1.0) -> tuple[F64, I64, I64]:
     pos, faces, mirror = march_half(g)
     pos, faces, mirror = keep_largest(pos, faces, mirror)
     pos = taubin(pos, faces, mirror, iterations=4)
+    # The lid margins are cut with a sharp prism: smooth them (and the lip slit's edges) a little more.
+    near_eye = np.linalg.norm(np.abs(pos) - D.EYE_CENTRE, axis=1) < D.EYE_RADIUS + 0.007
+    pos = taubin(pos, faces, mirror, iterations=6, weight=near_eye.astype(np.float64))
     return pos, faces, mirror

@@ -152,6 +152,17 @@ def intersect(a: Shape, b: Shape, k: float = 0.0) -> Shape:
     return Shape(fn, np.maximum(a.lo, b.lo), np.minimum(a.hi, b.hi))
 
 
+def _reach(k: float) -> float:
+    """How far outside a shape's box a blend of radius ``k`` can still change samples near the surface.
+
+    On the surface itself it is ``k``; samples a few voxels off the surface (which marching cubes also
+    interpolates between) feel the blend a little farther out, and the ellipsoid distance is only
+    approximate far from its surface. Cutting the block too tight leaves a faint shading seam along the
+    block's edge, so the margin is generous.
+    """
+    return 2.0 * k + 0.004
+
+
 class Grid:
     """Samples of one signed distance field on a rectilinear grid ``xs`` x ``ys`` x ``zs`` (float32 values).
 
@@ -177,7 +188,7 @@ class Grid:
 
     def add(self, s: Shape, k: float = 0.0) -> None:
         """Smooth union with ``s``."""
-        got = self._block(s.lo - k, s.hi + k)
+        got = self._block(s.lo - _reach(k), s.hi + _reach(k))
         if got is None:
             return
         sl, (x, y, z) = got
@@ -185,7 +196,7 @@ class Grid:
 
     def cut(self, s: Shape, k: float = 0.0) -> None:
         """Smooth subtraction of ``s``."""
-        got = self._block(s.lo - k, s.hi + k)
+        got = self._block(s.lo - _reach(k), s.hi + _reach(k))
         if got is None:
             return
         sl, (x, y, z) = got
