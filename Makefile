@@ -23,7 +23,12 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/mypy facecore
 
-test: syscheck $(STAMP) lint
+# The Khronos glTF validator (npm) that the export tests run.
+tools/node_modules/.installed: tools/package.json tools/package-lock.json
+	cd tools && npm ci --silent --no-audit --no-fund
+	touch $@
+
+test: syscheck $(STAMP) tools/node_modules/.installed lint
 	xvfb-run -a -s "-screen 0 1600x1000x24" $(PY) -m pytest -q
 
 bench: $(STAMP)

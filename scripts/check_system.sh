@@ -17,6 +17,9 @@ done
 if [ "$mode" = test ]; then
   command -v xvfb-run >/dev/null 2>&1 || missing+=(xvfb)
   command -v xauth >/dev/null 2>&1 || missing+=(xauth)
+  # node + npm run the Khronos glTF validator in the export tests
+  command -v node >/dev/null 2>&1 || missing+=(nodejs)
+  command -v npm >/dev/null 2>&1 || missing+=(npm)
 fi
 if [ ${#missing[@]} -gt 0 ]; then
   echo "mien: missing system packages; install them with:" >&2
