@@ -528,10 +528,10 @@ def _jaw_weights(fit: _Fitter, hinge: F64, upper: F64) -> F64:
     ang = np.degrees(np.arctan2(rel[:, 1], rel[:, 2]))
     c = fr.rot @ (0.5 * (fit.P("8.3") + fit.P("8.4")) - hinge)
     corner = float(np.degrees(np.arctan2(c[1], c[2]))) - 1.5
-    below = 1.0 - _smoothstep(corner - 9.0, corner + 9.0, ang)
+    below = 1.0 - _smoothstep(corner - 14.0, corner + 12.0, ang)
     # The neck below the chin and the nape follow the head, not the jaw.
-    throat = _smoothstep(-112.0, -72.0, ang)
-    behind = _smoothstep(-0.05 * fr.es, 0.25 * fr.es, rel[:, 2])
+    throat = _smoothstep(-118.0, -68.0, ang)
+    behind = _smoothstep(-0.15 * fr.es, 0.35 * fr.es, rel[:, 2])
     far = below * throat * behind
     # Blend from the sharp lip rule (around the mouth) to the wide one (cheeks).
     _, _, xc, _ = _lip_line(fit)
