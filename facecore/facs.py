@@ -63,8 +63,8 @@ def _both(stem: str, v: float) -> dict[str, float]:
 
 
 _AUS: list[ActionUnit] = [
-    ActionUnit(1, "inner brow raiser", "frontalis, pars medialis", _both("frontalis_inner", 0.3)),
-    ActionUnit(2, "outer brow raiser", "frontalis, pars lateralis", _both("frontalis_outer", 0.3)),
+    ActionUnit(1, "inner brow raiser", "frontalis, pars medialis", _both("frontalis_inner", 0.25)),
+    ActionUnit(2, "outer brow raiser", "frontalis, pars lateralis", _both("frontalis_outer", 0.25)),
     ActionUnit(4, "brow lowerer", "corrugator supercilii, procerus, depressor supercilii",
                {**_both("corrugator", 0.3), "procerus": 0.25}),
     ActionUnit(5, "upper lid raiser", "levator palpebrae superioris",

@@ -10,10 +10,10 @@ muscle:
   sigma1: 0.2
   sigma2: 0.3
 channels:
-  frontalis_inner_l: [0.0, 0.28, 0.28]
-  frontalis_inner_r: [0.0, 0.28, 0.28]
-  frontalis_outer_l: [0.0, 0.22, 0.22]
-  frontalis_outer_r: [0.0, 0.22, 0.22]
+  frontalis_inner_l: [0.0, 0.24, 0.24]
+  frontalis_inner_r: [0.0, 0.24, 0.24]
+  frontalis_outer_l: [0.0, 0.19, 0.19]
+  frontalis_outer_r: [0.0, 0.19, 0.19]
   corrugator_l: [0.0, 0.18, 0.18]
   corrugator_r: [0.0, 0.18, 0.18]
   procerus: [0.0, 0.15, 0.15]

@@ -8,9 +8,9 @@ muscle:
   sigma1: 0.2
   sigma2: 0.3
 channels:
-  frontalis_inner_l: [0.0, 0.12, 0.12]
-  frontalis_inner_r: [0.0, 0.12, 0.12]
-  frontalis_outer_l: [0.0, 0.15, 0.15]
-  frontalis_outer_r: [0.0, 0.15, 0.15]
-  zygomatic_major_l: [0.0, 0.25, 0.25]
-  zygomatic_major_r: [0.0, 0.25, 0.25]
+  frontalis_inner_l: [0.0, 0.07, 0.07]
+  frontalis_inner_r: [0.0, 0.07, 0.07]
+  frontalis_outer_l: [0.0, 0.1, 0.1]
+  frontalis_outer_r: [0.0, 0.1, 0.1]
+  zygomatic_major_l: [0.0, 0.22, 0.22]
+  zygomatic_major_r: [0.0, 0.22, 0.22]

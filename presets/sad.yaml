@@ -15,5 +15,5 @@ channels:
   nasalis_r: [0.0, 0.15, 0.15]
   depressor_anguli_l: [0.0, 0.25, 0.25]
   depressor_anguli_r: [0.0, 0.25, 0.25]
-  eyelid_l: [0.0, 0.35, 0.35]
-  eyelid_r: [0.0, 0.35, 0.35]
+  eyelid_l: [0.0, 0.3, 0.3]
+  eyelid_r: [0.0, 0.3, 0.3]

@@ -10,8 +10,8 @@ muscle:
   sigma1: 0.2
   sigma2: 0.3
 channels:
-  frontalis_inner_l: [0.0, 0.24, 0.24]
-  frontalis_inner_r: [0.0, 0.24, 0.24]
+  frontalis_inner_l: [0.0, 0.2, 0.2]
+  frontalis_inner_r: [0.0, 0.2, 0.2]
   corrugator_l: [0.0, 0.18, 0.18]
   corrugator_r: [0.0, 0.18, 0.18]
   procerus: [0.0, 0.15, 0.15]

@@ -10,8 +10,8 @@ muscle:
   sigma1: 0.2
   sigma2: 0.3
 channels:
-  frontalis_inner_l: [0.0, 0.28, 0.28]
-  frontalis_inner_r: [0.0, 0.28, 0.28]
-  frontalis_outer_l: [0.0, 0.28, 0.28]
-  frontalis_outer_r: [0.0, 0.28, 0.28]
+  frontalis_inner_l: [0.0, 0.24, 0.24]
+  frontalis_inner_r: [0.0, 0.24, 0.24]
+  frontalis_outer_l: [0.0, 0.24, 0.24]
+  frontalis_outer_r: [0.0, 0.24, 0.24]
   jaw_open: [0.0, 0.27, 0.27]

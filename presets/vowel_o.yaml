@@ -8,5 +8,5 @@ muscle:
   sigma1: 0.2
   sigma2: 0.3
 channels:
-  orbicularis_oris: [0.0, 0.6, 0.6]
-  jaw_open: [0.0, 0.35, 0.35]
+  orbicularis_oris: [0.0, 0.8, 0.8]
+  jaw_open: [0.0, 0.3, 0.3]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import yaml
 
 import facecore as fc
 from app.cli import main
@@ -24,7 +25,8 @@ def test_compose_add_mul_seq(tmp_path, capsys):
     assert u.provenance == {"add": ["happy", "vowel_o"]}
     half = tmp_path / "half.yaml"
     assert main(["compose", "mul", "0.5", "happy", "-o", str(half)]) == 0  # a preset by name
-    assert fc.load_unit(half).end_state[fc.INDEX["zygomatic_major_l"]] == pytest.approx(0.125)
+    z = fc.INDEX["zygomatic_major_l"]
+    assert fc.load_unit(half).end_state[z] == pytest.approx(0.5 * fc.load_unit(P / "happy.yaml").end_state[z])
     s = tmp_path / "s.yaml"
     assert main(["compose", "seq", "happy", "sad", "blink", "-o", str(s), "--transition", "0.2"]) == 0
     assert fc.load_unit(s).provenance == {"seq": ["happy", "sad", "blink"], "transition": 0.2}
@@ -82,7 +84,9 @@ def test_validate_all_good_and_bad_files(tmp_path, capsys, synth):
     bad4 = tmp_path / "bad4.yaml"
     bad4.write_text("schema: mien/nothing@1\n")
     clamp = tmp_path / "clamp.yaml"
-    clamp.write_text((P / "happy.yaml").read_text().replace("0.25, 0.25", "0.5, 0.5"))
+    doc = yaml.safe_load((P / "happy.yaml").read_text())
+    doc["channels"]["zygomatic_major_l"] = doc["channels"]["zygomatic_major_r"] = [0.0, 0.5, 0.5]
+    clamp.write_text(yaml.safe_dump(doc, sort_keys=False))
     capsys.readouterr()
     rc = main(["validate", str(P / "happy.yaml"), str(face), str(bad1), str(bad2), str(bad3), str(bad4), str(clamp)])
     assert rc == 2
