@@ -55,7 +55,7 @@ uniform float u_sph_pucker[N_SPHINCTERS];
 uniform int u_sph_mask[N_SPHINCTERS];
 uniform int u_sph_control[N_SPHINCTERS];
 
-// 3. Jaw: a weighted hinge (weight: bit 0 of bits.z + hinge_dw.x) plus a translation in mouth widths.
+// 3. Jaw: a weighted hinge (weight hinge_w.x) plus a translation in mouth widths.
 uniform int u_has_jaw;
 uniform real3 u_jaw_pivot;
 uniform vec3 u_jaw_axis;
@@ -64,27 +64,27 @@ uniform vec3 u_jaw_thrust_axis;
 uniform vec3 u_jaw_slide_axis;
 uniform float u_mouth_width;
 
-// 4. Eyelids, two slots in the rig's own order (weights: bits 1, 2 + hinge_dw.y, .z); u_lid_control is the index
+// 4. Eyelids, two slots in the rig's own order (weights hinge_w.y, hinge_w.z); u_lid_control is the index
 // of the closure control driving each slot, -1 for an empty slot.
 uniform real3 u_lid_pivot[2];
 uniform vec3 u_lid_axis[2];
 uniform float u_lid_angle_rad[2];
 uniform int u_lid_control[2];
 
-// 5. Eyeballs, two slots in the rig's order (weights: bits 4, 5 + rigid_dw.x, .y): pitch, then yaw.
+// 5. Eyeballs, two slots in the rig's order (weights rigid_w.x, rigid_w.y): pitch, then yaw.
 uniform real3 u_eye_centre[2];
 uniform vec3 u_eye_pitch_axis[2];
 uniform vec3 u_eye_yaw_axis[2];
 uniform int u_eye_pitch_control[2];
 uniform int u_eye_yaw_control[2];
 
-// 6. Tongue: a weighted hinge (weight: bit 3 + hinge_dw.w) whose root and axis ride on the jaw.
+// 6. Tongue: a weighted hinge (weight hinge_w.w) whose root and axis ride on the jaw.
 uniform int u_has_tongue;
 uniform real3 u_tongue_pivot;
 uniform vec3 u_tongue_axis;
 uniform float u_tongue_angle_rad;
 
-// 7. Head: columns of u_head_frame are the pitch (x), yaw (y) and roll (z) axes; weight: bit 6 + rigid_dw.z.
+// 7. Head: columns of u_head_frame are the pitch (x), yaw (y) and roll (z) axes; weight rigid_w.z.
 uniform int u_has_head;
 uniform real3 u_head_pivot;
 uniform mat3 u_head_frame;
@@ -98,35 +98,56 @@ float mask_value(int m, vec4 mask_a, vec4 mask_b) {
     return m < 4 ? mask_a[m] : mask_b[m - 4];
 }
 
-// Rodrigues rotation of p about the line through pivot along axis by (k + e) * theta radians, where k + e
-// is the vertex's weight: k its nearest integer (0 or 1), e the small rest (facecore.deform.rotate with the
-// weighted angle of weighted_rotations). Why split: the trigonometry of k * theta is the same for every
-// vertex, so a part turned by a weight of 0.999 keeps its exact shape, while the float rounding of
-// e * theta is tiny because e is. cos and sin of the sum follow from the angle-addition formulas in real
-// precision; 1 - cos is taken as 2 sin^2(x / 2), accurate for small angles.
-real3 rotate_weighted(real3 p, real3 pivot, vec3 axis, float k, float e, float theta) {
-    float a = k * theta;
-    float b = e * theta;
-    float ha = sin(0.5 * a);
-    float hb = sin(0.5 * b);
-    real omc_a = real(2.0 * ha * ha);
-    real omc_b = real(2.0 * hb * hb);
-    real sa = real(sin(a));
-    real sb = real(sin(b));
-    real ca = 1.0 - omc_a;
-    real s = sa * (1.0 - omc_b) + ca * sb;
-    real omc = omc_a + ca * omc_b + sa * sb;  // 1 - cos(a + b)
-    real3 kk = real3(normalize(axis));
+#ifdef MIEN_FP64
+// sin and cos in double precision (GLSL has them for float only): reduce to |r| <= pi/4 with a two-part
+// pi/2, then Taylor polynomials (terms to r^15 / r^16: error below 1e-16 for |r| <= pi/4).
+void sincos_real(double x, out double s, out double c) {
+    const double PIO2_HI = 1.57079632679489655800lf;
+    const double PIO2_LO = 6.12323399573676603587e-17lf;
+    double q = floor(x / PIO2_HI + 0.5lf);
+    double r = (x - q * PIO2_HI) - q * PIO2_LO;
+    double r2 = r * r;
+    double sp = r * (1.0lf + r2 * (-1.66666666666666666667e-1lf + r2 * (8.33333333333333333333e-3lf
+              + r2 * (-1.98412698412698412698e-4lf + r2 * (2.75573192239858906526e-6lf
+              + r2 * (-2.50521083854417187751e-8lf + r2 * (1.60590438368216145994e-10lf
+              + r2 * (-7.64716373181981647590e-13lf))))))));
+    double cp = 1.0lf + r2 * (-0.5lf + r2 * (4.16666666666666666667e-2lf + r2 * (-1.38888888888888888889e-3lf
+              + r2 * (2.48015873015873015873e-5lf + r2 * (-2.75573192239858906526e-7lf
+              + r2 * (2.08767569878680989792e-9lf + r2 * (-1.14707455977297247139e-11lf
+              + r2 * 4.77947733238738529744e-14lf)))))));
+    int quadrant = int(q) & 3;
+    if (quadrant == 0) {
+        s = sp;
+        c = cp;
+    } else if (quadrant == 1) {
+        s = cp;
+        c = -sp;
+    } else if (quadrant == 2) {
+        s = -sp;
+        c = -cp;
+    } else {
+        s = -cp;
+        c = sp;
+    }
+}
+#else
+void sincos_real(float x, out float s, out float c) {
+    s = sin(x);
+    c = cos(x);
+}
+#endif
+
+// Rodrigues rotation of p about the line through pivot along axis by ang radians (facecore.deform.rotate).
+// With MIEN_FP64 the angle (a weight times a control's angle) and its sine and cosine are doubles: float
+// rounding of a per-vertex angle moves neighbouring vertices independently by ~1e-9 m, enough to turn the
+// normal of a 25-micrometre sliver on a tooth ridge by 1e-3.
+real3 rotate_about(real3 p, real3 pivot, vec3 axis, real ang) {
+    real s;
+    real c;
+    sincos_real(ang, s, c);
+    real3 k = real3(normalize(axis));
     real3 v = p - pivot;
-    return pivot + v * (1.0 - omc) + cross(kk, v) * s + kk * (dot(kk, v) * omc);
-}
-
-real3 rotate_about(real3 p, real3 pivot, vec3 axis, float ang) {
-    return rotate_weighted(p, pivot, axis, 1.0, 0.0, ang);
-}
-
-float bit(uint bits, int i) {
-    return float((bits >> uint(i)) & 1u);
+    return pivot + v * c + cross(k, v) * s + k * (dot(k, v) * (1.0 - c));
 }
 
 // atan(y / x) for y >= 0, in [0, pi], to ~1e-7: Cephes' atanf (range reduction to |t| <= tan(pi/8), then
@@ -209,17 +230,17 @@ vec3 sphincter_field(real3 rest, int s) {
 //     bit's field is exactly 0 there, so skipping it changes nothing, and the loops run only over the few
 //     muscles that reach the point (a shader's branches do not skip work on SIMD hardware such as
 //     llvmpipe, but a shorter loop does).
-//   bits.z: the nearest integer k (0 or 1) of each rigid weight, bits 0-6 = jaw, lid slot 0, lid slot 1,
-//     tongue, eye slot 0, eye slot 1, head; hinge_dw = (jaw, lid 0, lid 1, tongue) and
-//     rigid_dw = (eye 0, eye 1, head) hold the weights minus k (see rotate_weighted).
 //   mask_a/mask_b: the point's value of each rig mask.
+//   hinge_w = (jaw, lid slot 0, lid slot 1, tongue) and rigid_w = (eye slot 0, eye slot 1, head) weights,
+//     each as a float pair (hi + lo = the float64 weight) so the weighted angles keep double precision.
 int lowest_bit(uint bits) {
     // Index of the lowest set bit: log2 of a power of two is exact in float32 (GLSL 3.30 has no findLSB).
     uint low = bits & (~bits + 1u);
     return int(log2(float(low)) + 0.5);
 }
 
-real3 deform_point(real3 rest, uvec3 bits_in, vec4 mask_a, vec4 mask_b, vec4 hinge_dw, vec3 rigid_dw) {
+real3 deform_point(real3 rest, uvec2 bits_in, vec4 mask_a, vec4 mask_b, vec4 hinge_w, vec4 hinge_w_lo,
+                   vec3 rigid_w, vec3 rigid_w_lo) {
     // 1-2. Linear part: every field from the rest position, summed (order-free, linear in c).
     vec3 disp = vec3(0.0);
     uint bits = bits_in.x;
@@ -250,16 +271,16 @@ real3 deform_point(real3 rest, uvec3 bits_in, vec4 mask_a, vec4 mask_b, vec4 hin
     real3 p = rest + real3(disp);
 
     // 3. Jaw: rotate about the hinge by weight * J1 * angle, then translate by weight * shift.
-    uint kb = bits_in.z;
+    real w_jaw = real(hinge_w.x) + real(hinge_w_lo.x);
     real3 tongue_pivot = u_tongue_pivot;
     vec3 tongue_axis = u_tongue_axis;
     if (u_has_jaw != 0) {
         float j_open = control(CTRL_JAW_OPEN);
         vec3 shift = (control(CTRL_JAW_THRUST) * u_jaw_thrust_axis
                       + control(CTRL_JAW_SLIDE) * u_jaw_slide_axis) * u_mouth_width;
-        float full = j_open * u_jaw_angle_rad;
-        p = rotate_weighted(p, u_jaw_pivot, u_jaw_axis, bit(kb, 0), hinge_dw.x, full);
-        p += real3((bit(kb, 0) + hinge_dw.x) * shift);
+        real full = real(j_open) * real(u_jaw_angle_rad);
+        p = rotate_about(p, u_jaw_pivot, u_jaw_axis, w_jaw * full);
+        p += w_jaw * real3(shift);
         // The tongue rides on the jaw: its root and axis move like a fully weighted jaw vertex.
         tongue_pivot = rotate_about(u_tongue_pivot, u_jaw_pivot, u_jaw_axis, full) + real3(shift);
         tongue_axis = vec3(rotate_about(real3(u_tongue_axis), real3(0.0), u_jaw_axis, full));
@@ -269,34 +290,33 @@ real3 deform_point(real3 rest, uvec3 bits_in, vec4 mask_a, vec4 mask_b, vec4 hin
         if (u_lid_control[k] < 0) {
             continue;
         }
-        float dw = k == 0 ? hinge_dw.y : hinge_dw.z;
-        float theta = control(u_lid_control[k]) * u_lid_angle_rad[k];
-        p = rotate_weighted(p, u_lid_pivot[k], u_lid_axis[k], bit(kb, 1 + k), dw, theta);
+        real w = k == 0 ? real(hinge_w.y) + real(hinge_w_lo.y) : real(hinge_w.z) + real(hinge_w_lo.z);
+        real theta = real(control(u_lid_control[k])) * real(u_lid_angle_rad[k]);
+        p = rotate_about(p, u_lid_pivot[k], u_lid_axis[k], w * theta);
     }
     // 5. Eyeballs: pitch, then yaw about the fixed vertical axis, each scaled by the eye weight.
     for (int k = 0; k < 2; ++k) {
         if (u_eye_pitch_control[k] < 0) {
             continue;
         }
-        float dw = k == 0 ? rigid_dw.x : rigid_dw.y;
-        float kw = bit(kb, 4 + k);
-        float pitch = radians(control(u_eye_pitch_control[k]));
-        float yaw = radians(control(u_eye_yaw_control[k]));
-        p = rotate_weighted(p, u_eye_centre[k], u_eye_pitch_axis[k], kw, dw, pitch);
-        p = rotate_weighted(p, u_eye_centre[k], u_eye_yaw_axis[k], kw, dw, yaw);
+        real w = k == 0 ? real(rigid_w.x) + real(rigid_w_lo.x) : real(rigid_w.y) + real(rigid_w_lo.y);
+        real pitch = real(radians(control(u_eye_pitch_control[k])));
+        real yaw = real(radians(control(u_eye_yaw_control[k])));
+        p = rotate_about(p, u_eye_centre[k], u_eye_pitch_axis[k], w * pitch);
+        p = rotate_about(p, u_eye_centre[k], u_eye_yaw_axis[k], w * yaw);
     }
     // 6. Tongue: the tip turns up about the (jaw-carried) root.
     if (u_has_tongue != 0) {
-        float theta = control(CTRL_TONGUE_RAISE) * u_tongue_angle_rad;
-        p = rotate_weighted(p, tongue_pivot, tongue_axis, bit(kb, 3), hinge_dw.w, theta);
+        real w = real(hinge_w.w) + real(hinge_w_lo.w);
+        real theta = real(control(CTRL_TONGUE_RAISE)) * real(u_tongue_angle_rad);
+        p = rotate_about(p, tongue_pivot, tongue_axis, w * theta);
     }
     // 7. Head: R_y(yaw) R_x(pitch) R_z(roll) about FDP 7.1, i.e. roll first, each angle times the weight.
     if (u_has_head != 0) {
-        float kw = bit(kb, 6);
-        float dw = rigid_dw.z;
-        p = rotate_weighted(p, u_head_pivot, u_head_frame[2], kw, dw, radians(control(CTRL_HEAD_ROLL)));
-        p = rotate_weighted(p, u_head_pivot, u_head_frame[0], kw, dw, radians(control(CTRL_HEAD_PITCH)));
-        p = rotate_weighted(p, u_head_pivot, u_head_frame[1], kw, dw, radians(control(CTRL_HEAD_YAW)));
+        real w = real(rigid_w.z) + real(rigid_w_lo.z);
+        p = rotate_about(p, u_head_pivot, u_head_frame[2], w * real(radians(control(CTRL_HEAD_ROLL))));
+        p = rotate_about(p, u_head_pivot, u_head_frame[0], w * real(radians(control(CTRL_HEAD_PITCH))));
+        p = rotate_about(p, u_head_pivot, u_head_frame[1], w * real(radians(control(CTRL_HEAD_YAW))));
     }
     return p;
 }

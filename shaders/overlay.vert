@@ -4,11 +4,13 @@
 #include "deform.glsl"
 
 in vec3 in_point;
-in uvec3 in_bits;
+in uvec2 in_bits;
 in vec4 in_mask_a;
 in vec4 in_mask_b;
-in vec4 in_hinge_dw;
-in vec3 in_rigid_dw;
+in vec4 in_hinge_w;
+in vec4 in_hinge_w_lo;
+in vec3 in_rigid_w;
+in vec3 in_rigid_w_lo;
 in vec4 in_color;
 
 uniform mat4 u_mvp;
@@ -17,7 +19,8 @@ uniform float u_point_size;
 out vec4 v_color;
 
 void main() {
-    vec3 p = vec3(deform_point(real3(in_point), in_bits, in_mask_a, in_mask_b, in_hinge_dw, in_rigid_dw));
+    vec3 p = vec3(deform_point(real3(in_point), in_bits, in_mask_a, in_mask_b, in_hinge_w, in_hinge_w_lo,
+                   in_rigid_w, in_rigid_w_lo));
     v_color = in_color;
     gl_PointSize = u_point_size;
     gl_Position = u_mvp * vec4(p, 1.0);

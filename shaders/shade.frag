@@ -15,12 +15,12 @@ const int KIND_HAIR = 5;
 const int MAX_PARTS = 16;
 
 uniform int u_part_kind[MAX_PARTS];
-uniform vec3 u_part_color[MAX_PARTS];
-uniform int u_part_eye[MAX_PARTS];  // eye slot (0, 1) of an eye part, else -1
 uniform vec3 u_eye_centre_rest[2];
 uniform vec3 u_eye_forward[2];      // rest gaze direction of each eye slot
+uniform vec2 u_iris_pupil;          // angular radii (radians, from the gaze axis) of the iris and pupil
 uniform vec3 u_mouth_front;         // a rest point between the lips: how deep inside the mouth a point is
 uniform float u_mouth_depth;        // metres behind the lips over which the mouth falls into shadow
+uniform vec2 u_crease_gain;         // (how much the deepest creases darken, crease value for full effect)
 uniform int u_mode;                 // 0 shaded, 1 flat wire colour
 uniform vec4 u_wire_color;
 
@@ -28,7 +28,10 @@ in vec3 v_world;
 in vec3 v_normal_view;
 in vec3 v_pos_view;
 in vec3 v_rest;
+in vec3 v_albedo;
+in float v_crease;
 flat in int v_label;
+flat in int v_eye;
 
 layout(location = 0) out vec4 f_color;
 layout(location = 1) out int f_id;        // triangle + 1 (0 = background), for picking
@@ -50,8 +53,8 @@ vec3 eye_albedo(vec3 dir, vec3 fwd) {
     vec3 t3 = dir - fwd * c;
     float t = atan(length(t3), c);
     float phi = atan(dot(t3, upv), dot(t3, side));
-    const float IRIS = 0.52;   // ~30 degrees: an 11.7 mm iris on a 24 mm eyeball
-    const float PUPIL = 0.20;
+    float IRIS = u_iris_pupil.x;   // ~31 degrees: a 12 mm iris on a 23 mm eyeball
+    float PUPIL = u_iris_pupil.y;
     vec3 sclera = srgb(vec3(0.93, 0.91, 0.88));
     // The sclera reddens slightly toward the corners (away from the iris).
     sclera = mix(sclera, srgb(vec3(0.90, 0.80, 0.78)), smoothstep(0.9, 1.6, t));
@@ -71,9 +74,8 @@ void main() {
         f_color = u_wire_color;
         return;
     }
-    int label = clamp(v_label, 0, MAX_PARTS - 1);
-    int kind = u_part_kind[label];
-    vec3 albedo = srgb(u_part_color[label]);
+    int kind = u_part_kind[v_label];
+    vec3 albedo = v_albedo;
 
     vec3 n = normalize(v_normal_view);
     if (!gl_FrontFacing) {
@@ -81,24 +83,16 @@ void main() {
     }
     vec3 v = normalize(-v_pos_view);
 
-    float cavity = 1.0;  // ambient occlusion of the mouth interior, from depth behind the lips
-    if (kind == KIND_CAVITY || kind == KIND_TEETH || kind == KIND_WET) {
-        float depth = max(u_mouth_front.z - v_rest.z, 0.0);
-        cavity = mix(0.18, 1.0, exp(-depth / max(u_mouth_depth, 1e-4)));
-    }
-    if (kind == KIND_EYE) {
-        int k = u_part_eye[label];
-        if (k >= 0) {
-            albedo = eye_albedo(normalize(v_rest - u_eye_centre_rest[k]), normalize(u_eye_forward[k]));
-        }
+    if (kind == KIND_EYE && v_eye >= 0) {
+        albedo = eye_albedo(normalize(v_rest - u_eye_centre_rest[v_eye]), normalize(u_eye_forward[v_eye]));
     }
 
-    vec3 key_dir = normalize(vec3(-0.45, 0.55, 0.70));
-    vec3 fill_dir = normalize(vec3(0.70, 0.10, 0.50));
+    vec3 key_dir = normalize(vec3(-0.62, 0.50, 0.60));
+    vec3 fill_dir = normalize(vec3(0.75, -0.05, 0.45));
     vec3 rim_dir = normalize(vec3(0.30, 0.40, -0.85));
-    vec3 key_col = vec3(1.00, 0.96, 0.90) * 2.2;
-    vec3 fill_col = vec3(0.55, 0.62, 0.75) * 0.7;
-    vec3 rim_col = vec3(0.9, 0.9, 1.0) * 0.6;
+    vec3 key_col = vec3(1.00, 0.95, 0.88) * 1.55;
+    vec3 fill_col = vec3(0.55, 0.62, 0.75) * 0.35;
+    vec3 rim_col = vec3(0.9, 0.9, 1.0) * 0.5;
 
     // Wrapped diffuse, wider in red: light bleeding under the skin softens the terminator.
     vec3 wrap = kind == KIND_SKIN ? vec3(0.45, 0.25, 0.20) : (kind == KIND_WET ? vec3(0.3) : vec3(0.05));
@@ -106,10 +100,22 @@ void main() {
     vec3 diff_key = clamp((nk + wrap) / (1.0 + wrap), 0.0, 1.0);
     vec3 diff_fill = clamp((vec3(dot(n, fill_dir)) + wrap) / (1.0 + wrap), 0.0, 1.0);
     float sky = 0.5 + 0.5 * n.y;
-    vec3 ambient = mix(vec3(0.16, 0.13, 0.12), vec3(0.32, 0.34, 0.40), sky);
+    vec3 ambient = mix(vec3(0.06, 0.05, 0.045), vec3(0.17, 0.18, 0.21), sky);
 
-    float shininess = 24.0;
-    float spec_amt = 0.05;
+    // Creases (nasolabial fold, brow furrows, lid folds) darken: a cheap occlusion that follows the
+    // deformation, so a contracting muscle's folds show.
+    float cavity = 1.0 - u_crease_gain.x * smoothstep(0.0, u_crease_gain.y, v_crease);
+    // Ambient occlusion of the mouth interior, from depth behind the lips.
+    if (kind == KIND_CAVITY || kind == KIND_TEETH || kind == KIND_WET) {
+        float depth = max(u_mouth_front.z - v_rest.z, 0.0);
+        // Teeth catch light from the opening and stay readable; the cavity walls fall into shadow.
+        float floor_ = kind == KIND_TEETH ? 0.45 : 0.18;
+        cavity *= mix(floor_, 1.0, exp(-depth / max(u_mouth_depth, 1e-4)));
+        ambient = mix(ambient, vec3(0.10, 0.06, 0.05), 0.5);  // light inside the mouth is warm
+    }
+
+    float shininess = 18.0;
+    float spec_amt = 0.10;
     if (kind == KIND_EYE) { shininess = 400.0; spec_amt = 1.2; }
     else if (kind == KIND_TEETH) { shininess = 80.0; spec_amt = 0.35; }
     else if (kind == KIND_WET) { shininess = 90.0; spec_amt = 0.45; }
@@ -125,6 +131,6 @@ void main() {
     if (kind == KIND_SKIN) {
         col += rim * rim_col * albedo * 0.8;
     }
-    col = col / (1.0 + 0.25 * col);  // gentle highlight roll-off instead of clipping
+    col = col / (1.0 + 0.35 * col);  // gentle highlight roll-off instead of clipping
     f_color = vec4(to_srgb(col), 1.0);
 }

@@ -3,36 +3,53 @@
 // frame, with rest normals: only the benchmark builds that variant, to measure what the buffer saves.
 #ifdef DEFORM_IN_DRAW
 #include "deform.glsl"
-in uvec3 in_bits;
+in uvec2 in_bits;
 in vec4 in_mask_a;
 in vec4 in_mask_b;
-in vec4 in_hinge_dw;
-in vec3 in_rigid_dw;
+in vec4 in_hinge_w;
+in vec4 in_hinge_w_lo;
+in vec3 in_rigid_w;
+in vec3 in_rigid_w_lo;
 #else
 in vec3 in_position;
 #endif
 in vec3 in_normal;
+#ifdef DEFORM_IN_DRAW
+const float in_crease = 0.0;
+#else
+in float in_crease;  // concavity of the deformed surface, from the normal pass
+#endif
 in vec3 in_rest;
-in int in_label;
+in ivec2 in_material;  // (part label into facecore.face.PARTS, eye slot 0/1 or -1)
 
 uniform mat4 u_mvp;
 uniform mat4 u_view;
+
+const int MAX_PARTS = 16;
+uniform vec3 u_part_color[MAX_PARTS];
 
 out vec3 v_world;
 out vec3 v_normal_view;
 out vec3 v_pos_view;
 out vec3 v_rest;
+out vec3 v_albedo;
+out float v_crease;  // interpolated, so the colour changes softly across a label border (lips, lids)
 flat out int v_label;
+flat out int v_eye;
 
 void main() {
 #ifdef DEFORM_IN_DRAW
-    vec3 p = vec3(deform_point(real3(in_rest), in_bits, in_mask_a, in_mask_b, in_hinge_dw, in_rigid_dw));
+    vec3 p = vec3(deform_point(real3(in_rest), in_bits, in_mask_a, in_mask_b, in_hinge_w, in_hinge_w_lo,
+                   in_rigid_w, in_rigid_w_lo));
 #else
     vec3 p = in_position;
 #endif
     v_world = p;
     v_rest = in_rest;
-    v_label = in_label;
+    v_crease = in_crease;
+    v_label = clamp(in_material.x, 0, MAX_PARTS - 1);
+    v_eye = in_material.y;
+    v_albedo = pow(u_part_color[v_label], vec3(2.2));  // sRGB albedo to linear
     v_pos_view = (u_view * vec4(p, 1.0)).xyz;
     v_normal_view = mat3(u_view) * in_normal;  // the view matrix is a rigid motion: no inverse-transpose
     gl_Position = u_mvp * vec4(p, 1.0);

@@ -21,7 +21,7 @@ from app.render.packing import (
 
 # GLSL type -> (components per element, numpy dtype kind) for the types the deformation uses.
 GLSL_TYPES = {"float": (1, "f"), "int": (1, "i"), "vec2": (2, "f"), "vec3": (3, "f"), "vec4": (4, "f"),
-              "mat3": (9, "f"), "uvec3": (3, "u"), "real3": (3, "f")}
+              "mat3": (9, "f"), "uvec2": (2, "u"), "real3": (3, "f")}
 
 
 @pytest.fixture(scope="module")
@@ -98,12 +98,12 @@ def test_packing_follows_the_rig(packed):
     np.testing.assert_allclose(u["u_origin"].reshape(23, 3)[m], rig.muscles["zygomatic_major_l"].origin, rtol=1e-6)
     assert u["u_zone_rad"][m] == pytest.approx(np.radians(rig.muscles["zygomatic_major_l"].zone_deg))
     assert list(u["u_muscle_control"]) == [fc.INDEX[n] for n in fc.MUSCLE_NAMES]
-    # Rigid weights = nearest integer (bits of in_bits.z) + the small rest (in_hinge_dw / in_rigid_dw).
-    k = (packed.attributes["in_bits"][:, 2:3] >> np.arange(7, dtype=np.uint32)) & np.uint32(1)
-    w = k + np.hstack([packed.attributes["in_hinge_dw"], packed.attributes["in_rigid_dw"]])
-    np.testing.assert_allclose(w[:, 0], rig.jaw.hinge.weights, atol=1e-7)
-    np.testing.assert_allclose(w[:, 6], rig.head.weights, atol=1e-7)
-    assert np.abs(packed.attributes["in_rigid_dw"]).max() <= 0.5
+    # Rigid weights as float pairs that sum back to the float64 weights.
+    a = packed.attributes
+    hinge = a["in_hinge_w"].astype(np.float64) + a["in_hinge_w_lo"]
+    rigid = a["in_rigid_w"].astype(np.float64) + a["in_rigid_w_lo"]
+    np.testing.assert_allclose(hinge[:, 0], rig.jaw.hinge.weights, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(rigid[:, 2], rig.head.weights, rtol=0, atol=1e-14)
     # Rest positions as a float pair that sums back to float64 exactly enough.
     pair = packed.attributes["in_rest"].astype(np.float64) + packed.attributes["in_rest_lo"]
     np.testing.assert_allclose(pair, face.rest, rtol=0, atol=1e-14)
@@ -125,7 +125,7 @@ def test_absent_parts_are_switched_off():
     assert p.uniforms["u_sph_mask"][0] == -1
     assert list(p.uniforms["u_lid_control"]) == [fc.INDEX["eyelid_l"], -1]
     assert p.uniforms["u_has_jaw"][0] == 0
-    assert not p.attributes["in_hinge_dw"][:, 0].any() and not (p.attributes["in_bits"][:, 2] & 1).any()
+    assert not p.attributes["in_hinge_w"][:, 0].any()
 
 
 def test_too_many_masks_is_one_clear_error():
@@ -161,4 +161,4 @@ def test_linear_bits_cover_every_vertex_a_field_moves():
         assert on.sum() < 0.6 * face.n_vertices, "the reach should be local"
     # And the interleaved rig buffer keeps the bits exactly.
     inter = p.interleaved()
-    np.testing.assert_array_equal(inter[:, 6:9].view(np.uint32), bits)
+    np.testing.assert_array_equal(inter[:, 6:8].view(np.uint32), bits)

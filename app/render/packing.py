@@ -10,16 +10,16 @@ Layout of the per-vertex data (V vertices, float32):
 
 - ``in_rest``, ``in_rest_lo`` (V, 3): rest positions as a float pair, hi = float32(rest) and
   lo = float32(rest - hi), so the fp64 shader variant gets the float64 rest position back exactly.
-- ``in_bits`` (V, 3) uint32: bit m of column 0 is set where muscle m can move the vertex (inside its
+- ``in_bits`` (V, 2) uint32: bit m of column 0 is set where muscle m can move the vertex (inside its
   falloff end and zone, mask non-zero), bit s of column 1 likewise for sphincter s; everywhere else the
   field is exactly 0 (facecore.deform's own cut-offs), so the shader loops only over the set bits.
-  Column 2: the nearest integer k (0 or 1) of each rigid weight, bits :data:`WEIGHT_BITS`.
 - ``in_mask_a``, ``in_mask_b`` (V, 4): up to :data:`MAX_MASKS` rig masks used by the muscles and
   sphincters, in :attr:`PackedRig.mask_names` order; ``u_muscle_mask[m]`` / ``u_sph_mask[s]`` index them.
-- ``in_hinge_dw`` (V, 4): jaw, eyelid slot 0, eyelid slot 1 and tongue weights minus their k.
-- ``in_rigid_dw`` (V, 3): eyeball slot 0, eyeball slot 1 and head (neck) weights minus their k.
-  Splitting w = k + dw lets the shader share the trigonometry of k * angle across a part (a tooth row
-  with a head weight of 0.999 keeps its exact shape) and round only the small dw * angle.
+- ``in_hinge_w`` + ``in_hinge_w_lo`` (V, 4): jaw, eyelid slot 0, eyelid slot 1 and tongue weights as
+  float pairs (hi + lo = the float64 weight).
+- ``in_rigid_w`` + ``in_rigid_w_lo`` (V, 3): eyeball slot 0, eyeball slot 1 and head (neck) weights, the
+  same way. Why pairs: the weights scale rotation angles, and a float32 weight's rounding alone turns
+  neighbouring vertices by different hairs, which shows in the normals of tiny triangles (the teeth).
 
 Eyelid and eye slots follow the rig's own order (``rig.eyelids`` / ``rig.eyes``), because the CPU applies
 them in that order and rotations about different pivots do not commute.
@@ -64,12 +64,9 @@ REAL_UNIFORMS: tuple[str, ...] = (
 
 #: Every vertex attribute of shaders/deform.vert with its moderngl buffer format.
 DEFORM_ATTRIBUTES: dict[str, str] = {
-    "in_rest": "3f", "in_rest_lo": "3f", "in_bits": "3u", "in_mask_a": "4f", "in_mask_b": "4f",
-    "in_hinge_dw": "4f", "in_rigid_dw": "3f",
+    "in_rest": "3f", "in_rest_lo": "3f", "in_bits": "2u", "in_mask_a": "4f", "in_mask_b": "4f",
+    "in_hinge_w": "4f", "in_hinge_w_lo": "4f", "in_rigid_w": "3f", "in_rigid_w_lo": "3f",
 }
-
-#: Bit of ``in_bits.z`` holding each rigid weight's nearest integer, in weight-column order.
-WEIGHT_BITS: tuple[str, ...] = ("jaw", "lid slot 0", "lid slot 1", "tongue", "eye slot 0", "eye slot 1", "head")
 
 # Slack on the reach tests: a vertex within float32 rounding of a cut-off is evaluated rather than skipped
 # (its field is ~0 either way; this only keeps the GPU from ever skipping a vertex the CPU moves).
@@ -153,7 +150,7 @@ def pack_rig(face: Face, *, fp64: bool = True) -> PackedRig:
     slot = {name: k for k, name in enumerate(used)}
 
     rest = face.rest
-    linear_bits = np.zeros((n, 3), dtype=np.uint32)
+    linear_bits = np.zeros((n, 2), dtype=np.uint32)
     origin = np.zeros((23, 3))
     insertion = np.tile([0.0, 0.0, 1.0], (23, 1))
     zone = np.ones(23)
@@ -249,15 +246,17 @@ def pack_rig(face: Face, *, fp64: bool = True) -> PackedRig:
     for name, arr in u.items():
         if arr.dtype == np.float64 and not (fp64 and name in REAL_UNIFORMS):
             u[name] = np.ascontiguousarray(arr, dtype=np.float32)
-    # Rigid weights as nearest integer (a bit) + small rest, see the module docstring.
-    weights = np.hstack([hinge_w, rigid_w])
-    k = (weights >= 0.5).astype(np.uint32)
-    linear_bits[:, 2] = (k << np.arange(len(WEIGHT_BITS), dtype=np.uint32)).sum(axis=1, dtype=np.uint32)
-    dw = weights - k
-    hi = face.rest.astype(np.float32)
+    def pair(a: NDArray[np.float64]) -> tuple[F32, NDArray[np.float64]]:
+        hi = a.astype(np.float32)
+        return hi, a - hi.astype(np.float64)
+
+    rest_hi, rest_lo = pair(face.rest)
+    hinge_hi, hinge_lo = pair(hinge_w)
+    rigid_hi, rigid_lo = pair(rigid_w)
     attributes = {
-        "in_rest": hi, "in_rest_lo": face.rest - hi.astype(np.float64), "in_bits": linear_bits,
-        "in_mask_a": masks[:, :4], "in_mask_b": masks[:, 4:], "in_hinge_dw": dw[:, :4], "in_rigid_dw": dw[:, 4:],
+        "in_rest": rest_hi, "in_rest_lo": rest_lo, "in_bits": linear_bits,
+        "in_mask_a": masks[:, :4], "in_mask_b": masks[:, 4:],
+        "in_hinge_w": hinge_hi, "in_hinge_w_lo": hinge_lo, "in_rigid_w": rigid_hi, "in_rigid_w_lo": rigid_lo,
     }
     att32: dict[str, NDArray[np.generic]] = {
         k: np.ascontiguousarray(v, dtype=np.uint32 if v.dtype == np.uint32 else np.float32)

@@ -36,6 +36,8 @@ F32 = NDArray[np.float32]
 #: Texture rows for vertex data read in shaders (positions, triangle corners); 4096 fits every GL 3.3.
 TEXTURE_WIDTH = 4096
 MAX_PARTS = 16
+#: Crease darkening: (strength at the deepest creases, crease value where it is reached).
+CREASE_GAIN = (0.38, 0.12)
 
 #: Overlay layers :meth:`FaceRenderer.draw` accepts.
 OVERLAYS: tuple[str, ...] = ("muscles", "zones", "sphincters", "points")
@@ -45,11 +47,14 @@ KIND_SKIN, KIND_EYE, KIND_TEETH, KIND_CAVITY, KIND_WET, KIND_HAIR = range(6)
 #: Part name -> (shading model, albedo in sRGB). A part the head adds that is not listed is matched by
 #: :func:`part_material` on its name.
 MATERIALS: dict[str, tuple[int, tuple[float, float, float]]] = {
-    "skin": (KIND_SKIN, (0.87, 0.66, 0.56)),
-    "lids": (KIND_SKIN, (0.84, 0.62, 0.54)),
-    "lips": (KIND_SKIN, (0.78, 0.45, 0.43)),
+    "skin": (KIND_SKIN, (0.84, 0.60, 0.49)),
+    "lids": (KIND_SKIN, (0.80, 0.56, 0.47)),
+    "lips": (KIND_SKIN, (0.74, 0.42, 0.40)),
     "eye_l": (KIND_EYE, (0.93, 0.91, 0.88)),
     "eye_r": (KIND_EYE, (0.93, 0.91, 0.88)),
+    "sclera": (KIND_EYE, (0.93, 0.91, 0.88)),
+    "iris": (KIND_EYE, (0.30, 0.40, 0.45)),
+    "pupil": (KIND_EYE, (0.02, 0.02, 0.02)),
     "upper_teeth": (KIND_TEETH, (0.93, 0.90, 0.82)),
     "lower_teeth": (KIND_TEETH, (0.92, 0.89, 0.80)),
     "gums": (KIND_WET, (0.80, 0.42, 0.42)),
@@ -64,7 +69,8 @@ def part_material(name: str) -> tuple[int, tuple[float, float, float]]:
         return MATERIALS[name]
     low = name.lower()
     for key, mat in (("teeth", MATERIALS["upper_teeth"]), ("tooth", MATERIALS["upper_teeth"]),
-                     ("eye", MATERIALS["eye_l"]), ("tongue", MATERIALS["tongue"]), ("gum", MATERIALS["gums"]),
+                     ("eye", MATERIALS["eye_l"]), ("sclera", MATERIALS["sclera"]), ("iris", MATERIALS["iris"]),
+                     ("pupil", MATERIALS["pupil"]), ("tongue", MATERIALS["tongue"]), ("gum", MATERIALS["gums"]),
                      ("mouth", MATERIALS["mouth"]), ("lip", MATERIALS["lips"]), ("lid", MATERIALS["lids"])):
         if key in low:
             return mat
@@ -178,7 +184,8 @@ class FaceRenderer:
         d = self._defines
         self.deform_program = ctx.program(vertex_shader=load_source("deform.vert", d),
                                           varyings=["v_position", "v_position_lo"])
-        self.normals_program = ctx.program(vertex_shader=load_source("normals.vert"), varyings=["v_normal"])
+        self.normals_program = ctx.program(vertex_shader=load_source("normals.vert"),
+                                           varyings=["v_normal", "v_crease"])
         self.shade_program = ctx.program(vertex_shader=load_source("shade.vert"),
                                          fragment_shader=load_source("shade.frag"))
         self.overlay_program = ctx.program(vertex_shader=load_source("overlay.vert", d),
@@ -192,9 +199,9 @@ class FaceRenderer:
         rig_rows = self.packed.interleaved()
         self.rig_buffer = ctx.buffer(rig_rows.tobytes())
         self.position_buffer = ctx.buffer(reserve=self._rows * TEXTURE_WIDTH * 12)  # = 24 bytes per vertex
-        self.normal_buffer = ctx.buffer(reserve=max(n, 1) * 12)
+        self.normal_buffer = ctx.buffer(reserve=max(n, 1) * 16)  # normal (3) + crease (1) per vertex
         assert face.labels is not None
-        self.label_buffer = ctx.buffer(np.ascontiguousarray(face.labels, dtype=np.int32).tobytes())
+        self.material_buffer = ctx.buffer(self._materials().tobytes())
         self.index_buffer = ctx.buffer(np.ascontiguousarray(face.faces, dtype=np.int32).tobytes())
         adjacency, corners = corner_lists(face.faces, n)
         self.adjacency_buffer = ctx.buffer(adjacency.tobytes())
@@ -213,8 +220,8 @@ class FaceRenderer:
         stride_rest = 4 * (sum(int(f[0]) for f in DEFORM_ATTRIBUTES.values()) - 3)  # after in_rest
         self.draw_vao = ctx.vertex_array(
             self.shade_program,
-            [(self.position_buffer, "3f 12x", "in_position"), (self.normal_buffer, "3f", "in_normal"),
-             (self.rig_buffer, f"3f {stride_rest}x", "in_rest"), (self.label_buffer, "1i", "in_label")],
+            [(self.position_buffer, "3f 12x", "in_position"), (self.normal_buffer, "3f 1f", "in_normal", "in_crease"),
+             (self.rig_buffer, f"3f {stride_rest}x", "in_rest"), (self.material_buffer, "2i", "in_material")],
             index_buffer=self.index_buffer, index_element_size=4)
         self._tiny = ctx.simple_framebuffer((1, 1))
         self._background_vao = ctx.vertex_array(self.background_program, [])
@@ -240,33 +247,66 @@ class FaceRenderer:
                 prog["u_controls"].write(self._controls.tobytes())  # type: ignore[union-attr]
             self._program_rev[id(prog)] = self.revision
 
-    def _write_materials(self, prog: moderngl.Program) -> None:
-        kinds = np.zeros(MAX_PARTS, dtype=np.int32)
-        colors = np.tile(np.array(MATERIALS["skin"][1], dtype=np.float32), (MAX_PARTS, 1))
-        eye_slot = np.full(MAX_PARTS, -1, dtype=np.int32)
-        sides = list(self.face.rig.eyes)
-        for i, name in enumerate(PARTS[:MAX_PARTS]):
-            kind, col = part_material(name)
-            kinds[i], colors[i] = kind, col
-            if kind == KIND_EYE:
-                side = "l" if name.endswith("_l") else "r" if name.endswith("_r") else None
-                if side in sides:
-                    eye_slot[i] = sides.index(side)
+    def _materials(self) -> NDArray[np.int32]:
+        """(V, 2) int32 per vertex: part label and eye slot (0, 1 in rig.eyes order) for eye-shaded
+        vertices, -1 elsewhere. The slot comes from the rig's eye weights, not the label, so any labelling
+        (eye_l / eye_r, or sclera / iris / pupil for both eyes) works."""
+        face = self.face
+        assert face.labels is not None
+        out = np.full((face.n_vertices, 2), -1, dtype=np.int32)
+        out[:, 0] = np.clip(face.labels, 0, MAX_PARTS - 1)
+        kinds = np.array([part_material(p)[0] for p in PARTS[:MAX_PARTS]] + [KIND_SKIN] * (MAX_PARTS - len(PARTS)))
+        is_eye = kinds[out[:, 0]] == KIND_EYE
+        for k, e in enumerate(face.rig.eyes.values()):
+            out[is_eye & (np.asarray(e.weights) > 0.5), 1] = k
+        return out
+
+    def _eye_geometry(self) -> tuple[F64, F64, tuple[float, float]]:
+        """Eye centres (2, 3), rest gaze directions (2, 3) and the iris / pupil angular radii: measured on
+        the mesh when it labels iris and pupil (the head does), else an average human eye."""
+        face = self.face
         centres = np.zeros((2, 3))
         forward = np.tile([0.0, 0.0, 1.0], (2, 1))
-        for k, e in enumerate(self.face.rig.eyes.values()):
+        for k, e in enumerate(face.rig.eyes.values()):
             centres[k] = e.centre
             # +pitch looks up and +yaw to the subject's left (right-handed about the stored axes), so the
             # rest gaze is yaw_axis x pitch_axis (+z on a face looking down +z).
             fwd = np.cross(e.yaw_axis, e.pitch_axis)
             if np.linalg.norm(fwd) > 1e-9:
                 forward[k] = fwd / np.linalg.norm(fwd)
+        iris, pupil = 0.543, 0.173  # asin(6 / 11.6), asin(2 / 11.6): 12 mm iris, 4 mm pupil
+        mats = self._materials()
+        if face.rig.eyes and "iris" in PARTS and "sclera" in PARTS:
+            polar = np.full(face.n_vertices, np.nan)
+            for k in range(len(face.rig.eyes)):
+                sel = mats[:, 1] == k
+                d = face.rest[sel] - centres[k]
+                polar[sel] = np.arccos(np.clip((d @ forward[k]) / np.linalg.norm(d, axis=1), -1, 1))
+            lab = face.labels
+            edges = []
+            for inner, outer in (("iris", "sclera"), ("pupil", "iris")):
+                a = polar[(lab == PARTS.index(inner)) & np.isfinite(polar)]
+                b = polar[(lab == PARTS.index(outer)) & np.isfinite(polar)]
+                edges.append(0.5 * (a.max() + b.min()) if a.size and b.size else None)
+            iris = edges[0] if edges[0] is not None else iris
+            pupil = edges[1] if edges[1] is not None else pupil
+        return centres, forward, (float(iris), float(pupil))
+
+    def _write_materials(self, prog: moderngl.Program) -> None:
+        kinds = np.zeros(MAX_PARTS, dtype=np.int32)
+        colors = np.tile(np.array(MATERIALS["skin"][1], dtype=np.float32), (MAX_PARTS, 1))
+        for i, name in enumerate(PARTS[:MAX_PARTS]):
+            kind, col = part_material(name)
+            kinds[i], colors[i] = kind, col
+        centres, forward, (iris, pupil) = self._eye_geometry()
         front, depth = self._mouth_front()
         values: dict[str, bytes] = {
-            "u_part_kind": kinds.tobytes(), "u_part_color": colors.tobytes(), "u_part_eye": eye_slot.tobytes(),
+            "u_part_kind": kinds.tobytes(), "u_part_color": colors.tobytes(),
             "u_eye_centre_rest": centres.astype(np.float32).tobytes(),
             "u_eye_forward": forward.astype(np.float32).tobytes(),
+            "u_iris_pupil": np.array([iris, pupil], dtype=np.float32).tobytes(),
             "u_mouth_front": front.astype(np.float32).tobytes(), "u_mouth_depth": np.float32(depth).tobytes(),
+            "u_crease_gain": np.array(CREASE_GAIN, dtype=np.float32).tobytes(),
         }
         for k, v in values.items():
             if k in prog:
@@ -346,8 +386,9 @@ class FaceRenderer:
     def normals(self) -> F64:
         """Unit normals (V, 3) of the deformed surface, read back from the normal buffer."""
         self.ensure_deformed()
-        raw = self.normal_buffer.read(size=self.n_vertices * 12)
-        return np.frombuffer(raw, dtype=np.float32).reshape(-1, 3).astype(np.float64)
+        raw = self.normal_buffer.read(size=self.n_vertices * 16)
+        out: F64 = np.frombuffer(raw, dtype=np.float32).reshape(-1, 4)[:, :3].astype(np.float64)
+        return out
 
     def vertex_position(self, i: int) -> F64:
         """One deformed vertex, read without copying the whole buffer."""
@@ -499,16 +540,20 @@ class FaceRenderer:
 
     def _build_overlays(self) -> tuple[moderngl.VertexArray | None, dict[str, tuple[int, int, int]]]:
         """One buffer of overlay vertices; ranges[layer] = (mode, first, count). Each vertex is
-        (point (3), the 18 other deformation inputs, rgba (4)) = 25 four-byte values."""
+        (point (3), the 24 other deformation inputs, rgba (4)) = 31 four-byte values."""
         face = self.face
         rig = face.rig
-        # (V, 21): rest 3, bits 3, masks 8, hinge dw 4, rigid dw 3 (the overlay has no rest_lo).
+        # Overlay points carry the same inputs as mesh vertices (without rest_lo: their precision does not
+        # matter): rest 3, bits 2, masks 8, hinge weights 4 + 4, rigid weights 3 + 3 = 27 columns.
         names = [n for n in DEFORM_ATTRIBUTES if n != "in_rest_lo"]
-        full = self.packed.interleaved()
-        att = np.concatenate([full[:, :3], full[:, 6:]], axis=1)
-        bits = self.packed.attributes["in_bits"]
-        head_col = att.shape[1] - 1  # rigid_dw.z: the head (neck) weight minus its nearest integer
-        head_bit = np.uint32(1 << 6)
+        cols: list[NDArray[np.float32]] = []
+        for name in names:
+            a = self.packed.attributes[name]
+            cols.append(a.view(np.float32) if a.dtype == np.uint32 else a.astype(np.float32))
+        att = np.ascontiguousarray(np.hstack(cols))
+        starts = np.cumsum([0] + [c.shape[1] for c in cols])
+        where = {n: int(starts[i]) for i, n in enumerate(names)}
+        head_hi, head_lo = where["in_rigid_w"] + 2, where["in_rigid_w_lo"] + 2
         skin = np.flatnonzero(face.labels == PARTS.index("skin")) if face.labels is not None else np.arange(0)
         if skin.size == 0:
             skin = np.arange(face.n_vertices)
@@ -527,20 +572,20 @@ class FaceRenderer:
             return int(skin[tree.query(p)[1]])
 
         all_bits = np.array([(1 << 23) - 1, (1 << 3) - 1], dtype=np.uint32).view(np.float32)
+        b0 = where["in_bits"]
 
         def skin_point(p: F64, vi: int, rgba: Sequence[float]) -> F32:
             # Rides the skin: the vertex's masks and weights; every muscle is tested (a handful of points).
             row = att[vi].copy()
             row[:3] = p
-            row[3:5] = all_bits  # .z (the rigid weights' integer parts) stays the vertex's
+            row[b0:b0 + 2] = all_bits
             return np.concatenate([row, np.asarray(rgba, dtype=np.float32)])
 
         def bone_point(p: F64, vi: int, rgba: Sequence[float]) -> F32:
             # Rides the skull: no muscle, no jaw or lid, only the head (neck) weight.
             row = np.zeros(att.shape[1], dtype=np.float32)
             row[:3] = p
-            row[5:6] = np.array([bits[vi, 2] & head_bit], dtype=np.uint32).view(np.float32)
-            row[head_col] = att[vi, head_col]
+            row[head_hi], row[head_lo] = att[vi, head_hi], att[vi, head_lo]
             return np.concatenate([row, np.asarray(rgba, dtype=np.float32)])
 
         layers: dict[str, list[F32]] = {k: [] for k in OVERLAYS}
@@ -647,7 +692,7 @@ class FaceRenderer:
             nbuf = ctx.buffer(rest_normals.tobytes())
             fmt, names = rig_format(n for n in DEFORM_ATTRIBUTES if n in prog)
             vao = ctx.vertex_array(prog, [(self.rig_buffer, fmt, *names), (nbuf, "3f", "in_normal"),
-                                          (self.label_buffer, "1i", "in_label")],
+                                          (self.material_buffer, "2i", "in_material")],
                                    index_buffer=self.index_buffer, index_element_size=4)
             self._heavy = {"prog": prog, "vao": vao, "nbuf": nbuf}
         prog = self._heavy["prog"]
@@ -675,7 +720,7 @@ class FaceRenderer:
             self._target.release()
             self._target = None
         objs: list[Any] = [self.deform_vao, self.normals_vao, self.draw_vao, self._background_vao,
-                           self.rig_buffer, self.position_buffer, self.normal_buffer, self.label_buffer,
+                           self.rig_buffer, self.position_buffer, self.normal_buffer, self.material_buffer,
                            self.index_buffer, self.adjacency_buffer, self.corner_texture, self.position_texture,
                            self._tiny, self.deform_program, self.normals_program, self.shade_program,
                            self.overlay_program, self.background_program]
