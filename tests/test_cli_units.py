@@ -108,3 +108,18 @@ def test_info(capsys):
     assert main(["info", str(P / "bittersweet.yaml")]) == 0
     out = capsys.readouterr().out
     assert "provenance: {add: [happy, sad]}" in out and "depressor_anguli_l" in out
+
+
+def test_validate_dispatches_on_schema_to_later_kinds(tmp_path, capsys):
+    from app.studio.document import Document, document_to_doc
+    from facecore.yamlio import dump_yaml
+
+    studio = tmp_path / "s.studio.yaml"
+    studio.write_text(dump_yaml(document_to_doc(Document(None, None, name="x"))))
+    bad = tmp_path / "bad.studio.yaml"
+    bad.write_text("schema: mien/studio@1\nface: 3\n")
+    assert main(["validate", str(studio)]) == 0
+    assert "ok (mien/studio@1)" in capsys.readouterr().out
+    assert main(["validate", str(bad)]) == 2
+    err = _err_lines(capsys)
+    assert len(err) == 1 and str(bad) in err[0] and "face" in err[0]

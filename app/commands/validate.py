@@ -2,8 +2,8 @@
 
 One line per file: ``FILE: ok (mien/unit@1)`` on stdout, or the problem (file, field, reason) on stderr.
 The loader is chosen from the ``schema`` line: ``mien/<kind>@<v>`` is read by ``facecore.load_<kind>``
-(``load_unit``, ``load_face``, ``load_rig``, and whatever later layers add), so new kinds need no change
-here.
+(``load_unit``, ``load_face``, ``load_rig``, ``load_teach``, and whatever later layers add), so new
+facecore kinds need no change here; ``mien/studio`` and ``mien/landmarks`` files use their own readers.
 """
 
 from __future__ import annotations
@@ -38,11 +38,22 @@ def schema_kind(path: Path) -> tuple[str, str]:
     return schema, schema[len("mien/"):].partition("@")[0]
 
 
+# Readers that are not ``facecore.load_<kind>``: "module:function".
+_OTHER_READERS = {"studio": "app.studio.document:load_studio", "landmarks": "facecore.meshio:read_landmarks"}
+
+
 def loader_for(kind: str) -> Callable[..., Any] | None:
+    """The reader of ``mien/<kind>`` files: ``facecore.load_<kind>`` or one of ``_OTHER_READERS``."""
+    import importlib
+
     import facecore
 
-    if kind == "unit":
-        return None  # handled with warnings collected, below
+    if kind in _OTHER_READERS:
+        mod, _, fn_name = _OTHER_READERS[kind].partition(":")
+        try:
+            return getattr(importlib.import_module(mod), fn_name)  # type: ignore[no-any-return]
+        except (ImportError, AttributeError):
+            return None
     try:
         fn = getattr(facecore, f"load_{kind}")
     except AttributeError:
