@@ -53,7 +53,7 @@ def _skin_labels(pos: F64) -> NDArray[np.int16]:
     in_slit = ((np.abs(y - slit_y) < D.SLIT_HALF + 0.0008) & (np.abs(x) < D.MOUTH_HALF_WIDTH + 0.001)
                & (z > 0.06))
     lips = (np.minimum(sh["upper_lip"].at(pos), sh["lower_lip"].at(pos)) < 0.0012) & (z > 0.08)
-    lab[lips | (in_slit & (z > 0.078))] = PARTS.index("lips")
+    lab[lips | (in_slit & (z > 0.078) & (np.abs(x) < D.MOUTH_HALF_WIDTH - 0.0015))] = PARTS.index("lips")
     lab[(d_mouth < 0.0012) | (in_slit & (z <= 0.078))] = PARTS.index("mouth")
     # Lids: the shell around each eye, in front of the eye centre.
     for s in (1.0, -1.0):

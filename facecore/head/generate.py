@@ -111,7 +111,7 @@ def skin_grid(coarsen: float = 1.0) -> Grid:
     # 2. midface (maxilla), cheekbones, the zygomatic arch and soft cheeks
     g.add(ellipsoid([0.0, -0.028, 0.030], [0.057, 0.060, 0.056]), k=0.02)
     g.add(ellipsoid([0.046, -0.011, 0.053], [0.019, 0.012, 0.019], yaw=28), k=0.014)
-    g.add(capsule([0.052, -0.010, 0.040], [0.066, -0.011, 0.002], 0.0062, 0.0052), k=0.016)
+    g.add(capsule([0.052, -0.010, 0.040], [0.066, -0.011, 0.002], 0.0048, 0.0040), k=0.018)
     g.add(ellipsoid([0.035, -0.039, 0.055], [0.026, 0.028, 0.019]), k=0.026)
     # 3. mandible: body from the angle to the chin, the ramus up to the joint, the chin
     g.add(capsule([0.048, -0.079, -0.004], [0.017, -0.100, 0.067], 0.0105, 0.0125), k=0.022)
