@@ -14,6 +14,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+import numpy as np
+
 from facecore.errors import MienError
 
 EXPERIMENTS: tuple[str, ...] = ("happy", "sad", "vowel_o", "happy_o", "sad_o", "bittersweet")
@@ -57,12 +59,18 @@ def run(args: argparse.Namespace) -> int:
     # 1. The head at rest from the three standard views.
     for view, name in VIEW_FILES.items():
         save(name, render_image(face, rest, size, view))
-    save("head_wireframe.png", render_image(face, rest, size, "three_quarter", wireframe=True))
-    save("rig_overlay.png", render_image(face, rest, size, "front",
+    # The mesh close up, between the left eye and the left mouth corner, where the rig is densest.
+    wire_cam = Camera.framed(face, "three_quarter", aspect=size[0] / size[1], region="face")
+    near = [face.rest[face.landmarks[k]] for k in ("3.5", "8.3") if k in face.landmarks]
+    if near:
+        wire_cam.target = np.mean(near, axis=0)
+        wire_cam = wire_cam.zoom(0.45)
+    save("head_wireframe.png", render_image(face, rest, size, camera=wire_cam, wireframe=True))
+    save("rig_overlay.png", render_image(face, rest, size, "three_quarter", region="face",
                                          overlays=("muscles", "sphincters", "points")))
 
     # 2. The paper's experiments (section 6 of SPEC.md), end states, front view.
-    camera = Camera.framed(face, "front", aspect=size[0] / size[1])
+    camera = Camera.framed(face, "front", aspect=size[0] / size[1], region="face")
     cells = []
     for unit_name in EXPERIMENTS:
         unit = read_unit_arg(unit_name)
@@ -75,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
     # 3. The yawn, the paper's taught motion, as a GIF.
     yawn = read_unit_arg("yawn")
     times = uniform_times(yawn.start, yawn.end, float(args.fps))
-    cam3 = Camera.framed(face, "three_quarter", aspect=gif_size[0] / gif_size[1])
+    cam3 = Camera.framed(face, "three_quarter", aspect=gif_size[0] / gif_size[1], region="face")
     bar = Progress(len(times), "yawn.gif")
     frames = []
     for k, r in enumerate(yawn.sample(times)):

@@ -1,7 +1,8 @@
 """``mien render``: a motion unit as a picture (one instant) or a movie (the whole unit), with no display.
 
     mien render UNIT.yaml -o OUT.png|.gif|.mp4 [--size WxH] [--fps N] [--time T]
-                [--view front|three_quarter|side] [--face FACE.yaml] [--overlay muscles ...] [--wireframe]
+                [--view front|three_quarter|side] [--face FACE.yaml] [--frame face|head]
+                [--overlay muscles ...] [--wireframe]
 
 A PNG shows one instant: the unit's end state, or the state at ``--time`` seconds. A GIF or MP4 shows
 the whole unit sampled at ``--fps`` frames per second, with a progress bar on stderr. UNIT may also be a
@@ -32,6 +33,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--time", type=float, metavar="T", help="PNG: the instant in seconds (default: end state)")
     p.add_argument("--view", choices=list(VIEWS), default="front", help="camera (default front)")
     p.add_argument("--face", metavar="FACE.yaml", help="a mien/face@1 file (default: the built-in head)")
+    p.add_argument("--frame", choices=["face", "head"], default="face",
+                   help="what the view frames: the face, brows to chin (default), or the whole head")
     p.add_argument("--overlay", nargs="+", choices=list(OVERLAYS), default=[], metavar="LAYER",
                    help=f"draw rig overlays: {', '.join(OVERLAYS)}")
     p.add_argument("--wireframe", action="store_true", help="draw the mesh edges")
@@ -65,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
     face = resolve_face(args.face)
     if fmt == ".mp4":
         size = even_size(size)
-    camera = Camera.framed(face, args.view, aspect=size[0] / size[1])
+    camera = Camera.framed(face, args.view, aspect=size[0] / size[1], region=args.frame)
     options = {"camera": camera, "overlays": tuple(args.overlay), "wireframe": args.wireframe}
 
     if fmt == ".png":

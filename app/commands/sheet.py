@@ -30,6 +30,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--columns", type=int, help="cells per row (default: a near-square grid)")
     p.add_argument("--view", choices=list(VIEWS), default="front")
     p.add_argument("--face", metavar="FACE.yaml", help="a mien/face@1 file (default: the built-in head)")
+    p.add_argument("--frame", choices=["face", "head"], default="face",
+                   help="what the view frames: the face, brows to chin (default), or the whole head")
     p.set_defaults(func=run)
 
 
@@ -82,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
     size = parse_size(args.size)
     units = [read_unit_arg(u) for u in args.units]
     face = resolve_face(args.face)
-    camera = Camera.framed(face, args.view, aspect=size[0] / size[1])
+    camera = Camera.framed(face, args.view, aspect=size[0] / size[1], region=args.frame)
     cells = []
     bar = Progress(len(units), "sheet") if len(units) > 1 else None
     for k, unit in enumerate(units):

@@ -8,9 +8,9 @@ Only this package imports moderngl; facecore stays pure numpy.
 
 from __future__ import annotations
 
-from .camera import VIEWS, Camera
+from .camera import REGIONS, VIEWS, Camera
 from .context import NoGLContextError, headless_context
 from .image import render_image
 from .renderer import FaceRenderer, Pick
 
-__all__ = ["VIEWS", "Camera", "FaceRenderer", "NoGLContextError", "Pick", "headless_context", "render_image"]
+__all__ = ["REGIONS", "VIEWS", "Camera", "FaceRenderer", "NoGLContextError", "Pick", "headless_context", "render_image"]

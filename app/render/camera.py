@@ -65,13 +65,14 @@ class Camera:
 
     @classmethod
     def framed(cls, face: Face, view: str = "front", aspect: float = 1.0, margin: float = 1.12,
-               positions: F64 | None = None, fov_deg: float = 25.0) -> Camera:
-        """A camera looking at ``face`` from the standard ``view``, close enough that the head fills the
-        frame with ``margin`` (1 = touching) in both directions for the image ``aspect`` (width / height)."""
+               positions: F64 | None = None, fov_deg: float = 25.0, region: str = "head") -> Camera:
+        """A camera looking at ``face`` from the standard ``view``, close enough that the ``region``
+        ("head", or "face": brows to chin, see :func:`framing_points`) fills the frame with ``margin``
+        (1 = touching) in both directions for the image ``aspect`` (width / height)."""
         if view not in VIEWS:
             raise MienError(f"unknown view {view!r}; expected one of {', '.join(VIEWS)}")
         yaw, pitch = VIEWS[view]
-        pts = framing_points(face, positions)
+        pts = framing_points(face, positions, region)
         lo, hi = pts.min(axis=0), pts.max(axis=0)
         cam = cls(target=(lo + hi) / 2.0, distance=1.0, yaw_deg=yaw, pitch_deg=pitch, fov_deg=fov_deg)
         # Each point must fit inside the frustum: seen from the distance d, a point at depth b toward the
@@ -160,10 +161,36 @@ class Camera:
         return self.eye(), d / np.linalg.norm(d)
 
 
-def framing_points(face: Face, positions: F64 | None = None) -> F64:
-    """The points a view frames: the head without the base of the neck (head weight > 0.5 when the rig
-    has a head; otherwise the whole mesh)."""
+#: Framing regions :meth:`Camera.framed` accepts.
+REGIONS: tuple[str, ...] = ("face", "head")
+
+# MPEG-4 FDP groups on the face proper: chin and inner lips, eyes, brows, cheeks, outer lips, nose.
+_FACE_GROUPS = ("2", "3", "4", "5", "8", "9")
+
+
+def framing_points(face: Face, positions: F64 | None = None, region: str = "head") -> F64:
+    """The points a view frames.
+
+    "head": the head without the base of the neck (head weight > 0.5 when the rig has a head, otherwise
+    the whole mesh). "face": the vertices inside the box of the facial feature points (FDP groups 2-5, 8,
+    9), raised to take in the forehead and widened to the cheeks, where an expression shows; the head
+    when the face has too few feature points.
+    """
+    if region not in REGIONS:
+        raise MienError(f"unknown framing {region!r}; expected one of {', '.join(REGIONS)}")
     pos = face.rest if positions is None else positions
+    if region == "face":
+        ids = [k for k in face.landmarks if k.split(".")[0] in _FACE_GROUPS]
+        if len(ids) >= 4:
+            lm = face.rest[[face.landmarks[k] for k in ids]]
+            lo, hi = lm.min(axis=0), lm.max(axis=0)
+            size = hi - lo
+            lo = lo - np.array([0.12, 0.10, 0.0]) * size[1]
+            hi = hi + np.array([0.12, 0.45, 0.0]) * size[1]
+            inside = np.all((face.rest[:, :2] >= lo[:2]) & (face.rest[:, :2] <= hi[:2]), axis=1)
+            if int(inside.sum()) >= 4:
+                sel: F64 = pos[inside]
+                return sel
     head = face.rig.head
     if head is not None:
         sel = np.asarray(head.weights) > 0.5

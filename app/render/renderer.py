@@ -590,11 +590,12 @@ class FaceRenderer:
 
         layers: dict[str, list[F32]] = {k: [] for k in OVERLAYS}
         self._muscle_ranges: dict[str, tuple[int, int]] = {}
-        red, zone_col, sph_col, pt_col = (0.95, 0.25, 0.2, 1.0), (1.0, 0.75, 0.3, 0.55), (1.0, 0.85, 0.2, 0.9), \
-            (0.2, 0.9, 1.0, 1.0)
+        red, red_origin = (1.0, 0.30, 0.22, 1.0), (0.45, 0.02, 0.02, 1.0)
+        zone_col, sph_col, pt_col = (1.0, 0.75, 0.3, 0.55), (1.0, 0.85, 0.2, 0.9), (0.2, 0.9, 1.0, 1.0)
         for name, m in rig.muscles.items():
             vo, vi = nearest(m.origin), nearest(m.insertion)
-            layers["muscles"] += [bone_point(m.origin, vo, red), skin_point(m.insertion, vi, red)]
+            # Dark at the bone origin, bright at the skin insertion: the pull points toward the dark end.
+            layers["muscles"] += [bone_point(m.origin, vo, red_origin), skin_point(m.insertion, vi, red)]
             # The zone: its two edge rays at +-zone in the plane of the axis and the skin tangent, and arcs
             # at the falloff start (Rs) and end (Rf).
             axis = (m.insertion - m.origin) / m.length
@@ -655,7 +656,7 @@ class FaceRenderer:
         ctx.enable(moderngl.BLEND | moderngl.PROGRAM_POINT_SIZE)
         ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA
         prog["u_point_size"].value = max(4.0, h / 110.0)  # type: ignore[union-attr]
-        line_w = max(1.0, h / 500.0)
+        line_w = max(1.0, h / 320.0)
         for layer in OVERLAYS:
             if layer not in overlays:
                 continue
