@@ -18,9 +18,11 @@
 #ifdef MIEN_FP64
 #define real double
 #define real3 dvec3
+#define DEG 1.74532925199432957692e-2lf
 #else
 #define real float
 #define real3 vec3
+#define DEG 1.74532925199432957692e-2
 #endif
 
 // N_CONTROLS and CTRL_<NAME> (each control's index in the face state) are #defined by the loader
@@ -29,10 +31,11 @@ const int N_MUSCLES = 23;
 const int N_SPHINCTERS = 3;
 const float HALF_PI = 1.57079632679489661923;
 
-// The raw face state and the control ranges: the shader clamps, exactly like facecore.controls.clamp.
-uniform float u_controls[N_CONTROLS];
-uniform float u_lo[N_CONTROLS];
-uniform float u_hi[N_CONTROLS];
+// The raw face state and the control ranges (real: double with MIEN_FP64, so a control reaches the angles
+// exactly): the shader clamps, exactly like facecore.controls.clamp.
+uniform real u_controls[N_CONTROLS];
+uniform real u_lo[N_CONTROLS];
+uniform real u_hi[N_CONTROLS];
 
 // 1. The 23 linear (Waters) muscles in facecore.controls.MUSCLE_NAMES order. u_muscle_mask indexes the
 // per-vertex masks (mask_a.xyzw, mask_b.xyzw); -1 marks a muscle the rig does not have.
@@ -89,7 +92,7 @@ uniform int u_has_head;
 uniform real3 u_head_pivot;
 uniform mat3 u_head_frame;
 
-float control(int i) {
+real control(int i) {
     // facecore.deform clamps the whole state before anything else; so does every use here.
     return clamp(u_controls[i], u_lo[i], u_hi[i]);
 }
@@ -150,10 +153,38 @@ real3 rotate_about(real3 p, real3 pivot, vec3 axis, real ang) {
     return pivot + v * c + cross(k, v) * s + k * (dot(k, v) * (1.0 - c));
 }
 
-// atan(y / x) for y >= 0, in [0, pi], to ~1e-7: Cephes' atanf (range reduction to |t| <= tan(pi/8), then
-// a minimax polynomial). Not the built-in atan: llvmpipe's is off by up to 3e-6 rad, which moves skin by
-// 1e-7 m and shows in the normals (the same reason TECH_NOTES gives for avoiding its acos).
-float atan_unit(float t) {
+real cos_real(real x) {
+    real s;
+    real c;
+    sincos_real(x, s, c);
+    return c;
+}
+
+// atan(t) for t >= 0 (Cephes' atan / atanf: range reduction, then a rational or polynomial fit). Not the
+// built-in atan: llvmpipe's is off by up to 3e-6 rad, which moves skin by 1e-7 m and shows in the normals
+// (the same reason TECH_NOTES gives for avoiding its acos); and GLSL has no double atan at all.
+real atan_unit(real t) {
+#ifdef MIEN_FP64
+    double base = 0.0lf;
+    double extra = 0.0lf;
+    if (t > 2.41421356237309504880lf) {
+        base = 1.57079632679489661923lf;
+        extra = 6.123233995736765886130e-17lf;
+        t = -1.0lf / t;
+    } else if (t > 0.66lf) {
+        base = 0.78539816339744830962lf;
+        extra = 0.5lf * 6.123233995736765886130e-17lf;
+        t = (t - 1.0lf) / (t + 1.0lf);
+    }
+    double z = t * t;
+    double p = (((-8.750608600031904122785e-1lf * z - 1.615753718733365076637e1lf) * z
+                 - 7.500855792314704667340e1lf) * z - 1.228866684490136173410e2lf) * z
+               - 6.485021904942025371773e1lf;
+    double q = ((((z + 2.485846490142306297962e1lf) * z + 1.650270098316988542046e2lf) * z
+                 + 4.328810604912902668951e2lf) * z + 4.853903996359136964868e2lf) * z
+               + 1.945506571482613964425e2lf;
+    return base + (t * (z * p / q) + t) + extra;
+#else
     float base = 0.0;
     if (t > 2.414213562373095) {
         base = HALF_PI;
@@ -165,63 +196,72 @@ float atan_unit(float t) {
     float z = t * t;
     return base + ((((8.05374449538e-2 * z - 1.38776856032e-1) * z + 1.99777106478e-1) * z
                     - 3.33329491539e-1) * z * t + t);
+#endif
 }
 
-float atan2_upper(float y, float x) {
+// atan(y / x) for y >= 0, in [0, pi].
+real atan2_upper(real y, real x) {
     if (x > 0.0) {
         return atan_unit(y / x);
     }
     if (x < 0.0) {
-        return 2.0 * HALF_PI - atan_unit(y / -x);
+        return real(2.0 * HALF_PI) - atan_unit(y / -x);
     }
-    return HALF_PI;
+    return real(HALF_PI);
 }
 
-// facecore.deform.muscle_field for one muscle and one rest point, per unit contraction.
-vec3 muscle_field(real3 rest, int m) {
-    vec3 axis = vec3(u_insertion[m] - u_origin[m]);
-    float len = length(axis);
-    vec3 axis_u = axis / len;
-    vec3 rel = vec3(rest - u_origin[m]);  // the difference in double, then float: small and exact enough
-    float dist = length(rel);
-    float falloff_start = u_falloff_start[m];
-    float falloff_end = u_falloff_end[m];
-    float zone = u_zone_rad[m];
+// facecore.deform.muscle_field for one muscle and one rest point, per unit contraction. In real
+// precision: where the deformation folds the skin (a mouth corner under extreme contractions) neighbouring
+// normals cancel and float rounding of the displacement shows in the normal.
+real3 muscle_field(real3 rest, int m) {
+    real3 axis = u_insertion[m] - u_origin[m];
+    real len = length(axis);
+    real3 axis_u = axis / len;
+    real3 rel = rest - u_origin[m];
+    real dist = length(rel);
+    real falloff_start = real(u_falloff_start[m]);
+    real falloff_end = real(u_falloff_end[m]);
+    real zone = real(u_zone_rad[m]);
     // Outside the falloff end the radial factor is 0: skip the trigonometry (most of the face, most muscles).
     if (dist <= 0.0 || dist >= falloff_end) {
-        return vec3(0.0);
+        return real3(0.0);
     }
-    vec3 n = rel / dist;
-    float cos_b = clamp(dot(n, axis_u), -1.0, 1.0);
-    // beta from atan(|sin|, cos) as facecore does, never acos: llvmpipe's acos is off by up to 1.6e-4 rad
-    // (TECH_NOTES). |sin| from the cross product keeps float32 accurate near beta = 0, where 1 - cos^2
-    // cancels.
-    float sin_b = length(cross(n, axis_u));
-    float beta = atan2_upper(sin_b, cos_b);
-    float ang = beta < zone ? cos(beta / zone * HALF_PI) : 0.0;
-    float rad;
+    real3 n = rel / dist;
+    real cos_b = clamp(dot(n, axis_u), -1.0, 1.0);
+    // beta from atan(|sin|, cos) as facecore does, never acos; |sin| from the cross product stays accurate
+    // near beta = 0, where 1 - cos^2 cancels.
+    real sin_b = length(cross(n, axis_u));
+    real beta = atan2_upper(sin_b, cos_b);
+    real half_pi = real(HALF_PI);
+    real ang = beta < zone ? cos_real(beta / zone * half_pi) : real(0.0);
+    real rad;
     if (dist < falloff_start) {
-        rad = cos((1.0 - dist / falloff_start) * HALF_PI);
-    } else if (dist < falloff_end) {
-        rad = cos((dist - falloff_start) / (falloff_end - falloff_start) * HALF_PI);
+        rad = cos_real((1.0 - dist / falloff_start) * half_pi);
     } else {
-        rad = 0.0;
+        rad = cos_real((dist - falloff_start) / (falloff_end - falloff_start) * half_pi);
     }
     return n * (-len * ang * rad);
 }
 
 // facecore.deform.sphincter_field for one sphincter and one rest point, per unit contraction.
-vec3 sphincter_field(real3 rest, int s) {
-    vec3 q = vec3(rest - u_sph_centre[s]) * u_sph_frame[s];
-    vec2 ab = u_sph_semi_axes[s];
-    float e = sqrt((q.x / ab.x) * (q.x / ab.x) + (q.y / ab.y) * (q.y / ab.y));
-    float depth = u_sph_depth[s];
+real3 sphincter_field(real3 rest, int s) {
+#ifdef MIEN_FP64
+    dmat3 frame = dmat3(u_sph_frame[s]);
+#else
+    mat3 frame = u_sph_frame[s];
+#endif
+    real3 q = (rest - u_sph_centre[s]) * frame;
+    real a = real(u_sph_semi_axes[s].x);
+    real b = real(u_sph_semi_axes[s].y);
+    real e = sqrt((q.x / a) * (q.x / a) + (q.y / b) * (q.y / b));
+    real depth = real(u_sph_depth[s]);
     if (!(e < 1.0 && abs(q.z) < depth)) {
-        return vec3(0.0);
+        return real3(0.0);
     }
-    float f = (1.0 - e) * cos(min(abs(q.z) / depth, 1.0) * HALF_PI);
-    vec3 local = vec3(-u_sph_squeeze[s] * f * q.x, -u_sph_squeeze[s] * f * q.y, u_sph_pucker[s] * f);
-    return u_sph_frame[s] * local;
+    real f = (1.0 - e) * cos_real(min(abs(q.z) / depth, real(1.0)) * real(HALF_PI));
+    real squeeze = real(u_sph_squeeze[s]);
+    real3 local = real3(-squeeze * f * q.x, -squeeze * f * q.y, real(u_sph_pucker[s]) * f);
+    return frame * local;
 }
 
 // The whole of SPEC.md section 2 for one point.
@@ -242,17 +282,17 @@ int lowest_bit(uint bits) {
 real3 deform_point(real3 rest, uvec2 bits_in, vec4 mask_a, vec4 mask_b, vec4 hinge_w, vec4 hinge_w_lo,
                    vec3 rigid_w, vec3 rigid_w_lo) {
     // 1-2. Linear part: every field from the rest position, summed (order-free, linear in c).
-    vec3 disp = vec3(0.0);
+    real3 disp = real3(0.0);
     uint bits = bits_in.x;
     while (bits != 0u) {
         int m = lowest_bit(bits);
         bits &= bits - 1u;
         int mk = u_muscle_mask[m];
-        float c = control(u_muscle_control[m]);
+        real c = control(u_muscle_control[m]);
         if (mk < 0 || c == 0.0) {
             continue;
         }
-        float w = mask_value(mk, mask_a, mask_b);
+        real w = real(mask_value(mk, mask_a, mask_b));
         disp += c * w * muscle_field(rest, m);
     }
     bits = bits_in.y;
@@ -260,29 +300,27 @@ real3 deform_point(real3 rest, uvec2 bits_in, vec4 mask_a, vec4 mask_b, vec4 hin
         int s = lowest_bit(bits);
         bits &= bits - 1u;
         int mk = u_sph_mask[s];
-        float c = control(u_sph_control[s]);
+        real c = control(u_sph_control[s]);
         if (mk < 0 || c == 0.0) {
             continue;
         }
-        float w = mask_value(mk, mask_a, mask_b);
+        real w = real(mask_value(mk, mask_a, mask_b));
         disp += c * w * sphincter_field(rest, s);
     }
-    // The displacement is small (centimetres): float is exact enough for it, the sum is taken in real.
-    real3 p = rest + real3(disp);
+    real3 p = rest + disp;
 
     // 3. Jaw: rotate about the hinge by weight * J1 * angle, then translate by weight * shift.
     real w_jaw = real(hinge_w.x) + real(hinge_w_lo.x);
     real3 tongue_pivot = u_tongue_pivot;
     vec3 tongue_axis = u_tongue_axis;
     if (u_has_jaw != 0) {
-        float j_open = control(CTRL_JAW_OPEN);
-        vec3 shift = (control(CTRL_JAW_THRUST) * u_jaw_thrust_axis
-                      + control(CTRL_JAW_SLIDE) * u_jaw_slide_axis) * u_mouth_width;
-        real full = real(j_open) * real(u_jaw_angle_rad);
+        real3 shift = (control(CTRL_JAW_THRUST) * real3(u_jaw_thrust_axis)
+                       + control(CTRL_JAW_SLIDE) * real3(u_jaw_slide_axis)) * real(u_mouth_width);
+        real full = control(CTRL_JAW_OPEN) * real(u_jaw_angle_rad);
         p = rotate_about(p, u_jaw_pivot, u_jaw_axis, w_jaw * full);
-        p += w_jaw * real3(shift);
+        p += w_jaw * shift;
         // The tongue rides on the jaw: its root and axis move like a fully weighted jaw vertex.
-        tongue_pivot = rotate_about(u_tongue_pivot, u_jaw_pivot, u_jaw_axis, full) + real3(shift);
+        tongue_pivot = rotate_about(u_tongue_pivot, u_jaw_pivot, u_jaw_axis, full) + shift;
         tongue_axis = vec3(rotate_about(real3(u_tongue_axis), real3(0.0), u_jaw_axis, full));
     }
     // 4. Eyelids: closure times the rest opening angle, in the rig's order.
@@ -291,7 +329,7 @@ real3 deform_point(real3 rest, uvec2 bits_in, vec4 mask_a, vec4 mask_b, vec4 hin
             continue;
         }
         real w = k == 0 ? real(hinge_w.y) + real(hinge_w_lo.y) : real(hinge_w.z) + real(hinge_w_lo.z);
-        real theta = real(control(u_lid_control[k])) * real(u_lid_angle_rad[k]);
+        real theta = control(u_lid_control[k]) * real(u_lid_angle_rad[k]);
         p = rotate_about(p, u_lid_pivot[k], u_lid_axis[k], w * theta);
     }
     // 5. Eyeballs: pitch, then yaw about the fixed vertical axis, each scaled by the eye weight.
@@ -300,23 +338,23 @@ real3 deform_point(real3 rest, uvec2 bits_in, vec4 mask_a, vec4 mask_b, vec4 hin
             continue;
         }
         real w = k == 0 ? real(rigid_w.x) + real(rigid_w_lo.x) : real(rigid_w.y) + real(rigid_w_lo.y);
-        real pitch = real(radians(control(u_eye_pitch_control[k])));
-        real yaw = real(radians(control(u_eye_yaw_control[k])));
+        real pitch = control(u_eye_pitch_control[k]) * DEG;
+        real yaw = control(u_eye_yaw_control[k]) * DEG;
         p = rotate_about(p, u_eye_centre[k], u_eye_pitch_axis[k], w * pitch);
         p = rotate_about(p, u_eye_centre[k], u_eye_yaw_axis[k], w * yaw);
     }
     // 6. Tongue: the tip turns up about the (jaw-carried) root.
     if (u_has_tongue != 0) {
         real w = real(hinge_w.w) + real(hinge_w_lo.w);
-        real theta = real(control(CTRL_TONGUE_RAISE)) * real(u_tongue_angle_rad);
+        real theta = control(CTRL_TONGUE_RAISE) * real(u_tongue_angle_rad);
         p = rotate_about(p, tongue_pivot, tongue_axis, w * theta);
     }
     // 7. Head: R_y(yaw) R_x(pitch) R_z(roll) about FDP 7.1, i.e. roll first, each angle times the weight.
     if (u_has_head != 0) {
         real w = real(rigid_w.z) + real(rigid_w_lo.z);
-        p = rotate_about(p, u_head_pivot, u_head_frame[2], w * real(radians(control(CTRL_HEAD_ROLL))));
-        p = rotate_about(p, u_head_pivot, u_head_frame[0], w * real(radians(control(CTRL_HEAD_PITCH))));
-        p = rotate_about(p, u_head_pivot, u_head_frame[1], w * real(radians(control(CTRL_HEAD_YAW))));
+        p = rotate_about(p, u_head_pivot, u_head_frame[2], w * (control(CTRL_HEAD_ROLL) * DEG));
+        p = rotate_about(p, u_head_pivot, u_head_frame[0], w * (control(CTRL_HEAD_PITCH) * DEG));
+        p = rotate_about(p, u_head_pivot, u_head_frame[1], w * (control(CTRL_HEAD_YAW) * DEG));
     }
     return p;
 }

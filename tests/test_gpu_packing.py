@@ -21,7 +21,7 @@ from app.render.packing import (
 
 # GLSL type -> (components per element, numpy dtype kind) for the types the deformation uses.
 GLSL_TYPES = {"float": (1, "f"), "int": (1, "i"), "vec2": (2, "f"), "vec3": (3, "f"), "vec4": (4, "f"),
-              "mat3": (9, "f"), "uvec2": (2, "u"), "real3": (3, "f")}
+              "mat3": (9, "f"), "uvec2": (2, "u"), "real": (1, "f"), "real3": (3, "f")}
 
 
 @pytest.fixture(scope="module")
@@ -46,9 +46,10 @@ def test_declared_uniforms_are_exactly_the_packed_ones(packed):
         base = typ.split("[")[0]
         comps, kind = GLSL_TYPES[base]
         arr = packed.uniforms[name]
-        size = 8 if base == "real3" else 4  # pack_rig defaults to the fp64 variant: positions in double
+        real = base.startswith("real")
+        size = 8 if real else 4  # pack_rig defaults to the fp64 variant: the state and positions in double
         assert arr.dtype.kind == kind and arr.dtype.itemsize == size, (name, arr.dtype)
-        assert (base == "real3") == (name in REAL_UNIFORMS), name
+        assert real == (name in REAL_UNIFORMS), name
         assert arr.size == comps * _array_len(typ), (name, arr.size, typ)
 
 
@@ -85,7 +86,7 @@ def test_compiled_program_uses_only_packed_inputs(fp64):
     assert set(attributes) == set(DEFORM_ATTRIBUTES)
     for name, u in uniforms.items():
         assert u.array_length * u.dimension == packed.uniforms[name].size, name
-        double = u.gl_type in (0x140A, 0x8FFC, 0x8FFD, 0x8FFE)  # GL_DOUBLE, DOUBLE_VEC2/3/4
+        double = u.gl_type in (0x140A, 0x8FFC, 0x8FFD, 0x8FFE)  # GL_DOUBLE, GL_DOUBLE_VEC2/3/4
         assert double == (packed.uniforms[name].dtype == np.float64), name
     prog.release()
 
@@ -140,7 +141,8 @@ def test_too_many_masks_is_one_clear_error():
 
 def test_controls_are_not_clamped_by_the_packing():
     r = fc.HI + 1.0
-    np.testing.assert_array_equal(controls_uniform(r), r.astype(np.float32))
+    np.testing.assert_array_equal(controls_uniform(r), r)
+    np.testing.assert_array_equal(controls_uniform(r, fp64=False), r.astype(np.float32))
     with pytest.raises(fc.ControlError):
         controls_uniform(np.full(39, np.inf))
 

@@ -108,3 +108,25 @@ def test_non_finite_state_is_a_control_error(renderer: FaceRenderer):
     r[fc.INDEX["jaw_open"]] = np.nan
     with pytest.raises(fc.ControlError):
         renderer.update(r)
+
+
+def test_float_only_fallback_stays_within_the_position_tolerance(ctx):
+    """Contexts without GL 4.0 get the float32 shader: positions still meet the tolerance; normals at the
+    sharpest ridges (teeth) drift to a few 1e-3, which is what the fp64 variant exists to fix."""
+    face = builtin_or_synthetic()
+    fr = FaceRenderer(ctx, face, fp64=False)
+    assert not fr.fp64
+    try:
+        for label, r in states()[:12]:
+            fr.update(r)
+            want = fc.deform(face, r)
+            err = np.abs(fr.positions() - want).max()
+            assert err <= POS_TOL * face.height, f"{label}: {err:.3g} m"
+            nerr = np.abs(fr.normals() - fc.vertex_normals(want, face.faces)).max()
+            assert nerr <= 1e-2, f"{label}: normals {nerr:.3g}"
+    finally:
+        fr.release()
+
+
+def test_the_fp64_variant_is_used_where_the_context_has_it(renderer: FaceRenderer, ctx):
+    assert renderer.fp64 == (ctx.version_code >= 400)

@@ -78,12 +78,15 @@ def test_orbit_pan_zoom():
     assert cam.target[0] == 0.0  # the camera is a value: the original is unchanged
 
 
-def test_face_framing_is_tighter_than_head_framing_and_keeps_the_features(face):
+def test_face_framing_is_tighter_than_head_framing_and_keeps_the_features():
+    from facecore.head import default_face
+
+    face = default_face()
     size = (400, 400)
     head = Camera.framed(face, "front", region="head")
     tight = Camera.framed(face, "front", region="face")
     assert tight.distance < head.distance
-    feats = face.rest[[face.landmarks[k] for k in face.landmarks if k.split(".")[0] in "2 3 4 5 8 9".split()]]
+    feats = face.rest[[face.landmarks[k] for k in face.landmarks if k.split(".")[0] in ("2", "3", "4", "5", "8", "9")]]
     px = tight.project(feats, size)
     assert px.min() >= 0 and px.max() <= size[0]
     assert len(framing_points(face, region="face")) < len(framing_points(face, region="head"))

@@ -56,10 +56,11 @@ DEFORM_UNIFORMS: tuple[str, ...] = (
     "u_has_head", "u_head_pivot", "u_head_frame",
 )
 
-#: The uniforms declared ``real3``: float64 in the fp64 variant (positions), float32 otherwise.
+#: The uniforms declared ``real`` / ``real3``: float64 in the fp64 variant (the state, positions),
+#: float32 otherwise.
 REAL_UNIFORMS: tuple[str, ...] = (
-    "u_origin", "u_insertion", "u_sph_centre", "u_jaw_pivot", "u_lid_pivot", "u_eye_centre", "u_tongue_pivot",
-    "u_head_pivot",
+    "u_controls", "u_lo", "u_hi", "u_origin", "u_insertion", "u_sph_centre", "u_jaw_pivot", "u_lid_pivot",
+    "u_eye_centre", "u_tongue_pivot", "u_head_pivot",
 )
 
 #: Every vertex attribute of shaders/deform.vert with its moderngl buffer format.
@@ -116,13 +117,14 @@ def _i(a: object) -> I32:
     return np.ascontiguousarray(np.asarray(a).ravel(), dtype=np.int32)
 
 
-def controls_uniform(r: object) -> F32:
-    """``u_controls``: the raw face state (39,) as float32. Not clamped here: the shader clamps, as
-    facecore.deform does, so out-of-range input behaves the same on both. Non-finite raises ControlError."""
+def controls_uniform(r: object, *, fp64: bool = True) -> NDArray[np.floating]:
+    """``u_controls``: the raw face state (39,), float64 for the fp64 variant, else float32. Not clamped
+    here: the shader clamps, as facecore.deform does, so out-of-range input behaves the same on both.
+    Non-finite raises ControlError."""
     a = check_state(r)
     if a.ndim != 1:
         raise ValueError(f"one face state (39,) expected, got {a.shape}")
-    return np.ascontiguousarray(a, dtype=np.float32)
+    return np.ascontiguousarray(a, dtype=np.float64 if fp64 else np.float32)
 
 
 def pack_rig(face: Face, *, fp64: bool = True) -> PackedRig:

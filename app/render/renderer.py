@@ -173,7 +173,7 @@ class FaceRenderer:
         self.n_vertices = n
         self.n_triangles = len(face.faces)
         self._rows = _texture_rows(2 * n)  # two texels (hi, lo) per vertex
-        self._controls: F32 | None = None
+        self._controls: NDArray[np.floating] | None = None
         self._dirty = True
         self.revision = 0  # bumps every time the deformation actually runs
         self._target: _Target | None = None
@@ -332,7 +332,7 @@ class FaceRenderer:
         """Set the face state (39,). Returns True if it differs from the last one (the deformation will run
         before the next draw or read-back), False if nothing changed (nothing is uploaded). Out-of-range
         values are clamped by the shader as facecore.deform clamps them; non-finite raises ControlError."""
-        c = controls_uniform(r)
+        c = controls_uniform(r, fp64=self.fp64)
         if self._controls is not None and np.array_equal(c, self._controls):
             return False
         self._controls = c
@@ -344,7 +344,7 @@ class FaceRenderer:
         if not self._dirty:
             return False
         if self._controls is None:
-            self._controls = controls_uniform(np.zeros(39))
+            self._controls = controls_uniform(np.zeros(39), fp64=self.fp64)
         self.revision += 1
         self.deform_pass()
         self.normal_pass()
