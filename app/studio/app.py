@@ -212,6 +212,8 @@ def shortcuts(st: StudioState) -> None:
             guard_unsaved(st, "open_dialog")
         elif pressed(k.n, False):
             guard_unsaved(st, "new")
+        elif pressed(k.a, False):
+            st.selected_keys = {(c, key.t) for c, ks in st.doc.keys.items() for key in ks}
         return
     if pressed(k.space, False):
         st.toggle_play()
@@ -288,6 +290,8 @@ def file_menu(st: StudioState) -> None:
         if imgui.menu_item(f"Redo {r or ''}", "Ctrl+Shift+Z", False, r is not None)[0]:
             st.doc.redo()
         imgui.separator()
+        if imgui.menu_item("Select all keys", "Ctrl+A", False)[0]:
+            st.selected_keys = {(c, key.t) for c, ks in st.doc.keys.items() for key in ks}
         if imgui.menu_item("Key pose", "K", False)[0]:
             teach.record_keys(st)
         if imgui.menu_item("Reset pose", "", False)[0]:

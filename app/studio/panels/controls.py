@@ -61,7 +61,9 @@ def controls_panel(st: StudioState) -> None:
     imgui.set_next_item_width(max(80.0, imgui.get_content_region_avail().x - 210.0))
     _, st.filter_text = imgui.input_text_with_hint("##filter", "filter (e.g. zygomatic, jaw, deg)", st.filter_text)
     imgui.same_line()
-    _, st.mirror = imgui.checkbox("Mirror L/R", st.mirror)
+    _, st.mirror = imgui.checkbox("Mirror##mirror", st.mirror)
+    if imgui.is_item_hovered():
+        imgui.set_tooltip("move each _l control and its _r partner together")
     imgui.same_line()
     if imgui.small_button("Reset all##reset_all"):
         st.run("controls.reset")

@@ -18,7 +18,7 @@ from ..state import StudioState
 
 VIEW_LABELS = (("front", "Front"), ("three_quarter", "3/4"), ("side", "Side"))
 BACKGROUND = ((0.36, 0.38, 0.42), (0.16, 0.17, 0.19))
-POINT_BUTTON = 14.0  # px: the grab area of a feature point in teach mode
+POINT_BUTTON = 12.0  # px: the grab area of a feature point in teach mode
 
 
 def init_gl(st: StudioState) -> None:
@@ -87,7 +87,7 @@ def _overlays(st: StudioState) -> tuple[str, ...]:
 
 def toolbar(st: StudioState) -> None:
     for view, label in VIEW_LABELS:
-        if imgui.small_button(f"{label}##view_{view}"):
+        if imgui.small_button(f"{label}###view_{view}"):
             size = st.fb_size if st.fb_size[1] > 0 else (16, 9)
             frame_camera(st, view, size[0] / size[1])
         imgui.same_line()
@@ -192,6 +192,9 @@ def _teach_points(st: StudioState, size: tuple[int, int], origin: Any) -> None:
     ids = teach_panel.point_ids(st)
     if not ids:
         return
+    # The chosen point last, so where handles overlap (inner and outer lip corners) it is the one grabbed.
+    if st.teach.point in ids:
+        ids = [i for i in ids if i != st.teach.point] + [st.teach.point]
     world = teach_panel.point_positions(st, ids)
     screen = project(st, world, size)
     dl = imgui.get_window_draw_list()
@@ -201,6 +204,7 @@ def _teach_points(st: StudioState, size: tuple[int, int], origin: Any) -> None:
             continue
         cx, cy = origin.x + x, origin.y + y
         imgui.set_cursor_screen_pos(imgui.ImVec2(cx - half, cy - half))
+        imgui.set_next_item_allow_overlap()  # overlapping handles: the one submitted last takes the mouse
         imgui.invisible_button(f"##fdp_{fdp}", imgui.ImVec2(POINT_BUTTON, POINT_BUTTON))
         hovered = imgui.is_item_hovered()
         if imgui.is_item_activated():
