@@ -111,11 +111,12 @@ def test_non_finite_state_is_a_control_error(renderer: FaceRenderer):
 
 
 def test_float_only_fallback_stays_within_the_position_tolerance(ctx):
-    """Contexts without GL 4.0 get the float32 shader: positions still meet the tolerance; normals at the
-    sharpest ridges (teeth) drift to a few 1e-3, which is what the fp64 variant exists to fix."""
+    """Contexts without GL 4.0 get the float32 shader and the texture-based normal pass: positions still
+    meet the tolerance; normals at the sharpest ridges (teeth) drift to a few 1e-3, which is what the fp64
+    variant exists to fix."""
     face = builtin_or_synthetic()
-    fr = FaceRenderer(ctx, face, fp64=False)
-    assert not fr.fp64
+    fr = FaceRenderer(ctx, face, fp64=False, ssbo=False)
+    assert not fr.fp64 and not fr.ssbo
     try:
         for label, r in states()[:12]:
             fr.update(r)
@@ -128,5 +129,22 @@ def test_float_only_fallback_stays_within_the_position_tolerance(ctx):
         fr.release()
 
 
-def test_the_fp64_variant_is_used_where_the_context_has_it(renderer: FaceRenderer, ctx):
+def test_the_fp64_and_ssbo_variants_are_used_where_the_context_has_them(renderer: FaceRenderer, ctx):
     assert renderer.fp64 == (ctx.version_code >= 400)
+    assert renderer.ssbo == (ctx.version_code >= 430)
+
+
+def test_texture_and_storage_buffer_normal_passes_agree(ctx, renderer: FaceRenderer):
+    """The two ways the normal pass reads neighbours (storage buffer on GL 4.3, textures before) give the
+    same normals and creases bit for bit."""
+    other = FaceRenderer(ctx, renderer.face, ssbo=not renderer.ssbo)
+    try:
+        r = np.random.default_rng(11).uniform(fc.LO, fc.HI)
+        renderer.update(r)
+        other.update(r)
+        np.testing.assert_array_equal(renderer.positions(), other.positions())
+        a = np.frombuffer(renderer.normal_buffer.read(size=renderer.n_vertices * 16), dtype=np.float32)
+        b = np.frombuffer(other.normal_buffer.read(size=other.n_vertices * 16), dtype=np.float32)
+        np.testing.assert_array_equal(a, b)
+    finally:
+        other.release()

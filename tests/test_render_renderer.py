@@ -10,7 +10,7 @@ import facecore as fc
 from app.render.camera import Camera
 from app.render.context import NoGLContextError, headless_context
 from app.render.image import render_image
-from app.render.renderer import FaceRenderer, corner_lists, part_material
+from app.render.renderer import FaceRenderer, fan_lists, part_material
 
 pytestmark = pytest.mark.gl
 
@@ -75,18 +75,39 @@ def test_deforming_in_the_drawing_shader_draws_the_same_face(fr, face):
     assert a.sum() > 1000 and (a ^ b).sum() < 0.02 * a.sum()
 
 
-def test_corner_lists_reproduce_vertex_normals(face):
-    adjacency, corners = corner_lists(face.faces, face.n_vertices)
-    assert adjacency[:, 1].sum() == 3 * len(face.faces)
-    p = face.rest
-    n = np.zeros_like(p)
-    for v in range(0, face.n_vertices, 97):
-        s, c = adjacency[v]
-        b, cc = corners[s:s + c, 0], corners[s:s + c, 1]
-        n[v] = np.cross(p[b] - p[v], p[cc] - p[v]).sum(axis=0)
-    ref = fc.vertex_normals(p, face.faces)
-    sel = np.arange(0, face.n_vertices, 97)
-    np.testing.assert_allclose(n[sel] / np.linalg.norm(n[sel], axis=1, keepdims=True), ref[sel], atol=1e-9)
+def fan_normals(p, adjacency, ring):
+    idx = np.repeat(np.arange(len(p)), adjacency[:, 1])
+    a, b, va, vb = ring[:-1], ring[1:], idx[:-1], idx[1:]
+    ok = (a >= 0) & (b >= 0) & (va == vb)
+    cr = np.cross(p[a[ok]] - p[va[ok]], p[b[ok]] - p[va[ok]])
+    n = np.stack([np.bincount(va[ok], weights=cr[:, k], minlength=len(p)) for k in range(3)], axis=1)
+    return n, int(ok.sum())
+
+
+def test_fan_lists_reproduce_vertex_normals(face):
+    adjacency, ring = fan_lists(face.faces, face.n_vertices)
+    n, used = fan_normals(face.rest, adjacency, ring)
+    assert used == 3 * len(face.faces), "every triangle counted once at each of its corners"
+    # Fans: one entry per corner plus about one per vertex, not two per corner as a triangle list would be.
+    assert len(ring) <= 3 * len(face.faces) + 2 * face.n_vertices
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    np.testing.assert_allclose(n, fc.vertex_normals(face.rest, face.faces), atol=1e-12)
+
+
+def test_fan_lists_survive_open_and_non_manifold_meshes():
+    # A fan around vertex 0 that is open (a boundary), a bowtie at vertex 5 (two fans meeting at a
+    # point), a triangle repeated with the same winding (an edge used twice) and a degenerate triangle.
+    faces = np.array([[0, 1, 2], [0, 2, 3], [0, 3, 4], [5, 6, 7], [5, 8, 9], [0, 1, 2], [3, 3, 4]])
+    rng = np.random.default_rng(0)
+    p = rng.normal(size=(10, 3))
+    adjacency, ring = fan_lists(faces, 10)
+    n, used = fan_normals(p, adjacency, ring)
+    assert used == 3 * len(faces)
+    v0, v1, v2 = (p[faces[:, k]] for k in range(3))
+    fn = np.cross(v1 - v0, v2 - v0)
+    want = np.stack([sum(np.bincount(faces[:, k], weights=fn[:, a], minlength=10) for k in range(3))
+                     for a in range(3)], axis=1)
+    np.testing.assert_allclose(n, want, atol=1e-12)
 
 
 def test_picture_shows_skin_eyes_and_background(face):

@@ -3,7 +3,7 @@
 Shaders are files, never Python strings (STYLE.md rule 6). Each stage file is plain GLSL without a
 ``#version`` line; :func:`load_source` prepends ``#version 330 core`` (the lowest version with everything
 used: transform feedback, ``texelFetch``, integer attributes, fragment output locations, so it also runs on
-macOS's 4.1; ``#version 400 core`` for the ``MIEN_FP64`` variant), the caller's ``#define`` variants and
+macOS's 4.1; newer for the variants in :data:`VARIANT_VERSIONS`), the caller's ``#define`` variants and
 ``N_CONTROLS`` / ``CTRL_<NAME>`` from :mod:`facecore.controls`.
 """
 
@@ -19,8 +19,9 @@ from facecore.controls import INDEX, N_CONTROLS
 from ..resources import shader_path
 
 GLSL_VERSION = "#version 330 core"
-#: With the MIEN_FP64 define (double-precision positions in the deformation): GL 4.0.
-GLSL_VERSION_FP64 = "#version 400 core"
+#: Variants that need a newer GLSL: MIEN_FP64 (double-precision deformation) 4.0, MIEN_SSBO (the normal
+#: pass reading storage buffers) 4.3.
+VARIANT_VERSIONS: dict[str, int] = {"MIEN_FP64": 400, "MIEN_SSBO": 430}
 _INCLUDE = re.compile(r'^\s*#include\s+"([^"]+)"\s*$', re.MULTILINE)
 
 
@@ -50,7 +51,8 @@ def expand_includes(name: str, _seen: tuple[str, ...] = ()) -> str:
 
 def load_source(name: str, defines: Mapping[str, object] | None = None) -> str:
     """Compilable GLSL for ``shaders/<name>``: version line, defines, then the expanded file."""
-    lines = [GLSL_VERSION_FP64 if defines and "MIEN_FP64" in defines else GLSL_VERSION]
+    version = max([330] + [v for k, v in VARIANT_VERSIONS.items() if defines and k in defines])
+    lines = [f"#version {version} core"]
     for key, value in {**control_defines(), **(defines or {})}.items():
         lines.append(f"#define {key} {value}")
     lines.append("#line 1")

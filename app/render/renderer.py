@@ -104,23 +104,107 @@ class _Target:
             o.release()
 
 
-def corner_lists(faces: NDArray[np.integer], n_vertices: int) -> tuple[NDArray[np.int32], NDArray[np.int32]]:
-    """CSR adjacency for the normal pass.
+def fan_lists(faces: NDArray[np.integer], n_vertices: int) -> tuple[NDArray[np.int32], NDArray[np.int32]]:
+    """Each vertex's triangles as fans, for the normal pass.
 
-    Returns ``adjacency`` (V, 2) int32 = (first entry, count) per vertex and ``corners`` (3F, 2) int32:
-    for each (vertex, incident triangle) the triangle's other two vertices in winding order, so that
-    ``cross(p[b] - p[v], p[c] - p[v])`` is the triangle's area-weighted normal for any corner v.
+    Returns ``adjacency`` (V, 2) int32 = (first entry, number of entries) per vertex and ``ring`` (E,)
+    int32: for each vertex, its one-ring in winding order, fan after fan. Consecutive entries (a, b) of a
+    fan are the other two corners of one triangle, so ``cross(p[a] - p[v], p[b] - p[v])`` is that
+    triangle's area-weighted normal; -1 separates fans. A closed fan of k triangles takes k + 1 entries
+    (its first vertex again at the end), so every neighbour is read about once, not twice as a list of
+    triangles would. Vertices where the mesh is not a manifold (an edge used twice in the same direction,
+    degenerate triangles) get one two-entry fan per triangle, which is always right.
     """
-    f = np.asarray(faces, dtype=np.int64)
-    owner = f.reshape(-1)  # corner k of triangle t -> f[t, k]
-    nxt = np.roll(f, -1, axis=1).reshape(-1)
-    prv = np.roll(f, -2, axis=1).reshape(-1)
-    order = np.argsort(owner, kind="stable")
-    counts = np.bincount(owner, minlength=n_vertices)
-    start = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    corners = np.stack([nxt[order], prv[order]], axis=1).astype(np.int32)
-    adjacency = np.stack([start, counts], axis=1).astype(np.int32)
-    return adjacency, corners
+    f = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    n = int(n_vertices)
+    owner = f.reshape(-1)
+    nb = np.roll(f, -1, axis=1).reshape(-1)  # the corner after the owner in winding order
+    pc = np.roll(f, -2, axis=1).reshape(-1)  # and the one after that
+    n_corners = len(owner)
+    # 1. The triangle after corner i around its owner is the one whose `nb` is i's `pc`.
+    key = owner * n + nb
+    order = np.argsort(key, kind="stable")
+    skey = key[order]
+    bad = np.zeros(n, dtype=bool)
+    same = np.flatnonzero(skey[1:] == skey[:-1])
+    bad[owner[order[same]]] = True
+    bad[owner[(owner == nb) | (owner == pc) | (nb == pc)]] = True
+    qkey = owner * n + pc
+    pos = np.clip(np.searchsorted(skey, qkey), 0, max(n_corners - 1, 0))
+    found = skey[pos] == qkey if n_corners else np.zeros(0, dtype=bool)
+    nxt = np.where(found, order[pos], -1)
+    good = ~bad[owner]
+    nxt[~good | (nxt >= 0) & ~good[np.maximum(nxt, 0)]] = -1
+    # 2. Walk the fans: first the open ones (a corner nothing leads to), then what is left are closed fans.
+    has_pred = np.zeros(n_corners, dtype=bool)
+    has_pred[nxt[nxt >= 0]] = True
+    fan_of = np.full(n_corners, -1, dtype=np.int64)
+    rank = np.zeros(n_corners, dtype=np.int64)
+    fan_start: list[NDArray[np.int64]] = []
+    fan_len: list[NDArray[np.int64]] = []
+    n_fans = 0
+
+    def walk(starts: NDArray[np.int64]) -> None:
+        nonlocal n_fans
+        ids = np.arange(n_fans, n_fans + len(starts))
+        n_fans += len(starts)
+        length = np.zeros(len(starts), dtype=np.int64)
+        cur, live = starts.copy(), np.arange(len(starts))
+        step = 0
+        while live.size:
+            fan_of[cur] = ids[live]
+            rank[cur] = step
+            length[live] += 1
+            step += 1
+            cur = nxt[cur]
+            keep = (cur >= 0) & (cur != starts[live])
+            keep[keep] &= fan_of[cur[keep]] < 0
+            cur, live = cur[keep], live[keep]
+        fan_start.append(starts)
+        fan_len.append(length)
+
+    open_starts = np.flatnonzero(good & ~has_pred)
+    if open_starts.size:
+        walk(open_starts)
+    while True:
+        left = np.flatnonzero(good & (fan_of < 0))
+        if left.size == 0:
+            break
+        # One start per vertex per round (a manifold vertex has one closed fan; more rounds otherwise).
+        _, first = np.unique(owner[left], return_index=True)
+        walk(left[first])
+    # Non-manifold vertices: every triangle its own fan of one.
+    lone = np.flatnonzero(~good)
+    if lone.size:
+        ids = np.arange(n_fans, n_fans + lone.size)
+        n_fans += lone.size
+        fan_of[lone] = ids
+        fan_start.append(lone)
+        fan_len.append(np.ones(lone.size, dtype=np.int64))
+    starts = np.concatenate(fan_start) if fan_start else np.zeros(0, dtype=np.int64)
+    lengths = np.concatenate(fan_len) if fan_len else np.zeros(0, dtype=np.int64)
+    # 3. Lay the fans out vertex by vertex: [-1 before every fan but a vertex's first] b0, c0, c1, ...
+    fan_owner = owner[starts]
+    by_vertex = np.argsort(fan_owner, kind="stable")
+    new_id = np.empty(n_fans, dtype=np.int64)
+    new_id[by_vertex] = np.arange(n_fans)
+    fo = fan_owner[by_vertex]
+    fl = lengths[by_vertex]
+    lead = np.ones(n_fans, dtype=np.int64)
+    if n_fans:
+        lead[0] = 0
+        lead[1:] = fo[1:] == fo[:-1]
+        lead[np.r_[True, fo[1:] != fo[:-1]]] = 0
+    size = lead + fl + 1
+    offset = np.concatenate([[0], np.cumsum(size)[:-1]]) if n_fans else np.zeros(0, dtype=np.int64)
+    ring = np.full(int(size.sum()), -1, dtype=np.int64)
+    ring[offset + lead] = nb[starts[by_vertex]]
+    at = offset[new_id[fan_of]] + lead[new_id[fan_of]] + 1 + rank
+    ring[at] = pc
+    count = np.bincount(fo, weights=size, minlength=n).astype(np.int64)
+    first = np.concatenate([[0], np.cumsum(count)[:-1]])
+    adjacency = np.stack([first, count], axis=1).astype(np.int32)
+    return adjacency, ring.astype(np.int32)
 
 
 def rig_format(used: Iterable[str]) -> tuple[str, list[str]]:
@@ -160,7 +244,8 @@ class FaceRenderer:
     Deformation happens lazily on the next draw / read-back after a change, never per frame.
     """
 
-    def __init__(self, ctx: moderngl.Context, face: Face, *, fp64: bool | None = None) -> None:
+    def __init__(self, ctx: moderngl.Context, face: Face, *, fp64: bool | None = None,
+                 ssbo: bool | None = None) -> None:
         if ctx.version_code < 330:
             raise RuntimeError(f"FaceRenderer needs OpenGL 3.3, the context has {ctx.version_code}")
         self.ctx = ctx
@@ -168,6 +253,8 @@ class FaceRenderer:
         # Double-precision positions in the deformation wherever the context has GL 4.0 (deform.glsl).
         self.fp64 = ctx.version_code >= 400 if fp64 is None else bool(fp64)
         self._defines: dict[str, object] = {"MIEN_FP64": 1} if self.fp64 else {}
+        # The normal pass reads the position buffer directly as a storage buffer where GL 4.3 allows it.
+        self.ssbo = ctx.version_code >= 430 if ssbo is None else bool(ssbo)
         self.packed: PackedRig = pack_rig(face, fp64=self.fp64)
         n = face.n_vertices
         self.n_vertices = n
@@ -184,7 +271,8 @@ class FaceRenderer:
         d = self._defines
         self.deform_program = ctx.program(vertex_shader=load_source("deform.vert", d),
                                           varyings=["v_position", "v_position_lo"])
-        self.normals_program = ctx.program(vertex_shader=load_source("normals.vert"),
+        self.normals_program = ctx.program(vertex_shader=load_source("normals.vert",
+                                                                     {"MIEN_SSBO": 1} if self.ssbo else {}),
                                            varyings=["v_normal", "v_crease"])
         self.shade_program = ctx.program(vertex_shader=load_source("shade.vert"),
                                          fragment_shader=load_source("shade.frag"))
@@ -203,20 +291,27 @@ class FaceRenderer:
         assert face.labels is not None
         self.material_buffer = ctx.buffer(self._materials().tobytes())
         self.index_buffer = ctx.buffer(np.ascontiguousarray(face.faces, dtype=np.int32).tobytes())
-        adjacency, corners = corner_lists(face.faces, n)
+        adjacency, ring = fan_lists(face.faces, n)
         self.adjacency_buffer = ctx.buffer(adjacency.tobytes())
-        c_rows = _texture_rows(len(corners))
-        padded = np.zeros((c_rows * TEXTURE_WIDTH, 2), dtype=np.int32)
-        padded[: len(corners)] = corners
-        self.corner_texture = ctx.texture((TEXTURE_WIDTH, c_rows), 2, padded.tobytes(), dtype="i4")
-        self.position_texture = ctx.texture((TEXTURE_WIDTH, self._rows), 3, dtype="f4")
-        for tex in (self.corner_texture, self.position_texture):
-            tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        self.ring_buffer = ctx.buffer(ring.tobytes() if len(ring) else b"\xff\xff\xff\xff")
+        self.corner_texture: moderngl.Texture | None = None
+        self.position_texture: moderngl.Texture | None = None
+        if not self.ssbo:
+            # Without storage buffers: the ring two entries per RG32I texel, positions copied into a texture.
+            c_rows = _texture_rows((len(ring) + 1) // 2 + 1)
+            padded = np.full(c_rows * TEXTURE_WIDTH * 2, -1, dtype=np.int32)
+            padded[: len(ring)] = ring
+            self.corner_texture = ctx.texture((TEXTURE_WIDTH, c_rows), 2, padded.tobytes(), dtype="i4")
+            self.position_texture = ctx.texture((TEXTURE_WIDTH, self._rows), 3, dtype="f4")
+            for tex in (self.corner_texture, self.position_texture):
+                tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
 
         # 3. Vertex arrays.
         fmt = " ".join(DEFORM_ATTRIBUTES.values())
         self.deform_vao = ctx.vertex_array(self.deform_program, [(self.rig_buffer, fmt, *DEFORM_ATTRIBUTES)])
-        self.normals_vao = ctx.vertex_array(self.normals_program, [(self.adjacency_buffer, "2i", "in_adjacency")])
+        self.normals_vao = ctx.vertex_array(self.normals_program, [
+            (self.adjacency_buffer, "2i", "in_adjacency"),
+            (self.position_buffer, "3f 3f", "in_hi", "in_lo")])
         stride_rest = 4 * (sum(int(f[0]) for f in DEFORM_ATTRIBUTES.values()) - 3)  # after in_rest
         self.draw_vao = ctx.vertex_array(
             self.shade_program,
@@ -366,11 +461,16 @@ class FaceRenderer:
         """Transform feedback of ``normals.vert``: normals of the positions now in the position buffer."""
         prev = self.ctx.fbo
         self._tiny.use()
-        self.position_texture.write(self.position_buffer)  # GPU-side copy (pixel unpack buffer)
-        self.position_texture.use(0)
-        self.corner_texture.use(1)
-        self.normals_program["u_positions"].value = 0  # type: ignore[union-attr]
-        self.normals_program["u_corners"].value = 1  # type: ignore[union-attr]
+        if self.ssbo:
+            self.position_buffer.bind_to_storage_buffer(0)
+            self.ring_buffer.bind_to_storage_buffer(1)
+        else:
+            assert self.position_texture is not None and self.corner_texture is not None
+            self.position_texture.write(self.position_buffer)  # GPU-side copy (pixel unpack buffer)
+            self.position_texture.use(0)
+            self.corner_texture.use(1)
+            self.normals_program["u_positions"].value = 0  # type: ignore[union-attr]
+            self.normals_program["u_corners"].value = 1  # type: ignore[union-attr]
         self.normals_vao.transform(self.normal_buffer, mode=moderngl.POINTS, vertices=self.n_vertices)
         _restore(prev)
 
@@ -722,9 +822,10 @@ class FaceRenderer:
             self._target = None
         objs: list[Any] = [self.deform_vao, self.normals_vao, self.draw_vao, self._background_vao,
                            self.rig_buffer, self.position_buffer, self.normal_buffer, self.material_buffer,
-                           self.index_buffer, self.adjacency_buffer, self.corner_texture, self.position_texture,
-                           self._tiny, self.deform_program, self.normals_program, self.shade_program,
-                           self.overlay_program, self.background_program]
+                           self.index_buffer, self.adjacency_buffer, self.ring_buffer, self._tiny,
+                           self.deform_program, self.normals_program, self.shade_program, self.overlay_program,
+                           self.background_program]
+        objs += [t for t in (self.corner_texture, self.position_texture) if t is not None]
         if self._overlay_vao is not None:
             objs += [self._overlay_vao, self.overlay_buffer]
         if self._heavy is not None:
