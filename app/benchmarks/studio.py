@@ -1,9 +1,12 @@
 """The studio measured running: median frame time while a slider is being dragged, 1280x720, built-in head.
 
-The studio runs in a child process (under ``xvfb-run`` when there is no display) driven by imgui's test
-engine: the mouse grabs the ``zygomatic_major_l`` slider and sweeps it back and forth, so every frame changes the
-face state (deform by transform feedback, redraw at the interactive resolution, ImGui on top). The frame
-time is the wall time between consecutive frames as the app's own ``pre_new_frame`` sees it. A bare
+The studio runs in a child process (under ``xvfb-run`` when there is no display). Mouse events go into
+ImGui before each frame, as the window system would send them: the button goes down on the
+``zygomatic_major_l`` slider and the mouse sweeps it back and forth, one new position per frame, so every
+frame of the drag changes the face state (deform by transform feedback, redraw at the interactive
+resolution, ImGui on top). The frame time is the wall time between consecutive frames as the app's own
+``pre_new_frame`` sees it; only frames that deformed count. Idle frames (nothing changes, idling off) are
+reported too: they redraw nothing in the viewport. A bare
 hello_imgui window of the same size is measured in the same run as the floor the GUI itself costs on
 this machine (llvmpipe fills and presents every pixel of the window every frame).
 
@@ -26,6 +29,7 @@ from . import BenchContext, Row
 
 SIZE = (1280, 720)
 TARGET_MS = 33.0
+CONTROL = "zygomatic_major_l"
 
 
 def rows(ctx: BenchContext) -> list[Row]:
@@ -87,8 +91,9 @@ def _floor(frames: int) -> float:
 
 
 def _studio(frames: int, scale: float) -> dict[str, Any]:
-    from imgui_bundle import imgui
-    from imgui_bundle.immapp import testing
+    """Drag the slider with real mouse events (``io.add_mouse_pos_event`` before each frame, as the
+    window system would send them), one new position per frame, and time the frames that deformed."""
+    from imgui_bundle import hello_imgui, imgui, immapp
 
     from app.studio import app as studio
     from app.studio.document import Document
@@ -97,39 +102,47 @@ def _studio(frames: int, scale: float) -> dict[str, Any]:
     face = load_face(None)
     st = StudioState(Document(face, None), screenshot_mode=True)
     st.view.interactive_scale = scale
-    out: dict[str, Any] = {}
-
-    def test(ctx: Any) -> None:
-        ctx.yield_(20)  # let the layout settle and the library thumbnails render
-        ctx.window_focus("//Teach")  # the teach tab in front: no thumbnails rendering during the drag
-        ctx.yield_(5)
-        info = ctx.item_info("//Controls/zygomatic_major_l")
-        rect = info.rect_full
-        y = (rect.min.y + rect.max.y) / 2
-        x0, x1 = rect.min.x + 4, rect.max.x - 4
-        ctx.mouse_move_to_pos(imgui.ImVec2(x0 + 2, y))
-        ctx.yield_(2)
-        ctx.mouse_down(0)
-        n0 = len(st.frame_times)
-        d0 = st.deforms
-        for i in range(frames):
-            u = (i % 20) / 19.0
-            u = u if (i // 20) % 2 == 0 else 1.0 - u
-            ctx.mouse_move_to_pos(imgui.ImVec2(x0 + u * (x1 - x0), y))
-            ctx.yield_()
-        ctx.mouse_up(0)
-        out["drag"] = list(st.frame_times)[n0:]
-        out["deforms"] = st.deforms - d0
-        ctx.yield_(5)
-        n1 = len(st.frame_times)
-        ctx.yield_(20)
-        out["idle"] = list(st.frame_times)[n1:]
-
+    st.track_rect = CONTROL
+    st.allow_idling = False  # every frame is a real frame, as while the animator's mouse moves
     rp = studio.make_runner_params(st, size=SIZE, remember_layout=False)
-    testing.run(test_function=test, runner_params=rp, add_ons_params=studio.add_ons())
-    out["vertices"] = face.n_vertices
-    out["viewport"] = "x".join(str(v) for v in st.fb_size)
-    return out
+    rp.fps_idling.enable_idling = False
+    warmup, idle = 40, 20
+    log: list[tuple[float, int]] = []  # (frame ms, deforms so far) for every frame
+    frame = {"n": 0}
+    inner = rp.callbacks.pre_new_frame
+
+    def pre_new_frame() -> None:
+        inner()
+        n = frame["n"]
+        frame["n"] += 1
+        log.append((st.frame_times[-1] if st.frame_times else 0.0, st.deforms))
+        rect = st.item_rects.get(CONTROL)
+        io = imgui.get_io()
+        if n < warmup or rect is None:
+            return
+        (x0, y0), (x1, y1) = rect
+        k = n - warmup
+        if k == 0:
+            io.add_mouse_pos_event(x0 + 3, (y0 + y1) / 2)
+        elif k == 1:
+            io.add_mouse_button_event(0, True)
+        elif k < frames + 2:
+            u = ((k - 2) % 24) / 23.0
+            u = u if ((k - 2) // 24) % 2 == 0 else 1.0 - u
+            io.add_mouse_pos_event(x0 + 3 + u * (x1 - x0 - 6), (y0 + y1) / 2)
+        elif k == frames + 2:
+            io.add_mouse_button_event(0, False)
+        elif k > frames + 2 + idle:
+            hello_imgui.get_runner_params().app_shall_exit = True
+
+    rp.callbacks.pre_new_frame = pre_new_frame
+    immapp.run(rp, studio.add_ons())
+    # A frame's time is measured at the start of the next one: frame i deformed when the count rose
+    # between log entries i and i + 1, and its duration is entry i + 1's time.
+    drag = [log[i + 1][0] for i in range(warmup, len(log) - 1) if log[i + 1][1] > log[i][1]]
+    tail = [ms for ms, _ in log[-idle:]]
+    return {"drag": drag, "idle": tail, "vertices": face.n_vertices,
+            "viewport": "x".join(str(v) for v in st.fb_size), "deforms": len(drag)}
 
 
 def main(argv: list[str]) -> int:
@@ -139,14 +152,10 @@ def main(argv: list[str]) -> int:
     floor = _floor(max(30, frames // 2))
     fast = _studio(frames, 0.5)
     full = _studio(max(20, frames // 3), 1.0)
-    # Idle frames are paced by hello_imgui's idling (a few per second); what matters is that they redraw
-    # nothing, so report the work per idle frame as the drag-free frame time minus the sleep: the median of
-    # the shortest half.
-    idle = sorted(fast["idle"])[: max(1, len(fast["idle"]) // 2)]
     result = {
         "drag_ms": statistics.median(fast["drag"]),
         "drag_full_ms": statistics.median(full["drag"]),
-        "idle_ms": statistics.median(idle),
+        "idle_ms": statistics.median(fast["idle"]),
         "floor_ms": floor,
         "frames": len(fast["drag"]),
         "deforms": fast["deforms"],

@@ -313,8 +313,9 @@ def status_bar(st: StudioState) -> None:
     name = doc.path.name if doc.path else doc.name
     times = list(st.frame_times)[-60:]
     ms = sorted(times)[len(times) // 2] if times else 0.0
+    speed = "" if st.screenshot_mode else f"{ms:.1f} ms/frame  |  "
     imgui.text(f"{name}{' *' if doc.dirty else ''}  |  t = {st.play.time:.2f} s / {doc.duration:.2f} s  |  "
-               f"{ms:.1f} ms/frame  |  {st.status if time.perf_counter() - st.status_time < 8 else ''}")
+               f"{speed}{st.status if time.perf_counter() - st.status_time < 8 else ''}")
 
 
 # --------------------------------------------------------------------------------------------- popups
@@ -470,7 +471,7 @@ def make_runner_params(st: StudioState, *, size: tuple[int, int] = (1600, 1000),
         st.frame_tick()
         st.panel_log.append(dict(st.panel_ms))
         st.tick()
-        rp.fps_idling.enable_idling = not st.play.playing
+        rp.fps_idling.enable_idling = st.allow_idling and not st.play.playing
 
     def show_gui() -> None:
         st.run_gui_calls()

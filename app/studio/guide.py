@@ -114,22 +114,25 @@ def make(out_dir: Path) -> list[Path]:
                         "-o", str(out)], check=False)
         if out.exists():
             made.append(out)
-    # 7. The README's picture: the studio with a preset loaded, at its end state.
-    readme = out_dir / "studio.png"
-    from app.resources import presets_dir
-
-    studio.screenshot(readme, str(presets_dir() / "happy_o.yaml"),
-                      frames=40, size=SIZE, at_time=-1.0)
-    made.append(readme)
     return made
 
 
 def main(argv: list[str]) -> int:
     out = Path(argv[0]) if argv else Path("docs")
+    from app.resources import presets_dir
+
+    from . import app as studio
+
     with tempfile.TemporaryDirectory() as tmp:
         os.environ["MIEN_DATA_DIR"] = os.environ["MIEN_CONFIG_DIR"] = tmp
         for p in make(out):
             print(f"wrote {p}")
+    # The README's picture: the studio with a preset loaded, at its end state, and an empty user library.
+    with tempfile.TemporaryDirectory() as tmp:
+        os.environ["MIEN_DATA_DIR"] = os.environ["MIEN_CONFIG_DIR"] = tmp
+        readme = out / "studio.png"
+        studio.screenshot(readme, str(presets_dir() / "happy_o.yaml"), frames=40, size=SIZE, at_time=-1.0)
+        print(f"wrote {readme}")
     return 0
 
 

@@ -109,6 +109,7 @@ class StudioState:
         self.status_time = 0.0
         self.recent: list[str] = []
         self.screenshot_mode = screenshot_mode
+        self.allow_idling = True  # hello_imgui may slow to a few frames a second when nothing happens
         self.quit_requested = False
         self.exit_confirmed = False
         # GL side, filled by the viewport in post_init
@@ -130,6 +131,8 @@ class StudioState:
         self.gui_calls: list[tuple[Callable[[], Any], dict[str, Any]]] = []
         # timing
         self.frame_times: deque[float] = deque(maxlen=600)
+        self.track_rect: str | None = None  # a control whose slider rectangle is recorded (benchmarks)
+        self.item_rects: dict[str, tuple[tuple[float, float], tuple[float, float]]] = {}
         self.panel_ms: dict[str, float] = {}  # time each panel took in the last frame
         self.panel_log: deque[dict[str, float]] = deque(maxlen=600)
         self._last_frame = time.perf_counter()

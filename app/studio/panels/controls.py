@@ -115,6 +115,9 @@ def _slider_row(st: StudioState, s: fc.ControlSpec, value: float, t: float) -> N
     changed, v = imgui.slider_float(s.name, value, s.lo, s.hi, f"%.{digits}f{UNIT_SHORT.get(s.unit, '')}")
     if colour is not None:
         imgui.pop_style_color()
+    if st.track_rect == s.name:
+        lo_r, hi_r = imgui.get_item_rect_min(), imgui.get_item_rect_max()
+        st.item_rects[s.name] = ((lo_r.x, lo_r.y), (hi_r.x, hi_r.y))
     # One drag is one undo step: the gesture spans activation to release.
     if imgui.is_item_activated():
         doc.history.begin(f"drag {s.name}")
