@@ -54,9 +54,15 @@ def new_state(face: fc.Face) -> StudioState:
     return st
 
 
-def run_app(st: StudioState, test: Callable[[Any], None], size: tuple[int, int] = SIZE) -> None:
-    rp = studio.make_runner_params(st, size=size, remember_layout=False)
-    testing.run(test_function=test, runner_params=rp, add_ons_params=studio.add_ons())
+def run_app(st: StudioState, test: Callable[[Any], None], size: tuple[int, int] = SIZE,
+            remember_layout: bool = False) -> None:
+    def settled(ctx: Any) -> None:
+        # A few frames for the docking layout and the window to settle before the first mouse move.
+        ctx.yield_(8)
+        test(ctx)
+
+    rp = studio.make_runner_params(st, size=size, remember_layout=remember_layout)
+    testing.run(test_function=settled, runner_params=rp, add_ons_params=studio.add_ons())
 
 
 def on_gui(ctx: Any, st: StudioState, fn: Callable[[], Any]) -> Any:
@@ -330,3 +336,17 @@ def test_idle_viewport_does_not_redraw(face: fc.Face) -> None:
     run_app(st, test)
     assert out["idle"] == (0, 0)
     assert out["changed"][0] >= 1 and out["changed"][1] >= 1
+
+
+def test_layout_is_remembered_in_the_config_folder(face: fc.Face, user_dirs: Path) -> None:
+    from app.studio import paths
+
+    st = new_state(face)
+
+    def test(ctx: Any) -> None:
+        ctx.yield_(3)
+
+    run_app(st, test, remember_layout=True)
+    ini = paths.layout_path()
+    assert ini.parent == user_dirs / "config"
+    assert ini.exists() and "[Window][Viewport]" in ini.read_text()

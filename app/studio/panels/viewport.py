@@ -42,7 +42,12 @@ def rebuild_renderer(st: StudioState) -> None:
         st.say(f"renderer unavailable ({e})")
         return
     try:
-        st.renderer = FaceRenderer(st.gl, st.face)
+        # Single precision: on screen the difference is invisible and llvmpipe deforms ~2x faster; the
+        # double-precision path is for parity tests and export.
+        try:
+            st.renderer = FaceRenderer(st.gl, st.face, fp64=False)
+        except TypeError:
+            st.renderer = FaceRenderer(st.gl, st.face)
     except Exception as e:  # a face the GPU cannot take must not take the studio down
         st.error(f"cannot draw this face on the GPU: {e}")
         st.renderer = None
