@@ -13,6 +13,9 @@ Frame times end with ``ctx.finish()`` so the GPU's work is inside the measuremen
 
 from __future__ import annotations
 
+import statistics
+import time
+from collections.abc import Callable
 from dataclasses import replace
 
 import numpy as np
@@ -22,7 +25,22 @@ import facecore as fc
 from facecore.face import Face
 from facecore.rig import Rig
 
-from . import BenchContext, Row, median_ms
+from . import BenchContext, Row
+
+
+def interleaved_ms(fns: list[Callable[[], object]], repeats: int, warmup: int = 2) -> list[float]:
+    """Median milliseconds of each of ``fns``, timed round-robin so that load changes on a shared
+    machine hit all of them alike (what the ratios between them need)."""
+    for _ in range(warmup):
+        for fn in fns:
+            fn()
+    times: list[list[float]] = [[] for _ in fns]
+    for _ in range(repeats):
+        for k, fn in enumerate(fns):
+            t0 = time.perf_counter()
+            fn()
+            times[k].append((time.perf_counter() - t0) * 1e3)
+    return [statistics.median(t) for t in times]
 
 F64 = NDArray[np.float64]
 
@@ -123,9 +141,7 @@ def _frame_rows(ctx: BenchContext, gl: object, label: str, face: Face) -> list[R
         fr.draw_deform_in_shader(cam, size)
         finish()
 
-    t_same = median_ms(unchanged, n)
-    t_changed = median_ms(changed, n)
-    t_heavy = median_ms(in_shader, n)
+    t_same, t_changed, t_heavy = interleaved_ms([unchanged, changed, in_shader], n)
     fr.release()
     v = f"{face.n_vertices} vertices, 1280x720, {label}"
     return [
@@ -163,11 +179,10 @@ def _scaling_rows(ctx: BenchContext, gl: object, head: Face) -> list[Row]:
             fr.ensure_deformed()
             finish()
 
-        t_gpu = median_ms(deform_only, n_rep)
-        t_gpu_n = median_ms(deform_and_normals, n_rep)
-        fr.release()
         _ = face.basis  # built once per rig; not part of a frame
-        t_cpu = median_ms(lambda f=face: fc.deform(f, states[0]), max(3, n_rep // 2), warmup=1)
+        t_gpu, t_gpu_n, t_cpu = interleaved_ms(
+            [deform_only, deform_and_normals, lambda f=face: fc.deform(f, states[0])], n_rep, warmup=1)
+        fr.release()
         v = f"{face.n_vertices} vertices ({label})"
         k = f"{face.n_vertices / 1000:.0f}k"
         rows += [

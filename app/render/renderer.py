@@ -266,6 +266,8 @@ class FaceRenderer:
         self._target: _Target | None = None
         self._program_rev: dict[int, int] = {}
         self._heavy: dict[str, Any] | None = None
+        #: Cull back faces in the mesh pass: half the rasterisation on a closed, outward-wound head.
+        self.cull = True
 
         # 1. Programs: deformation and normal passes (transform feedback), drawing, overlays, backdrop.
         d = self._defines
@@ -571,7 +573,13 @@ class FaceRenderer:
         mesh_fbo.use()
         ctx.viewport = (0, 0, w, h)
         ctx.enable(moderngl.DEPTH_TEST)
-        ctx.disable(moderngl.CULL_FACE | moderngl.BLEND)
+        ctx.disable(moderngl.BLEND)
+        if self.cull:
+            ctx.enable(moderngl.CULL_FACE)
+            ctx.front_face = "ccw"
+            ctx.cull_face = "back"
+        else:
+            ctx.disable(moderngl.CULL_FACE)
         prog = self.shade_program
         prog["u_mvp"].write(Camera.gl_bytes(mvp))  # type: ignore[union-attr]
         prog["u_view"].write(Camera.gl_bytes(camera.view()))  # type: ignore[union-attr]
@@ -598,7 +606,7 @@ class FaceRenderer:
             color_fbo.use()
             self._draw_overlays(mvp, overlays, highlight, h)
 
-        ctx.disable(moderngl.BLEND)
+        ctx.disable(moderngl.BLEND | moderngl.CULL_FACE)
         ctx.enable(moderngl.DEPTH_TEST)
         _restore(prev)
         return None if target is None else target.color
