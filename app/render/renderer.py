@@ -814,11 +814,14 @@ class FaceRenderer:
         ctx.viewport = (0, 0, w, h)
         target.fbo_color.clear(0.16, 0.17, 0.19, 1.0, depth=1.0)
         ctx.enable(moderngl.DEPTH_TEST)
+        if self.cull:  # the same raster work as draw(), so the comparison is only the vertex stage
+            ctx.enable(moderngl.CULL_FACE)
         mvp = camera.view_projection(w / h)
         prog["u_mvp"].write(Camera.gl_bytes(mvp))
         prog["u_view"].write(Camera.gl_bytes(camera.view()))
         prog["u_mode"].value = 0
         self._heavy["vao"].render(moderngl.TRIANGLES)
+        ctx.disable(moderngl.CULL_FACE)
         _restore(prev)
 
     # ------------------------------------------------------------------------------------ lifetime
