@@ -411,3 +411,75 @@ def test_bad_files_raise_one_line_errors(tmp_path, text: str, field: str) -> Non
         load_studio(p)
     msg = str(e.value)
     assert "\n" not in msg and str(p) in msg and field in msg
+
+
+# ------------------------------------------------------------------------------ random command sequences
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as hst  # noqa: E402
+
+_CTRL = hst.sampled_from(["jaw_open", ZM_L, "head_yaw", "eyelid_l"])
+_TIME = hst.sampled_from([0.0, 0.25, 0.5, 1.0, 1.5])
+
+
+def _apply_random(doc: Document, op: tuple) -> None:
+    kind = op[0]
+    try:
+        if kind == "set":
+            doc.run("controls.set", values={op[1]: op[2]})
+        elif kind == "key":
+            doc.run("key.add", controls=[op[1]], t=op[2], interp=op[3])
+        elif kind == "delete":
+            ks = doc.keys_of(op[1])
+            if ks:
+                doc.run("key.delete", refs=[(op[1], ks[op[2] % len(ks)].t)])
+        elif kind == "move":
+            ks = doc.keys_of(op[1])
+            if ks:
+                doc.run("key.move", refs=[(op[1], ks[0].t)], dt=op[2])
+        elif kind == "clip":
+            doc.run("clip.add", unit=ramp_unit(peak=0.3), start=op[2], intensity=0.5 + op[3], track=op[4])
+        elif kind == "gesture":
+            with doc.history.gesture("drag"):
+                for v in (0.01, 0.02, op[2]):
+                    doc.run("controls.set", values={op[1]: v})
+    except DocumentError:
+        pass
+
+
+_OPS = hst.one_of(
+    hst.tuples(hst.just("set"), _CTRL, hst.floats(-100, 100)),
+    hst.tuples(hst.just("key"), _CTRL, _TIME, hst.sampled_from(["linear", "muscle"])),
+    hst.tuples(hst.just("delete"), _CTRL, hst.integers(0, 5)),
+    hst.tuples(hst.just("move"), _CTRL, hst.floats(-1, 1)),
+    hst.tuples(hst.just("clip"), _CTRL, _TIME, hst.floats(0, 1), hst.integers(0, 2)),
+    hst.tuples(hst.just("gesture"), _CTRL, hst.floats(0, 0.3)),
+)
+
+
+@settings(max_examples=60, deadline=None)
+@given(hst.lists(_OPS, min_size=1, max_size=12))
+def test_random_commands_undo_to_start_and_redo_to_end(ops: list) -> None:
+    doc = Document()
+    states = [doc.snapshot()]
+    for op in ops:
+        n = len(doc.history.undo_stack)
+        _apply_random(doc, op)
+        if len(doc.history.undo_stack) > n:
+            states.append(doc.snapshot())
+    final = doc.snapshot()
+    assert len(doc.history.undo_stack) == len(states) - 1
+    for expected in reversed(states[:-1]):
+        doc.undo()
+        assert doc.snapshot() == expected
+    assert not doc.dirty and doc.undo() is None
+    while doc.redo():
+        pass
+    assert doc.snapshot() == final
+    # every state is a valid one: keys sorted and in range, pose in range
+    for name, ks in doc.keys.items():
+        ts = [k.t for k in ks]
+        assert ts == sorted(ts) and all(t >= 0 for t in ts)
+        i = fc.INDEX[name]
+        assert all(fc.LO[i] <= k.value <= fc.HI[i] for k in ks)
+    assert np.all(doc.pose >= fc.LO) and np.all(doc.pose <= fc.HI)

@@ -62,7 +62,8 @@ def run_app(st: StudioState, test: Callable[[Any], None], size: tuple[int, int] 
         test(ctx)
 
     rp = studio.make_runner_params(st, size=size, remember_layout=remember_layout)
-    testing.run(test_function=settled, runner_params=rp, add_ons_params=studio.add_ons())
+    with studio.window_gl():  # other tests in this process may hold a headless EGL context
+        testing.run(test_function=settled, runner_params=rp, add_ons_params=studio.add_ons())
 
 
 def on_gui(ctx: Any, st: StudioState, fn: Callable[[], Any]) -> Any:

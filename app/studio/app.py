@@ -12,9 +12,11 @@ on a clean exit, so finding one at start means the last session crashed, and the
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -513,6 +515,40 @@ def _guarded(st: StudioState, label: str, fn: Callable[[StudioState], None]) -> 
         st.panel_ms[label] = (time.perf_counter() - t0) * 1000.0
 
 
+@contextlib.contextmanager
+def window_gl() -> Iterator[None]:
+    """Let the window's GLX context become current on this thread, then give back the EGL one.
+
+    libglvnd allows one client API's context current per thread: if a headless EGL context (``mien
+    render`` code, GL tests) is current when GLFW makes its GLX context current, X answers BadAccess and
+    Xlib ends the process. So the EGL context is released for the window's lifetime and made current again
+    afterwards, so the code that owns it carries on as before.
+    """
+    egl = None
+    saved = None
+    try:
+        egl = ctypes.CDLL("libEGL.so.1")
+        for fn in ("eglGetCurrentContext", "eglGetCurrentDisplay"):
+            getattr(egl, fn).restype = ctypes.c_void_p
+        egl.eglGetCurrentSurface.restype = ctypes.c_void_p
+        egl.eglGetCurrentSurface.argtypes = [ctypes.c_int]
+        egl.eglMakeCurrent.argtypes = [ctypes.c_void_p] * 4
+        egl.eglMakeCurrent.restype = ctypes.c_uint
+        current = egl.eglGetCurrentContext()
+        if current:
+            egl_draw, egl_read = 0x3059, 0x305A  # EGL_DRAW, EGL_READ
+            saved = (egl.eglGetCurrentDisplay(), egl.eglGetCurrentSurface(egl_draw),
+                     egl.eglGetCurrentSurface(egl_read), current)
+            egl.eglMakeCurrent(saved[0], None, None, None)
+    except (OSError, AttributeError):
+        egl = None  # no libEGL: nothing can be current
+    try:
+        yield
+    finally:
+        if egl is not None and saved is not None:
+            egl.eglMakeCurrent(*saved)
+
+
 def add_ons() -> immapp.AddOnsParams:
     return immapp.AddOnsParams(with_implot=True)
 
@@ -532,7 +568,8 @@ def make_state(file: str | None = None, face_path: str | None = None, *, screens
 
 def run(file: str | None = None, face_path: str | None = None, size: tuple[int, int] = (1600, 1000)) -> int:
     st = make_state(file, face_path)
-    immapp.run(make_runner_params(st, size=size), add_ons())
+    with window_gl():
+        immapp.run(make_runner_params(st, size=size), add_ons())
     return 0
 
 
@@ -560,7 +597,8 @@ def screenshot(out: str | os.PathLike[str], file: str | None = None, face_path: 
 
     rp = make_runner_params(st, size=size, remember_layout=False, extra_gui=extra)
     rp.fps_idling.enable_idling = False
-    immapp.run(rp, add_ons())
+    with window_gl():
+        immapp.run(rp, add_ons())
     img = np.asarray(hello_imgui.final_app_window_screenshot())
     Path(out).parent.mkdir(parents=True, exist_ok=True)
     Image.fromarray(np.ascontiguousarray(img[..., :3])).save(out)

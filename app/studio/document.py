@@ -200,9 +200,9 @@ class EditKeys(Command):
         doc._set_keys(self.before)
 
     def merge(self, other: Command) -> bool:
-        if isinstance(other, EditKeys) and other.name == self.name and set(other.before) <= set(self.after):
-            for k in other.before:
-                assert other.before[k] == self.after[k], "merged key edits must chain"
+        # Only an edit that starts where this one ends can fold into it (a drag's steps do).
+        if isinstance(other, EditKeys) and other.name == self.name and set(other.before) <= set(self.after) \
+                and all(other.before[k] == self.after[k] for k in other.before):
             for k, v in other.after.items():
                 self.after[k] = v
             return True
