@@ -180,8 +180,11 @@ def _scaling_rows(ctx: BenchContext, gl: object, head: Face) -> list[Row]:
             finish()
 
         _ = face.basis  # built once per rig; not part of a frame
-        t_gpu, t_gpu_n, t_cpu = interleaved_ms(
-            [deform_only, deform_and_normals, lambda f=face: fc.deform(f, states[0])], n_rep, warmup=1)
+
+        def cpu(f: Face = face) -> None:
+            fc.deform(f, states[0])
+
+        t_gpu, t_gpu_n, t_cpu = interleaved_ms([deform_only, deform_and_normals, cpu], n_rep, warmup=1)
         fr.release()
         v = f"{face.n_vertices} vertices ({label})"
         k = f"{face.n_vertices / 1000:.0f}k"

@@ -193,8 +193,8 @@ def framing_points(face: Face, positions: F64 | None = None, region: str = "head
                 return sel
     head = face.rig.head
     if head is not None:
-        sel = np.asarray(head.weights) > 0.5
-        if int(sel.sum()) >= 4:
-            out: F64 = pos[sel]
+        in_head = np.asarray(head.weights) > 0.5
+        if int(in_head.sum()) >= 4:
+            out: F64 = pos[in_head]
             return out
     return pos

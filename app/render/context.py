@@ -41,7 +41,7 @@ def headless_context(*, shared: bool = True) -> moderngl.Context:
     except ImportError as e:  # pragma: no cover - moderngl is a hard dependency
         raise NoGLContextError(f"cannot import moderngl ({e}); reinstall mien") from None
     try:
-        ctx = moderngl.create_standalone_context(require=REQUIRED_VERSION, backend="egl")
+        ctx = moderngl.create_standalone_context(require=REQUIRED_VERSION, backend="egl")  # type: ignore[arg-type]
     except Exception as e:  # glcontext raises plain Exceptions with the EGL error text
         reason = str(e).strip().splitlines()[0] if str(e).strip() else e.__class__.__name__
         raise NoGLContextError(f"no OpenGL context could be created ({reason}); {INSTALL_HINT}") from None

@@ -50,11 +50,11 @@ def resolve_face(path: str | os.PathLike[str] | None) -> Face:
     it exists (one rule for every command); otherwise a mien/face@1 file or the built-in head (the
     synthetic test face only while the head layer is missing)."""
     try:
-        from app.faces import resolve_face as resolve  # type: ignore[import-not-found,unused-ignore]
-    except ImportError:
-        resolve = None
-    if resolve is not None:
-        face: Face = resolve(None if path is None else str(path))
+        from app.faces import resolve_face
+    except ImportError:  # the head layer's resolver not there: fall back below
+        pass
+    else:
+        face: Face = resolve_face(None if path is None else str(path))
         return face
     import facecore as fc
 

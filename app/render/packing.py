@@ -28,6 +28,7 @@ them in that order and rotations about different pivots do not commute.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -35,6 +36,7 @@ from numpy.typing import NDArray
 from facecore.controls import HI, INDEX, LO, MUSCLE_NAMES, N_CONTROLS, SPHINCTER_NAMES, check_state
 from facecore.errors import MienError
 from facecore.face import Face
+from facecore.rig import Muscle, Sphincter
 
 F32 = NDArray[np.float32]
 I32 = NDArray[np.int32]
@@ -140,7 +142,8 @@ def pack_rig(face: Face, *, fp64: bool = True) -> PackedRig:
 
     # 1-2. Masks used by the linear part, then the muscles and sphincters.
     used: list[str] = []
-    for item in [*rig.muscles.values(), *rig.sphincters.values()]:
+    items: list[Muscle | Sphincter] = [*rig.muscles.values(), *rig.sphincters.values()]
+    for item in items:
         if item.mask not in used:
             used.append(item.mask)
     if len(used) > MAX_MASKS:
@@ -255,7 +258,7 @@ def pack_rig(face: Face, *, fp64: bool = True) -> PackedRig:
     rest_hi, rest_lo = pair(face.rest)
     hinge_hi, hinge_lo = pair(hinge_w)
     rigid_hi, rigid_lo = pair(rigid_w)
-    attributes = {
+    attributes: dict[str, NDArray[Any]] = {
         "in_rest": rest_hi, "in_rest_lo": rest_lo, "in_bits": linear_bits,
         "in_mask_a": masks[:, :4], "in_mask_b": masks[:, 4:],
         "in_hinge_w": hinge_hi, "in_hinge_w_lo": hinge_lo, "in_rigid_w": rigid_hi, "in_rigid_w_lo": rigid_lo,

@@ -272,10 +272,10 @@ class FaceRenderer:
         # 1. Programs: deformation and normal passes (transform feedback), drawing, overlays, backdrop.
         d = self._defines
         self.deform_program = ctx.program(vertex_shader=load_source("deform.vert", d),
-                                          varyings=["v_position", "v_position_lo"])
+                                          varyings=("v_position", "v_position_lo"))
         self.normals_program = ctx.program(vertex_shader=load_source("normals.vert",
                                                                      {"MIEN_SSBO": 1} if self.ssbo else {}),
-                                           varyings=["v_normal", "v_crease"])
+                                           varyings=("v_normal", "v_crease"))
         self.shade_program = ctx.program(vertex_shader=load_source("shade.vert"),
                                          fragment_shader=load_source("shade.frag"))
         self.overlay_program = ctx.program(vertex_shader=load_source("overlay.vert", d),
@@ -558,10 +558,11 @@ class FaceRenderer:
         color_fbo.use()
         ctx.viewport = (0, 0, w, h)
         if target is not None and pick:
-            target.ids.write(np.zeros((h, w), dtype=np.int32).tobytes())
-            target.world.write(np.zeros((h, w, 4), dtype=np.float32).tobytes())
+            # Zero ids (0 = background) and world positions; a float clear of 0 is integer 0 as well.
+            target.fbo_pick.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
         if background is not None:
-            color_fbo.clear(*background[1], 1.0, depth=1.0)
+            bottom = [float(x) for x in background[1]]
+            color_fbo.clear(bottom[0], bottom[1], bottom[2], 1.0, depth=1.0)
             ctx.disable(moderngl.DEPTH_TEST)
             self.background_program["u_top"].value = tuple(background[0])  # type: ignore[union-attr]
             self.background_program["u_bottom"].value = tuple(background[1])  # type: ignore[union-attr]
@@ -711,15 +712,15 @@ class FaceRenderer:
             if np.linalg.norm(side) < 1e-9:
                 side = np.cross([0.0, 0.0, 1.0], axis)
             side /= np.linalg.norm(side)
-            zone = math.radians(m.zone_deg)
+            zone_rad = math.radians(m.zone_deg)
             z = layers["zones"]
             first = len(z)
-            for a in (-zone, zone):
-                d = axis * math.cos(a) + side * math.sin(a)
+            for edge_ang in (-zone_rad, zone_rad):
+                d = axis * math.cos(edge_ang) + side * math.sin(edge_ang)
                 z += [bone_point(m.origin, vo, zone_col), bone_point(m.origin + d * m.falloff_end, vo, zone_col)]
             for radius in (m.falloff_start, m.falloff_end):
-                angles = np.linspace(-zone, zone, 17)
-                arc = [m.origin + radius * (axis * math.cos(a) + side * math.sin(a)) for a in angles]
+                angles = np.linspace(-zone_rad, zone_rad, 17)
+                arc = [m.origin + radius * (axis * math.cos(t) + side * math.sin(t)) for t in angles]
                 for p0, p1 in zip(arc[:-1], arc[1:], strict=True):
                     z += [bone_point(p0, vo, zone_col), bone_point(p1, vo, zone_col)]
             self._muscle_ranges[name] = (first, len(z) - first)
