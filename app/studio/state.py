@@ -99,6 +99,7 @@ class StudioState:
         self.view = ViewSettings()
         self.teach = TeachState()
         self.mirror = False
+        self.hover_control: str | None = None  # the slider under the mouse: its muscle is highlighted
         self.filter_text = ""
         self.selected_keys: set[tuple[str, float]] = set()
         self.selected_clip: int | None = None
@@ -121,6 +122,7 @@ class StudioState:
         self.fb_size: tuple[int, int] = (0, 0)
         self.needs_redraw = True
         self.render_scale = 1.0
+        self.highlighted: str | None = None
         self.shown_state: F64 = fc.zeros()
         self.draws = 0  # viewport redraws, for the "idle viewport does not redraw" test
         self.deforms = 0

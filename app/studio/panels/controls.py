@@ -69,6 +69,7 @@ def controls_panel(st: StudioState) -> None:
         st.run("controls.reset")
     pose = doc.pose
     t = st.play.time
+    st.hover_control = None
     for group in GROUPS:
         specs = [s for s in CONTROLS if s.group == group and matches(s, st.filter_text)]
         if not specs:
@@ -126,5 +127,6 @@ def _slider_row(st: StudioState, s: fc.ControlSpec, value: float, t: float) -> N
     if imgui.is_item_deactivated():
         doc.history.end()
     if imgui.is_item_hovered():
+        st.hover_control = s.name
         extra = " (edited: press K to key)" if edited else " (animated)" if keys else ""
         imgui.set_tooltip(f"{s.name}: {s.description}\nrange {s.lo:g} .. {s.hi:g} {s.unit}{extra}")

@@ -23,10 +23,24 @@ POINT_BUTTON = 12.0  # px: the grab area of a feature point in teach mode
 
 def init_gl(st: StudioState) -> None:
     """Attach moderngl to the window's GL context and build the renderer (post_init)."""
+    import threading
+
     import moderngl
 
     st.gl = moderngl.create_context()
     rebuild_renderer(st)
+    # The teach solver's tables take a moment on a large head: build them now, off the GUI thread, so the
+    # first teach drag does not stall.
+    threading.Thread(target=_warm_solver, args=(st.face,), daemon=True).start()
+
+
+def _warm_solver(face: object) -> None:
+    try:
+        from facecore.solve import solver_for
+
+        solver_for(face)  # type: ignore[arg-type]
+    except Exception:  # a face without feature points: teach says so when opened
+        pass
 
 
 def rebuild_renderer(st: StudioState) -> None:
@@ -133,11 +147,18 @@ def viewport_panel(st: StudioState) -> None:
     scale = st.view.interactive_scale if (imgui.is_any_item_active() or st.play.playing) else 1.0
     if scale != st.render_scale:
         st.needs_redraw = True
+    # With the muscle overlay on, the muscle under the mouse in the Controls panel is drawn brighter.
+    rig = st.face.rig
+    hover = st.hover_control if st.view.show_muscles and st.hover_control in {**rig.muscles, **rig.sphincters} \
+        else None
+    if hover != st.highlighted:
+        st.highlighted = hover
+        st.needs_redraw = True
     if st.needs_redraw or st.tex is None:
         st.render_scale = scale
         draw_size = (max(16, int(size[0] * scale)), max(16, int(size[1] * scale)))
         st.tex = st.renderer.draw(st.camera, draw_size, overlays=_overlays(st), wireframe=st.view.wireframe,
-                                  pick=st.teach.active, background=BACKGROUND)
+                                  pick=st.teach.active, background=BACKGROUND, highlight=st.highlighted)
         st.gl.screen.use()  # or ImGui would draw into the renderer's framebuffer
         st.needs_redraw = False
         st.draws += 1
