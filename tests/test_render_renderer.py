@@ -213,3 +213,40 @@ def test_no_context_is_one_line_naming_the_packages(monkeypatch):
     msg = str(e.value)
     assert "\n" not in msg and "libegl1" in msg and "libgl1-mesa-dri" in msg and "eglGetDisplay" in msg
     assert isinstance(e.value, fc.MienError)
+
+
+def test_a_bare_face_renders_and_deforms(ctx):
+    """A rig without eyes, jaw, tongue, head or feature points (a scanned mask, say) still draws, and the
+    GPU still matches the CPU."""
+    import copy
+
+    face = copy.deepcopy(fc.synthetic_face(n_lat=24, n_lon=32))
+    rig = face.rig
+    rig.eyes, rig.eyelids, rig.jaw, rig.tongue, rig.head = {}, {}, None, None, None
+    face.landmarks = {}
+    face.labels = np.zeros(face.n_vertices, dtype=np.int16)
+    fr = FaceRenderer(ctx, face)
+    try:
+        r = np.random.default_rng(2).uniform(fc.LO, fc.HI)
+        fr.update(r)
+        np.testing.assert_allclose(fr.positions(), fc.deform(face, r), atol=1e-5 * face.height)
+        fr.draw(Camera.framed(face, "three_quarter"), SIZE, overlays=("muscles", "zones", "sphincters", "points"))
+        img = fr.read_image()
+        assert img[SIZE[1] // 2, SIZE[0] // 2, 0] > 120
+    finally:
+        fr.release()
+
+
+def test_highlight_draws_one_muscle_brighter(fr, face):
+    fr.update(fc.zeros())
+    cam = Camera.framed(face, "front")
+    fr.draw(cam, SIZE, overlays=("muscles",))
+    plain = fr.read_image().astype(int)
+    fr.draw(cam, SIZE, overlays=("muscles",), highlight="zygomatic_major_l")
+    lit = fr.read_image().astype(int)
+    changed = np.abs(lit - plain).sum(axis=2) > 30
+    assert changed.sum() > 20
+    # Only on the subject's left (image right in the front view).
+    ys, xs = np.nonzero(changed)
+    assert xs.mean() > SIZE[0] / 2
+    fr.draw(cam, SIZE, overlays=("muscles",), highlight="no_such_muscle")  # ignored, not an error
