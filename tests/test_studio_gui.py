@@ -32,7 +32,7 @@ from app.studio.document import Document, load_studio  # noqa: E402
 from app.studio.state import StudioState  # noqa: E402
 
 ZM_L = "zygomatic_major_l"
-SIZE = (1500, 950)
+SIZE = (1200, 800)
 
 
 @pytest.fixture(autouse=True)
@@ -351,3 +351,41 @@ def test_layout_is_remembered_in_the_config_folder(face: fc.Face, user_dirs: Pat
     ini = paths.layout_path()
     assert ini.parent == user_dirs / "config"
     assert ini.exists() and "[Window][Viewport]" in ini.read_text()
+
+
+def test_dope_sheet_move_select_delete_and_interpolation(face: fc.Face) -> None:
+    st = new_state(face)
+    for t, v in ((0.0, 0.1), (1.0, 0.6), (1.5, 0.2)):
+        st.doc.run("key.add", controls=["jaw_open"], t=t, values={"jaw_open": v})
+    st.doc.history.clear()
+    out: dict[str, Any] = {}
+
+    def test(ctx: Any) -> None:
+        ctx.set_ref("//Timeline")
+        ctx.item_drag_with_delta("##key_jaw_open_1", imgui.ImVec2(60, 0))
+        ctx.yield_(2)
+        out["moved"] = [k.t for k in st.doc.keys_of("jaw_open")]
+        out["steps"] = len(st.doc.history.undo_stack)
+        ctx.item_click("##key_jaw_open_0")
+        ctx.key_down(imgui.Key.mod_ctrl)
+        ctx.item_click("##key_jaw_open_2")
+        ctx.key_up(imgui.Key.mod_ctrl)
+        out["selected"] = sorted(st.selected_keys)
+        ctx.combo_click("##interp/muscle")
+        out["interp"] = [k.interp for k in st.doc.keys_of("jaw_open")]
+        ctx.key_press(imgui.Key.delete)
+        ctx.yield_(2)
+        out["left"] = [k.t for k in st.doc.keys_of("jaw_open")]
+        ctx.item_double_click("##lane_jaw_open")
+        ctx.yield_(2)
+        out["added"] = len(st.doc.keys_of("jaw_open"))
+
+    run_app(st, test)
+    t0, t1, t2 = out["moved"]
+    assert t0 == 0.0 and t2 == 1.5 and 1.05 < t1 < 1.5  # moved right, snapped to a frame
+    assert abs(t1 * 30 - round(t1 * 30)) < 1e-9
+    assert out["steps"] == 1
+    assert [c for c, _ in out["selected"]] == ["jaw_open", "jaw_open"] and len(out["selected"]) == 2
+    assert out["interp"][0] == "muscle" and out["interp"][1] == "linear"
+    assert out["left"] == [t1]
+    assert out["added"] == 2
