@@ -269,10 +269,24 @@ def test_unit_dropped_on_the_timeline_becomes_a_clip(face: fc.Face) -> None:
         ctx.yield_(2)
         out["clips"] = [(c.name, c.track) for c in st.doc.clips]
         out["state"] = st.doc.evaluate(st.doc.clips[0].end) if st.doc.clips else None
+        if st.doc.clips:
+            uid = st.doc.clips[0].uid
+            start = st.doc.clips[0].start
+            n = len(st.doc.history.undo_stack)
+            ctx.item_drag_with_delta(f"//Timeline/##clip_{uid}", imgui.ImVec2(50, 24))  # later, next track
+            ctx.yield_(2)
+            c = st.doc.clip(uid)
+            out["moved"] = (c.start - start, c.track, len(st.doc.history.undo_stack) - n)
+            ctx.set_ref("//Timeline")
+            ctx.item_input_value("intensity##clip_intensity", 0.5)
+            out["intensity"] = st.doc.clip(uid).intensity
 
     run_app(st, test)
     assert out["clips"] == [("happy", 0)]
     assert out["state"][fc.INDEX[ZM_L]] > 0.0
+    dt, track, steps = out["moved"]
+    assert dt > 0.05 and track == 1 and steps == 1
+    assert out["intensity"] == pytest.approx(0.5)
 
 
 def test_panel_screenshots_are_not_blank(face: fc.Face, tmp_path: Path) -> None:
