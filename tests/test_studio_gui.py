@@ -306,6 +306,9 @@ def test_panel_screenshots_are_not_blank(face: fc.Face, tmp_path: Path) -> None:
             p = tmp_path / f"{panel}.png"
             testing.capture(ctx, str(p), window=panel)
             shots[panel] = p
+        # File > Export > Viewport picture writes the viewport as drawn
+        assert on_gui(ctx, st, lambda: studio.export(st, tmp_path / "export.png"))
+        shots["export"] = tmp_path / "export.png"
 
     run_app(st, test)
     for panel, p in shots.items():

@@ -171,3 +171,19 @@ def test_recent_list_is_deduplicated_and_survives_junk(tmp_path: Path) -> None:
     assert [Path(p).name for p in paths.load_recent()] == ["a.yaml", "b.yaml"]
     paths.recent_path().write_text("{not json")
     assert paths.load_recent() == []
+
+
+def test_export_csv_and_gltf(face: fc.Face, tmp_path: Path) -> None:
+    from app.export.csv import read_csv
+    from app.export.gltf import read_gltf
+
+    st = keyed_state(face)
+    assert studio.export(st, tmp_path / "m.csv")
+    times, values = read_csv(tmp_path / "m.csv")
+    np.testing.assert_allclose(times, [0.0, 2.0])
+    assert values[1, fc.INDEX["jaw_open"]] == pytest.approx(1.0)
+    assert studio.export(st, tmp_path / "m.glb")
+    anim = read_gltf(tmp_path / "m.glb")
+    assert anim is not None
+    assert not studio.export(st, tmp_path / "m.obj")
+    assert "export" in st.popups[-1].text

@@ -115,6 +115,48 @@ def save(st: StudioState, path: str | os.PathLike[str] | None = None) -> bool:
     return True
 
 
+def export(st: StudioState, path: str | os.PathLike[str]) -> bool:
+    """Export the motion by the file's suffix: ``.glb`` / ``.gltf`` (morph targets and animation),
+    ``.csv`` (times and the 39 controls), ``.png`` (the viewport as shown). Errors are messages."""
+    from .document import document_motion
+
+    target = Path(path).expanduser()
+    suffix = target.suffix.lower()
+    try:
+        if suffix in (".glb", ".gltf"):
+            from app.export.gltf import write_gltf
+
+            times, values = document_motion(st.doc)
+            baked = write_gltf(target, st.face, times, values, name=st.doc.name)
+            err = getattr(baked, "max_error", None)
+            extra = f" (baking error {err * 1000:.3f} mm)" if isinstance(err, float) else ""
+        elif suffix == ".csv":
+            from app.export.csv import write_csv
+
+            write_csv(target, *document_motion(st.doc))
+            extra = ""
+        elif suffix == ".png":
+            from app.render.output import write_png
+
+            if st.renderer is None or st.camera is None or st.fb_size[1] <= 0:
+                raise MienError("nothing drawn yet")
+            # At the viewport's full size, whatever resolution the last interactive frame used.
+            st.renderer.update(st.current_state())
+            st.renderer.draw(st.camera, st.fb_size, overlays=viewport._overlays(st), wireframe=st.view.wireframe,
+                             background=viewport.BACKGROUND)
+            st.gl.screen.use()
+            st.needs_redraw = True
+            write_png(target, st.renderer.read_image())
+            extra = ""
+        else:
+            raise MienError(f"{target}: export to .glb, .gltf, .csv or .png (got {suffix or 'no suffix'!r})")
+    except (MienError, OSError, ValueError) as e:
+        st.error(f"export: {getattr(e, 'strerror', None) or e}")
+        return False
+    st.say(f"exported {target}{extra}")
+    return True
+
+
 def guard_unsaved(st: StudioState, then: str) -> None:
     """Run ``then`` ("new", "open:<path>", "open_dialog", "quit") now, or after asking about unsaved work."""
     if st.doc.dirty:
@@ -282,6 +324,14 @@ def file_menu(st: StudioState) -> None:
         if imgui.menu_item("Save as...", "Ctrl+Shift+S", False)[0]:
             st.popups.append(Popup("save_as", path_input=str(st.doc.path or Path.cwd() / "untitled.mien.yaml")))
         imgui.separator()
+        if imgui.begin_menu("Export"):
+            base = (st.doc.path.parent if st.doc.path else Path.cwd()) / st.doc.name
+            for label, suffix in (("glTF with morph targets (.glb)...", ".glb"), ("Motion CSV (.csv)...", ".csv"),
+                                  ("Viewport picture (.png)...", ".png")):
+                if imgui.menu_item(label, "", False)[0]:
+                    st.popups.append(Popup("export", path_input=str(base) + suffix))
+            imgui.end_menu()
+        imgui.separator()
         if imgui.menu_item("Quit", "", False)[0]:
             guard_unsaved(st, "quit")
         imgui.end_menu()
@@ -328,7 +378,7 @@ def popups(st: StudioState) -> None:
         return
     p = st.popups[0]
     title = {"message": "Message", "unsaved": "Unsaved changes", "recover": "Recover",
-             "open": "Open", "save_as": "Save as"}[p.kind] + "###mien_popup"
+             "open": "Open", "save_as": "Save as", "export": "Export"}[p.kind] + "###mien_popup"
     if not imgui.is_popup_open("###mien_popup"):
         imgui.open_popup(title)
     imgui.set_next_window_size(imgui.ImVec2(560, 0))
@@ -361,7 +411,7 @@ def popups(st: StudioState) -> None:
         if imgui.button("Discard##popup_discard"):
             done = True
             remove_autosave()
-    elif p.kind in ("open", "save_as"):
+    elif p.kind in ("open", "save_as", "export"):
         imgui.text("File path:")
         imgui.set_next_item_width(540)
         enter, p.path_input = imgui.input_text("##popup_path", p.path_input,
@@ -382,7 +432,7 @@ def popups(st: StudioState) -> None:
                 if imgui.selectable(e.name + ("/" if e.is_dir() else ""), False)[0]:
                     p.path_input = str(e)
             imgui.end_child()
-        verb = "Open" if p.kind == "open" else "Save"
+        verb = {"open": "Open", "save_as": "Save", "export": "Export"}[p.kind]
         if imgui.button(f"{verb}##popup_go") or enter:
             target = Path(p.path_input).expanduser()
             if target.is_dir():
@@ -391,6 +441,8 @@ def popups(st: StudioState) -> None:
                 done = True
                 if p.kind == "open":
                     open_path(st, target)
+                elif p.kind == "export":
+                    export(st, target)
                 else:
                     save(st, target)
         imgui.same_line()
