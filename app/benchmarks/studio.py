@@ -38,10 +38,14 @@ def rows(ctx: BenchContext) -> list[Row]:
     note = f"target <= {TARGET_MS:g} ms; {data['vertices']} vertices, viewport {data['viewport']}"
     out = [
         Row("studio frame while dragging a slider (built-in head, 1280x720)", data["drag_ms"], "ms", note),
-        Row("studio frame while dragging, full-resolution viewport", data["drag_full_ms"], "ms",
-            "interactive_scale = 1 (no reduced resolution while dragging)"),
+        Row("studio frame while dragging, viewport at half resolution", data["drag_half_ms"], "ms",
+            "interactive_scale = 0.5 while dragging"),
         Row("studio idle frame (nothing changes)", data["idle_ms"], "ms", "idle viewport is not redrawn"),
         Row("bare hello_imgui window frame, 1280x720 (GUI floor)", data["floor_ms"], "ms", "same run"),
+        Row("studio: renderer deform (transform feedback + normals), built-in head", data["deform_ms"], "ms",
+            "in the studio's context, waited for with finish()"),
+        Row("studio: renderer draw of the viewport, built-in head", data["draw_ms"], "ms",
+            f"viewport {data['viewport']}"),
     ]
     return out
 
@@ -109,6 +113,7 @@ def _studio(frames: int, scale: float) -> dict[str, Any]:
     warmup, idle = 40, 20
     log: list[tuple[float, int]] = []  # (frame ms, deforms so far) for every frame
     frame = {"n": 0}
+    parts: dict[str, float] = {}
     inner = rp.callbacks.pre_new_frame
 
     def pre_new_frame() -> None:
@@ -118,6 +123,8 @@ def _studio(frames: int, scale: float) -> dict[str, Any]:
         log.append((st.frame_times[-1] if st.frame_times else 0.0, st.deforms))
         rect = st.item_rects.get(CONTROL)
         io = imgui.get_io()
+        if n == warmup - 5 and st.renderer is not None and st.camera is not None:
+            parts.update(_parts(st))
         if n < warmup or rect is None:
             return
         (x0, y0), (x1, y1) = rect
@@ -142,7 +149,33 @@ def _studio(frames: int, scale: float) -> dict[str, Any]:
     drag = [log[i + 1][0] for i in range(warmup, len(log) - 1) if log[i + 1][1] > log[i][1]]
     tail = [ms for ms, _ in log[-idle:]]
     return {"drag": drag, "idle": tail, "vertices": face.n_vertices,
-            "viewport": "x".join(str(v) for v in st.fb_size), "deforms": len(drag)}
+            "viewport": "x".join(str(v) for v in st.fb_size), "deforms": len(drag), **parts}
+
+
+def _parts(st: Any) -> dict[str, float]:
+    """The renderer's share of a drag frame, in the studio's own context: deform (transform feedback and
+    normals) and draw of the viewport, each waited for with ``finish``."""
+    import numpy as np
+
+    fr, gl = st.renderer, st.gl
+    deform, draw = [], []
+    r = np.array(st.current_state())
+    for k in range(7):
+        r[0] = 0.01 * (k + 1)
+        t0 = time.perf_counter()
+        fr.update(r)
+        fr.ensure_deformed()
+        gl.finish()
+        t1 = time.perf_counter()
+        fr.draw(st.camera, st.fb_size)
+        gl.finish()
+        t2 = time.perf_counter()
+        deform.append((t1 - t0) * 1000.0)
+        draw.append((t2 - t1) * 1000.0)
+    gl.screen.use()
+    fr.update(st.current_state())
+    st.needs_redraw = True
+    return {"deform_ms": statistics.median(deform[2:]), "draw_ms": statistics.median(draw[2:])}
 
 
 def main(argv: list[str]) -> int:
@@ -150,17 +183,18 @@ def main(argv: list[str]) -> int:
     if "--quick" in argv:
         frames = 30
     floor = _floor(max(30, frames // 2))
-    fast = _studio(frames, 0.5)
-    full = _studio(max(20, frames // 3), 1.0)
+    full = _studio(frames, 1.0)
+    half = _studio(max(20, frames // 2), 0.5)
     result = {
-        "drag_ms": statistics.median(fast["drag"]),
-        "drag_full_ms": statistics.median(full["drag"]),
-        "idle_ms": statistics.median(fast["idle"]),
+        "drag_ms": statistics.median(full["drag"]),
+        "drag_half_ms": statistics.median(half["drag"]),
+        "idle_ms": statistics.median(full["idle"]),
         "floor_ms": floor,
-        "frames": len(fast["drag"]),
-        "deforms": fast["deforms"],
-        "vertices": fast["vertices"],
-        "viewport": fast["viewport"],
+        "deform_ms": full.get("deform_ms", float("nan")),
+        "draw_ms": full.get("draw_ms", float("nan")),
+        "frames": len(full["drag"]),
+        "vertices": full["vertices"],
+        "viewport": full["viewport"],
     }
     print(json.dumps(result))
     return 0

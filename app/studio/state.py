@@ -58,8 +58,10 @@ class ViewSettings:
     wireframe: bool = False
     show_muscles: bool = False
     show_points: bool = False
-    # resolution factor of the viewport while a widget is dragged or playback runs (1 = always full)
-    interactive_scale: float = 0.5
+    # Resolution factor of the viewport while a widget is dragged or playback runs (1 = always full). On
+    # llvmpipe the built-in head's draw is bound by its vertices, not its pixels, so half resolution saved
+    # only ~15 % of the draw in `mien bench` while blurring the face as it moves: full by default.
+    interactive_scale: float = 1.0
 
 
 @dataclass

@@ -66,6 +66,7 @@ def rebuild_renderer(st: StudioState) -> None:
         st.error(f"cannot draw this face on the GPU: {e}")
         st.renderer = None
     st.camera = None
+    st.tex = None  # the old renderer's texture went with it
     st.needs_redraw = True
     st.gl.screen.use()
 
