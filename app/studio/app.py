@@ -70,6 +70,11 @@ def read_any(p: Path, face: Any = None, face_path: str | None = None) -> Documen
     else:
         doc = load_studio(p)
         doc.path = p
+    if doc.face_path is not None and not Path(doc.face_path).is_absolute():
+        # A face named relative to the document: look beside the document first.
+        beside = p.parent / doc.face_path
+        if beside.exists():
+            doc._face_path = str(beside)
     if face is not None and doc.face_path == face_path:
         doc._face = face
     else:
