@@ -168,18 +168,18 @@ def _mirror(pt: str) -> str:
 # for the right side dx flips. Anatomy after Waters (1987) and Gray's: origins on bone, insertions in skin.
 _MUSCLES_L: list[tuple[str, str, tuple[float, float, float], str, tuple[float, float, float], float, float,
                        float, str]] = [
-    ("frontalis_inner", "4.1", (0.02, 0.10, 0.0), "4.1", (0.03, 0.50, 0.0), 0.08, 30.0, 1.45, "brow"),
-    ("frontalis_outer", "4.3|4.5|0.6", (0.0, 0.09, 0.0), "4.3|4.5|0.6", (-0.03, 0.48, 0.0), 0.08, 30.0, 1.45,
-     "brow"),
-    ("corrugator", "4.3", (-0.02, 0.04, 0.0), "4.1", (-0.13, -0.05, 0.0), 0.10, 36.0, 1.7, "brow"),
-    ("nasalis", "3.11|9.1|0.55", (-0.02, 0.0, 0.0), "9.1", (0.10, -0.02, 0.0), 0.08, 25.0, 1.6, "upper"),
+    ("frontalis_inner", "4.1", (0.02, 0.10, 0.0), "4.1", (0.03, 0.50, 0.0), 0.08, 55.0, 1.45, "brow*inner@*top"),
+    ("frontalis_outer", "4.3|4.5|0.6", (0.0, 0.09, 0.0), "4.3|4.5|0.6", (-0.03, 0.48, 0.0), 0.08, 55.0, 1.45,
+     "brow*outer@*top"),
+    ("corrugator", "4.3", (-0.02, 0.04, 0.0), "4.1", (-0.20, -0.08, 0.0), 0.10, 50.0, 1.7, "brow*half@"),
+    ("nasalis", "9.1", (-0.09, 0.13, 0.0), "9.1", (0.09, -0.07, 0.0), 0.05, 40.0, 1.5, "upper*half@"),
     ("levator_labii_nasi", "9.1", (0.0, -0.02, 0.0), "3.11", (-0.02, -0.18, 0.0), 0.08, 22.0, 1.35, "upper"),
     ("levator_labii", "8.5", (0.0, 0.03, 0.0), "3.3", (-0.04, -0.22, 0.0), 0.10, 22.0, 1.35, "upper"),
-    ("zygomatic_major", "8.3", (0.04, 0.01, 0.0), "5.3", (0.22, 0.02, 0.0), 0.10, 28.0, 1.3, "skin"),
+    ("zygomatic_major", "8.3", (0.04, 0.01, 0.0), "5.3", (0.22, 0.02, 0.0), -0.02, 32.0, 1.3, "skin"),
     ("risorius", "8.3", (0.04, 0.0, 0.0), "8.3", (0.62, 0.02, 0.0), 0.06, 22.0, 1.3, "skin"),
     ("depressor_anguli", "8.3", (0.03, -0.03, 0.0), "8.3", (0.14, -0.36, 0.0), 0.08, 24.0, 1.3, "skin"),
     ("depressor_labii", "8.7", (0.0, -0.02, 0.0), "8.7", (0.08, -0.30, 0.0), 0.08, 24.0, 1.35, "lower"),
-    ("mentalis", "2.1", (0.05, 0.13, 0.0), "8.2", (0.06, -0.10, 0.0), 0.16, 40.0, 1.6, "lower@side"),
+    ("mentalis", "2.1", (0.05, 0.13, 0.0), "8.2", (0.06, -0.10, 0.0), 0.16, 40.0, 1.6, "lower*half@"),
 ]
 
 
@@ -250,38 +250,40 @@ def fit_rig(rest: F64, faces: I64, landmarks: Mapping[str, int], labels: NDArray
     loc = fit.loc
     skin = fit.skin.astype(np.float64)
 
-    # 1. masks: which side of the lip parting line, and the brow (not the lower lid or the eyeball).
+    # 1. regions: which side of the lip parting line, the brow (not the lower lid or the eyeball), the
+    # subject's left and right halves, ... (``_regions``). Products of them, times a taper inside each
+    # muscle's zone, are the muscles' windows (step 4).
     upper = _upper_side(fit)
-    masks = {"skin": skin, "upper": skin * upper, "lower": skin * (1.0 - upper), "brow": skin * _brow(fit)}
+    regions = _regions(fit, upper)
 
     # 2. linear muscles
-    # Per-side masks for muscles next to the midline: a soft half (mentalis_l must not pull the right).
-    half = _smoothstep(-0.06, 0.06, loc[:, 0])
-    for base_mask in ("lower",):
-        masks[f"{base_mask}_l"] = masks[base_mask] * half
-        masks[f"{base_mask}_r"] = masks[base_mask] * (1.0 - half)
     muscles: dict[str, Muscle] = {}
-    for base, ia, io, oa, oo, depth, zone, fe, mask_spec in _MUSCLES_L:
+    region_of: dict[str, str] = {}
+    for base, ia, io, oa, oo, depth, zone, fe, region_spec in _MUSCLES_L:
         for side, suffix in ((1, "_l"), (-1, "_r")):
-            mask = mask_spec.replace("@side", suffix)
             ins = fit.point(_anchor(fit, ia, side), (side * io[0], io[1], io[2]))
             org = fit.point(_anchor(fit, oa, side), (side * oo[0], oo[1], oo[2]), depth)
             length = float(np.linalg.norm(ins - org))
-            muscles[base + suffix] = Muscle(base + suffix, org, ins, zone, length, fe * length, mask)
+            muscles[base + suffix] = Muscle(base + suffix, org, ins, zone, length, fe * length)
+            region_of[base + suffix] = region_spec.replace("@", suffix)
     glab = 0.5 * (fit.P("4.1") + fit.P("4.2"))
     ins = _on_midline(fr, fit.point(glab, (0.0, 0.0, 0.0)))
     org = _on_midline(fr, fit.point(0.5 * (fit.P("3.11") + fit.P("3.12")), (0.0, -0.12, 0.0), 0.08))
     length = float(np.linalg.norm(ins - org))
-    muscles["procerus"] = Muscle("procerus", org, ins, 36.0, length, 1.5 * length, "brow")
+    muscles["procerus"] = Muscle("procerus", org, ins, 48.0, length, 1.5 * length)
+    region_of["procerus"] = "brow"
     muscles = {k: muscles[k] for k in sorted(muscles, key=_muscle_order)}
 
     # 3. sphincters
     mw = float(np.linalg.norm(fit.P("8.3") - fit.P("8.4")))
     mouth_c = 0.5 * (fit.P("8.1") + fit.P("8.2"))
     nose_to_mouth = float(abs((fit.P("9.15") - mouth_c) @ fr.ey))
+    # Orbicularis oris: an ellipse reaching well past the corners, so the corners sit in its middle and the
+    # purse narrows the mouth by about a third (an O or a U reads as round from the front, not open).
     sph = {"orbicularis_oris": Sphincter("orbicularis_oris", mouth_c - fr.ez * 0.05 * fr.es, fr.rot.copy(),
-                                         np.array([0.8 * mw, 1.05 * nose_to_mouth]), 0.32 * fr.es, 0.35,
-                                         0.16 * fr.es, "skin")}
+                                         np.array([1.25 * mw, 1.3 * nose_to_mouth]), 0.36 * fr.es, 0.62,
+                                         0.18 * fr.es)}
+    region_of["orbicularis_oris"] = "skin"
     eyes: dict[str, Eye] = {}
     eyelids: dict[str, Hinge] = {}
     eye_parts = np.isin(lab, [PARTS.index(p) for p in EYE_PARTS])
@@ -292,15 +294,35 @@ def fit_rig(rest: F64, faces: I64, landmarks: Mapping[str, int], labels: NDArray
         on_side = eye_parts & (loc[:, 0] * s > 0)
         centre = _eye_centre(fit, on_side, pup)
         # Orbicularis oculi: an ellipse over the orbit, a little wider than the fissure.
+        # Its orbital part reaches the cheek and the brow: contracted (AU6) it lifts the cheek and the lower
+        # lid, lowers the brow a little and gathers the skin at the outer corner; the small forward push is
+        # the cheek bunching up.
         sph[f"orbicularis_oculi_{eye_side}"] = Sphincter(
             f"orbicularis_oculi_{eye_side}", pup + fr.ez * 0.02 * fr.es, fr.rot.copy(),
-            np.array([0.95 * width, 0.78 * width]), 0.36 * fr.es, 0.20, 0.0, "orbit")
+            np.array([1.5 * width, 1.25 * width]), 0.45 * fr.es, 0.5, 0.03 * fr.es)
+        region_of[f"orbicularis_oculi_{eye_side}"] = "orbit"
         if on_side.any():
             eyes[eye_side] = Eye(centre, -fr.ex, fr.ey.copy(), on_side.astype(np.float64))
         eyelids[eye_side] = _eyelid(fit, eye_side, centre)
-    masks["orbit"] = skin * _orbit_mask(fit, eyelids)
+    regions["orbit"] = _orbit_mask(fit, eyelids)
 
-    # 4. jaw, tongue, head
+    # 4. masks: every muscle and sphincter gets its own smooth window (region x a taper inside its zone
+    # and falloff), packed into as few shared masks as their supports allow (see ``_pack_windows``).
+    def region(spec: str) -> F64:
+        out = skin.copy()
+        for factor in spec.split("*"):
+            out = out * regions[factor]
+        return out
+
+    windows = {k: region(region_of[k]) * _muscle_window(rest, m) for k, m in muscles.items()}
+    windows.update({k: region(region_of[k]) * _sphincter_window(rest, s_) for k, s_ in sph.items()})
+    masks, slot_of = _pack_windows(windows)
+    for k, m in muscles.items():
+        m.mask = slot_of[k]
+    for k, s_ in sph.items():
+        s_.mask = slot_of[k]
+
+    # 5. jaw, tongue, head
     hinge = jaw_hinge(fr, fit.p)
     jaw_w = _jaw_weights(fit, hinge, upper)
     jaw = Jaw(Hinge(hinge, fr.ex.copy(), jaw_w, JAW_OPEN_DEG), fr.ez.copy(), fr.ex.copy(), mw)
@@ -314,6 +336,73 @@ def fit_rig(rest: F64, faces: I64, landmarks: Mapping[str, int], labels: NDArray
     rig = Rig(n, muscles, sph, jaw, eyelids, eyes, tongue, head, masks)
     rig.validate()
     return rig
+
+
+# How many distinct masks the muscles and sphincters may use between them: the GPU deformation shader has
+# this many per-vertex mask slots (app/render/packing.py, MAX_MASKS).
+MASK_SLOTS = 8
+# The fraction of a muscle's zone angle, and of its falloff beyond Rs, over which its window fades to 0.
+WINDOW_EDGE = 0.5
+
+
+def _muscle_window(rest: F64, m: Muscle) -> F64:
+    """(V,) a smooth window in [0, 1] for one Waters muscle: 1 in the core of its zone, fading to 0 at the
+    zone angle and at the falloff end.
+
+    Waters' angular and radial cosines reach 0 at the zone edge and at Rf with a corner (a slope that jumps
+    to 0); at a contraction of 0.2 that corner is a strain jump of ~0.5, which shades as a hard crease
+    across the cheek or the forehead. Multiplying by a smoothstep that is itself 0 there with zero slope
+    makes the field C1 everywhere: the skin bends instead of folding. The model (SPEC.md section 2) is
+    unchanged; only the mask carries the taper.
+    """
+    axis = (m.insertion - m.origin) / m.length
+    rel = rest - m.origin
+    dist = np.linalg.norm(rel, axis=1)
+    cos_b = np.clip((rel @ axis) / np.maximum(dist, 1e-12), -1.0, 1.0)
+    beta = np.arctan2(np.sqrt(np.maximum(1.0 - cos_b * cos_b, 0.0)), cos_b)
+    zone = np.radians(m.zone_deg)
+    ang = 1.0 - _smoothstep((1.0 - WINDOW_EDGE) * zone, zone, beta)
+    rs, rf = m.falloff_start, m.falloff_end
+    rad = 1.0 - _smoothstep(rs + (1.0 - WINDOW_EDGE) * (rf - rs), rf, dist)
+    out: F64 = ang * rad
+    return out
+
+
+def _sphincter_window(rest: F64, s: Sphincter) -> F64:
+    """(V,) the same taper for an elliptical sphincter: fading to 0 at the ellipse and at the depth limit,
+    where f = 1 - e and the depth cosine reach 0 with a corner."""
+    q = (rest - s.centre) @ np.asarray(s.frame).T
+    e = np.sqrt((q[:, 0] / s.semi_axes[0]) ** 2 + (q[:, 1] / s.semi_axes[1]) ** 2)
+    out: F64 = (1.0 - _smoothstep(1.0 - 0.6 * WINDOW_EDGE, 1.0, e)) * (
+        1.0 - _smoothstep((1.0 - WINDOW_EDGE) * s.depth, s.depth, np.abs(q[:, 2])))
+    return out
+
+
+def _pack_windows(windows: Mapping[str, F64]) -> tuple[dict[str, F64], dict[str, str]]:
+    """Share mask slots between windows that never overlap.
+
+    A muscle's mask matters only where its own field is non-zero, which is inside its own window; so windows
+    whose supports are disjoint (left and right brows, chin and forehead) can be summed into one mask and
+    every muscle still sees exactly its own window. Greedy colouring in control order; deterministic.
+    Returns the masks (name -> (V,)) and each muscle's / sphincter's mask name.
+    """
+    slots: list[tuple[F64, NDArray[np.bool_]]] = []
+    slot_of: dict[str, str] = {}
+    for name, w in windows.items():
+        sup = w > 0.0
+        for k, (acc, used) in enumerate(slots):
+            if not (used & sup).any():
+                slots[k] = (acc + w, used | sup)
+                break
+        else:
+            if len(slots) == MASK_SLOTS:
+                raise MienError(f"the rig's muscle windows overlap too much to fit {MASK_SLOTS} mask slots "
+                                f"(at {name})")
+            slots.append((w.copy(), sup))
+            k = len(slots) - 1
+        slot_of[name] = f"window_{k}"
+    masks = {f"window_{k}": np.clip(acc, 0.0, 1.0) for k, (acc, _) in enumerate(slots)}
+    return masks, slot_of
 
 
 def _on_midline(fr: FaceFrame, p: F64) -> F64:
@@ -330,13 +419,21 @@ def _muscle_order(name: str) -> int:
 
 
 def jaw_hinge(fr: FaceFrame, p: Mapping[str, F64]) -> F64:
-    """The temporomandibular joint axis point on the midline: in front of and above the ear lobes when the
-    ears are known (10.9 / 10.10, the lower ear attachment), else below and behind the eyes."""
-    if "10.9" in p and "10.10" in p:
-        ear = 0.5 * (p["10.9"] + p["10.10"])
-        out: F64 = ear + fr.ez * 0.20 * fr.es + fr.ey * 0.10 * fr.eh
+    """The temporomandibular joint axis point on the midline: the condyle sits just in front of the tragus,
+    at its height. With the ears known that is 40 % of the way up the ear's front attachment line (10.9, the
+    lower attachment, to 10.7, the upper one) and 0.06 es in front of it; else below and in front of the
+    ears as estimated from the eyes (an average adult face).
+
+    A hinge this far back and up swings the lips mostly down as the jaw opens (the lower incisors move
+    about 0.85 down, 0.5 back) and the chin down and back along its arc about the condyle."""
+    if "10.9" in p and "10.10" in p and "10.7" in p and "10.8" in p:
+        low = 0.5 * (p["10.9"] + p["10.10"])
+        high = 0.5 * (p["10.7"] + p["10.8"])
+        out: F64 = low + 0.4 * (high - low) + fr.ez * 0.06 * fr.es
+    elif "10.9" in p and "10.10" in p:
+        out = 0.5 * (p["10.9"] + p["10.10"]) + fr.ez * 0.06 * fr.es + fr.ey * 0.15 * fr.eh
     else:
-        out = fr.origin + fr.ez * (-0.98 * fr.es) + fr.ey * (-0.16 * fr.eh)
+        out = fr.origin + fr.ez * (-1.12 * fr.es) + fr.ey * (-0.10 * fr.eh)
     # On the midline (x = 0 in the frame): the hinge axis is x, so only its y and z matter.
     out = out - ((out - fr.origin) @ fr.ex) * fr.ex
     return out
@@ -393,6 +490,33 @@ def _upper_side(fit: _Fitter) -> F64:
     slit = (np.abs(sep) < 0.04 * fit.frame.es) & (np.abs(x) < xc) & (np.abs(ny) > 0.35)
     out[slit] = (ny[slit] < 0).astype(np.float64)
     return out
+
+
+def _regions(fit: _Fitter, upper: F64) -> dict[str, F64]:
+    """(V,) factors in [0, 1] the muscles' windows are made of (``_MUSCLES_L``, last column: a product such
+    as ``"brow*inner@"``, ``@`` standing for the side ``_l`` / ``_r``).
+
+    The brow's lateral factors are a partition of unity (inner + outer = 1 across the brow, left + right = 1
+    at the midline), so both frontalis bellies of both sides together lift the forehead as one smooth sheet
+    and a single one fades out over a finger's width, with no seam where two zones meet.
+    """
+    fr = fit.frame
+    x, y = fit.loc[:, 0], fit.loc[:, 1]
+    ones = np.ones(fit.n)
+    y_brow = float(np.mean([fit.frame.local(fit.P(k))[1] for k in ("4.3", "4.4")]))
+    reg: dict[str, F64] = {"skin": ones, "upper": upper, "lower": 1.0 - upper, "brow": _brow(fit)}
+    for side, s in (("_l", 1.0), ("_r", -1.0)):
+        xs = s * x
+        half = _smoothstep(-0.08, 0.08, xs)
+        medial = 1.0 - _smoothstep(0.30, 0.62, xs)
+        reg[f"half{side}"] = half
+        reg[f"inner{side}"] = half * medial
+        reg[f"outer{side}"] = half * (1.0 - medial) * (1.0 - _smoothstep(0.85, 1.05, xs))
+    # The forehead above the brows: the frontalis lifts the brows and the skin just above them; higher up
+    # its pull fades out (the galea does not slide), so the skin gathers over a broad band, not at a point.
+    reg["top"] = 1.0 - _smoothstep(y_brow + 0.12, y_brow + 0.42, y)
+    del fr
+    return reg
 
 
 def _brow(fit: _Fitter) -> F64:

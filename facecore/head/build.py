@@ -15,7 +15,7 @@ from ..deform import rotate
 from ..face import PARTS, Face
 from ..template import face_frame, fit_rig, jaw_hinge
 from . import design as D
-from .generate import build_skin, skin_shapes
+from .generate import _muzzle_front, build_skin, lip_profile, skin_shapes
 from .landmarks import skin_landmarks
 from .parts import eyeball, gum_mesh, mirror_part, teeth_mesh, tongue_mesh
 
@@ -52,7 +52,12 @@ def _skin_labels(pos: F64) -> NDArray[np.int16]:
     slit_y = D.STOMION_Y - 0.0012 * (x / D.MOUTH_HALF_WIDTH) ** 2
     in_slit = ((np.abs(y - slit_y) < D.SLIT_HALF + 0.0008) & (np.abs(x) < D.MOUTH_HALF_WIDTH + 0.001)
                & (z > 0.06))
-    lips = (np.minimum(sh["upper_lip"].at(pos), sh["lower_lip"].at(pos)) < 0.0012) & (z > 0.08)
+    # The vermilion: between the designed borders above and below the parting line (a smooth line, not a
+    # distance threshold on a blended surface, which frays), on the front of the muzzle.
+    h_up, _ = lip_profile(x, True)
+    h_lo, _ = lip_profile(x, False)
+    lips = ((y < slit_y + h_up + 0.0002) & (y > slit_y - h_lo - 0.0002) & (np.abs(x) < D.MOUTH_HALF_WIDTH + 0.0008)
+            & (z > _muzzle_front(x) - 0.0035) & (z > 0.072))
     lab[lips | (in_slit & (z > 0.078) & (np.abs(x) < D.MOUTH_HALF_WIDTH - 0.0015))] = PARTS.index("lips")
     lab[(d_mouth < 0.0012) | (in_slit & (z <= 0.078))] = PARTS.index("mouth")
     # Lids: the shell around each eye, in front of the eye centre.

@@ -78,16 +78,62 @@ def _chain(points: list[F64] | F64, r0: float, r1: float | None = None, k: float
     return union(*caps, k=k)
 
 
+def _muzzle_front(x: F64) -> F64:
+    """z of the muzzle's front at the lip line, across x: where the lips sit (the dental arch under them)."""
+    out: F64 = 0.067 + 0.024 * np.sqrt(np.clip(1.0 - (x / 0.031) ** 2, 0.0, 1.0))
+    return out
+
+
+def lip_profile(x: F64, upper: bool) -> tuple[F64, F64]:
+    """The vermilion's height above (upper) or below (lower) the parting line, and how far the lip stands in
+    front of the muzzle, across x (m): both taper to nothing at the corners."""
+    ax = np.abs(x)
+    t = np.clip(ax / (D.MOUTH_HALF_WIDTH + 0.0008), 0.0, 1.0)
+    if upper:
+        h = 0.0078 * (1.0 - t ** 2) ** 0.62
+        h = h + 0.0008 * np.exp(-(((ax - 0.0055) / 0.0032) ** 2)) - 0.0010 * np.exp(-((x / 0.0024) ** 2))
+        reach = 0.0040 * (1.0 - t ** 2) ** 0.5 + 0.0006 * np.exp(-((x / 0.005) ** 2))  # the tubercle
+    else:
+        h = 0.0094 * (1.0 - t ** 2.2) ** 0.55
+        reach = 0.0041 * (1.0 - t ** 2) ** 0.5
+    return h, reach
+
+
+def _lip(upper: bool) -> Shape:
+    """One lip (vermilion) as a tube swept across the mouth: at each x an ellipse in the (y, z) plane whose
+    height and forward reach taper to nothing at the corners, so the lips thin out into the corners instead of
+    ending in rounded sausage ends. The upper lip has a Cupid's bow (two peaks either side of a midline dip)
+    and a tubercle below it; the lower lip is a little fuller and rounder.
+
+    Heights after Farkas (1994): upper vermilion ~ 8 mm at the midline, lower ~ 9-10 mm; each lip stands out
+    3-4 mm in front of the teeth's arch at the midline, flush with it at the corners.
+    """
+    w = D.MOUTH_HALF_WIDTH + 0.0008
+
+    def fn(x: F64, y: F64, z: F64) -> F64:
+        ax = np.abs(x)
+        ys = D.STOMION_Y - 0.0012 * (x / D.MOUTH_HALF_WIDTH) ** 2
+        h, reach = lip_profile(x, upper)
+        cy = ys + 0.5 * h - 0.0004 if upper else ys - 0.5 * h + 0.0004
+        ry = np.maximum(0.5 * h + 0.0004, 0.0005)
+        rz = np.maximum(0.0024 + 0.9 * reach, 0.0008)
+        cz = _muzzle_front(x) + reach - rz
+        ly, lz = (y - cy) / ry, (z - cz) / rz
+        k0 = np.sqrt(ly * ly + lz * lz)
+        k1 = np.sqrt((ly / ry) ** 2 + (lz / rz) ** 2)
+        d = k0 * (k0 - 1.0) / np.maximum(k1, 1e-12)
+        out: F64 = np.maximum(d, ax - w)
+        return out
+
+    ylo, yhi = (D.STOMION_Y - 0.003, D.STOMION_Y + 0.0105) if upper else (D.STOMION_Y - 0.0115, D.STOMION_Y + 0.003)
+    return Shape(fn, np.array([-w, ylo, 0.070]), np.array([w, yhi, 0.100]))
+
+
 def skin_shapes() -> dict[str, Shape]:
     """Named primitives whose neighbourhoods label the skin (lips, lids, mouth cavity, ears)."""
     c = D.EYE_CENTRE
-    # Upper lip: two halves tilted down toward the corners (the Cupid's bow between them) and a tubercle;
-    # lower lip: two fuller halves with a faint dip in the middle.
-    upper = union(ellipsoid([0.0078, -0.0603, 0.0878], [0.0168, 0.0056, 0.0080], roll=-9.0),
-                  ellipsoid([-0.0078, -0.0603, 0.0878], [0.0168, 0.0056, 0.0080], roll=9.0),
-                  ellipsoid([0.0, -0.0628, 0.0905], [0.0055, 0.0035, 0.0045]), k=0.004)
-    lower = union(ellipsoid([0.0068, -0.0738, 0.0862], [0.0160, 0.0070, 0.0090], roll=7.0),
-                  ellipsoid([-0.0068, -0.0738, 0.0862], [0.0160, 0.0070, 0.0090], roll=-7.0), k=0.004)
+    upper = _lip(True)
+    lower = _lip(False)
     return {
         "upper_lip": upper,
         "lower_lip": lower,
@@ -123,15 +169,14 @@ def skin_grid(coarsen: float = 1.0) -> Grid:
     g.add(_neck(), k=0.03)
     # 6. brow ridge (a soft bar, strongest over the inner brow) and nose
     g.add(capsule([0.0, 0.0185, 0.0865], [0.043, 0.0215, 0.0745], 0.0070, 0.0048), k=0.014)
-    g.add(capsule([0.0, 0.001, 0.0868], [0.0, -0.023, 0.1035], 0.0046, 0.0066), k=0.010)
-    g.add(ellipsoid([0.0, -0.020, 0.088], [0.0112, 0.019, 0.013]), k=0.008)
-    g.add(ellipsoid([0.0, -0.0285, 0.1045], [0.0092, 0.0078, 0.0085]), k=0.006)
-    g.add(ellipsoid([0.0124, -0.0366, 0.0926], [0.0049, 0.0059, 0.0088], yaw=30, pitch=8), k=0.0065)
-    g.add(capsule([0.0, -0.0345, 0.1035], [0.0, -0.0415, 0.0960], 0.0036, 0.0031), k=0.004)
+    g.add(_nose_wedge(), k=0.007)
+    g.add(ellipsoid([0.0, -0.0295, 0.1038], [0.0076, 0.0078, 0.0080], pitch=-25), k=0.009)
+    g.add(ellipsoid([0.0124, -0.0370, 0.0920], [0.0036, 0.0054, 0.0098], yaw=36, pitch=10), k=0.009)
+    g.add(capsule([0.0, -0.0350, 0.1030], [0.0, -0.0425, 0.0950], 0.0034, 0.0032), k=0.005)
     # 7. lips over the muzzle; a shallow philtrum above the upper lip
-    g.add(s["upper_lip"], k=0.0045)
-    g.add(s["lower_lip"], k=0.0045)
-    g.cut(capsule([0.0, -0.0470, 0.0935], [0.0, -0.0575, 0.0962], 0.0016, 0.0022), k=0.0025)
+    g.add(s["upper_lip"], k=0.0035)
+    g.add(s["lower_lip"], k=0.0040)
+    g.cut(capsule([0.0, -0.0470, 0.0925], [0.0, -0.0565, 0.0945], 0.0014, 0.0019), k=0.0030)
     # 8. ears
     g.add(s["ear"], k=0.004)
     # 9. eye: recess the socket, add the lid shell, hollow it, open the almond; a crease above the lid
@@ -147,6 +192,43 @@ def skin_grid(coarsen: float = 1.0) -> Grid:
     # 11. flat cut at the base of the neck keeps the skin closed
     g.keep(_below(D.NECK_BOTTOM_Y))
     return g
+
+
+def _nose_wedge() -> Shape:
+    """The nasal pyramid: a rounded wedge along the dorsum, its side walls sloping out to the cheeks, narrow
+    and flat at the root between the eyes and broadening toward the tip (not a tube).
+
+    Cross-section across the dorsum: a 2-D wedge of half-angle ``alpha`` opening into the face with its apex
+    rounded to radius ``r``; both vary along the dorsum from the root (nasion) to the supratip."""
+    a = np.array([0.0, 0.004, 0.0855])  # root, a little below the brow
+    b = np.array([0.0, -0.0255, 0.1058])  # supratip, where the tip takes over
+    ax_ = b - a
+    length = float(np.linalg.norm(ax_))
+    u = ax_ / length
+    # The inward normal of the dorsum line in the y-z plane (into the face).
+    inward = np.array([0.0, u[2], -u[1]])
+    if inward[2] > 0:
+        inward = -inward
+
+    def fn(x: F64, y: F64, z: F64) -> F64:
+        py, pz = y - a[1], z - a[2]
+        h = np.clip((py * u[1] + pz * u[2]) / length, 0.0, 1.0)
+        v = (y - a[1] - h * ax_[1]) * inward[1] + (z - a[2] - h * ax_[2]) * inward[2]  # depth under the dorsum
+        alpha = np.radians(68.0 - 20.0 * h)
+        r = 0.0050 + 0.0020 * h
+        sa, ca = np.sin(alpha), np.cos(alpha)
+        # The apex moved in by r / sin(alpha), then the wedge's distance less r: a rounded apex of radius r.
+        vv = v - r / sa
+        d = np.maximum(np.abs(x) * ca - vv * sa, -vv * sa - np.abs(x) * ca) - r
+        # Close the ends: nothing above the root or past the supratip (the tip ellipsoid takes over there).
+        t = py * u[1] + pz * u[2]
+        d = np.maximum(d, np.maximum(-t, t - length))
+        # Only the wedge's outer few millimetres matter (the rest is inside the face): bound it by a tube
+        # round the dorsum so its walls do not run on into the cheeks and end at the box with a seam.
+        out: F64 = smax(d, np.sqrt(x * x + v * v) - (0.011 + 0.005 * h), 0.003)
+        return out
+
+    return Shape(fn, np.array([-0.018, -0.036, 0.064]), np.array([0.018, 0.012, 0.112]))
 
 
 def _cranium() -> Shape:
