@@ -28,7 +28,7 @@ FACE_SCHEMA = "mien/face@1"
 # Part labels the renderer shades apart (issue: the built-in head). A mesh without a part simply has no
 # vertex with its label.
 PARTS: tuple[str, ...] = ("skin", "eye_l", "eye_r", "upper_teeth", "lower_teeth", "gums", "mouth", "tongue",
-                          "lids", "lips", "sclera", "iris", "pupil")
+                          "lids", "lips", "sclera", "iris", "pupil", "brows")
 
 
 @dataclass(eq=False)

@@ -39,7 +39,7 @@ REQUIRED: tuple[str, ...] = (
 )
 
 # Parts that are skin for the muscles (everything the muscles may pull); the rest are rigid parts.
-SKIN_PARTS: tuple[str, ...] = ("skin", "lids", "lips", "mouth")
+SKIN_PARTS: tuple[str, ...] = tuple(p for p in ("skin", "lids", "lips", "mouth", "brows") if p in PARTS)
 EYE_PARTS: tuple[str, ...] = tuple(p for p in ("eye_l", "eye_r", "sclera", "iris", "pupil") if p in PARTS)
 
 # Template constants (fractions of es / eh), tuned on the built-in head so that they reproduce its anatomy
@@ -162,24 +162,55 @@ def _mirror(pt: str) -> str:
     return pt
 
 
-# Muscles of the subject's left side: (name, insertion anchor, insertion offset, origin anchor, origin
-# offset, origin depth [es], zone_deg, falloff_end / length, mask). An anchor is one FDP id or "a|b|t", the
-# point t of the way from a to b. Offsets are (dx [es] toward the subject's left, dy [eh] up, dz [es] out);
-# for the right side dx flips. Anatomy after Waters (1987) and Gray's: origins on bone, insertions in skin.
-_MUSCLES_L: list[tuple[str, str, tuple[float, float, float], str, tuple[float, float, float], float, float,
-                       float, str]] = [
-    ("frontalis_inner", "4.1", (0.02, 0.10, 0.0), "4.1", (0.03, 0.50, 0.0), 0.08, 55.0, 1.45, "brow*inner@*top"),
-    ("frontalis_outer", "4.3|4.5|0.6", (0.0, 0.09, 0.0), "4.3|4.5|0.6", (-0.03, 0.48, 0.0), 0.08, 55.0, 1.45,
-     "brow*outer@*top"),
-    ("corrugator", "4.3", (-0.02, 0.04, 0.0), "4.1", (-0.20, -0.08, 0.0), 0.10, 50.0, 1.7, "brow*half@"),
-    ("nasalis", "9.1", (-0.09, 0.13, 0.0), "9.1", (0.09, -0.07, 0.0), 0.05, 40.0, 1.5, "upper*half@"),
-    ("levator_labii_nasi", "9.1", (0.0, -0.02, 0.0), "3.11", (-0.02, -0.18, 0.0), 0.08, 22.0, 1.35, "upper"),
-    ("levator_labii", "8.5", (0.0, 0.03, 0.0), "3.3", (-0.04, -0.22, 0.0), 0.10, 22.0, 1.35, "upper"),
-    ("zygomatic_major", "8.3", (0.04, 0.01, 0.0), "5.3", (0.22, 0.02, 0.0), -0.02, 32.0, 1.3, "skin"),
-    ("risorius", "8.3", (0.04, 0.0, 0.0), "8.3", (0.62, 0.02, 0.0), 0.06, 22.0, 1.3, "skin"),
-    ("depressor_anguli", "8.3", (0.03, -0.03, 0.0), "8.3", (0.14, -0.36, 0.0), 0.08, 24.0, 1.3, "skin"),
-    ("depressor_labii", "8.7", (0.0, -0.02, 0.0), "8.7", (0.08, -0.30, 0.0), 0.08, 24.0, 1.35, "lower"),
-    ("mentalis", "2.1", (0.05, 0.13, 0.0), "8.2", (0.06, -0.10, 0.0), 0.16, 40.0, 1.6, "lower*half@"),
+@dataclass(frozen=True)
+class _Spec:
+    """One muscle of the subject's left side in the template (the right side mirrors it).
+
+    Anchors are one FDP id or ``"a|b|t"``, the point t of the way from a to b; offsets are (dx [es] toward
+    the subject's left, dy [eh] up, dz [es] out), dx flipping for the right side. ``depth`` sinks the origin
+    under the skin toward the bone (es; negative lifts it a little off the skin, so the pull gathers the skin
+    forward as well as toward the origin: the cheek's bunching in a smile). ``region`` is a product of
+    ``_regions`` factors, ``@`` standing for the side. ``gain`` scales the whole field: the skin follows a
+    muscle's shortening only partly, and the template's controls keep FACS intensity E at about the largest
+    displacement an adult face shows (zygomatic: the mouth corner ~ 1 cm). ``start`` fades the field in
+    from the origin over that fraction of the length, so the skin over the origin stays put.
+    Anatomy after Waters (1987) and Gray's: origins on bone, insertions in skin.
+    """
+
+    name: str
+    ins_anchor: str
+    ins_offset: tuple[float, float, float]
+    org_anchor: str
+    org_offset: tuple[float, float, float]
+    depth: float
+    zone_deg: float
+    falloff_end: float  # Rf / L (Rs = L: the field peaks at the insertion)
+    region: str
+    gain: float = 1.0
+    start: float = 0.0
+
+
+_MUSCLES_L: list[_Spec] = [
+    _Spec("frontalis_inner", "4.1", (0.02, 0.10, 0.0), "4.1", (0.03, 0.50, 0.0), 0.08, 55.0, 1.45,
+          "brow*inner@*top"),
+    _Spec("frontalis_outer", "4.3|4.5|0.6", (0.0, 0.09, 0.0), "4.3|4.5|0.6", (-0.03, 0.48, 0.0), 0.08, 55.0, 1.45,
+          "brow*outer@*top"),
+    _Spec("corrugator", "4.3", (-0.02, 0.04, 0.0), "4.1", (-0.20, -0.08, 0.0), 0.10, 50.0, 1.7, "brow*half@"),
+    _Spec("nasalis", "9.1", (-0.09, 0.13, 0.0), "9.1", (0.09, -0.07, 0.0), 0.05, 40.0, 1.5, "upper*half@"),
+    _Spec("levator_labii_nasi", "9.1", (0.0, -0.02, 0.0), "3.11", (-0.02, -0.18, 0.0), 0.08, 32.0, 1.35, "upper",
+          gain=0.6),
+    _Spec("levator_labii", "8.5", (0.0, 0.03, 0.0), "3.3", (-0.04, -0.22, 0.0), 0.10, 38.0, 1.35, "upper*half@",
+          gain=0.7),
+    _Spec("zygomatic_major", "8.3", (0.04, 0.01, 0.0), "5.3", (0.20, -0.06, 0.0), -0.12, 34.0, 1.3, "skin",
+          gain=0.55, start=0.6),
+    _Spec("risorius", "8.3", (0.04, 0.0, 0.0), "8.3", (0.62, 0.02, 0.0), 0.06, 36.0, 1.3, "skin", gain=0.8,
+          start=0.5),
+    _Spec("depressor_anguli", "8.3", (0.03, -0.03, 0.0), "8.3", (0.22, -0.40, 0.0), 0.06, 42.0, 1.3, "skin",
+          gain=0.6, start=0.4),
+    _Spec("depressor_labii", "8.7", (0.0, -0.02, 0.0), "8.7", (0.08, -0.30, 0.0), 0.08, 40.0, 1.35, "lower*half@",
+          gain=0.75, start=0.3),
+    _Spec("mentalis", "2.10", (0.06, -0.03, 0.0), "2.10", (0.05, 0.20, 0.0), 0.14, 40.0, 1.6, "lower*half@",
+          gain=0.8),
 ]
 
 
@@ -259,13 +290,17 @@ def fit_rig(rest: F64, faces: I64, landmarks: Mapping[str, int], labels: NDArray
     # 2. linear muscles
     muscles: dict[str, Muscle] = {}
     region_of: dict[str, str] = {}
-    for base, ia, io, oa, oo, depth, zone, fe, region_spec in _MUSCLES_L:
+    gain: dict[str, tuple[float, float]] = {}
+    for sp in _MUSCLES_L:
+        io, oo = sp.ins_offset, sp.org_offset
         for side, suffix in ((1, "_l"), (-1, "_r")):
-            ins = fit.point(_anchor(fit, ia, side), (side * io[0], io[1], io[2]))
-            org = fit.point(_anchor(fit, oa, side), (side * oo[0], oo[1], oo[2]), depth)
+            ins = fit.point(_anchor(fit, sp.ins_anchor, side), (side * io[0], io[1], io[2]))
+            org = fit.point(_anchor(fit, sp.org_anchor, side), (side * oo[0], oo[1], oo[2]), sp.depth)
             length = float(np.linalg.norm(ins - org))
-            muscles[base + suffix] = Muscle(base + suffix, org, ins, zone, length, fe * length)
-            region_of[base + suffix] = region_spec.replace("@", suffix)
+            name = sp.name + suffix
+            muscles[name] = Muscle(name, org, ins, sp.zone_deg, length, sp.falloff_end * length)
+            region_of[name] = sp.region.replace("@", suffix)
+            gain[name] = (sp.gain, sp.start)
     glab = 0.5 * (fit.P("4.1") + fit.P("4.2"))
     ins = _on_midline(fr, fit.point(glab, (0.0, 0.0, 0.0)))
     org = _on_midline(fr, fit.point(0.5 * (fit.P("3.11") + fit.P("3.12")), (0.0, -0.12, 0.0), 0.08))
@@ -314,7 +349,8 @@ def fit_rig(rest: F64, faces: I64, landmarks: Mapping[str, int], labels: NDArray
             out = out * regions[factor]
         return out
 
-    windows = {k: region(region_of[k]) * _muscle_window(rest, m) for k, m in muscles.items()}
+    windows = {k: region(region_of[k]) * _muscle_window(rest, m, *gain.get(k, (1.0, 0.0)))
+               for k, m in muscles.items()}
     windows.update({k: region(region_of[k]) * _sphincter_window(rest, s_) for k, s_ in sph.items()})
     masks, slot_of = _pack_windows(windows)
     for k, m in muscles.items():
@@ -345,7 +381,7 @@ MASK_SLOTS = 8
 WINDOW_EDGE = 0.5
 
 
-def _muscle_window(rest: F64, m: Muscle) -> F64:
+def _muscle_window(rest: F64, m: Muscle, gain: float = 1.0, start: float = 0.0) -> F64:
     """(V,) a smooth window in [0, 1] for one Waters muscle: 1 in the core of its zone, fading to 0 at the
     zone angle and at the falloff end.
 
@@ -353,7 +389,7 @@ def _muscle_window(rest: F64, m: Muscle) -> F64:
     to 0); at a contraction of 0.2 that corner is a strain jump of ~0.5, which shades as a hard crease
     across the cheek or the forehead. Multiplying by a smoothstep that is itself 0 there with zero slope
     makes the field C1 everywhere: the skin bends instead of folding. The model (SPEC.md section 2) is
-    unchanged; only the mask carries the taper.
+    unchanged; only the mask carries the taper. ``gain`` and ``start``: see ``_Spec``.
     """
     axis = (m.insertion - m.origin) / m.length
     rel = rest - m.origin
@@ -364,7 +400,9 @@ def _muscle_window(rest: F64, m: Muscle) -> F64:
     ang = 1.0 - _smoothstep((1.0 - WINDOW_EDGE) * zone, zone, beta)
     rs, rf = m.falloff_start, m.falloff_end
     rad = 1.0 - _smoothstep(rs + (1.0 - WINDOW_EDGE) * (rf - rs), rf, dist)
-    out: F64 = ang * rad
+    if start > 0.0:
+        rad = rad * _smoothstep(0.1 * start * m.length, start * m.length, dist)
+    out: F64 = gain * ang * rad
     return out
 
 

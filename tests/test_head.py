@@ -13,7 +13,7 @@ from facecore.head import cache, default_mirror_map
 from facecore.head.meshing import components, genus
 
 FLIP = np.array([-1.0, 1.0, 1.0])
-SKIN = ("skin", "lids", "lips", "mouth")
+SKIN = ("skin", "lids", "lips", "mouth", "brows")
 
 # Every feature point SPEC.md section 3 lists.
 SPEC_FDPS = ([f"2.{i}" for i in range(1, 11)] + [f"3.{i}" for i in range(1, 13)] + [f"4.{i}" for i in range(1, 7)]

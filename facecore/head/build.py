@@ -60,6 +60,13 @@ def _skin_labels(pos: F64) -> NDArray[np.int16]:
             & (z > _muzzle_front(x) - 0.0035) & (z > 0.072))
     lab[lips | (in_slit & (z > 0.078) & (np.abs(x) < D.MOUTH_HALF_WIDTH - 0.0015))] = PARTS.index("lips")
     lab[(d_mouth < 0.0012) | (in_slit & (z <= 0.078))] = PARTS.index("mouth")
+    # Eyebrows: the band over each brow ridge, softly rounded at the medial head and pointed at the tail.
+    ax = np.abs(x)
+    centre, half = D.brow_band(ax)
+    u = (ax - D.BROW_X[0]) / (D.BROW_X[1] - D.BROW_X[0])
+    ends = np.sqrt(np.clip(1.0 - (np.maximum(-u, 0.0) / 0.12) ** 2, 0.0, 1.0)) * (u < 1.0)
+    brows = (np.abs(y - centre) < half * ends) & (u > -0.12) & (z > 0.066)
+    lab[brows & (lab == PARTS.index("skin"))] = PARTS.index("brows")
     # Lids: the shell around each eye, in front of the eye centre.
     for s in (1.0, -1.0):
         c = D.EYE_CENTRE * np.array([s, 1.0, 1.0])

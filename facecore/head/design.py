@@ -48,6 +48,19 @@ EYE_INNER_X = 0.0145  # en, medial canthus (x)
 EYE_OUTER_X = 0.0462  # ex, lateral canthus (x)
 OUTER_CANTHUS_RISE = 0.0015  # the outer corner sits a little higher (canthal tilt)
 
+# ---- eyebrows (left): the hair band over the brow ridge, from the medial head to the tail
+BROW_X = (0.0135, 0.0520)
+
+
+def brow_band(x: F64) -> tuple[F64, F64]:
+    """Centre height (m, world y) and half-height of the left eyebrow across world x: a full medial head,
+    the arch's peak two thirds of the way out, a thin tail (through the brow feature points 4.1, 4.3, 4.5)."""
+    u = np.clip((x - BROW_X[0]) / (BROW_X[1] - BROW_X[0]), 0.0, 1.0)
+    centre = 0.0205 + 0.0062 * np.sin(np.pi * u ** 0.8) - 0.0012 * u
+    half = 0.0034 - 0.0012 * u - 0.0014 * u ** 3
+    return centre, half
+
+
 # ---- mouth
 STOMION_Y = -0.067  # the lip parting line at the midline
 MOUTH_HALF_WIDTH = 0.0255
