@@ -616,9 +616,11 @@ def _eyelid(fit: _Fitter, side: str, centre: F64) -> Hinge:
     x_mid = float((fit.P(up) - centre) @ fr.ex)
     dist = np.linalg.norm(fit.rest - centre, axis=1)
     r_lid = float(np.linalg.norm(fit.P(up) - centre))
-    across = _lid_profile(fit, el, fwd, xo, dist, r_lid, (xi, x_mid, xe), e_up, e_lo)
-    # Along: full from just below the margin to the lid crease, fading to 0 toward the brow.
-    along = _smoothstep(e_up - 6.0, e_up - 2.0, el) * (1.0 - _smoothstep(e_up + 24.0, e_up + 44.0, el))
+    yo = (fit.rest - centre) @ fr.ey
+    heights = (float((inner_c - centre) @ fr.ey), float((fit.P(up) - centre) @ fr.ey),
+               float((fit.P(lo) - centre) @ fr.ey), float((outer_c - centre) @ fr.ey))
+    across, along = _lid_profile(fit, el, fwd, xo, yo, dist, r_lid, (xi, x_mid, xe), heights, (e_up, e_lo))
+    along = along * (1.0 - _smoothstep(e_up + 24.0, e_up + 44.0, el))  # fading to 0 toward the brow
     near = 1.0 - _smoothstep(r_lid + 0.03 * fr.es, r_lid + 0.09 * fr.es, dist)
     front = 1.0 - _smoothstep(70.0, 95.0, fwd)  # the back of the eye pocket stays put
     w = across * along * near * front * fit.skin
@@ -626,38 +628,76 @@ def _eyelid(fit: _Fitter, side: str, centre: F64) -> Hinge:
     return Hinge(centre.copy(), axis, w, angle)
 
 
-def _lid_profile(fit: _Fitter, el: F64, fwd: F64, xo: F64, dist: F64, r_lid: float,
-                 xs: tuple[float, float, float], e_up: float, e_lo: float) -> F64:
-    """(V,) the lid angle each vertex needs over the angle at 3.1, from its frame-x across the fissure.
+def _lid_profile(fit: _Fitter, el: F64, fwd: F64, xo: F64, yo: F64, dist: F64, r_lid: float,
+                 xs: tuple[float, float, float], hs: tuple[float, float, float, float],
+                 es: tuple[float, float]) -> tuple[F64, F64]:
+    """Per vertex: ``across``, the lid angle it needs over the angle at 3.1, and ``along``, 1 on the upper
+    lid and 0 on the lower one, from the margins measured column by column across the fissure.
 
     Measured on the mesh where the lid opening is a hole: per column across the eye, the lowest elevation of
-    the upper lid's edge minus the highest of the lower lid's. A mesh with no hole there (the eye skinned
-    over) gets an almond profile through the corners instead.
+    the upper lid's edge (``m_up``) and the highest of the lower lid's (``m_lo``), told apart by their height
+    against the line through the corners and the middle of the fissure (heights, not elevations: near the
+    corners the eye centre is nearly level with the skin and elevations there are meaningless). ``across`` = (m_up - m_lo) / (opening at 3.1), so the
+    whole margin lands on the lower lid, corners included; ``along`` switches between the two margins of the
+    same column (a fixed elevation would leave the upper margin behind near the corners, where it is low,
+    and tear it). A mesh with no hole there (the eye skinned over) gets an almond profile instead.
     """
     xi, x_mid, xe = xs
+    h_in, h_up, h_lo, h_out = hs
+    e_up, e_lo = es
     lo_x, hi_x = min(xi, xe), max(xi, xe)
     ring = fit.skin & (np.abs(dist - r_lid) < 0.05 * fit.frame.es) & (fwd < 65.0)
-    e_mid = 0.5 * (e_up + e_lo)
-    nb = 24
+    # The fissure's middle line: through the corners and midway between 3.1 and 3.3 (height vs frame-x).
+    xk = np.array([xi, x_mid, xe])
+    hk = np.array([h_in, 0.5 * (h_up + h_lo), h_out])
+    order = np.argsort(xk)
+
+    def mid_at(xq: F64) -> F64:
+        out: F64 = np.interp(xq, xk[order], hk[order])
+        return out
+
+    nb = 28
     edges = np.linspace(lo_x, hi_x, nb + 1)
     centres = 0.5 * (edges[1:] + edges[:-1])
-    opening = np.full(nb, np.nan)
+    m_up = np.full(nb, np.nan)
+    m_lo = np.full(nb, np.nan)
+    mid_v = mid_at(xo)
+    half_w = 0.03 * fit.frame.es  # overlapping columns, each wider than the mesh spacing
     for b in range(nb):
-        col = ring & (xo >= edges[b]) & (xo < edges[b + 1])
-        upv, lov = el[col & (el > e_mid)], el[col & (el <= e_mid)]
+        col = ring & (np.abs(xo - centres[b]) < half_w) & (xo > lo_x) & (xo < hi_x)
+        upv, lov = el[col & (yo > mid_v)], el[col & (yo <= mid_v)]
         if upv.size and lov.size:
-            opening[b] = upv.min() - lov.max()
+            m_up[b], m_lo[b] = upv.min(), lov.max()
+    ok = np.isfinite(m_up) & (m_up > m_lo)
     angle = e_up - e_lo
-    at_mid = float(np.interp(x_mid, centres[np.isfinite(opening)], opening[np.isfinite(opening)])
-                   ) if np.isfinite(opening).sum() >= 3 else 0.0
+    at_mid = float(np.interp(x_mid, centres[ok], (m_up - m_lo)[ok])) if ok.sum() >= 5 else 0.0
     if at_mid > 0.5 * angle:
-        ok = np.isfinite(opening)
-        prof = np.interp(xo, centres[ok], np.clip(opening[ok], 0.0, None) / at_mid, left=0.0, right=0.0)
-    else:
-        u = np.where((xo - x_mid) * (xi - x_mid) > 0, (xo - xi) / (x_mid - xi), (xe - xo) / (xe - x_mid))
-        prof = np.sin(0.5 * np.pi * np.clip(u, 0.0, 1.0)) ** 0.6
-    out: F64 = np.clip(prof, 0.0, 1.1)
-    return out
+        # Smooth the measured margins (a 3-bin running mean): one jagged vertex must not crease the lid.
+        def smooth(v: F64) -> F64:
+            vv = v[ok]
+            pad = np.concatenate([vv[:1], vv, vv[-1:]])
+            out: F64 = (pad[:-2] + pad[1:-1] + pad[2:]) / 3.0
+            return out
+
+        cu, up_s, lo_s = centres[ok], smooth(m_up), smooth(m_lo)
+        # Beyond the outermost measured columns the opening closes to the corners.
+        cu = np.concatenate([[lo_x], cu, [hi_x]])
+        ends = [0.5 * (up_s[0] + lo_s[0]), 0.5 * (up_s[-1] + lo_s[-1])]
+        up_s = np.concatenate([[ends[0]], up_s, [ends[1]]])
+        lo_s = np.concatenate([[ends[0]], lo_s, [ends[1]]])
+        mu = np.interp(xo, cu, up_s)
+        ml = np.interp(xo, cu, lo_s)
+        gap = np.maximum(mu - ml, 0.0)
+        # Normalised by the smoothed opening at 3.1's column: that column turns by exactly the hinge angle.
+        ref = float(np.interp(x_mid, cu, up_s) - np.interp(x_mid, cu, lo_s))
+        inside = (xo > lo_x) & (xo < hi_x)
+        across: F64 = np.where(inside, np.clip(gap / max(ref, 1e-6), 0.0, 1.1), 0.0)
+        g = np.maximum(gap, 2.0)
+        along: F64 = _smoothstep(ml + 0.3 * g, mu - 0.05 * g, el)
+        return across, along
+    u = np.where((xo - x_mid) * (xi - x_mid) > 0, (xo - xi) / (x_mid - xi), (xe - xo) / (xe - x_mid))
+    prof: F64 = np.clip(np.sin(0.5 * np.pi * np.clip(u, 0.0, 1.0)) ** 0.6, 0.0, 1.1)
+    return prof, _smoothstep(e_up - 6.0, e_up - 2.0, el)
 
 
 def _elev_point(fr: FaceFrame, centre: F64, p: F64) -> float:

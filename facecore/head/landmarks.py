@@ -82,8 +82,17 @@ def skin_landmarks(pos: F64, lab: NDArray[np.int16], mirror: I64) -> dict[str, i
     rr = np.linalg.norm(pos - c, axis=1)
     el = np.arctan2(y - c[1], z - c[2])
     col = lids & (np.abs(x - c[0]) < 0.0012) & (z > c[2] + 0.006) & (np.abs(rr - r_mid) < 0.0007)
-    lm["3.1"] = best(col & (y > c[1]), -el, "3.1")
-    lm["3.3"] = best(col & (y < c[1]), el, "3.3")
+    # 3.1 and 3.3 as a pair on the two margins (each within a degree and a half of its margin's extreme
+    # elevation in the column) that share x and the distance from the eye centre as nearly as the mesh allows:
+    # the closing lid turns 3.1 about the eye centre, and lands it on 3.3.
+    up_c = np.flatnonzero(col & (y > c[1]))
+    lo_c = np.flatnonzero(col & (y < c[1]))
+    assert up_c.size and lo_c.size, "no candidate vertex for feature points 3.1 / 3.3"
+    up_c = up_c[el[up_c] < el[up_c].min() + 1.5]
+    lo_c = lo_c[el[lo_c] > el[lo_c].max() - 1.5]
+    cost = (x[up_c][:, None] - x[lo_c][None, :]) ** 2 + (rr[up_c][:, None] - rr[lo_c][None, :]) ** 2
+    i_up, i_lo = np.unravel_index(int(np.argmin(cost)), cost.shape)
+    lm["3.1"], lm["3.3"] = int(up_c[i_up]), int(lo_c[i_lo])
     for fdp, xc, rise in (("3.7", D.EYE_OUTER_X, D.OUTER_CANTHUS_RISE), ("3.11", D.EYE_INNER_X, -0.0005)):
         dx = xc - c[0]
         dz = np.sqrt(max(r_mid ** 2 - dx ** 2, 0.0))
