@@ -202,7 +202,7 @@ _MUSCLES_L: list[_Spec] = [
     _Spec("levator_labii", "8.5", (0.0, 0.03, 0.0), "3.3", (-0.04, -0.22, 0.0), 0.10, 38.0, 1.35, "upper*half@",
           gain=0.7),
     _Spec("zygomatic_major", "8.3", (0.04, 0.01, 0.0), "5.3", (0.20, -0.06, 0.0), -0.12, 34.0, 1.3, "skin",
-          gain=0.55, start=0.6),
+          gain=0.62, start=0.6),
     _Spec("risorius", "8.3", (0.04, 0.0, 0.0), "8.3", (0.62, 0.02, 0.0), 0.06, 36.0, 1.3, "skin", gain=0.8,
           start=0.5),
     _Spec("depressor_anguli", "8.3", (0.03, -0.03, 0.0), "8.3", (0.22, -0.40, 0.0), 0.06, 42.0, 1.3, "skin",
@@ -741,7 +741,14 @@ def _jaw_weights(fit: _Fitter, hinge: F64, upper: F64) -> F64:
     zc = float(fit.frame.local(fit.P("8.3"))[2])
     near_mouth = (1.0 - _smoothstep(0.9 * xc, 1.6 * xc, np.abs(x))) * _smoothstep(zc - 0.55, zc - 0.25, z)
     near_mouth = near_mouth * _smoothstep(-1.05, -0.85, fit.loc[:, 1] - float(fit.frame.local(fit.P("2.1"))[1]))
-    w = near_mouth * (1.0 - upper) + (1.0 - near_mouth) * far
+    # Toward the corners the two lips share the jaw's motion: the lower lip's weight falls and the upper
+    # lip's (near the parting line) rises to meet at a half at the commissure, so the open mouth is an oval
+    # with pinched corners instead of a box whose sides are the slit's end walls.
+    y0, k, _, _ = _lip_line(fit)
+    sep = (fit.loc[:, 1] - (y0 + k * np.minimum(x * x, xc * xc))) * fr.eh
+    c = _smoothstep(0.45, 1.05, np.abs(x) / xc) * (1.0 - _smoothstep(0.0, 0.12 * fr.es, np.abs(sep)))
+    lips = (1.0 - upper) * (1.0 - 0.5 * c) + upper * 0.5 * c
+    w = near_mouth * lips + (1.0 - near_mouth) * far
     w = w * fit.skin
     lab = fit.labels
     for part in ("lower_teeth", "tongue"):

@@ -12,4 +12,4 @@ muscle:
 channels:
   depressor_labii_l: [0.0, 0.05, 0.05]
   depressor_labii_r: [0.0, 0.05, 0.05]
-  jaw_open: [0.0, 0.55, 0.55]
+  jaw_open: [0.0, 0.7, 0.7]

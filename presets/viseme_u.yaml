@@ -10,5 +10,5 @@ muscle:
   sigma1: 0.2
   sigma2: 0.3
 channels:
-  orbicularis_oris: [0.0, 0.85, 0.85]
-  jaw_open: [0.0, 0.12, 0.12]
+  orbicularis_oris: [0.0, 1.0, 1.0]
+  jaw_open: [0.0, 0.25, 0.25]

@@ -11,4 +11,4 @@ muscle:
   sigma2: 0.3
 channels:
   orbicularis_oris: [0.0, 1.0, 1.0]
-  jaw_open: [0.0, 0.05, 0.05]
+  jaw_open: [0.0, 0.12, 0.12]

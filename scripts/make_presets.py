@@ -36,19 +36,19 @@ ROOT = Path(__file__).resolve().parent.parent
 # The paper's one-frame expressions (section 4 of the paper, SPEC.md section 6), with the controls it names.
 HAPPY = {  # zygomatic major (mouth corners up) and frontalis (brows up), fig. 4
     "frontalis_inner_l": 0.07, "frontalis_inner_r": 0.07, "frontalis_outer_l": 0.1, "frontalis_outer_r": 0.1,
-    "zygomatic_major_l": 0.22, "zygomatic_major_r": 0.22,
+    "zygomatic_major_l": 0.28, "zygomatic_major_r": 0.28,
 }
 SAD = {  # corrugator (brows together and down), lids partly closed, nasalis, depressor anguli oris, fig. 5
     "corrugator_l": 0.22, "corrugator_r": 0.22, "eyelid_l": 0.3, "eyelid_r": 0.3,
-    "nasalis_l": 0.15, "nasalis_r": 0.15, "depressor_anguli_l": 0.25, "depressor_anguli_r": 0.25,
+    "nasalis_l": 0.15, "nasalis_r": 0.15, "depressor_anguli_l": 0.3, "depressor_anguli_r": 0.3,
 }
-VOWEL_O = {"jaw_open": 0.3, "orbicularis_oris": 0.8}  # jaw and orbicularis oris, fig. 6
+VOWEL_O = {"jaw_open": 0.45, "orbicularis_oris": 0.9}  # jaw and orbicularis oris, fig. 6
 
 # Visemes: mouth shapes for speech (a common 10-shape set; the lips, jaw and tongue controls only).
 VISEME_RAMP, VISEME_HOLD = 0.12, 0.08
 VISEMES: dict[str, tuple[str, dict[str, float]]] = {
     "rest": ("viseme rest: mouth closed, relaxed (silence)", {}),
-    "a": ("viseme A as in 'father': jaw wide open", {"jaw_open": 0.55, "depressor_labii_l": 0.05,
+    "a": ("viseme A as in 'father': jaw wide open", {"jaw_open": 0.7, "depressor_labii_l": 0.05,
                                                       "depressor_labii_r": 0.05}),
     "e": ("viseme E as in 'bed': jaw half open, lips spread", {
         "jaw_open": 0.25, "risorius_l": 0.15, "risorius_r": 0.15, "zygomatic_major_l": 0.05,
@@ -56,15 +56,15 @@ VISEMES: dict[str, tuple[str, dict[str, float]]] = {
     "i": ("viseme I as in 'see': teeth nearly together, lips spread wide", {
         "jaw_open": 0.1, "risorius_l": 0.25, "risorius_r": 0.25, "zygomatic_major_l": 0.08,
         "zygomatic_major_r": 0.08}),
-    "o": ("viseme O as in 'go': jaw open, lips rounded", {"jaw_open": 0.3, "orbicularis_oris": 0.8}),
-    "u": ("viseme U as in 'boot': lips rounded and pushed forward", {"jaw_open": 0.12, "orbicularis_oris": 0.85}),
+    "o": ("viseme O as in 'go': jaw open, lips rounded", {"jaw_open": 0.45, "orbicularis_oris": 0.9}),
+    "u": ("viseme U as in 'boot': lips rounded and pushed forward", {"jaw_open": 0.25, "orbicularis_oris": 1.0}),
     "mbp": ("viseme M/B/P: lips pressed together", {
         "jaw_open": -0.05, "orbicularis_oris": 0.3, "mentalis_l": 0.1, "mentalis_r": 0.1}),
     "fv": ("viseme F/V: lower lip under the upper teeth", {
         "jaw_open": 0.06, "mentalis_l": 0.25, "mentalis_r": 0.25, "levator_labii_l": 0.12,
         "levator_labii_r": 0.12}),
     "l": ("viseme L: mouth open, tongue tip up at the palate", {"jaw_open": 0.3, "tongue_raise": 1.0}),
-    "w": ("viseme W as in 'way': tight pucker", {"jaw_open": 0.05, "orbicularis_oris": 1.0}),
+    "w": ("viseme W as in 'way': tight pucker", {"jaw_open": 0.12, "orbicularis_oris": 1.0}),
 }
 
 

@@ -96,7 +96,7 @@ UPPER_ARCH = (0.0265, 0.034)  # a, b
 LOWER_ARCH = (0.0235, 0.032)
 UPPER_INCISAL_Y = STOMION_Y - 0.0028  # upper incisal edge, below the lip line: shows when the lips part
 UPPER_INCISOR_Z = 0.0800  # labial face of the upper central incisors at the edge
-OVERBITE = 0.0005  # in occlusion the lower incisal edges sit this far above the upper ones ...
+OVERBITE = 0.0015  # in occlusion the lower incisal edges sit this far above the upper ones ...
 OVERJET = 0.0036  # ... and this far behind their labial face (clear of the upper incisors' lingual face)
 # (name, mesiodistal width, crown height, labio-lingual thickness) from the midline back, upper and lower
 # (rounded textbook crown sizes, Wheeler's Dental Anatomy).
