@@ -637,10 +637,11 @@ def _lid_profile(fit: _Fitter, el: F64, fwd: F64, xo: F64, yo: F64, dist: F64, r
     Measured on the mesh where the lid opening is a hole: per column across the eye, the lowest elevation of
     the upper lid's edge (``m_up``) and the highest of the lower lid's (``m_lo``), told apart by their height
     against the line through the corners and the middle of the fissure (heights, not elevations: near the
-    corners the eye centre is nearly level with the skin and elevations there are meaningless). ``across`` = (m_up - m_lo) / (opening at 3.1), so the
-    whole margin lands on the lower lid, corners included; ``along`` switches between the two margins of the
-    same column (a fixed elevation would leave the upper margin behind near the corners, where it is low,
-    and tear it). A mesh with no hole there (the eye skinned over) gets an almond profile instead.
+    corners the eye centre is nearly level with the skin and elevations there are meaningless).
+    ``across`` = (m_up - m_lo) / (opening at 3.1), so the whole margin lands on the lower lid, corners
+    included; ``along`` switches between the two margins of the same column (a fixed elevation would leave
+    the upper margin behind near the corners, where it is low, and tear it). A mesh with no hole there (the
+    eye skinned over) gets an almond profile instead.
     """
     xi, x_mid, xe = xs
     h_in, h_up, h_lo, h_out = hs

@@ -38,7 +38,7 @@ def test_size_and_parts(head: fc.Face) -> None:
     assert 20_000 <= head.n_vertices <= 80_000
     present = {PARTS[i] for i in np.unique(head.labels)}
     for part in ("skin", "lids", "lips", "mouth", "sclera", "iris", "pupil", "upper_teeth", "lower_teeth", "gums",
-                 "tongue"):
+                 "tongue", "brows"):
         assert part in present, part
     assert head.faces.min() >= 0 and head.faces.max() < head.n_vertices
     # Every vertex is used by some face (no strays for the renderer to draw as points).
@@ -153,3 +153,16 @@ def test_disk_cache_loads_fast_and_rebuilds_when_corrupt(tmp_path, monkeypatch, 
         assert fc.default_face() is face
     finally:
         cache._face, cache._mirror = saved
+
+
+def test_eyebrows_lie_over_the_brow_ridge(head: fc.Face) -> None:
+    """The brows are a band of skin labelled "brows" over each brow ridge, through the brow points 4.1-4.5,
+    so a brow raise or frown reads from the front."""
+    brows = head.rest[head.labels == PARTS.index("brows")]
+    left = brows[brows[:, 0] > 0]
+    assert len(left) > 50
+    for k in ("4.1", "4.3", "4.5"):
+        d = np.linalg.norm(left - _pos(head, k), axis=1).min()
+        assert d < 0.004, (k, d)
+    assert left[:, 1].min() > _pos(head, "3.1")[1] + 0.008  # above the upper lid
+    assert 0.030 < np.ptp(left[:, 0]) < 0.045  # a brow is about 4 cm long

@@ -162,3 +162,104 @@ def test_named_controls_move_feature_points_the_anatomical_way(head: fc.Face) ->
     assert move("jaw_open", "2.1", 1.0)[1] < -0.01  # chin down
     assert move("orbicularis_oris", "8.3", 1.0)[0] < -0.002  # mouth corner toward the middle
     assert move("orbicularis_oris", "8.1", 1.0)[2] > 0.002  # lips forward (pucker)
+
+
+# ------------------------------------------------------------------------------ how expressions deform
+
+
+def _moved(face: fc.Face, controls: dict[str, float], k: str) -> np.ndarray:
+    p = fc.deform(face, from_mapping(controls))
+    return _lm(face, p, k) - _lm(face, face.rest, k)
+
+
+def _crease(face: fc.Face, controls: dict[str, float]) -> float:
+    """The 99.9th percentile over plain-skin edges of the change of the dihedral angle (degrees): a hard
+    crease (a field whose slope jumps) shows as a line of edges that fold by tens of degrees."""
+    skin = face.labels == PARTS.index("skin")
+    f = face.faces[skin[face.faces].all(axis=1)]
+    e = np.sort(np.vstack([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
+    fid = np.tile(np.arange(len(f)), 3)
+    o = np.lexsort((e[:, 1], e[:, 0]))
+    e, fid = e[o], fid[o]
+    i = np.flatnonzero((e[1:] == e[:-1]).all(axis=1))
+    a, b = fid[i], fid[i + 1]
+
+    def dihedral(p: np.ndarray) -> np.ndarray:
+        n = np.cross(p[f[:, 1]] - p[f[:, 0]], p[f[:, 2]] - p[f[:, 0]])
+        n /= np.linalg.norm(n, axis=1, keepdims=True)
+        return np.degrees(np.arccos(np.clip((n[a] * n[b]).sum(axis=1), -1.0, 1.0)))
+
+    d = np.abs(dihedral(fc.deform(face, from_mapping(controls))) - dihedral(face.rest))
+    return float(np.percentile(d, 99.9))
+
+
+def _both(stem: str, v: float) -> dict[str, float]:
+    return {f"{stem}_l": v, f"{stem}_r": v}
+
+
+@pytest.mark.parametrize("controls", [
+    _both("zygomatic_major", 0.3),  # AU12 at E: the smile that used to crease the cheek
+    {**_both("frontalis_inner", 0.2), **_both("frontalis_outer", 0.2)},  # the forehead's wavy ridge
+    _both("depressor_anguli", 0.3), _both("risorius", 0.3), {"orbicularis_oris": 1.0},
+], ids=["smile", "brows_up", "corners_down", "stretch", "purse"])
+def test_expressions_bend_the_skin_without_creases(head: fc.Face, controls: dict[str, float]) -> None:
+    """Waters' cosines reach zero at the zone edge and the falloff end with a corner; the template's
+    windows make every field C1 (measured before them: 22 degrees for the smile, 12 for the brows)."""
+    assert _crease(head, controls) < 8.0
+
+
+def test_muscle_windows_fit_the_shader_mask_slots(head: fc.Face) -> None:
+    from facecore.template import MASK_SLOTS
+
+    used = {m.mask for m in head.rig.muscles.values()} | {s.mask for s in head.rig.sphincters.values()}
+    assert len(used) <= MASK_SLOTS
+    for name in used:
+        w = head.rig.masks[name]
+        assert w.min() >= 0.0 and w.max() <= 1.0, name
+
+
+def test_smile_lifts_the_corners_up_and_out(head: fc.Face) -> None:
+    corner = _moved(head, _both("zygomatic_major", 0.3), "8.3")
+    assert corner[1] > 0.005 and corner[0] > 0.003, corner  # up and toward the ear
+    mid = _moved(head, _both("zygomatic_major", 0.3), "8.1")
+    assert np.linalg.norm(mid) < 0.35 * np.linalg.norm(corner)  # the middle of the lips stays
+
+
+def test_purse_narrows_the_mouth_by_a_quarter_and_pushes_it_forward(head: fc.Face) -> None:
+    p = fc.deform(head, from_mapping({"orbicularis_oris": 1.0}))
+    w0 = np.linalg.norm(_lm(head, head.rest, "8.3") - _lm(head, head.rest, "8.4"))
+    w1 = np.linalg.norm(_lm(head, p, "8.3") - _lm(head, p, "8.4"))
+    assert w1 < 0.75 * w0, (w1, w0)
+    assert _moved(head, {"orbicularis_oris": 1.0}, "8.1")[2] > 0.005
+
+
+def test_jaw_hinges_just_in_front_of_the_ear(head: fc.Face) -> None:
+    """The condyle sits in front of the tragus at its height: the hinge is behind the cheek, level with the
+    ear's front attachment, and the lower lip drops mostly downward as the mouth opens."""
+    hinge = head.rig.jaw.hinge.pivot
+    ear_lo, ear_hi = _lm(head, head.rest, "10.9"), _lm(head, head.rest, "10.7")
+    assert ear_lo[1] < hinge[1] < ear_hi[1]
+    assert 0.0 < hinge[2] - min(ear_lo[2], ear_hi[2]) < 0.012
+    lip = _moved(head, {"jaw_open": 0.1}, "2.3")
+    assert -lip[1] > 1.4 * abs(lip[2]), lip
+
+
+def test_cheek_raiser_chin_raiser_and_nostrils_reach_their_points(head: fc.Face) -> None:
+    cheek = _moved(head, {"orbicularis_oculi_l": 1.0}, "5.3")
+    assert cheek[1] > 0.002, cheek  # AU6: the cheek rises
+    assert _moved(head, {"orbicularis_oculi_l": 1.0}, "4.3")[1] < -0.002  # and the brow comes down
+    assert _moved(head, {"orbicularis_oculi_l": 1.0}, "3.9")[1] > 0.001  # the lower lid bunches up
+    assert _moved(head, _both("mentalis", 0.3), "2.10")[1] > 0.003  # AU17: the chin boss up
+    assert np.linalg.norm(_moved(head, {"nasalis_l": 0.3}, "9.1")) > 0.0015  # the ala moves
+    assert _moved(head, {"levator_labii_nasi_l": 0.3}, "9.1")[1] > 0.002  # AU9 lifts the ala
+
+
+def test_open_mouth_corners_stay_pinched(head: fc.Face) -> None:
+    """With the jaw open the corners part far less than the middle: an oval opening, not a box."""
+    p = fc.deform(head, from_mapping({"jaw_open": 0.6}))
+    mid = np.linalg.norm(_lm(head, p, "2.2") - _lm(head, p, "2.3"))
+    upper, lower = head.rig.jaw.hinge.weights[head.landmarks["8.5"]], head.rig.jaw.hinge.weights[head.landmarks["8.7"]]
+    assert upper < 0.2 and lower > 0.8  # the lips themselves: upper still, lower with the jaw
+    c = head.landmarks["8.3"]
+    assert 0.2 < head.rig.jaw.hinge.weights[c] < 0.8  # the corner rides half way
+    assert mid > 0.012

@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 from ..face import PARTS, Face
 from ..rig import rig_from_doc, rig_to_doc
 
-GENERATOR_VERSION = 1
+GENERATOR_VERSION = 2
 
 # Modules whose source decides what the head looks like and how it is rigged.
 _SOURCES = ("head/design.py", "head/sdf.py", "head/meshing.py", "head/generate.py", "head/parts.py",
