@@ -169,11 +169,13 @@ def skin_grid(coarsen: float = 1.0) -> Grid:
     # zygomatic arch, the ramus and the mandible is one soft surface (no hollow under the cheekbone, no lump
     # over the masseter).
     g.add(ellipsoid([0.0, -0.046, 0.016], [0.0505, 0.049, 0.058]), k=0.022)
+    # The masseter's front edge: fills the groove between the soft cheek and the ramus.
+    g.add(capsule([0.047, -0.026, 0.026], [0.043, -0.078, 0.034], 0.0115, 0.0105), k=0.02)
     # 5. neck: elliptic cylinder from inside the skull to below the cut; the sternocleidomastoids from behind
     # the ears to the notch above the sternum, and the larynx (a slight prominence under the chin)
     g.add(_neck(), k=0.03)
     g.add(capsule([0.050, -0.040, -0.026], [0.014, -0.178, 0.026], 0.0085, 0.0075), k=0.02)
-    g.add(ellipsoid([0.0, -0.138, 0.036], [0.009, 0.012, 0.007], pitch=-20), k=0.012)
+    g.add(ellipsoid([0.0, -0.140, 0.0315], [0.0085, 0.011, 0.0055], pitch=-20), k=0.012)
     # 6. brow ridge (a soft bar, strongest over the inner brow) and nose
     g.add(capsule([0.0, 0.0185, 0.0865], [0.043, 0.0215, 0.0745], 0.0070, 0.0048), k=0.014)
     g.add(_nose_wedge(), k=0.007)
