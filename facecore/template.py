@@ -334,7 +334,7 @@ def fit_rig(rest: F64, faces: I64, landmarks: Mapping[str, int], labels: NDArray
         # the cheek bunching up.
         sph[f"orbicularis_oculi_{eye_side}"] = Sphincter(
             f"orbicularis_oculi_{eye_side}", pup + fr.ez * 0.02 * fr.es, fr.rot.copy(),
-            np.array([1.5 * width, 1.25 * width]), 0.45 * fr.es, 0.5, 0.03 * fr.es)
+            np.array([1.5 * width, 1.25 * width]), 0.45 * fr.es, 0.6, 0.03 * fr.es)
         region_of[f"orbicularis_oculi_{eye_side}"] = "orbit"
         if on_side.any():
             eyes[eye_side] = Eye(centre, -fr.ex, fr.ey.copy(), on_side.astype(np.float64))
@@ -708,14 +708,16 @@ def _elev_point(fr: FaceFrame, centre: F64, p: F64) -> float:
 
 def _orbit_mask(fit: _Fitter, eyelids: Mapping[str, Hinge]) -> F64:
     """(V,) where orbicularis oculi may pull: the skin around the eyes, eased off right at the lid margins
-    so a squint narrows the eye without pushing the margins into the eyeball."""
+    so a squint narrows the eye without pushing the margins into the eyeball, and off altogether on the skin
+    that lines the eye pocket inside the lids (it lies a hair from the eyeball)."""
     w = np.ones(fit.n)
     fr = fit.frame
     for side, h in eyelids.items():
         up = fit.P("3.1" if side == "l" else "3.2")
         r_lid = float(np.linalg.norm(up - h.pivot))
         d = np.linalg.norm(fit.rest - h.pivot, axis=1)
-        w = w * (0.35 + 0.65 * _smoothstep(r_lid - 0.005 * fr.es, r_lid + 0.08 * fr.es, d))
+        w = w * (0.35 * _smoothstep(r_lid - 0.03 * fr.es, r_lid, d)
+                 + 0.65 * _smoothstep(r_lid - 0.005 * fr.es, r_lid + 0.08 * fr.es, d))
     return w
 
 

@@ -263,3 +263,21 @@ def test_open_mouth_corners_stay_pinched(head: fc.Face) -> None:
     c = head.landmarks["8.3"]
     assert 0.2 < head.rig.jaw.hinge.weights[c] < 0.8  # the corner rides half way
     assert mid > 0.012
+
+
+@pytest.mark.parametrize("lid", [0.0, 0.5, 1.0])
+def test_squint_keeps_the_lids_off_the_eyeball(head: fc.Face, lid: float) -> None:
+    """Orbicularis oculi at full strength, with the lid open, half or fully closed: no skin vertex ends up
+    inside the eyeball (inside test against the nearest eyeball vertex and its normal)."""
+    from scipy.spatial import cKDTree
+
+    eye = head.rig.eyes["l"]
+    ball = eye.weights > 0
+    normals = fc.vertex_normals(head.rest, head.faces)[ball]
+    tree = cKDTree(head.rest[ball])
+    skin = np.isin(head.labels, [PARTS.index(p) for p in ("skin", "lids", "lips", "mouth", "brows")])
+    near = skin & (np.linalg.norm(head.rest - eye.centre, axis=1) < 0.02)
+    p = fc.deform(head, from_mapping({"orbicularis_oculi_l": 1.0, "eyelid_l": lid}))[near]
+    d, i = tree.query(p)
+    signed = np.einsum("ij,ij->i", p - head.rest[ball][i], normals[i])
+    assert not ((d < 0.002) & (signed < -0.0001)).any()
