@@ -366,6 +366,10 @@ def file_menu(st: StudioState) -> None:
 
 
 def status_bar(st: StudioState) -> None:
+    if st.status_bg is not None:  # one layer of the window background, as before flat_backgrounds
+        pos, size = imgui.get_window_pos(), imgui.get_window_size()
+        imgui.get_window_draw_list().add_rect_filled(pos, imgui.ImVec2(pos.x + size.x, pos.y + size.y),
+                                                     imgui.color_convert_float4_to_u32(imgui.ImVec4(*st.status_bg)))
     doc = st.doc
     name = doc.path.name if doc.path else doc.name
     times = list(st.frame_times)[-60:]
@@ -527,6 +531,7 @@ def make_runner_params(st: StudioState, *, size: tuple[int, int] = (1600, 1000),
         viewport.release_gl(st)
 
     def pre_new_frame() -> None:
+        flat_backgrounds(rp, st)
         st.frame_tick()
         st.panel_log.append(dict(st.panel_ms))
         st.tick()
@@ -557,9 +562,54 @@ def make_runner_params(st: StudioState, *, size: tuple[int, int] = (1600, 1000),
     return rp
 
 
+def flat_backgrounds(rp: hello_imgui.RunnerParams, st: StudioState) -> None:
+    """Paint the window background once, as the clear colour, instead of once per window.
+
+    On llvmpipe every blended pixel costs (about 6 ms per 1280x720 layer on 2 cores), and the full-screen
+    dock space plus the docked panels painted the same translucent ``WindowBg`` over the whole window
+    twice every frame: half of an idle frame. With ``WindowBg`` transparent ImGui emits no background
+    quads at all (``AddRectFilled`` skips alpha 0), and the clear colour is set to exactly what the two
+    layers blended to, so the picture is unchanged. A panel that is not docked paints its own background
+    (:func:`_guarded`), and ImPlot's plot background, which defaults to ``WindowBg``, is set explicitly.
+    Runs before every frame and does nothing once applied (a theme reloaded later is handled again).
+    """
+    style = imgui.get_style()
+    c = style.color_(imgui.Col_.window_bg)
+    if c.w == 0.0:
+        return
+    clear = rp.imgui_window_params.background_color
+    a = float(c.w)
+    under = [float(clear.x), float(clear.y), float(clear.z)]
+    layers = []
+    for _layer in range(2):  # the dock space's host window, then the docked panel on top
+        under = [a * float(u) + (1.0 - a) * v for u, v in zip((c.x, c.y, c.z), under, strict=True)]
+        layers.append((*under, 1.0))
+    st.window_bg = (float(c.x), float(c.y), float(c.z), a)
+    st.status_bg = layers[0]  # the status bar lay over the host window only
+    rp.imgui_window_params.background_color = imgui.ImVec4(*under, 1.0)
+    try:
+        from imgui_bundle import implot
+
+        implot.get_style().set_color_(implot.Col_.plot_bg, imgui.ImVec4(c.x, c.y, c.z, a))
+    except Exception:  # no ImPlot context (yet): its plots then show the frame colour behind them
+        pass
+    style.set_color_(imgui.Col_.window_bg, imgui.ImVec4(c.x, c.y, c.z, 0.0))
+
+
+def _own_background(st: StudioState) -> None:
+    """A floating (undocked) panel paints the background :func:`flat_backgrounds` took from it."""
+    if st.window_bg is None or imgui.is_window_docked():
+        return
+    pos, size = imgui.get_window_pos(), imgui.get_window_size()
+    top = pos.y + imgui.get_frame_height()  # below the title bar, drawn already
+    imgui.get_window_draw_list().add_rect_filled(imgui.ImVec2(pos.x, top), imgui.ImVec2(pos.x + size.x, pos.y + size.y),
+                                                 imgui.color_convert_float4_to_u32(imgui.ImVec4(*st.window_bg)))
+
+
 def _guarded(st: StudioState, label: str, fn: Callable[[StudioState], None]) -> None:
     """Run one panel; a bug in a panel becomes a message instead of taking the studio down."""
     t0 = time.perf_counter()
+    _own_background(st)
     try:
         fn(st)
     except MienError as e:

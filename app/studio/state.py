@@ -125,6 +125,8 @@ class StudioState:
         self.needs_redraw = True
         self.render_scale = 1.0
         self.highlighted: str | None = None
+        self.window_bg: tuple[float, float, float, float] | None = None  # see app.flat_backgrounds
+        self.status_bg: tuple[float, float, float, float] | None = None
         self.shown_state: F64 = fc.zeros()
         self.draws = 0  # viewport redraws, for the "idle viewport does not redraw" test
         self.deforms = 0
