@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .deform import vertex_normals
+from .deform import muscle_field, sphincter_field, vertex_normals
 from .errors import MienError
 from .face import PARTS
 from .rig import Eye, Head, Hinge, Jaw, Muscle, Rig, Sphincter
@@ -173,7 +173,8 @@ class _Spec:
     ``_regions`` factors, ``@`` standing for the side. ``gain`` scales the whole field: the skin follows a
     muscle's shortening only partly, and the template's controls keep FACS intensity E at about the largest
     displacement an adult face shows (zygomatic: the mouth corner ~ 1 cm). ``start`` fades the field in
-    from the origin over that fraction of the length, so the skin over the origin stays put.
+    from the origin over that fraction of the length, so the skin over the origin stays put; without it the
+    window straightens Waters' inner falloff into an even shortening (see ``_muscle_window``).
     Anatomy after Waters (1987) and Gray's: origins on bone, insertions in skin.
     """
 
@@ -196,19 +197,19 @@ _MUSCLES_L: list[_Spec] = [
     _Spec("frontalis_outer", "4.3|4.5|0.6", (0.0, 0.09, 0.0), "4.3|4.5|0.6", (-0.03, 0.48, 0.0), 0.08, 55.0, 1.45,
           "brow*outer@*top"),
     _Spec("corrugator", "4.3", (-0.02, 0.04, 0.0), "4.1", (-0.20, -0.08, 0.0), 0.10, 50.0, 1.7, "brow*half@"),
-    _Spec("nasalis", "9.1", (-0.09, 0.13, 0.0), "9.1", (0.09, -0.07, 0.0), 0.05, 40.0, 1.5, "upper*half@"),
-    _Spec("levator_labii_nasi", "9.1", (0.0, -0.02, 0.0), "3.11", (-0.02, -0.18, 0.0), 0.08, 32.0, 1.35, "upper",
-          gain=0.6),
-    _Spec("levator_labii", "8.5", (0.0, 0.03, 0.0), "3.3", (-0.04, -0.22, 0.0), 0.10, 38.0, 1.35, "upper*half@",
+    _Spec("nasalis", "9.1", (-0.09, 0.13, 0.0), "9.1", (0.09, -0.07, 0.0), 0.05, 40.0, 1.5, "upper*side@"),
+    _Spec("levator_labii_nasi", "9.1", (0.0, -0.02, 0.0), "3.11", (-0.02, -0.18, 0.0), 0.08, 32.0, 1.35,
+          "upper*side@", gain=0.6),
+    _Spec("levator_labii", "8.5", (0.0, 0.03, 0.0), "3.3", (-0.04, -0.22, 0.0), 0.10, 38.0, 1.35, "upper*side@",
           gain=0.7),
-    _Spec("zygomatic_major", "8.3", (0.04, 0.01, 0.0), "5.3", (0.20, -0.06, 0.0), -0.12, 34.0, 1.3, "skin",
+    _Spec("zygomatic_major", "8.3", (0.04, 0.01, 0.0), "5.3", (0.20, -0.06, 0.0), -0.12, 34.0, 1.3, "side@",
           gain=0.62, start=0.6),
-    _Spec("risorius", "8.3", (0.04, 0.0, 0.0), "8.3", (0.62, 0.02, 0.0), 0.06, 36.0, 1.3, "skin", gain=0.8,
-          start=0.5),
-    _Spec("depressor_anguli", "8.3", (0.03, -0.03, 0.0), "8.3", (0.22, -0.40, 0.0), 0.06, 42.0, 1.3, "skin",
-          gain=0.6, start=0.4),
+    _Spec("risorius", "8.3", (0.04, 0.0, 0.0), "8.3", (0.62, 0.02, -0.55), 0.12, 36.0, 1.3, "side@",
+          gain=0.6),
+    _Spec("depressor_anguli", "8.3", (0.03, -0.03, 0.0), "8.3", (0.22, -0.40, 0.0), 0.12, 42.0, 1.3, "side@",
+          gain=0.6),
     _Spec("depressor_labii", "8.7", (0.0, -0.02, 0.0), "8.7", (0.08, -0.30, 0.0), 0.08, 40.0, 1.35, "lower*half@",
-          gain=0.75, start=0.3),
+          gain=0.75),
     _Spec("mentalis", "2.10", (0.06, -0.03, 0.0), "2.10", (0.05, 0.20, 0.0), 0.14, 40.0, 1.6, "lower*half@",
           gain=0.8),
 ]
@@ -334,7 +335,7 @@ def fit_rig(rest: F64, faces: I64, landmarks: Mapping[str, int], labels: NDArray
         # the cheek bunching up.
         sph[f"orbicularis_oculi_{eye_side}"] = Sphincter(
             f"orbicularis_oculi_{eye_side}", pup + fr.ez * 0.02 * fr.es, fr.rot.copy(),
-            np.array([1.5 * width, 1.25 * width]), 0.45 * fr.es, 0.6, 0.03 * fr.es)
+            np.array([1.3 * width, 1.2 * width]), 0.45 * fr.es, 0.6, 0.03 * fr.es)
         region_of[f"orbicularis_oculi_{eye_side}"] = "orbit"
         if on_side.any():
             eyes[eye_side] = Eye(centre, -fr.ex, fr.ey.copy(), on_side.astype(np.float64))
@@ -352,7 +353,9 @@ def fit_rig(rest: F64, faces: I64, landmarks: Mapping[str, int], labels: NDArray
     windows = {k: region(region_of[k]) * _muscle_window(rest, m, *gain.get(k, (1.0, 0.0)))
                for k, m in muscles.items()}
     windows.update({k: region(region_of[k]) * _sphincter_window(rest, s_) for k, s_ in sph.items()})
-    masks, slot_of = _pack_windows(windows)
+    strength = {k: _field_strength(rest, m) for k, m in muscles.items()}
+    strength.update({k: _field_strength(rest, s_) for k, s_ in sph.items()})
+    masks, slot_of = _pack_windows(windows, strength)
     for k, m in muscles.items():
         m.mask = slot_of[k]
     for k, s_ in sph.items():
@@ -402,6 +405,12 @@ def _muscle_window(rest: F64, m: Muscle, gain: float = 1.0, start: float = 0.0) 
     rad = 1.0 - _smoothstep(rs + (1.0 - WINDOW_EDGE) * (rf - rs), rf, dist)
     if start > 0.0:
         rad = rad * _smoothstep(0.1 * start * m.length, start * m.length, dist)
+    else:
+        # Waters' inner falloff sin(pi D / 2 Rs) compresses the skin most at the origin (a strain of
+        # c pi / 2), which folds it there; times this factor the field grows in proportion to D: the skin
+        # over the muscle shortens evenly, by c, as the muscle does.
+        xq = np.clip(0.5 * np.pi * dist / rs, 1e-6, 0.5 * np.pi)
+        rad = rad * np.where(dist < rs, xq / np.sin(xq) * (2.0 / np.pi), 1.0)
     out: F64 = gain * ang * rad
     return out
 
@@ -416,31 +425,138 @@ def _sphincter_window(rest: F64, s: Sphincter) -> F64:
     return out
 
 
-def _pack_windows(windows: Mapping[str, F64]) -> tuple[dict[str, F64], dict[str, str]]:
-    """Share mask slots between windows that never overlap.
+# A muscle may share a mask slot with another whose window reaches into its own field only where that
+# stray window adds less than a fraction of the muscle's own largest displacement: the first of these that
+# lets every window fit (the built-in head: see tests/test_head_rig.py).
+LEAK_LADDER = (0.03, 0.06, 0.1, 0.15, 0.25, 0.4, 0.6, 1.0, float("inf"))
 
-    A muscle's mask matters only where its own field is non-zero, which is inside its own window; so windows
-    whose supports are disjoint (left and right brows, chin and forehead) can be summed into one mask and
-    every muscle still sees exactly its own window. Greedy colouring in control order; deterministic.
+
+def _field_strength(rest: F64, item: Muscle | Sphincter) -> F64:
+    """(V,) the length of the muscle's or sphincter's own displacement per unit contraction, before any
+    mask."""
+    if isinstance(item, Muscle):
+        d = muscle_field(rest, item.origin, item.insertion, item.zone_deg, item.falloff_start, item.falloff_end)
+    else:
+        d = sphincter_field(rest, item.centre, item.frame, item.semi_axes, item.depth, item.squeeze, item.pucker)
+    out: F64 = np.linalg.norm(d, axis=1)
+    return out
+
+
+def _mirror_name(name: str) -> str:
+    return name[:-2] + ("_r" if name.endswith("_l") else "_l") if name[-2:] in ("_l", "_r") else name
+
+
+def _pack_windows(windows: Mapping[str, F64], strength: Mapping[str, F64]
+                  ) -> tuple[dict[str, F64], dict[str, str]]:
+    """Share mask slots between muscles whose windows stay out of each other's fields.
+
+    A muscle's mask matters only where its own field acts (``strength`` > 0), so two muscles can share one
+    mask, the sum of their windows, when the windows do not overlap and neither reaches into the other's
+    field by more than a trace of that field (``LEAK_LADDER``: left and right brows, chin and forehead):
+    each sees its own window.
+    Left/right pairs are placed together, both in one slot or in two slots that mirror each other, so a
+    symmetric head keeps an exactly symmetric rig; largest field first, ties by name (deterministic).
+    A mesh that would need more than ``MASK_SLOTS`` gets the remaining windows merged, by maximum, into the
+    slot they disturb least: slightly wider windows there rather than a rig that cannot be drawn.
     Returns the masks (name -> (V,)) and each muscle's / sphincter's mask name.
     """
-    slots: list[tuple[F64, NDArray[np.bool_]]] = []
-    slot_of: dict[str, str] = {}
-    for name, w in windows.items():
-        sup = w > 0.0
-        for k, (acc, used) in enumerate(slots):
-            if not (used & sup).any():
-                slots[k] = (acc + w, used | sup)
-                break
-        else:
-            if len(slots) == MASK_SLOTS:
-                raise MienError(f"the rig's muscle windows overlap too much to fit {MASK_SLOTS} mask slots "
-                                f"(at {name})")
-            slots.append((w.copy(), sup))
-            k = len(slots) - 1
-        slot_of[name] = f"window_{k}"
-    masks = {f"window_{k}": np.clip(acc, 0.0, 1.0) for k, (acc, _) in enumerate(slots)}
-    return masks, slot_of
+    own = {n: float((strength[n] * windows[n]).max()) for n in windows}
+    names = list(windows)
+    sup = {n: windows[n] > 0.0 for n in names}
+    # leak[(a, b)]: how much b's window would add to a's field, as a fraction of a's own largest pull.
+    leak = {(x, y): float((strength[x] * windows[y]).max()) / max(own[x], 1e-12)
+            for x in names for y in names if x != y}
+    disjoint = {(x, y): not (sup[x] & sup[y]).any() for x in names for y in names if x != y}
+
+    order = sorted(windows, key=lambda n: (-int((strength[n] > 0).sum()), n))
+    items: list[list[str]] = []  # a left/right pair, or one midline muscle
+    for name in order:
+        partner = _mirror_name(name)
+        if any(name in it for it in items):
+            continue
+        items.append([name, partner] if partner != name and partner in windows else [name])
+    compat: dict[tuple[str, str], bool] = {}
+
+    # Depth-first search for a placement in at most MASK_SLOTS slots (the first found, in a fixed order):
+    # each item goes into an existing slot that mirrors itself (both of a pair, if they fit each other),
+    # or a mirrored pair of slots (one member each), or opens a new slot or pair of slots.
+    slots: list[list[str]] = []
+    mirror_of: list[int] = []
+    budget = [20000]
+
+    def ok(k: int, members: list[str]) -> bool:
+        return all(compat[(m, o)] for m in members for o in slots[k])
+
+    def place(i: int) -> bool:
+        if i == len(items):
+            return True
+        budget[0] -= 1
+        if budget[0] < 0:
+            return False
+        it = items[i]
+        self_fit = len(it) == 1 or compat[(it[0], it[1])]
+        for k in range(len(slots)):
+            if mirror_of[k] == k and self_fit and ok(k, it):
+                slots[k] += it
+                if place(i + 1):
+                    return True
+                del slots[k][-len(it):]
+            elif len(it) == 2 and mirror_of[k] > k and ok(k, it[:1]) and ok(mirror_of[k], it[1:]):
+                slots[k].append(it[0])
+                slots[mirror_of[k]].append(it[1])
+                if place(i + 1):
+                    return True
+                slots[k].pop()
+                slots[mirror_of[k]].pop()
+        if self_fit and len(slots) + 1 <= MASK_SLOTS:
+            slots.append(list(it))
+            mirror_of.append(len(slots) - 1)
+            if place(i + 1):
+                return True
+            slots.pop()
+            mirror_of.pop()
+        if len(it) == 2 and len(slots) + 2 <= MASK_SLOTS:
+            n0 = len(slots)
+            slots.extend([[it[0]], [it[1]]])
+            mirror_of.extend([n0 + 1, n0])
+            if place(i + 1):
+                return True
+            del slots[-2:]
+            del mirror_of[-2:]
+        return False
+
+    # The tightest tolerance that still fits: a trace of stray window first, then more, and at worst only
+    # windows that do not overlap (what a summed mask needs at the very least).
+    found = False
+    for tol in LEAK_LADDER:
+        compat.clear()
+        compat.update({k: disjoint[k] and max(leak[k], leak[(k[1], k[0])]) <= tol for k in leak})
+        slots.clear()
+        mirror_of.clear()
+        budget[0] = 20000
+        if place(0):
+            found = True
+            break
+    if not found:
+        # No clean placement (a mesh unlike any face we know): one slot per window, then the last ones
+        # merged, by maximum, into the slots they disturb least.
+        slots = [[n] for it in items for n in it]
+        mirror_of = list(range(len(slots)))
+    # Too many: merge the last slots into the ones they disturb least (a mesh unlike any face we know).
+    while len(slots) > MASK_SLOTS:
+        extra = slots.pop()
+        best = min(range(len(slots)), key=lambda k: sum(not compat[(a, b)] for a in extra for b in slots[k]))
+        slots[best] += extra
+    masks: dict[str, F64] = {}
+    slot_of: dict[str, int] = {}
+    for k, members in enumerate(slots):
+        acc = np.zeros_like(next(iter(windows.values())))
+        for m in members:
+            clash = any(not compat[(m, o)] for o in members if o != m)
+            acc = np.maximum(acc, windows[m]) if clash else acc + windows[m]
+            slot_of[m] = k
+        masks[f"window_{k}"] = np.clip(acc, 0.0, 1.0)
+    return masks, {n: f"window_{k}" for n, k in slot_of.items()}
 
 
 def _on_midline(fr: FaceFrame, p: F64) -> F64:
@@ -548,6 +664,9 @@ def _regions(fit: _Fitter, upper: F64) -> dict[str, F64]:
         half = _smoothstep(-0.08, 0.08, xs)
         medial = 1.0 - _smoothstep(0.30, 0.62, xs)
         reg[f"half{side}"] = half
+        # Strictly this side (0 from the midline across): windows of the two sides then never overlap and
+        # share a mask slot; for muscles that do not reach the midline anyway.
+        reg[f"side{side}"] = _smoothstep(0.02, 0.15, xs)
         reg[f"inner{side}"] = half * medial
         reg[f"outer{side}"] = half * (1.0 - medial) * (1.0 - _smoothstep(0.85, 1.05, xs))
     # The forehead above the brows: the frontalis lifts the brows and the skin just above them; higher up

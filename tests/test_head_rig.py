@@ -281,3 +281,27 @@ def test_squint_keeps_the_lids_off_the_eyeball(head: fc.Face, lid: float) -> Non
     d, i = tree.query(p)
     signed = np.einsum("ij,ij->i", p - head.rest[ball][i], normals[i])
     assert not ((d < 0.002) & (signed < -0.0001)).any()
+
+
+def test_every_muscle_sees_its_own_window_in_its_shared_mask(head: fc.Face, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The windows packed into one mask slot stay out of each other's fields on this head: each muscle sees
+    its own window, give or take a trace (no fallback merge), in no more slots than the shader has."""
+    from facecore import template
+
+    seen: dict[str, float] = {}
+    pack = template._pack_windows
+
+    def checked(windows, strength):  # type: ignore[no-untyped-def]
+        masks, slot_of = pack(windows, strength)
+        for name, w in windows.items():
+            # Where the muscle's own field acts, its mask adds at most a trace to its own window.
+            stray = strength[name] * (masks[slot_of[name]] - w)
+            seen[name] = float(stray.max() / (strength[name] * w).max())
+        assert len(masks) <= template.MASK_SLOTS
+        return masks, slot_of
+
+    monkeypatch.setattr(template, "_pack_windows", checked)
+    template.fit_rig(head.rest, head.faces, head.landmarks, head.labels)
+    assert len(seen) == 26
+    print("stray window per muscle:", {k: round(v, 3) for k, v in seen.items() if v > 0})
+    assert max(seen.values()) <= 0.25, seen
