@@ -379,7 +379,7 @@ def fit_rig(rest: F64, faces: I64, landmarks: Mapping[str, int], labels: NDArray
 
 # How many distinct masks the muscles and sphincters may use between them: the GPU deformation shader has
 # this many per-vertex mask slots (app/render/packing.py, MAX_MASKS).
-MASK_SLOTS = 8
+MASK_SLOTS = 16
 # The fraction of a muscle's zone angle, and of its falloff beyond Rs, over which its window fades to 0.
 WINDOW_EDGE = 0.5
 

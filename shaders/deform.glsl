@@ -38,7 +38,7 @@ uniform real u_lo[N_CONTROLS];
 uniform real u_hi[N_CONTROLS];
 
 // 1. The 23 linear (Waters) muscles in facecore.controls.MUSCLE_NAMES order. u_muscle_mask indexes the
-// per-vertex masks (mask_a.xyzw, mask_b.xyzw); -1 marks a muscle the rig does not have.
+// per-vertex mask slots (masks: the in_mask_a..d columns); -1 marks a muscle the rig does not have.
 uniform real3 u_origin[N_MUSCLES];
 uniform real3 u_insertion[N_MUSCLES];
 uniform float u_zone_rad[N_MUSCLES];
@@ -97,8 +97,8 @@ real control(int i) {
     return clamp(u_controls[i], u_lo[i], u_hi[i]);
 }
 
-float mask_value(int m, vec4 mask_a, vec4 mask_b) {
-    return m < 4 ? mask_a[m] : mask_b[m - 4];
+float mask_value(int m, mat4 masks) {
+    return masks[m >> 2][m & 3];  // slot m: column m / 4, component m % 4
 }
 
 #ifdef MIEN_FP64
@@ -270,7 +270,7 @@ real3 sphincter_field(real3 rest, int s) {
 //     bit's field is exactly 0 there, so skipping it changes nothing, and the loops run only over the few
 //     muscles that reach the point (a shader's branches do not skip work on SIMD hardware such as
 //     llvmpipe, but a shorter loop does).
-//   mask_a/mask_b: the point's value of each rig mask.
+//   masks: the point's value of each rig mask slot (columns in_mask_a..d).
 //   hinge_w = (jaw, lid slot 0, lid slot 1, tongue) and rigid_w = (eye slot 0, eye slot 1, head) weights,
 //     each as a float pair (hi + lo = the float64 weight) so the weighted angles keep double precision.
 int lowest_bit(uint bits) {
@@ -279,7 +279,7 @@ int lowest_bit(uint bits) {
     return int(log2(float(low)) + 0.5);
 }
 
-real3 deform_point(real3 rest, uvec2 bits_in, vec4 mask_a, vec4 mask_b, vec4 hinge_w, vec4 hinge_w_lo,
+real3 deform_point(real3 rest, uvec2 bits_in, mat4 masks, vec4 hinge_w, vec4 hinge_w_lo,
                    vec3 rigid_w, vec3 rigid_w_lo) {
     // 1-2. Linear part: every field from the rest position, summed (order-free, linear in c).
     real3 disp = real3(0.0);
@@ -292,7 +292,7 @@ real3 deform_point(real3 rest, uvec2 bits_in, vec4 mask_a, vec4 mask_b, vec4 hin
         if (mk < 0 || c == 0.0) {
             continue;
         }
-        real w = real(mask_value(mk, mask_a, mask_b));
+        real w = real(mask_value(mk, masks));
         disp += c * w * muscle_field(rest, m);
     }
     bits = bits_in.y;
@@ -304,7 +304,7 @@ real3 deform_point(real3 rest, uvec2 bits_in, vec4 mask_a, vec4 mask_b, vec4 hin
         if (mk < 0 || c == 0.0) {
             continue;
         }
-        real w = real(mask_value(mk, mask_a, mask_b));
+        real w = real(mask_value(mk, masks));
         disp += c * w * sphincter_field(rest, s);
     }
     real3 p = rest + disp;

@@ -11,6 +11,8 @@ in vec3 in_rest_lo;
 in uvec2 in_bits;
 in vec4 in_mask_a;
 in vec4 in_mask_b;
+in vec4 in_mask_c;
+in vec4 in_mask_d;
 in vec4 in_hinge_w;
 in vec4 in_hinge_w_lo;
 in vec3 in_rigid_w;
@@ -21,7 +23,8 @@ out vec3 v_position_lo;
 
 void main() {
     real3 rest = real3(in_rest) + real3(in_rest_lo);
-    real3 p = deform_point(rest, in_bits, in_mask_a, in_mask_b, in_hinge_w, in_hinge_w_lo,
+    mat4 masks = mat4(in_mask_a, in_mask_b, in_mask_c, in_mask_d);  // 16 mask slots
+    real3 p = deform_point(rest, in_bits, masks, in_hinge_w, in_hinge_w_lo,
                    in_rigid_w, in_rigid_w_lo);
     v_position = vec3(p);
     v_position_lo = vec3(p - real3(v_position));

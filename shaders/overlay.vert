@@ -7,6 +7,8 @@ in vec3 in_point;
 in uvec2 in_bits;
 in vec4 in_mask_a;
 in vec4 in_mask_b;
+in vec4 in_mask_c;
+in vec4 in_mask_d;
 in vec4 in_hinge_w;
 in vec4 in_hinge_w_lo;
 in vec3 in_rigid_w;
@@ -19,7 +21,8 @@ uniform float u_point_size;
 out vec4 v_color;
 
 void main() {
-    vec3 p = vec3(deform_point(real3(in_point), in_bits, in_mask_a, in_mask_b, in_hinge_w, in_hinge_w_lo,
+    mat4 masks = mat4(in_mask_a, in_mask_b, in_mask_c, in_mask_d);  // 16 mask slots
+    vec3 p = vec3(deform_point(real3(in_point), in_bits, masks, in_hinge_w, in_hinge_w_lo,
                    in_rigid_w, in_rigid_w_lo));
     v_color = in_color;
     gl_PointSize = u_point_size;

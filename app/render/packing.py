@@ -13,7 +13,7 @@ Layout of the per-vertex data (V vertices, float32):
 - ``in_bits`` (V, 2) uint32: bit m of column 0 is set where muscle m can move the vertex (inside its
   falloff end and zone, mask non-zero), bit s of column 1 likewise for sphincter s; everywhere else the
   field is exactly 0 (facecore.deform's own cut-offs), so the shader loops only over the set bits.
-- ``in_mask_a``, ``in_mask_b`` (V, 4): up to :data:`MAX_MASKS` rig masks used by the muscles and
+- ``in_mask_a`` .. ``in_mask_d`` (V, 4): up to :data:`MAX_MASKS` rig masks used by the muscles and
   sphincters, in :attr:`PackedRig.mask_names` order; ``u_muscle_mask[m]`` / ``u_sph_mask[s]`` index them.
 - ``in_hinge_w`` + ``in_hinge_w_lo`` (V, 4): jaw, eyelid slot 0, eyelid slot 1 and tongue weights as
   float pairs (hi + lo = the float64 weight).
@@ -41,7 +41,7 @@ from facecore.rig import Muscle, Sphincter
 F32 = NDArray[np.float32]
 I32 = NDArray[np.int32]
 
-MAX_MASKS = 8
+MAX_MASKS = 16
 
 #: Every uniform of shaders/deform.glsl, in declaration order: exactly the keys of PackedRig.uniforms.
 DEFORM_UNIFORMS: tuple[str, ...] = (
@@ -68,6 +68,7 @@ REAL_UNIFORMS: tuple[str, ...] = (
 #: Every vertex attribute of shaders/deform.vert with its moderngl buffer format.
 DEFORM_ATTRIBUTES: dict[str, str] = {
     "in_rest": "3f", "in_rest_lo": "3f", "in_bits": "2u", "in_mask_a": "4f", "in_mask_b": "4f",
+    "in_mask_c": "4f", "in_mask_d": "4f",
     "in_hinge_w": "4f", "in_hinge_w_lo": "4f", "in_rigid_w": "3f", "in_rigid_w_lo": "3f",
 }
 
@@ -260,7 +261,8 @@ def pack_rig(face: Face, *, fp64: bool = True) -> PackedRig:
     rigid_hi, rigid_lo = pair(rigid_w)
     attributes: dict[str, NDArray[Any]] = {
         "in_rest": rest_hi, "in_rest_lo": rest_lo, "in_bits": linear_bits,
-        "in_mask_a": masks[:, :4], "in_mask_b": masks[:, 4:],
+        "in_mask_a": masks[:, 0:4], "in_mask_b": masks[:, 4:8],
+        "in_mask_c": masks[:, 8:12], "in_mask_d": masks[:, 12:16],
         "in_hinge_w": hinge_hi, "in_hinge_w_lo": hinge_lo, "in_rigid_w": rigid_hi, "in_rigid_w_lo": rigid_lo,
     }
     att32: dict[str, NDArray[np.generic]] = {
