@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from .controls import HI, LO, N_CONTROLS
 from .errors import MienError
-from .motion import DEFAULT_FPS, Motion, MuscleProfile, muscle_ease, uniform_times
+from .motion import DEFAULT_FPS, MAX_TIME, Motion, MuscleProfile, muscle_ease, uniform_times
 from .units import Unit
 
 FloatArray = NDArray[np.float64]
@@ -125,8 +125,12 @@ def seq(
     control as eq. 1 prescribes); ``transition = 0`` with differing states is an error (a jump).
     """
     na, nb = _name(a), _name(b)
-    if not (math.isfinite(transition) and transition >= 0):
-        raise MienError(f"seq: transition must be >= 0 seconds, got {transition!r}")
+    if not (math.isfinite(transition) and 0 <= transition <= MAX_TIME):
+        raise MienError(f"seq: transition must be 0 to {MAX_TIME:g} seconds, got {transition!r}")
+    end = a.end + transition + b.duration
+    if end > MAX_TIME:
+        raise MienError(f"seq: {na!r} then {nb!r} would end at {end:g} s, beyond the +-{MAX_TIME:g} s a unit "
+                        f"may span")
     uses_muscle = "muscle" in a.interpolation or "muscle" in b.interpolation
     if uses_muscle and a.profile != b.profile and "muscle" in a.interpolation and "muscle" in b.interpolation:
         raise MienError(f"seq: {na!r} and {nb!r} use different muscle profiles")

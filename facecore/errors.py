@@ -32,3 +32,20 @@ class FileFormatError(MienError, ValueError):
         self.reason = reason
         where = f"{self.path}: {field}: " if field else f"{self.path}: "
         super().__init__(where + reason)
+
+
+class OutputError(MienError, OSError):
+    """A file that cannot be written where the user asked (a missing or read-only folder, a folder in the
+    file's place, a full disk). Also an :class:`OSError`, so code that guards saves with ``except OSError``
+    keeps working; the old file at ``path``, if any, is left as it was.
+
+    Parameters
+    ----------
+    path : the file that was to be written
+    reason : why it cannot be, e.g. ``"folder out/ does not exist"``
+    """
+
+    def __init__(self, path: object, reason: str) -> None:
+        self.path = str(path)
+        self.reason = reason
+        super().__init__(f"{self.path}: {reason}")

@@ -44,6 +44,14 @@ F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
 
 LANDMARKS_SCHEMA = "mien/landmarks@1"
+_LANDMARK_FIELDS = ("schema", "units", "points", "parts")
+# What trimesh reads as triangles (the extensions ``load_mesh`` accepts).
+MESH_FORMATS = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")
+# A point given as [x, y, z] is snapped to the nearest vertex; farther than this fraction of the mesh's
+# bounding-box diagonal, it was not picked on this mesh (wrong units, another mesh, a typo). 7.1 is inside
+# the neck by definition and may be as deep as the neck's radius.
+SNAP_LIMIT = 0.05
+SNAP_LIMIT_PIVOT = 0.35
 UNITS: dict[str, float] = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254}
 # Adult eye (interpupillary) separation, m: 5th-95th percentile about 55-72 mm (Dodgson 2004); anything
 # outside 40-100 mm after scaling is not a human head in those units.
@@ -60,17 +68,35 @@ def load_mesh(path: str | os.PathLike[str]) -> tuple[F64, I64]:
     Raises :class:`FileFormatError` (one line) for a missing, unreadable or empty mesh.
     """
     p = os.fspath(path)
+    if os.path.isdir(p):
+        raise FileFormatError(p, "", "is a folder, not a mesh file")
     if not os.path.isfile(p):
         raise FileFormatError(p, "", "no such file")
+    ext = os.path.splitext(p)[1].lower()
+    if ext not in MESH_FORMATS:
+        hint = " (a Mien YAML file? meshes are rigged with mien rig MESH --landmarks ...)" if ext in (
+            ".yaml", ".yml") else ""
+        raise FileFormatError(p, "", f"{ext or 'no extension'}: not a mesh format Mien reads "
+                              f"(use {', '.join(MESH_FORMATS)}){hint}")
+    if os.path.getsize(p) == 0:
+        raise FileFormatError(p, "", "the file is empty")
     try:
         import trimesh
 
         mesh = trimesh.load(p, force="mesh", process=False, maintain_order=True)
-        if p.lower().endswith(".stl"):
+        if ext == ".stl":
             # STL is a triangle soup: its vertex numbers mean nothing, and the rig needs shared vertices.
             mesh.merge_vertices()  # type: ignore[attr-defined]
+    except ModuleNotFoundError as e:
+        # trimesh guesses the encoding of text that is not UTF-8 with an optional package: the file is
+        # binary garbage where text was expected (a corrupt or mislabelled file).
+        what = "neither a binary STL nor text" if ext == ".stl" else "not UTF-8 text"
+        raise FileFormatError(p, "", f"corrupt, or not a valid {ext[1:].upper()} file ({what}; trimesh needs "
+                              f"{e.name!r} to guess other encodings)") from None
     except Exception as e:  # trimesh raises many kinds for bad files; the user needs one line
-        raise FileFormatError(p, "", f"not a mesh trimesh can read ({e.__class__.__name__}: {e})"[:300]) from None
+        text = " ".join(str(e).split())
+        raise FileFormatError(p, "", f"cannot be read as {ext[1:].upper()}, truncated or corrupt? "
+                              f"({e.__class__.__name__}: {text})"[:300]) from None
     verts = np.asarray(getattr(mesh, "vertices", np.zeros((0, 3))), dtype=np.float64)
     faces = np.asarray(getattr(mesh, "faces", np.zeros((0, 3))), dtype=np.int64)
     if verts.ndim != 2 or len(verts) == 0 or faces.ndim != 2 or len(faces) == 0:
@@ -82,17 +108,21 @@ def load_mesh(path: str | os.PathLike[str]) -> tuple[F64, I64]:
 
 def read_landmarks(path: str | os.PathLike[str]) -> tuple[dict[str, int | F64], str | None, dict[str, int]]:
     """Parse a landmarks file: (FDP id -> vertex index or (3,) point, units or None, part -> vertex)."""
-    from .yamlio import load_yaml_text, read_file_bytes
+    from .teach import FDP_IDS
+    from .yamlio import load_yaml_text, not_a_mapping, read_file_bytes
 
     doc = load_yaml_text(read_file_bytes(path), path)
     if not isinstance(doc, dict):
-        raise FileFormatError(path, "", "expected a mapping of FDP ids (or 'schema: mien/landmarks@1')")
+        raise not_a_mapping(doc, path, "schema: mien/landmarks@1")
     units: str | None = None
     parts: dict[str, int] = {}
     if "schema" in doc:
         from .yamlio import check_schema
 
         check_schema(doc, path, "landmarks")
+        for key in doc:
+            if key not in _LANDMARK_FIELDS:
+                raise FileFormatError(path, str(key), f"unknown field (expected {', '.join(_LANDMARK_FIELDS)})")
         pts = doc.get("points")
         if not isinstance(pts, dict):
             raise FileFormatError(path, "points", "missing or not a mapping of FDP id -> vertex or [x, y, z]")
@@ -122,18 +152,34 @@ def read_landmarks(path: str | os.PathLike[str]) -> tuple[dict[str, int | F64], 
             ok = False
         if not ok:
             raise FileFormatError(path, f"points.{key}", "not an FDP id like '8.3'")
+        if key not in FDP_IDS:
+            raise FileFormatError(path, f"points.{key}", "not an MPEG-4 feature point id (ISO/IEC 14496-2 "
+                                  "Annex C: 2.1 .. 11.6)")
         if isinstance(v, bool):
             raise FileFormatError(path, f"points.{key}", f"{v!r} is not a vertex index or [x, y, z]")
         if isinstance(v, int):
             out[key] = v
         elif (isinstance(v, list) and len(v) == 3
               and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)):
-            a = np.array(v, dtype=np.float64)
+            try:
+                a = np.array(v, dtype=np.float64)
+            except OverflowError:  # a YAML integer beyond float range
+                raise FileFormatError(path, f"points.{key}", "a coordinate is too large") from None
             if not np.isfinite(a).all():
                 raise FileFormatError(path, f"points.{key}", "not all finite")
             out[key] = a
         else:
             raise FileFormatError(path, f"points.{key}", f"{v!r} is not a vertex index or [x, y, z]"[:200])
+    return out, units, parts
+
+
+def check_landmarks(path: str | os.PathLike[str]) -> tuple[dict[str, int | F64], str | None, dict[str, int]]:
+    """:func:`read_landmarks`, and every point ``mien rig`` requires is there (all missing ones named in one
+    line); what ``mien validate`` runs on a ``mien/landmarks@1`` file."""
+    out, units, parts = read_landmarks(path)
+    missing = [k for k in REQUIRED if k not in out]
+    if missing:
+        raise FileFormatError(path, "points", f"missing required feature points: {', '.join(missing)}")
     return out, units, parts
 
 
@@ -161,6 +207,7 @@ def prepare(verts: F64, faces: I64, points: Mapping[str, int | F64], *, units: s
     tree = cKDTree(verts)
     lm: dict[str, int] = {}
     pivot_raw: F64 | None = None
+    diag = float(np.linalg.norm(np.ptp(verts, axis=0)))
     for k, v in points.items():
         if isinstance(v, (int, np.integer)):
             if not 0 <= int(v) < n:
@@ -168,6 +215,12 @@ def prepare(verts: F64, faces: I64, points: Mapping[str, int | F64], *, units: s
             lm[k] = int(v)
         else:
             d, i = tree.query(np.asarray(v, dtype=np.float64))
+            limit = (SNAP_LIMIT_PIVOT if k == "7.1" else SNAP_LIMIT) * diag
+            if d > limit:
+                xyz = ", ".join(f"{x:g}" for x in np.asarray(v, dtype=np.float64))
+                raise MienError(f"{where}: points.{k}: [{xyz}] is {d:.3g} mesh units from the nearest vertex "
+                                f"({d / diag:.0%} of the mesh's size): not a point on this mesh (other units or "
+                                f"another mesh?)")
             lm[k] = int(i)
             if k == "7.1":
                 pivot_raw = np.asarray(v, dtype=np.float64)

@@ -38,8 +38,9 @@ from .errors import MienError
 FloatArray = NDArray[np.float64]
 
 __all__ = [
-    "DEFAULT_EPSILON", "DEFAULT_FPS", "DEFAULT_SIGMA1", "DEFAULT_SIGMA2", "INTERPOLATIONS", "Motion",
-    "MuscleProfile", "interpolate", "muscle_ease", "simplify", "uniform_times", "velocity_profile",
+    "DEFAULT_EPSILON", "DEFAULT_FPS", "DEFAULT_SIGMA1", "DEFAULT_SIGMA2", "INTERPOLATIONS", "MAX_SAMPLES",
+    "MAX_TIME", "Motion", "MuscleProfile", "interpolate", "muscle_ease", "simplify", "uniform_times",
+    "velocity_profile",
 ]
 
 INTERPOLATIONS: tuple[str, ...] = ("linear", "muscle")
@@ -49,6 +50,12 @@ DEFAULT_SIGMA2 = 0.3
 # Frame rate used when a motion must be sampled (segmentation, ADD with resampling, exports): a common
 # video rate; the paper's FAP streams run at 25.
 DEFAULT_FPS = 30.0
+# Key times lie within +-MAX_TIME seconds (11.6 days): far beyond any facial motion, and small enough that
+# float64 still resolves nanoseconds, so "times increase" and sums such as a sequence's offsets stay exact.
+MAX_TIME = 1e6
+# At most this many samples from one uniform sampling (about 9 hours at 30 fps, 312 MB of face states):
+# a unit that would need more is a typo in its times or the frame rate, not a motion to allocate.
+MAX_SAMPLES = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -217,6 +224,9 @@ def interpolate(
         out = np.repeat(values[:1], len(ts), axis=0)
         return out[0] if scalar else out
     # 1. Which segment each sample falls in, and its fraction u of that segment (clamped outside).
+    # Clamped in time first: before the first key is the first state, after the last the last, and a far-off
+    # t (1e308) must not overflow the fraction below.
+    ts = np.clip(ts, times[0], times[-1])
     seg = np.clip(np.searchsorted(times, ts, side="right") - 1, 0, n - 2)
     t0, t1 = times[seg], times[seg + 1]
     u = np.clip((ts - t0) / (t1 - t0), 0.0, 1.0)
@@ -244,7 +254,11 @@ def uniform_times(start: float, end: float, fps: float) -> FloatArray:
         raise MienError(f"fps must be a positive number, got {fps!r}")
     if not end >= start:
         raise MienError(f"time range {start!r}..{end!r} is empty")
-    k = int(math.floor((end - start) * fps + 1e-9))
+    n = (end - start) * fps
+    if not n < MAX_SAMPLES:
+        raise MienError(f"{end - start:g} s at {fps:g} fps would be {n:.3g} samples, more than the "
+                        f"{MAX_SAMPLES:,} Mien samples at once (lower the frame rate or shorten the motion)")
+    k = int(math.floor(n + 1e-9))
     ts = start + np.arange(k + 1, dtype=np.float64) / fps
     if end - ts[-1] > 1e-9:
         ts = np.append(ts, end)
@@ -286,9 +300,13 @@ class Motion:
             raise MienError(f"motion values must be ({len(ts)}, 39) for {len(ts)} times, got {vs.shape}")
         if not np.isfinite(ts).all():
             raise MienError("motion times must be finite numbers")
+        if np.abs(ts).max() > MAX_TIME:
+            i = int(np.argmax(np.abs(ts) > MAX_TIME))
+            raise MienError(f"motion times must lie within +-{MAX_TIME:g} s: times[{i}] = {float(ts[i]):g}")
         if len(ts) > 1 and not (np.diff(ts) > 0).all():
             i = int(np.argmax(np.diff(ts) <= 0))
-            raise MienError(f"motion times must increase: times[{i + 1}] = {ts[i + 1]!r} after {ts[i]!r}")
+            raise MienError(f"motion times must increase: times[{i + 1}] = {float(ts[i + 1])!r} after "
+                            f"{float(ts[i])!r}")
         ts.setflags(write=False)
         vs.setflags(write=False)
         self.times = ts

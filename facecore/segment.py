@@ -14,6 +14,8 @@ returned with their times shifted to start at 0, linear between samples, redunda
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -133,10 +135,12 @@ def segment(
     -------
     list of :class:`Unit`, times from 0, with provenance ``{segment: {source, index, start, end}}``.
     """
-    if not threshold > 0:
+    if not (threshold > 0 and math.isfinite(threshold)):
         raise MienError(f"segment: threshold must be > 0, got {threshold!r}")
-    if not min_rest >= 0:
+    if not (min_rest >= 0 and math.isfinite(min_rest)):
         raise MienError(f"segment: min_rest must be >= 0 seconds, got {min_rest!r}")
+    if fps is not None and not (math.isfinite(fps) and fps > 0):  # 0 is not "the default"
+        raise MienError(f"segment: fps must be a positive number of samples per second, got {fps!r}")
     base = name or getattr(motion, "name", "motion")
     m = _sampled(motion, fps)
     bounds = [0, *split_points(m.times, m.values, threshold=threshold, min_rest=min_rest), m.n_keys - 1]

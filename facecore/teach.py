@@ -39,6 +39,7 @@ from numpy.typing import ArrayLike, NDArray
 from .controls import N_CONTROLS, SPAN, clamp
 from .errors import FileFormatError, MienError
 from .face import fdp_sort_key
+from .motion import MAX_TIME
 from .solve import METHODS, Solver, solver_for
 from .yamlio import atomic_write_text, dump_yaml, load_document
 
@@ -128,6 +129,13 @@ class TeachResult:
 # ----------------------------------------------------------------------------------------------- files
 
 
+# Targets farther than this (metres) from the origin are a units mistake, not a far target; they are
+# refused before the solver squares them (1e300 would overflow).
+MAX_COORD = 1000.0
+# Frame rates above this are a typo (the unit would hold a million samples per thousand seconds).
+MAX_FPS = 1000.0
+
+
 def _fail(path: object, where: str, reason: str) -> FileFormatError:
     return FileFormatError(path, where, reason)
 
@@ -136,9 +144,14 @@ def _point(value: Any, path: object, where: str) -> F64:
     if (not isinstance(value, (list, tuple)) or len(value) != 3
             or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in value)):
         raise _fail(path, where, f"expected a list of three numbers (metres), got {value!r}"[:200])
-    a = np.array(value, dtype=np.float64)
+    try:
+        a = np.array(value, dtype=np.float64)
+    except OverflowError:  # an integer beyond float range
+        raise _fail(path, where, "a coordinate is too large") from None
     if not np.isfinite(a).all():
         raise _fail(path, where, "not all finite")
+    if np.abs(a).max() > MAX_COORD:
+        raise _fail(path, where, f"{np.abs(a).max():g} m from the origin: points are in metres, near the face")
     return a
 
 
@@ -175,8 +188,11 @@ def teach_from_doc(doc: Any, path: object = "<teach>", base_dir: str | os.PathLi
             if k not in ("t", "points"):
                 raise _fail(path, f"{where}.{k}", "unknown field (expected 't' and 'points')")
         t = fr.get("t")
-        if isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t):
-            raise _fail(path, f"{where}.t", f"{t!r} is not a finite number of seconds")
+        if isinstance(t, bool) or not isinstance(t, (int, float)) or (isinstance(t, float) and not math.isfinite(t)):
+            raise _fail(path, f"{where}.t", f"{t!r}"[:40] + " is not a finite number of seconds")
+        if abs(t) > MAX_TIME:  # (compared before any float(): a huge YAML integer does not fit a float)
+            raise _fail(path, f"{where}.t", f"{float(min(abs(t), 1e308)):g} s is beyond the +-{MAX_TIME:g} s a "
+                        f"motion may span")
         if keys and not t > keys[-1].t:
             raise _fail(path, f"{where}.t", f"times must increase: {t!r} after {keys[-1].t!r}")
         pts = fr.get("points")
@@ -235,6 +251,10 @@ def teach_face(spec: TeachSpec) -> Face:
     if spec.face is not None:
         from .face import load_face
 
+        if not spec.face.exists():
+            raise FileFormatError(spec.source, "face", f"{spec.face}: no such file")
+        if spec.face.is_dir():
+            raise FileFormatError(spec.source, "face", f"{spec.face}: is a folder, not a mien/face@1 file")
         return load_face(spec.face)
     import importlib
 
@@ -292,8 +312,8 @@ def teach(face: Face, spec: TeachSpec, solver: str = "lsq", fps: float = 30.0, *
 
     if solver not in METHODS:
         raise MienError(f"unknown solver {solver!r} (expected one of {', '.join(METHODS)})")
-    if not (isinstance(fps, (int, float)) and math.isfinite(fps) and fps > 0):
-        raise MienError(f"fps must be a positive number, got {fps!r}")
+    if not (isinstance(fps, (int, float)) and math.isfinite(fps) and 0 < fps <= MAX_FPS):
+        raise MienError(f"fps must be a number of samples per second in (0, {MAX_FPS:g}], got {fps!r}")
     if not spec.keys:
         raise MienError(f"{spec.source}: no keyframes to teach")
     s = solver_obj or solver_for(face)

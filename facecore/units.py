@@ -37,7 +37,7 @@ from numpy.typing import NDArray
 
 from .controls import HI, INDEX, LO, N_CONTROLS, NAMES, _suggest, check_state
 from .errors import FileFormatError, MienError
-from .motion import INTERPOLATIONS, Motion, MuscleProfile
+from .motion import INTERPOLATIONS, MAX_TIME, Motion, MuscleProfile
 from .yamlio import atomic_write_text, check_schema, dump_yaml, load_yaml_text, read_file_bytes
 
 FloatArray = NDArray[np.float64]
@@ -254,6 +254,9 @@ def unit_from_doc(doc: Any, path: object = "<unit>", *, warn: Warn | None = None
     times = _number_list(d["times"], path, "times")
     if not times:
         raise FileFormatError(path, "times", "empty (a unit needs at least one key)")
+    for i, t in enumerate(times):
+        if abs(t) > MAX_TIME:
+            raise FileFormatError(path, f"times[{i}]", f"{t:g} s is beyond the +-{MAX_TIME:g} s a unit may span")
     for i in range(1, len(times)):
         if not times[i] > times[i - 1]:
             raise FileFormatError(path, f"times[{i}]", f"{times[i]!r} does not increase on {times[i - 1]!r}")

@@ -3,19 +3,30 @@
 Every Mien file is a YAML mapping with ``schema: mien/<kind>@<version>``. Loading uses
 ``yaml.safe_load`` only (never arbitrary object construction); saving writes a temporary file in the same
 folder, fsyncs it and renames it over the target, so a crash mid-save leaves the old file intact.
+
+Three YAML 1.1 traps are closed on the way in, because each one silently changes what a user wrote:
+
+1. ``1e-5`` and ``2.5e3`` (no dot, or no exponent sign) are floats here, as in YAML 1.2 and every other
+   language, not the strings YAML 1.1 makes of them.
+2. A mapping key that reads as a float keeps its text: ``2.10: [...]`` is the feature point "2.10", not the
+   float 2.1 (which would be the chin, "2.1").
+3. A key given twice in one mapping is an error naming the line, not a silent overwrite.
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
+import re
+import stat
 import tempfile
 from pathlib import Path
 from typing import Any
 
 import yaml
 
-from .errors import FileFormatError
+from .errors import FileFormatError, OutputError
 
 try:  # the C loader is ~10x faster on the large per-vertex arrays of a rig; same safe semantics
     _SafeLoader: Any = yaml.CSafeLoader
@@ -24,24 +35,181 @@ except AttributeError:  # pragma: no cover - PyYAML built without libyaml
     _SafeLoader = yaml.SafeLoader
     _SafeDumper = yaml.SafeDumper
 
+# Files larger than this are not Mien documents (a 1M-vertex face is about 200 MB); refusing them early
+# beats running out of memory.
+MAX_FILE_BYTES = 1 << 30
+
+_FLOAT_TAG = "tag:yaml.org,2002:float"
+# YAML 1.2 floats that YAML 1.1 reads as strings: an exponent without a dot or without a sign.
+_FLOAT_12 = re.compile(r"^[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)[eE][-+]?[0-9]+$")
+
+
+class _DuplicateKey(yaml.MarkedYAMLError):
+    """A mapping names the same key twice (carries the mark of the second one)."""
+
+
+class _Loader(_SafeLoader):  # type: ignore[misc]
+    """The safe loader with the three fixes of the module docstring."""
+
+    def construct_mapping(self, node: Any, deep: bool = False) -> dict[Any, Any]:
+        if not isinstance(node, yaml.MappingNode):
+            raise yaml.constructor.ConstructorError(None, None, f"expected a mapping, found {node.id}",
+                                                    node.start_mark)
+        # Merge keys (<<) legitimately repeat keys; Mien files do not use them, so only check without.
+        merged = any(k.tag == "tag:yaml.org,2002:merge" for k, _ in node.value)
+        self.flatten_mapping(node)
+        out: dict[Any, Any] = {}
+        for key_node, value_node in node.value:
+            if (isinstance(key_node, yaml.ScalarNode) and key_node.tag == _FLOAT_TAG
+                    and not key_node.style):
+                key: Any = key_node.value  # keep "2.10" apart from "2.1"
+            else:
+                key = self.construct_object(key_node, deep=deep)
+            try:
+                hash(key)
+            except TypeError:
+                raise yaml.constructor.ConstructorError("while constructing a mapping", node.start_mark,
+                                                        "found unhashable key", key_node.start_mark) from None
+            if key in out and not merged:
+                raise _DuplicateKey(None, None, f"{_short(key)} is given twice (the second would replace "
+                                    f"the first)", key_node.start_mark)
+            out[key] = self.construct_object(value_node, deep=deep)
+        return out
+
+
+def _short(x: Any) -> str:
+    s = repr(x)
+    return s if len(s) <= 40 else s[:37] + "..."
+
+
+_Loader.add_implicit_resolver(_FLOAT_TAG, _FLOAT_12, list("-+0123456789."))
+_Loader.add_constructor("tag:yaml.org,2002:map", _Loader.construct_yaml_map)
+
+
+# --- writing ------------------------------------------------------------------------------------------
+
+def _umask() -> int:
+    """The process umask (read without changing it where /proc allows; it is process-wide state)."""
+    try:
+        with open("/proc/self/status", encoding="ascii", errors="replace") as f:
+            for line in f:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def file_mode_for(path: str | os.PathLike[str]) -> int:
+    """The permissions a file written over ``path`` should get: the old file's, or 0666 less the umask for a
+    new one (what ``open()`` gives; ``mkstemp`` alone would leave 0600, unreadable to the user's group)."""
+    try:
+        return stat.S_IMODE(os.stat(path).st_mode)
+    except OSError:
+        return 0o666 & ~_umask()
+
+
+def _why(e: OSError) -> str:
+    return e.strerror or str(e) or e.__class__.__name__
+
+
+def check_output_path(path: str | os.PathLike[str]) -> Path:
+    """Fail early, in one line, when a file cannot be written at ``path``; return it as a Path.
+
+    For command lines, before any long computation: the folder must exist (a typo does not create a tree of
+    folders), must be a folder, and must take a new file; ``path`` itself must not be a folder. Raises
+    :class:`OutputError`; writes nothing that stays.
+    """
+    text = os.fspath(path)
+    if not str(text).strip():
+        raise OutputError("''", "the output path is empty")
+    p = Path(text)
+    if p.is_dir() or str(text).endswith(("/", os.sep)):
+        raise OutputError(p, "is a folder; give a file name")
+    parent = p.parent
+    if not parent.exists():
+        raise OutputError(p, f"folder {str(parent)!r} does not exist")
+    if not parent.is_dir():
+        raise OutputError(p, f"{str(parent)!r} is not a folder")
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".probe", dir=parent)
+    except OSError as e:
+        raise OutputError(p, f"cannot create files in folder {str(parent)!r} ({_why(e)})") from None
+    os.close(fd)
+    with contextlib.suppress(OSError):
+        os.unlink(tmp)
+    return p
+
+
+def check_output_folder(path: str | os.PathLike[str]) -> Path:
+    """Fail early, in one line, when files cannot be written into the folder ``path``; return it as a Path.
+
+    The folder may not exist yet (it is made, with its parents, by the first save); then the nearest folder
+    that does exist must take new files. Raises :class:`OutputError`; creates nothing.
+    """
+    text = os.fspath(path)
+    if not str(text).strip():
+        raise OutputError("''", "the output folder is empty")
+    p = Path(text)
+    if p.exists() and not p.is_dir():
+        raise OutputError(p, "exists and is not a folder")
+    base = p
+    while not base.exists():
+        if base.parent == base:
+            break
+        base = base.parent
+    if base.exists() and not base.is_dir():
+        raise OutputError(p, f"{str(base)!r} is a file, not a folder")
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=".mien.", suffix=".probe", dir=base)
+    except OSError as e:
+        raise OutputError(p, f"cannot create files in folder {str(base)!r} ({_why(e)})") from None
+    os.close(fd)
+    with contextlib.suppress(OSError):
+        os.unlink(tmp)
+    return p
+
 
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
     """Write ``data`` to ``path`` atomically: temp file in the same folder, fsync, rename over the target.
 
-    A crash at any point leaves either the old file or the new one, never a half-written file.
+    A crash at any point leaves either the old file or the new one, never a half-written file. The new file
+    gets the old one's permissions (or the usual ones for a new file: 0666 less the umask). Missing parent
+    folders are created. Every failure is one :class:`OutputError` line, and the old file survives it.
     """
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
+    text = os.fspath(path)
+    if not str(text).strip():
+        raise OutputError("''", "the output path is empty")
+    p = Path(text)
+    if p.is_dir():
+        raise OutputError(p, "is a folder; give a file name")
     try:
+        p.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise OutputError(p, f"cannot create folder {str(p.parent)!r} ({_why(e)})") from None
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
+    except OSError as e:
+        raise OutputError(p, f"cannot create files in folder {str(p.parent)!r} ({_why(e)})") from None
+    try:
+        mode = file_mode_for(p)
         with os.fdopen(fd, "wb") as f:
+            with contextlib.suppress(OSError):  # a file system without modes (FAT) is fine
+                os.fchmod(f.fileno(), mode)
             f.write(data)
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, p)
-    except BaseException:
+    except BaseException as e:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
+        if isinstance(e, OSError) and not isinstance(e, OutputError):
+            kept = " (the old file is unchanged)" if p.exists() else ""
+            reason = "is a folder; give a file name" if e.errno in (errno.EISDIR, errno.EBUSY) else (
+                f"cannot write ({_why(e)}){kept}")
+            raise OutputError(p, reason) from None
         raise
 
 
@@ -81,12 +249,71 @@ def _represent_float(dumper: Any, value: float) -> Any:
 _FlowListDumper.add_representer(list, _represent_list)
 _FlowListDumper.add_representer(tuple, _represent_list)
 _FlowListDumper.add_representer(float, _represent_float)
+# The dumper must quote strings such as "1e5" that the loader now reads as floats, or they would come
+# back as numbers.
+_FlowListDumper.add_implicit_resolver(_FLOAT_TAG, _FLOAT_12, list("-+0123456789."))
+
+
+# --- reading ------------------------------------------------------------------------------------------
+
+def _decode(data: bytes, path: object) -> str:
+    """Text of a YAML file's bytes: UTF-8 (with or without a BOM) or UTF-16 with a BOM, as YAML allows."""
+    codec = "utf-16" if data.startswith((b"\xff\xfe", b"\xfe\xff")) else "utf-8-sig"
+    try:
+        return data.decode(codec)
+    except UnicodeDecodeError as e:
+        other = _other_kind(path)
+        if other:
+            raise FileFormatError(path, "", f"{other}, not a Mien YAML file") from None
+        raise FileFormatError(path, f"byte {e.start}", "not UTF-8 text (a binary file, or another encoding?)"
+                              ) from None
+
+
+# Files users hand to a command that wants Mien YAML: what they are and where they go instead.
+_OTHER_FILES: dict[str, str] = {
+    **{ext: "a mesh file (rig it first: mien rig MESH --landmarks LANDMARKS.yaml -o FACE.yaml)"
+       for ext in (".obj", ".ply", ".stl", ".off", ".glb")},
+    ".gltf": "a glTF file (Mien exports these; it reads meshes with mien rig)",
+    ".fap": "an MPEG-4 FAP file (read it with mien import FILE.fap -o UNIT.yaml)",
+    ".csv": "a CSV file (read a motion CSV with mien import FILE.csv -o UNIT.yaml)",
+    **{ext: "a picture or movie" for ext in (".png", ".gif", ".mp4", ".jpg", ".jpeg")},
+}
+
+
+def _other_kind(path: object) -> str:
+    """"this is a mesh file (...)" when ``path``'s extension says it is not Mien YAML, else ""."""
+    ext = os.path.splitext(str(path))[1].lower()
+    return f"this is {_OTHER_FILES[ext]}" if ext in _OTHER_FILES else ""
+
+
+def not_a_mapping(doc: Any, path: object, expected: str) -> FileFormatError:
+    """The error for a document that parsed but is not a mapping: empty, a list, a bare word (which is
+    what a FAP, CSV or OBJ file reads as); ``expected`` is what should be there, e.g. ``"schema: mien/unit@1"``.
+    """
+    other = _other_kind(path)
+    if doc is None:
+        return FileFormatError(path, "", f"the file is empty (expected a YAML mapping with '{expected}')")
+    if other:
+        return FileFormatError(path, "", f"{other}, not a Mien YAML file")
+    got = {list: "a list", str: "a line of text", int: "a number", float: "a number", bool: "a yes/no"}.get(
+        type(doc), type(doc).__name__)
+    return FileFormatError(path, "", f"expected a mapping with '{expected}', got {got}")
 
 
 def load_yaml_text(text: str | bytes, path: object = "<string>") -> Any:
     """Parse YAML safely; a syntax error becomes one :class:`FileFormatError` line with the line number."""
+    if isinstance(text, (bytes, bytearray)):
+        text = _decode(bytes(text), path)
+    nul = text.find("\x00")
+    if nul >= 0:
+        raise FileFormatError(path, f"line {text.count(chr(10), 0, nul) + 1}",
+                              "contains a NUL byte (a binary file, not YAML text)")
     try:
-        return yaml.load(text, Loader=_SafeLoader)
+        return yaml.load(text, Loader=_Loader)
+    except _DuplicateKey as e:
+        mark = e.problem_mark
+        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        raise FileFormatError(path, where, f"key {e.problem}") from None
     except yaml.MarkedYAMLError as e:
         mark = e.problem_mark
         where = f"line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
@@ -100,16 +327,28 @@ def load_yaml_text(text: str | bytes, path: object = "<string>") -> Any:
 
 
 def read_file_bytes(path: str | os.PathLike[str]) -> bytes:
-    """The file's bytes; a missing file or a folder is one :class:`FileFormatError` line."""
+    """The file's bytes; a missing file, a folder, a device or a file too large is one
+    :class:`FileFormatError` line."""
     p = Path(path)
+    if not os.fspath(path):
+        raise FileFormatError("''", "", "the file name is empty")
     try:
+        st = p.stat()
+        if stat.S_ISDIR(st.st_mode):
+            raise FileFormatError(p, "", "is a folder, not a file")
+        if not stat.S_ISREG(st.st_mode):
+            raise FileFormatError(p, "", "is not a regular file (a device or a pipe?)")
+        if st.st_size > MAX_FILE_BYTES:
+            raise FileFormatError(p, "", f"is {st.st_size / 2**30:.1f} GiB, too large for a Mien file")
         return p.read_bytes()
     except FileNotFoundError:
         raise FileFormatError(p, "", "no such file") from None
     except IsADirectoryError:
         raise FileFormatError(p, "", "is a folder, not a file") from None
+    except NotADirectoryError:
+        raise FileFormatError(p, "", "no such file (a part of the path is not a folder)") from None
     except OSError as e:
-        raise FileFormatError(p, "", f"cannot read ({e.strerror})") from None
+        raise FileFormatError(p, "", f"cannot read ({_why(e)})") from None
 
 
 def load_document(path: str | os.PathLike[str], kind: str, versions: tuple[int, ...] = (1,)) -> tuple[
@@ -134,8 +373,7 @@ def check_schema(doc: Any, path: object, kind: str, versions: tuple[int, ...] = 
 
 def schema_version(doc: Any, path: object, kind: str, versions: tuple[int, ...] = (1,)) -> int:
     if not isinstance(doc, dict):
-        got = "empty" if doc is None else type(doc).__name__
-        raise FileFormatError(path, "", f"expected a mapping with 'schema: mien/{kind}@1', got {got}")
+        raise not_a_mapping(doc, path, f"schema: mien/{kind}@1")
     schema = doc.get("schema")
     if schema is None:
         raise FileFormatError(path, "schema", f"missing (expected 'mien/{kind}@1')")

@@ -105,7 +105,7 @@ def test_every_problem_is_one_line_naming_file_field_reason(tmp_path, edit, fiel
 
 
 def test_bad_yaml_missing_file_and_non_mapping(tmp_path):
-    for text, reason in [("times: [0, 1\n", "not valid YAML"), ("", "empty"), ("- 1\n- 2\n", "got list"),
+    for text, reason in [("times: [0, 1\n", "not valid YAML"), ("", "empty"), ("- 1\n- 2\n", "got a list"),
                          ("!!python/object:os.system {}\n", "not valid YAML")]:
         with pytest.raises(FileFormatError, match=reason):
             load_unit(_write(tmp_path, text))

@@ -31,14 +31,17 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from facecore.facs import DEFAULT_INTENSITY, INTENSITIES, facs_unit, parse_facs
+    from facecore.motion import MAX_TIME
     from facecore.units import POSE_HOLD, POSE_RAMP, save_unit
+    from facecore.yamlio import check_output_path
 
     ramp = POSE_RAMP if args.ramp is None else float(args.ramp)
     hold = POSE_HOLD if args.hold is None else float(args.hold)
-    if not (math.isfinite(ramp) and ramp > 0):
-        raise MienError(f"--ramp {args.ramp!r}: expected seconds > 0")
-    if not (math.isfinite(hold) and hold >= 0):
-        raise MienError(f"--hold {args.hold!r}: expected seconds >= 0")
+    if not (math.isfinite(ramp) and 0 < ramp <= MAX_TIME / 2):
+        raise MienError(f"--ramp {args.ramp!r}: expected seconds > 0 (at most {MAX_TIME / 2:g})")
+    if not (math.isfinite(hold) and 0 <= hold <= MAX_TIME / 2):
+        raise MienError(f"--hold {args.hold!r}: expected seconds >= 0 (at most {MAX_TIME / 2:g})")
+    check_output_path(args.output)
     intensity = (args.intensity or DEFAULT_INTENSITY).upper()
     parsed = parse_facs(args.code, default_intensity=intensity)
     name = args.name or Path(args.output).stem

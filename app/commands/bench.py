@@ -9,7 +9,8 @@ import pkgutil
 import sys
 import time
 
-from facecore.yamlio import atomic_write_text
+from facecore.errors import MienError
+from facecore.yamlio import atomic_write_text, check_output_path
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -24,17 +25,21 @@ def run(args: argparse.Namespace) -> int:
     import app.benchmarks as pkg
     from app.benchmarks import BenchContext, Row
 
+    groups = sorted(m.name for m in pkgutil.iter_modules(pkg.__path__))
+    chosen = [g for g in groups if not args.only or args.only in g]
+    if not chosen:
+        raise MienError(f"--only {args.only!r} matches no benchmark group ({', '.join(groups)})")
+    if args.json:
+        check_output_path(args.json)  # before minutes of benchmarks, not after
     ctx = BenchContext(quick=args.quick)
     rows: list[Row] = []
     t0 = time.perf_counter()
-    for info in sorted(pkgutil.iter_modules(pkg.__path__), key=lambda m: m.name):
-        if args.only and args.only not in info.name:
-            continue
-        mod = importlib.import_module(f"app.benchmarks.{info.name}")
+    for name in chosen:
+        mod = importlib.import_module(f"app.benchmarks.{name}")
         try:
             got = mod.rows(ctx)
         except Exception as e:  # a failing group is reported, the others still run
-            print(f"mien bench: {info.name}: {e.__class__.__name__}: {e}", file=sys.stderr)
+            print(f"mien bench: {name}: {e.__class__.__name__}: {e}", file=sys.stderr)
             continue
         for row in got:
             rows.append(row)

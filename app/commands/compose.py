@@ -11,6 +11,7 @@ helpers here (``unit_arg``, ``read_unit_arg``) are shared by ``mien info`` and `
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -68,13 +69,21 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     s.add_argument("--transition", type=float, default=0.3, help="seconds between differing states (0.3)")
     s.add_argument("--name", help="name of the result")
     s.set_defaults(func=run)
-    p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
+    p.set_defaults(func=_no_op)
+
+
+def _no_op(args: argparse.Namespace) -> int:
+    raise MienError("compose: give an operation, add, mul or seq (see 'mien compose --help')")
 
 
 def run(args: argparse.Namespace) -> int:
     from facecore.compose import add, concat, mul
     from facecore.units import save_unit
+    from facecore.yamlio import check_output_path
 
+    check_output_path(args.output)
+    if args.op == "add" and not (math.isfinite(args.fps) and 0 < args.fps <= 1000):
+        raise MienError(f"--fps {args.fps!r}: expected samples per second in (0, 1000]")
     if args.op == "add":
         out = add(read_unit_arg(args.a), read_unit_arg(args.b), resample=args.resample, fps=args.fps,
                   name=args.name)

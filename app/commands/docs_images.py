@@ -12,7 +12,6 @@ Writes, into DIR: the head at rest from three views (``head_front.png``, ``head_
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 import numpy as np
 
@@ -41,13 +40,13 @@ def run(args: argparse.Namespace) -> int:
     from app.render.image import render_image
     from app.render.output import Progress, parse_size, resolve_face, write_gif, write_png
     from facecore.motion import uniform_times
+    from facecore.yamlio import check_output_folder
 
-    out = Path(args.dir)
-    if out.exists() and not out.is_dir():
-        raise MienError(f"{out}: not a folder")
-    out.mkdir(parents=True, exist_ok=True)
     size = parse_size(args.size)
-    gif_size = parse_size(args.gif_size)
+    gif_size = parse_size(args.gif_size, "--gif-size")
+    if not (np.isfinite(args.fps) and 0 < args.fps <= 120):
+        raise MienError(f"--fps {args.fps!r}: expected a number of frames per second in (0, 120]")
+    out = check_output_folder(args.dir)
     face = resolve_face(args.face)
     rest = fc.zeros()
     written: list[str] = []

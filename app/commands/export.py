@@ -49,6 +49,19 @@ def sample_times(start: float, end: float, fps: float, keys: np.ndarray) -> np.n
     return out
 
 
+def fap_mapping(face, face_arg: str | None):  # type: ignore[no-untyped-def]
+    """``FapMapping(face)``; a face without the feature points the FAP units need is an error that names
+    the ``--face`` file it came from (the mapping only knows the face's name)."""
+    from facecore.fap import FapMapping
+
+    try:
+        return FapMapping(face)
+    except MienError as e:
+        if face_arg:
+            raise MienError(f"{face_arg}: {e}") from None
+        raise
+
+
 def run(args: argparse.Namespace) -> int:
     from app.commands.compose import read_unit_arg
     from app.render.output import resolve_face
@@ -64,6 +77,9 @@ def run(args: argparse.Namespace) -> int:
         raise MienError(f"--tol {args.tol!r}: expected a fraction of the head height >= 0")
     if (args.tol is not None or args.no_normals) and fmt not in (".glb", ".gltf"):
         raise MienError("--tol and --no-normals apply to glTF export only")
+    from facecore.yamlio import check_output_path
+
+    check_output_path(out)
     unit = read_unit_arg(args.unit)
     name = getattr(unit, "name", "unit")
 
@@ -80,9 +96,9 @@ def run(args: argparse.Namespace) -> int:
     if fmt == ".fap":
         from app.commands.compose import print_warnings
         from facecore.deform import LINEAR_INDEX, LINEAR_NAMES
-        from facecore.fap import FapMapping, unit_to_fap, write_fap
+        from facecore.fap import unit_to_fap, write_fap
 
-        mapping = FapMapping(face)
+        mapping = fap_mapping(face, args.face)
         stream = unit_to_fap(face, unit, fps, mapping=mapping)
         write_fap(stream, out)
         used = np.abs(unit.values[:, LINEAR_INDEX]).max(axis=0) > 0

@@ -31,16 +31,23 @@ def run(args: argparse.Namespace) -> int:
     from app.commands.compose import print_warnings
     from facecore.controls import HI, LO
     from facecore.units import Unit, save_unit
+    from facecore.yamlio import check_output_path
 
     src = Path(args.file)
     fmt = src.suffix.lower()
+    if fmt not in (".fap", ".csv"):
+        hint = " (a Mien unit already: mien validate or mien info reads it)" if fmt in (".yaml", ".yml") else ""
+        raise MienError(f"{src}: unknown import type {fmt or '(none)'!r}; use .fap or .csv{hint}")
+    check_output_path(args.output)
     if fmt == ".fap":
         from app.render.output import resolve_face
         from facecore.fap import FAPS, fap_to_unit, read_fap
 
         stream = read_fap(src)
         face = resolve_face(args.face)
-        unit, report = fap_to_unit(face, stream, name=args.name)
+        from app.commands.export import fap_mapping
+
+        unit, report = fap_to_unit(face, stream, name=args.name, mapping=fap_mapping(face, args.face))
         save_unit(unit, args.output)
         if report.ignored:
             names = ", ".join(f"{n} {FAPS[n - 1].name}" for n in report.ignored)

@@ -55,9 +55,11 @@ def run(args: argparse.Namespace) -> int:
         write_png,
     )
     from facecore.motion import uniform_times
+    from facecore.yamlio import check_output_path
 
     fmt = output_format(args.output)
     size = parse_size(args.size)
+    check_output_path(args.output)
     if not (np.isfinite(args.fps) and 0 < args.fps <= 120):
         raise MienError(f"--fps {args.fps!r}: expected a number of frames per second in (0, 120]")
     if args.time is not None and fmt != ".png":
@@ -72,6 +74,10 @@ def run(args: argparse.Namespace) -> int:
     options = {"camera": camera, "overlays": tuple(args.overlay), "wireframe": args.wireframe}
 
     if fmt == ".png":
+        if args.time is not None and not unit.start <= args.time <= unit.end:
+            edge = "end" if args.time > unit.end else "first key"
+            print(f"mien: warning: --time {args.time:g} is outside the unit ({unit.start:g} .. {unit.end:g} s): "
+                  f"showing its {edge} state", file=sys.stderr)
         r = unit.end_state if args.time is None else unit.sample(float(args.time))
         write_png(args.output, render_image(face, r, size, **options))
         when = "end state" if args.time is None else f"t = {args.time:g} s"

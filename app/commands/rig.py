@@ -25,7 +25,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 def run(args: argparse.Namespace) -> int:
     from facecore.face import save_face
     from facecore.meshio import rig_mesh
+    from facecore.yamlio import check_output_path
 
+    check_output_path(args.output)  # before the fit, which takes seconds on a big mesh
     face = rig_mesh(args.mesh, args.landmarks, name=args.name)
     save_face(face, args.output)
     rig = face.rig

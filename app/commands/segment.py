@@ -7,8 +7,6 @@ from __future__ import annotations
 
 import argparse
 
-from facecore.errors import MienError
-
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser("segment", help="split a motion into units where it comes to rest")
@@ -25,16 +23,14 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 def run(args: argparse.Namespace) -> int:
     import re
-    from pathlib import Path
 
     from app.commands.compose import read_unit_arg
     from facecore.segment import segment
     from facecore.units import save_unit
+    from facecore.yamlio import check_output_folder
 
+    out = check_output_folder(args.output)
     unit = read_unit_arg(args.motion)
-    out = Path(args.output)
-    if out.exists() and not out.is_dir():
-        raise MienError(f"{out}: exists and is not a folder")
     parts = segment(unit, threshold=args.threshold, min_rest=args.min_rest, fps=args.fps, name=args.name)
     for u in parts:
         path = out / (re.sub(r"[^A-Za-z0-9_.-]+", "_", u.name) + ".yaml")

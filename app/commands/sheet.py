@@ -81,7 +81,10 @@ def run(args: argparse.Namespace) -> int:
         raise MienError(f"{args.output}: a sheet is written as .png")
     if args.columns is not None and args.columns < 1:
         raise MienError(f"--columns {args.columns}: expected at least 1")
+    from facecore.yamlio import check_output_path
+
     size = parse_size(args.size)
+    check_output_path(args.output)
     units = [read_unit_arg(u) for u in args.units]
     face = resolve_face(args.face)
     camera = Camera.framed(face, args.view, aspect=size[0] / size[1], region=args.frame)

@@ -25,7 +25,9 @@ def run(args: argparse.Namespace) -> int:
     from app.faces import resolve_face
     from facecore.teach import load_teach, teach, teach_face
     from facecore.units import save_unit
+    from facecore.yamlio import check_output_path
 
+    check_output_path(args.output)
     spec = load_teach(args.teach)
     face = resolve_face(args.face) if args.face else teach_face(spec)
     result = teach(face, spec, args.solver, args.fps)

@@ -6,6 +6,7 @@ picture never replaces a good one.
 
 from __future__ import annotations
 
+import contextlib
 import io
 import os
 import sys
@@ -18,23 +19,23 @@ from typing import TextIO
 import numpy as np
 from numpy.typing import NDArray
 
-from facecore.errors import MienError
+from facecore.errors import FileFormatError, MienError, OutputError
 from facecore.face import Face
-from facecore.yamlio import atomic_write_bytes
+from facecore.yamlio import atomic_write_bytes, file_mode_for
 
 U8 = NDArray[np.uint8]
 FORMATS = (".png", ".gif", ".mp4")
 
 
-def parse_size(text: str) -> tuple[int, int]:
-    """``"640x480"`` -> (640, 480); one clear error otherwise."""
+def parse_size(text: str, option: str = "--size") -> tuple[int, int]:
+    """``"640x480"`` -> (640, 480); one clear error naming ``option`` otherwise."""
     parts = text.lower().replace("×", "x").split("x")
     try:
         w, h = (int(p) for p in parts)
     except ValueError:
-        raise MienError(f"--size {text!r}: expected WIDTHxHEIGHT in pixels, e.g. 640x480") from None
+        raise MienError(f"{option} {text!r}: expected WIDTHxHEIGHT in pixels, e.g. 640x480") from None
     if not (8 <= w <= 8192 and 8 <= h <= 8192):
-        raise MienError(f"--size {text!r}: width and height must be between 8 and 8192 pixels")
+        raise MienError(f"{option} {text!r}: width and height must be between 8 and 8192 pixels")
     return w, h
 
 
@@ -49,6 +50,8 @@ def resolve_face(path: str | os.PathLike[str] | None) -> Face:
     """The face ``--face`` names, or the built-in head. Uses the studio's ``app.faces.resolve_face`` when
     it exists (one rule for every command); otherwise a mien/face@1 file or the built-in head (the
     synthetic test face only while the head layer is missing)."""
+    if path is not None and os.path.isdir(path):
+        raise FileFormatError(path, "", "is a folder, not a mien/face@1 file")
     try:
         from app.faces import resolve_face
     except ImportError:  # the head layer's resolver not there: fall back below
@@ -101,7 +104,14 @@ def write_mp4(path: str | os.PathLike[str], frames: Sequence[U8], fps: float) ->
     import imageio.v2 as iio
 
     target = Path(path)
-    fd, tmp = tempfile.mkstemp(suffix=".mp4", dir=target.parent if str(target.parent) else ".")
+    if target.is_dir():
+        raise OutputError(target, "is a folder; give a file name")
+    folder = target.parent if str(target.parent) else Path(".")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".mp4", dir=folder)
+    except OSError as e:
+        raise OutputError(target, f"cannot create files in folder {str(folder)!r} ({e.strerror or e})") from None
     os.close(fd)
     try:
         writer = iio.get_writer(tmp, format="FFMPEG", mode="I", fps=fps, codec="libx264", quality=8,
@@ -111,10 +121,14 @@ def write_mp4(path: str | os.PathLike[str], frames: Sequence[U8], fps: float) ->
                 writer.append_data(f)
         finally:
             writer.close()
+        with contextlib.suppress(OSError):  # mkstemp made it 0600
+            os.chmod(tmp, file_mode_for(target))
         os.replace(tmp, target)
-    except BaseException:
+    except BaseException as e:
         if os.path.exists(tmp):
             os.unlink(tmp)
+        if isinstance(e, OSError) and not isinstance(e, OutputError):
+            raise OutputError(target, f"cannot write ({e.strerror or e})") from None
         raise
 
 
