@@ -1,14 +1,16 @@
 """The studio measured running: median frame time while a slider is being dragged, 1280x720, built-in head.
 
-The studio runs in a child process (under ``xvfb-run`` when there is no display). Mouse events go into
-ImGui before each frame, as the window system would send them: the button goes down on the
-``zygomatic_major_l`` slider and the mouse sweeps it back and forth, one new position per frame, so every
-frame of the drag changes the face state (deform by transform feedback, redraw at the interactive
-resolution, ImGui on top). The frame time is the wall time between consecutive frames as the app's own
-``pre_new_frame`` sees it; only frames that deformed count. Idle frames (nothing changes, idling off) are
-reported too: they redraw nothing in the viewport. A bare
-hello_imgui window of the same size is measured in the same run as the floor the GUI itself costs on
-this machine (llvmpipe fills and presents every pixel of the window every frame).
+The studio runs in child processes (under ``xvfb-run`` when there is no display), one per measurement.
+Mouse events go into ImGui before each frame, as the window system would send them: the button goes
+down on the ``zygomatic_major_l`` slider and the mouse sweeps it back and forth, one new position per
+frame, so every frame of the drag changes the face state (deform by transform feedback, redraw, ImGui on
+top). The drag starts once the studio has settled: the library's thumbnails drawn and the interactive
+proxy (``facecore.lod``) built. The frame time is the wall time between consecutive frames as the app's
+own ``pre_new_frame`` sees it; only frames that deformed count. The same drag is measured with the level
+of detail switched off (the full mesh every frame) and at half resolution. Idle frames (nothing changes,
+idling off) are reported too: they redraw nothing in the viewport. A bare hello_imgui window of the same
+size and window settings is measured as the floor the GUI itself costs on this machine (llvmpipe fills
+and presents every pixel of the window every frame).
 
 Run alone: ``xvfb-run -a python -m app.benchmarks.studio [--quick]`` prints the JSON the rows come from.
 """
@@ -36,22 +38,57 @@ def rows(ctx: BenchContext) -> list[Row]:
     frames = ctx.repeat(90, 30)
     data = _run_child(frames)
     note = f"target <= {TARGET_MS:g} ms; {data['vertices']} vertices, viewport {data['viewport']}"
+    proxy = f"proxy of {data['proxy_vertices']} vertices while dragging" if data.get("proxy_vertices") else \
+        "no proxy (mesh below the level-of-detail threshold)"
+    ratio = data["drag_full_ms"] / data["drag_ms"] if data["drag_ms"] > 0 else float("nan")
     out = [
-        Row("studio frame while dragging a slider (built-in head, 1280x720)", data["drag_ms"], "ms", note),
+        Row("studio frame while dragging a slider (built-in head, 1280x720)", data["drag_ms"], "ms",
+            f"{note}; {proxy}"),
+        Row("studio frame while dragging, full mesh (level of detail off)", data["drag_full_ms"], "ms",
+            f"same drag, {ratio:.2f}x the proxy's frame"),
         Row("studio frame while dragging, viewport at half resolution", data["drag_half_ms"], "ms",
-            "interactive_scale = 0.5 while dragging"),
+            "interactive_scale = 0.5 while dragging, with the proxy"),
         Row("studio idle frame (nothing changes)", data["idle_ms"], "ms", "idle viewport is not redrawn"),
-        Row("bare hello_imgui window frame, 1280x720 (GUI floor)", data["floor_ms"], "ms", "same run"),
+        Row("bare hello_imgui window frame, 1280x720 (GUI floor)", data["floor_ms"], "ms",
+            "the studio's window settings (no multisampling)"),
         Row("studio: renderer deform (transform feedback + normals), built-in head", data["deform_ms"], "ms",
             "in the studio's context, waited for with finish()"),
         Row("studio: renderer draw of the viewport, built-in head", data["draw_ms"], "ms",
             f"viewport {data['viewport']}"),
     ]
+    if data.get("proxy_vertices"):
+        out += [
+            Row("studio: proxy deform (transform feedback + normals)", data["proxy_deform_ms"], "ms",
+                f"{data['proxy_vertices']} of {data['vertices']} vertices, the same shaders"),
+            Row("studio: proxy draw of the viewport", data["proxy_draw_ms"], "ms",
+                f"{data['proxy_triangles']} triangles, viewport {data['viewport']}"),
+        ]
     return out
 
 
 def _run_child(frames: int) -> dict[str, Any]:
-    cmd = [sys.executable, "-m", "app.benchmarks.studio", "--frames", str(frames)]
+    """One child process per measurement (a fresh window each), merged."""
+    out: dict[str, Any] = {}
+    for mode in ("floor", "lod", "full", "half"):
+        out[mode] = _child(["--mode", mode, "--frames", str(frames)])
+    lod = out["lod"]
+    return {
+        "drag_ms": statistics.median(lod["drag"]),
+        "drag_full_ms": statistics.median(out["full"]["drag"]),
+        "drag_half_ms": statistics.median(out["half"]["drag"]),
+        "idle_ms": statistics.median(lod["idle"]),
+        "floor_ms": out["floor"]["floor_ms"],
+        **{k: lod.get(k, float("nan")) for k in ("deform_ms", "draw_ms", "proxy_deform_ms", "proxy_draw_ms")},
+        "frames": len(lod["drag"]),
+        "vertices": lod["vertices"],
+        "proxy_vertices": lod.get("proxy_vertices", 0),
+        "proxy_triangles": lod.get("proxy_triangles", 0),
+        "viewport": lod["viewport"],
+    }
+
+
+def _child(args: list[str]) -> dict[str, Any]:
+    cmd = [sys.executable, "-m", "app.benchmarks.studio", *args]
     if not os.environ.get("DISPLAY"):
         xvfb = shutil.which("xvfb-run")
         if xvfb is None:
@@ -71,8 +108,10 @@ def _run_child(frames: int) -> dict[str, Any]:
 
 
 def _floor(frames: int) -> float:
-    """Median frame time of an empty hello_imgui window of the studio's size."""
+    """Median frame time of an empty hello_imgui window of the studio's size and window settings."""
     from imgui_bundle import hello_imgui, imgui, immapp
+
+    from app.studio import app as studio
 
     times: list[float] = []
     last = [time.perf_counter()]
@@ -90,11 +129,25 @@ def _floor(frames: int) -> float:
     rp.app_window_params.window_geometry.size = SIZE
     rp.fps_idling.enable_idling = False
     rp.ini_disable = True
+    if studio.WINDOW_SAMPLES is not None:
+        rp.renderer_backend_options.open_gl_options.anti_aliasing_samples = studio.WINDOW_SAMPLES
     immapp.run(rp)
     return statistics.median(times[10:])
 
 
-def _studio(frames: int, scale: float) -> dict[str, Any]:
+#: Frames the studio gets to settle (thumbnails, the proxy) before the drag starts, at least and at most.
+SETTLE = (40, 900)
+
+
+def _settled(st: Any) -> bool:
+    lib = st.library
+    thumbs = lib is None or all(e.texture is not None or e.error is not None for e in lib.entries)
+    lod_pending = (st.view.lod and st.face.n_vertices >= st.view.lod_min_vertices
+                   and st.proxy_renderer is None)
+    return bool(thumbs and not lod_pending and st.renderer is not None and st.camera is not None)
+
+
+def _studio(frames: int, scale: float, lod: bool = True) -> dict[str, Any]:
     """Drag the slider with real mouse events (``io.add_mouse_pos_event`` before each frame, as the
     window system would send them), one new position per frame, and time the frames that deformed."""
     from imgui_bundle import hello_imgui, imgui, immapp
@@ -106,13 +159,14 @@ def _studio(frames: int, scale: float) -> dict[str, Any]:
     face = load_face(None)
     st = StudioState(Document(face, None), screenshot_mode=True)
     st.view.interactive_scale = scale
+    st.view.lod = lod
     st.track_rect = CONTROL
     st.allow_idling = False  # every frame is a real frame, as while the animator's mouse moves
     rp = studio.make_runner_params(st, size=SIZE, remember_layout=False)
     rp.fps_idling.enable_idling = False
-    warmup, idle = 40, 20
+    idle = 20
     log: list[tuple[float, int]] = []  # (frame ms, deforms so far) for every frame
-    frame = {"n": 0}
+    frame = {"n": 0, "start": -1}
     parts: dict[str, float] = {}
     inner = rp.callbacks.pre_new_frame
 
@@ -123,12 +177,18 @@ def _studio(frames: int, scale: float) -> dict[str, Any]:
         log.append((st.frame_times[-1] if st.frame_times else 0.0, st.deforms))
         rect = st.item_rects.get(CONTROL)
         io = imgui.get_io()
-        if n == warmup - 5 and st.renderer is not None and st.camera is not None:
-            parts.update(_parts(st))
-        if n < warmup or rect is None:
+        if frame["start"] < 0:
+            if n >= SETTLE[1] or (n >= SETTLE[0] and rect is not None and _settled(st)):
+                frame["start"] = n + 6
+                parts.update(_parts(st))
+            return
+        if rect is None:
+            hello_imgui.get_runner_params().app_shall_exit = True
             return
         (x0, y0), (x1, y1) = rect
-        k = n - warmup
+        k = n - frame["start"]
+        if k < 0:
+            return
         if k == 0:
             io.add_mouse_pos_event(x0 + 3, (y0 + y1) / 2)
         elif k == 1:
@@ -143,21 +203,23 @@ def _studio(frames: int, scale: float) -> dict[str, Any]:
             hello_imgui.get_runner_params().app_shall_exit = True
 
     rp.callbacks.pre_new_frame = pre_new_frame
-    immapp.run(rp, studio.add_ons())
+    with studio.window_gl():
+        immapp.run(rp, studio.add_ons())
     # A frame's time is measured at the start of the next one: frame i deformed when the count rose
     # between log entries i and i + 1, and its duration is entry i + 1's time.
-    drag = [log[i + 1][0] for i in range(warmup, len(log) - 1) if log[i + 1][1] > log[i][1]]
+    first = max(frame["start"], 0)
+    drag = [log[i + 1][0] for i in range(first, len(log) - 1) if log[i + 1][1] > log[i][1]]
     tail = [ms for ms, _ in log[-idle:]]
-    return {"drag": drag, "idle": tail, "vertices": face.n_vertices,
-            "viewport": "x".join(str(v) for v in st.fb_size), "deforms": len(drag), **parts}
+    out = {"drag": drag, "idle": tail, "vertices": face.n_vertices,
+           "viewport": "x".join(str(v) for v in st.fb_size), "deforms": len(drag), "lod_draws": st.lod_draws,
+           **parts}
+    return out
 
 
-def _parts(st: Any) -> dict[str, float]:
-    """The renderer's share of a drag frame, in the studio's own context: deform (transform feedback and
-    normals) and draw of the viewport, each waited for with ``finish``."""
+def _time_renderer(st: Any, fr: Any, tag: str) -> dict[str, float]:
     import numpy as np
 
-    fr, gl = st.renderer, st.gl
+    gl = st.gl
     deform, draw = [], []
     r = np.array(st.current_state())
     for k in range(7):
@@ -172,30 +234,44 @@ def _parts(st: Any) -> dict[str, float]:
         t2 = time.perf_counter()
         deform.append((t1 - t0) * 1000.0)
         draw.append((t2 - t1) * 1000.0)
-    gl.screen.use()
-    fr.update(st.current_state())
+    return {f"{tag}deform_ms": statistics.median(deform[2:]), f"{tag}draw_ms": statistics.median(draw[2:])}
+
+
+def _parts(st: Any) -> dict[str, float]:
+    """The renderers' share of a drag frame, in the studio's own context: deform (transform feedback and
+    normals) and draw of the viewport, each waited for with ``finish``, for the full mesh and the proxy."""
+    if st.renderer is None or st.camera is None:
+        return {}
+    out = _time_renderer(st, st.renderer, "")
+    if st.proxy_renderer is not None:
+        out.update(_time_renderer(st, st.proxy_renderer, "proxy_"))
+        out["proxy_vertices"] = st.proxy_renderer.n_vertices
+        out["proxy_triangles"] = st.proxy_renderer.n_triangles
+        st.proxy_renderer.update(st.current_state())
+    st.gl.screen.use()
+    st.renderer.update(st.current_state())
     st.needs_redraw = True
-    return {"deform_ms": statistics.median(deform[2:]), "draw_ms": statistics.median(draw[2:])}
+    return out
 
 
 def main(argv: list[str]) -> int:
     frames = int(argv[argv.index("--frames") + 1]) if "--frames" in argv else 90
     if "--quick" in argv:
         frames = 30
-    floor = _floor(max(30, frames // 2))
-    full = _studio(frames, 1.0)
-    half = _studio(max(20, frames // 2), 0.5)
-    result = {
-        "drag_ms": statistics.median(full["drag"]),
-        "drag_half_ms": statistics.median(half["drag"]),
-        "idle_ms": statistics.median(full["idle"]),
-        "floor_ms": floor,
-        "deform_ms": full.get("deform_ms", float("nan")),
-        "draw_ms": full.get("draw_ms", float("nan")),
-        "frames": len(full["drag"]),
-        "vertices": full["vertices"],
-        "viewport": full["viewport"],
-    }
+    mode = argv[argv.index("--mode") + 1] if "--mode" in argv else None
+    if mode is None:  # everything, one child per measurement
+        print(json.dumps(_run_child(frames)))
+        return 0
+    if mode == "floor":
+        result: dict[str, Any] = {"floor_ms": _floor(max(30, frames // 2))}
+    elif mode == "lod":
+        result = _studio(frames, 1.0)
+    elif mode == "full":
+        result = _studio(frames, 1.0, lod=False)
+    elif mode == "half":
+        result = _studio(max(20, frames // 2), 0.5)
+    else:
+        raise SystemExit(f"unknown --mode {mode!r}")
     print(json.dumps(result))
     return 0
 

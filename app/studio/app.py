@@ -32,6 +32,11 @@ from .state import Popup, StudioState, load_face
 
 TITLE = "Mien studio"
 AUTOSAVE_SECONDS = 20.0
+#: Multisampling of the window's framebuffer. hello_imgui asks for 8 samples by default; ImGui anti-aliases
+#: its own shapes and text (feathered edges, a glyph atlas) and the viewport is a texture, so samples buy
+#: nothing visible, while on llvmpipe they cost about 15 ms of every 1280x720 frame. None: hello_imgui's
+#: default.
+WINDOW_SAMPLES: int | None = 0
 
 
 # ------------------------------------------------------------------------------------------------ files
@@ -482,6 +487,8 @@ def make_runner_params(st: StudioState, *, size: tuple[int, int] = (1600, 1000),
     rp.imgui_window_params.show_status_bar = True
     rp.imgui_window_params.remember_status_bar_settings = False
     rp.imgui_window_params.show_status_fps = False
+    if WINDOW_SAMPLES is not None:
+        rp.renderer_backend_options.open_gl_options.anti_aliasing_samples = WINDOW_SAMPLES
     if remember_layout:
         rp.ini_folder_type = hello_imgui.IniFolderType.absolute_path
         paths.config_dir().mkdir(parents=True, exist_ok=True)

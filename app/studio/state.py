@@ -62,6 +62,13 @@ class ViewSettings:
     # llvmpipe the built-in head's draw is bound by its vertices, not its pixels, so half resolution saved
     # only ~15 % of the draw in `mien bench` while blurring the face as it moves: full by default.
     interactive_scale: float = 1.0
+    # Interactive level of detail (facecore.lod): while a gesture is live (a slider, point or camera drag,
+    # playback) the viewport deforms and draws a proxy of the head with about `lod_vertices` vertices, a
+    # subset of the mesh's own that deform exactly like them, and draws the full mesh once the gesture
+    # ends. Meshes with fewer than `lod_min_vertices` vertices are always drawn in full.
+    lod: bool = True
+    lod_vertices: int = 20000
+    lod_min_vertices: int = 40000
 
 
 @dataclass
@@ -118,6 +125,10 @@ class StudioState:
         # GL side, filled by the viewport in post_init
         self.gl: Any = None
         self.renderer: Any = None
+        self.proxy_renderer: Any = None  # the level-of-detail proxy's renderer, once built (viewport.py)
+        self.proxy: Any = None  # its facecore.lod.Proxy
+        self.drawn_by: str | None = None  # "full" or "proxy": which renderer drew the viewport's texture
+        self.lod_draws = {"full": 0, "proxy": 0}
         self.camera: Any = None
         self.fbo: Any = None
         self.tex: Any = None
@@ -127,7 +138,7 @@ class StudioState:
         self.highlighted: str | None = None
         self.window_bg: tuple[float, float, float, float] | None = None  # see app.flat_backgrounds
         self.status_bg: tuple[float, float, float, float] | None = None
-        self.shown_state: F64 = fc.zeros()
+        self.drawn_state = b""  # the face state (bytes) the viewport's texture shows
         self.draws = 0  # viewport redraws, for the "idle viewport does not redraw" test
         self.deforms = 0
         self._cpu_positions: tuple[bytes, F64] | None = None

@@ -4,6 +4,13 @@ mode's draggable feature points.
 The face is drawn by :class:`app.render.FaceRenderer` into its own texture, shown with ``imgui.image``.
 It deforms (transform feedback) only when the face state changes and redraws only when the state, the
 camera, the size or the overlays changed: an idle viewport costs one textured quad per frame.
+
+Interactive level of detail: while a gesture is live (any widget held: a slider, a feature point, the
+camera; or playback), a second renderer deforms and draws the head's proxy (:mod:`facecore.lod`: a subset
+of the mesh's own vertices, about a quarter of them, that deform exactly like the full mesh's), and the
+full mesh is drawn once when the gesture ends. The full renderer is not touched during the gesture (it
+deforms lazily, on that last frame). The proxy is built off the GUI thread at start; until it is ready,
+gestures draw the full mesh.
 """
 
 from __future__ import annotations
@@ -43,6 +50,74 @@ def _warm_solver(face: object) -> None:
         pass
 
 
+def _build_proxy(st: StudioState, face: object, target: int) -> None:
+    """Worker thread: the face's level-of-detail proxy (numpy only); the GUI thread makes its renderer."""
+    try:
+        from facecore.lod import proxy_for
+
+        proxy = proxy_for(face, target)  # type: ignore[arg-type]
+    except Exception as e:  # a face the proxy cannot be made for: gestures draw the full mesh
+        st.say(f"no interactive proxy for this face ({e.__class__.__name__}: {e})")
+        return
+    if st.face is face:
+        st.proxy = proxy
+
+
+def _start_proxy(st: StudioState) -> None:
+    import threading
+
+    st.proxy = None
+    face = st.face
+    if not st.view.lod or face is None or face.n_vertices < st.view.lod_min_vertices:
+        return
+    threading.Thread(target=_build_proxy, args=(st, face, int(st.view.lod_vertices)), daemon=True).start()
+
+
+def _release_proxy(st: StudioState) -> None:
+    if st.proxy_renderer is not None:
+        st.proxy_renderer.release()
+        st.proxy_renderer = None
+    if st.drawn_by == "proxy":
+        st.drawn_by = None
+
+
+def ensure_proxy_renderer(st: StudioState) -> Any:
+    """The proxy's renderer, made on the GUI thread once the proxy is ready (None until then).
+
+    It shades like the full renderer: the eye and mouth constants are copied from the full renderer (the
+    proxy's own measurement of the iris edge would differ a little), and the crease threshold grows with
+    the proxy's edge length, since the crease term (an umbrella Laplacian per unit edge) does too."""
+    if st.proxy_renderer is not None or st.proxy is None or st.renderer is None or st.gl is None:
+        return st.proxy_renderer
+    proxy = st.proxy
+    if proxy.cluster.shape[0] != st.face.n_vertices:
+        return None  # a proxy of an earlier face
+    from app.render import FaceRenderer
+    from app.render.renderer import CREASE_GAIN
+
+    try:
+        fr = FaceRenderer(st.gl, proxy.face, fp64=False)
+    except Exception as e:  # cannot draw the proxy: gestures draw the full mesh
+        st.say(f"no interactive proxy ({e})")
+        st.proxy = None
+        return None
+    full, mine = st.renderer.shade_program, fr.shade_program
+    for name in ("u_iris_pupil", "u_eye_centre_rest", "u_eye_forward", "u_mouth_front", "u_mouth_depth"):
+        if name in full and name in mine:
+            mine[name].write(full[name].read())
+    if "u_crease_gain" in mine:
+        mine["u_crease_gain"].value = (CREASE_GAIN[0], CREASE_GAIN[1] * float(proxy.edge_scale))
+    st.proxy_renderer = fr
+    st.gl.screen.use()
+    return fr
+
+
+def gesture_live(st: StudioState) -> bool:
+    """Whether the animator is in the middle of something continuous: a widget held (slider, feature
+    point, camera drag, a key in the curves) or playback."""
+    return bool(imgui.is_any_item_active() or st.play.playing)
+
+
 def rebuild_renderer(st: StudioState) -> None:
     """A renderer for the document's face (after opening a document made for another face)."""
     if st.gl is None:
@@ -50,6 +125,8 @@ def rebuild_renderer(st: StudioState) -> None:
     if st.renderer is not None:
         st.renderer.release()
         st.renderer = None
+    _release_proxy(st)
+    _start_proxy(st)
     try:
         from app.render import FaceRenderer
     except ImportError as e:  # the renderer package not built yet: the studio still runs
@@ -72,6 +149,7 @@ def rebuild_renderer(st: StudioState) -> None:
 
 
 def release_gl(st: StudioState) -> None:
+    _release_proxy(st)
     if st.renderer is not None:
         st.renderer.release()
         st.renderer = None
@@ -136,16 +214,19 @@ def viewport_panel(st: StudioState) -> None:
         return
     if st.camera is None:
         frame_camera(st, st.view.view, size[0] / size[1])
-    # 1. Deform only when the shown state changed; redraw only when anything visible changed.
-    if st.renderer.update(st.current_state()):
+    # 1. Redraw only when anything visible changed: the shown state, the size, the resolution, the
+    # highlighted muscle (or the camera and overlays, which set needs_redraw themselves).
+    r = st.current_state()
+    key = r.tobytes()
+    if key != st.drawn_state:
         st.needs_redraw = True
-        st.deforms += 1
     if size != st.fb_size:
         st.fb_size = size
         st.needs_redraw = True
-    # While something is being dragged or played, draw at a reduced resolution (llvmpipe's cost is mostly
-    # per pixel); the full-resolution frame follows as soon as the interaction ends.
-    scale = st.view.interactive_scale if (imgui.is_any_item_active() or st.play.playing) else 1.0
+    live = gesture_live(st)
+    # While something is being dragged or played, optionally draw at a reduced resolution; the
+    # full-resolution frame follows as soon as the interaction ends.
+    scale = st.view.interactive_scale if live else 1.0
     if scale != st.render_scale:
         st.needs_redraw = True
     # With the muscle overlay on, the muscle under the mouse in the Controls panel is drawn brighter.
@@ -155,15 +236,30 @@ def viewport_panel(st: StudioState) -> None:
     if hover != st.highlighted:
         st.highlighted = hover
         st.needs_redraw = True
+    # 2. Which mesh: the proxy for a change during a live gesture (once it is built), the full mesh
+    # otherwise, and the full mesh again, once, when a gesture drawn with the proxy has ended. A proxy
+    # renderer is only made between gestures, so a drag never stalls on building one.
+    proxy = st.proxy_renderer if (st.proxy_renderer is not None or live) else ensure_proxy_renderer(st)
+    use_proxy = st.view.lod and live and proxy is not None and (st.needs_redraw or st.tex is None)
+    if not live and st.drawn_by == "proxy":
+        st.needs_redraw = True
+    fr = proxy if use_proxy else st.renderer
+    which = "proxy" if use_proxy else "full"
     if st.needs_redraw or st.tex is None:
+        # Deform only when the state differs from this renderer's last one (then it runs in draw()).
+        if fr.update(r):
+            st.deforms += 1
         st.render_scale = scale
         draw_size = (max(16, int(size[0] * scale)), max(16, int(size[1] * scale)))
-        st.tex = st.renderer.draw(st.camera, draw_size, overlays=_overlays(st), wireframe=st.view.wireframe,
-                                  pick=st.teach.active, background=BACKGROUND, highlight=st.highlighted)
+        st.tex = fr.draw(st.camera, draw_size, overlays=_overlays(st), wireframe=st.view.wireframe,
+                         pick=st.teach.active, background=BACKGROUND, highlight=st.highlighted)
         st.gl.screen.use()  # or ImGui would draw into the renderer's framebuffer
         st.needs_redraw = False
         st.draws += 1
-    # 2. The image and an invisible canvas over it for the mouse.
+        st.drawn_by = which
+        st.drawn_state = key
+        st.lod_draws[which] += 1
+    # 3. The image and an invisible canvas over it for the mouse.
     origin = imgui.get_cursor_screen_pos()
     imgui.image(imgui.ImTextureRef(st.tex.glo), imgui.ImVec2(*size), uv0=imgui.ImVec2(0, 1),
                 uv1=imgui.ImVec2(1, 0))
@@ -201,8 +297,10 @@ def _camera_input(st: StudioState, size: tuple[int, int], origin: Any) -> None:
 
 
 def _pick_point(st: StudioState, x: float, y: float) -> None:
+    # Whichever mesh drew the picture under the mouse answers (only the hit point is used).
+    fr = st.proxy_renderer if st.drawn_by == "proxy" and st.proxy_renderer is not None else st.renderer
     try:
-        hit = st.renderer.pick(x * st.render_scale, y * st.render_scale)
+        hit = fr.pick(x * st.render_scale, y * st.render_scale)
     except RuntimeError:
         return
     if hit is None:
