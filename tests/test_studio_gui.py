@@ -406,3 +406,60 @@ def test_dope_sheet_move_select_delete_and_interpolation(face: fc.Face) -> None:
     assert out["interp"][0] == "muscle" and out["interp"][1] == "linear"
     assert out["left"] == [t1]
     assert out["added"] == 2
+
+
+def test_a_drag_draws_the_proxy_and_its_end_the_full_mesh(face: fc.Face) -> None:
+    """Level of detail: while the slider is held the viewport deforms and draws the proxy (a subset of
+    the mesh's vertices, deformed exactly like them); on release it draws the full mesh once, then an
+    idle viewport draws nothing."""
+    st = new_state(face)
+    st.view.lod_min_vertices = 0  # the synthetic face is small: make it use a proxy anyway
+    st.view.lod_vertices = 1200
+    st.track_rect = ZM_L
+    out: dict[str, Any] = {}
+
+    def test(ctx: Any) -> None:
+        for _ in range(200):  # the proxy is built off the GUI thread
+            if st.proxy_renderer is not None:
+                break
+            ctx.yield_()
+        out["ready"] = st.proxy_renderer is not None
+        if not out["ready"]:
+            return
+        ctx.yield_(2)
+        out["idle_by"] = st.drawn_by
+        d0 = dict(st.lod_draws)
+        ctx.set_ref("//Controls")
+        ctx.mouse_move(ZM_L)
+        ctx.mouse_down(0)
+        (x0, y0), (x1, y1) = st.item_rects[ZM_L]
+        for u in (0.6, 0.7, 0.8, 0.9):
+            ctx.mouse_move_to_pos(imgui.ImVec2(x0 + u * (x1 - x0), 0.5 * (y0 + y1)))
+            ctx.yield_(2)
+        out["during_by"] = st.drawn_by
+        out["during"] = {k: st.lod_draws[k] - d0[k] for k in d0}
+        out["held_state"] = st.current_state().copy()
+        out["proxy_pos"] = np.asarray(on_gui(ctx, st, lambda: st.proxy_renderer.positions().copy()))
+        out["kept"] = st.proxy.vertices.copy()
+        ctx.mouse_up(0)
+        ctx.yield_(3)
+        out["after_by"] = st.drawn_by
+        out["after"] = {k: st.lod_draws[k] - d0[k] for k in d0}
+        d1 = dict(st.lod_draws)
+        ctx.yield_(6)
+        out["idle_after"] = {k: st.lod_draws[k] - d1[k] for k in d1}
+        out["full_pos"] = gpu_positions(ctx, st)
+        out["state"] = st.current_state().copy()
+
+    run_app(st, test)
+    assert out["ready"], "the proxy renderer was never built"
+    assert out["idle_by"] == "full"
+    assert out["during_by"] == "proxy"
+    assert out["during"]["proxy"] >= 3 and out["during"]["full"] == 0, out["during"]
+    # the proxy on the GPU is the full deformation at the kept vertices (float32 precision)
+    cpu = fc.deform(face, out["held_state"])[out["kept"]]
+    np.testing.assert_allclose(out["proxy_pos"], cpu, atol=1e-5 * face.height)
+    assert out["after_by"] == "full"
+    assert out["after"]["full"] == 1, "one full-quality frame when the gesture ends"
+    assert out["idle_after"] == {"full": 0, "proxy": 0}
+    np.testing.assert_allclose(out["full_pos"], fc.deform(face, out["state"]), atol=1e-5 * face.height)

@@ -111,14 +111,16 @@ def _slider_row(st: StudioState, s: fc.ControlSpec, value: float, t: float) -> N
     colour = EDITED_COLOR if edited else KEYED_COLOR if keys else None
     if colour is not None:
         imgui.push_style_color(imgui.Col_.text, colour)
-    imgui.set_next_item_width(max(60.0, imgui.get_content_region_avail().x - 175.0))
+    width = max(60.0, imgui.get_content_region_avail().x - 175.0)
+    imgui.set_next_item_width(width)
     digits = 1 if s.unit == "deg" else 3
     changed, v = imgui.slider_float(s.name, value, s.lo, s.hi, f"%.{digits}f{UNIT_SHORT.get(s.unit, '')}")
     if colour is not None:
         imgui.pop_style_color()
     if st.track_rect == s.name:
+        # The slider's frame (the item rectangle goes on over the label to its right).
         lo_r, hi_r = imgui.get_item_rect_min(), imgui.get_item_rect_max()
-        st.item_rects[s.name] = ((lo_r.x, lo_r.y), (hi_r.x, hi_r.y))
+        st.item_rects[s.name] = ((lo_r.x, lo_r.y), (lo_r.x + width, hi_r.y))
     # One drag is one undo step: the gesture spans activation to release.
     if imgui.is_item_activated():
         doc.history.begin(f"drag {s.name}")
