@@ -541,6 +541,7 @@ def make_runner_params(st: StudioState, *, size: tuple[int, int] = (1600, 1000),
         flat_backgrounds(rp, st)
         st.frame_tick()
         st.panel_log.append(dict(st.panel_ms))
+        st.panel_ms.clear()  # a panel hidden behind a tab is not run: no stale time for it
         st.tick()
         rp.fps_idling.enable_idling = st.allow_idling and not st.play.playing
 

@@ -431,6 +431,8 @@ class Document:
         self.revision = 0
         self._next_uid = 1
         self.history = History(self)
+        self._timeline_cache: tuple[tuple[Clip, ...], Any] | None = None
+        self._clips_at_cache: tuple[tuple[Clip, ...], float, F64] | None = None
 
     # 1. Read access.
     @property
@@ -513,17 +515,28 @@ class Document:
         return r
 
     def timeline(self) -> Any:
-        """The clips as a :class:`facecore.compose.Timeline` (summed, clamped)."""
+        """The clips as a :class:`facecore.compose.Timeline` (summed, clamped). Made once per set of clips
+        (the tuple is replaced, never changed in place, and clips are frozen)."""
         from facecore.compose import Timeline
 
-        return Timeline([c.to_compose() for c in self._clips])
+        cached = self._timeline_cache
+        if cached is None or cached[0] is not self._clips:
+            cached = (self._clips, Timeline([c.to_compose() for c in self._clips]))
+            self._timeline_cache = cached
+        return cached[1]
 
     def clips_at(self, t: float) -> F64:
         """The clips' contribution at t (39,): the active clips scaled by their intensities, summed and
-        clamped (``facecore.compose.Timeline.evaluate``); zeros without clips."""
+        clamped (``facecore.compose.Timeline.evaluate``); zeros without clips. The last answer is kept:
+        every panel asks for the same instant several times a frame, and an idle playhead for the same
+        one frame after frame."""
         if not self._clips:
             return fc.zeros()
+        last = self._clips_at_cache
+        if last is not None and last[0] is self._clips and last[1] == t:
+            return last[2].copy()
         out: F64 = np.asarray(self.timeline().evaluate(t), dtype=np.float64)
+        self._clips_at_cache = (self._clips, float(t), out.copy())
         return out
 
     def evaluate(self, t: float) -> F64:
