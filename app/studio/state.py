@@ -58,14 +58,14 @@ class ViewSettings:
     wireframe: bool = False
     show_muscles: bool = False
     show_points: bool = False
-    # Resolution factor of the viewport while a widget is dragged or playback runs (1 = always full). On
-    # llvmpipe the built-in head's draw is bound by its vertices, not its pixels, so half resolution saved
-    # only ~15 % of the draw in `mien bench` while blurring the face as it moves: full by default.
+    # Resolution factor of the viewport while a widget is dragged or playback runs (1 = always full). Half
+    # resolution blurs the face as it moves for a few milliseconds (`mien bench`): full by default.
     interactive_scale: float = 1.0
     # Interactive level of detail (facecore.lod): while a gesture is live (a slider, point or camera drag,
     # playback) the viewport deforms and draws a proxy of the head with about `lod_vertices` vertices, a
     # subset of the mesh's own that deform exactly like them, and draws the full mesh once the gesture
-    # ends. Meshes with fewer than `lod_min_vertices` vertices are always drawn in full.
+    # ends. Meshes with fewer than `lod_min_vertices` vertices are always drawn in full, and so is the
+    # wireframe (it is the mesh itself the animator is looking at then).
     lod: bool = True
     lod_vertices: int = 20000
     lod_min_vertices: int = 40000

@@ -240,7 +240,9 @@ def viewport_panel(st: StudioState) -> None:
     # otherwise, and the full mesh again, once, when a gesture drawn with the proxy has ended. A proxy
     # renderer is only made between gestures, so a drag never stalls on building one.
     proxy = st.proxy_renderer if (st.proxy_renderer is not None or live) else ensure_proxy_renderer(st)
-    use_proxy = st.view.lod and live and proxy is not None and (st.needs_redraw or st.tex is None)
+    # With the wireframe on the animator is looking at the mesh itself: always the full one.
+    use_proxy = (st.view.lod and not st.view.wireframe and live and proxy is not None
+                 and (st.needs_redraw or st.tex is None))
     if not live and st.drawn_by == "proxy":
         st.needs_redraw = True
     fr = proxy if use_proxy else st.renderer
