@@ -450,9 +450,19 @@ def test_a_drag_draws_the_proxy_and_its_end_the_full_mesh(face: fc.Face) -> None
         out["idle_after"] = {k: st.lod_draws[k] - d1[k] for k in d1}
         out["full_pos"] = gpu_positions(ctx, st)
         out["state"] = st.current_state().copy()
+        # Playback is a gesture too: the proxy while playing, the full mesh once paused.
+        on_gui(ctx, st, lambda: st.run("key.add", controls=[ZM_L], t=0.0, values={ZM_L: 0.0}))
+        on_gui(ctx, st, lambda: st.run("key.add", controls=[ZM_L], t=1.0, values={ZM_L: 0.3}))
+        ctx.item_click("//Timeline/Play##play")
+        ctx.yield_(4)
+        out["playing_by"] = st.drawn_by
+        ctx.item_click("//Timeline/Pause##play")
+        ctx.yield_(3)
+        out["paused_by"] = st.drawn_by
 
     run_app(st, test)
     assert out["ready"], "the proxy renderer was never built"
+    assert out["playing_by"] == "proxy" and out["paused_by"] == "full"
     assert out["idle_by"] == "full"
     assert out["during_by"] == "proxy"
     assert out["during"]["proxy"] >= 3 and out["during"]["full"] == 0, out["during"]
