@@ -58,6 +58,7 @@ from numpy.typing import NDArray
 from .controls import HI, INDEX, LO, N_CONTROLS
 from .deform import LINEAR_INDEX, rotate
 from .errors import FileFormatError, MienError
+from .motion import MAX_TIME
 from .yamlio import atomic_write_text, read_file_bytes
 
 if TYPE_CHECKING:
@@ -373,6 +374,9 @@ def parse_fap(text: str | bytes, path: object = "<fap>") -> FapStream:
     n = _int_token(head[3])
     if n is None or n < 1:
         raise FileFormatError(path, where, f"frame count {head[3]!r} must be a whole number >= 1")
+    if (n - 1) / fps > MAX_TIME:
+        raise FileFormatError(path, where, f"{n} frames at {fps:g} fps last {(n - 1) / fps:g} s, beyond the "
+                              f"+-{MAX_TIME:g} s a unit may span")
     body = lines[1:]
     if len(body) > 2 * n:
         raise FileFormatError(path, f"line {body[2 * n][0]}", f"more than the {n} frames the header declares")

@@ -4,13 +4,16 @@ Every Mien file is a YAML mapping with ``schema: mien/<kind>@<version>``. Loadin
 ``yaml.safe_load`` only (never arbitrary object construction); saving writes a temporary file in the same
 folder, fsyncs it and renames it over the target, so a crash mid-save leaves the old file intact.
 
-Three YAML 1.1 traps are closed on the way in, because each one silently changes what a user wrote:
+Four YAML traps are closed on the way in, because each one silently changes what a user wrote or breaks
+the code that reads it:
 
 1. ``1e-5`` and ``2.5e3`` (no dot, or no exponent sign) are floats here, as in YAML 1.2 and every other
    language, not the strings YAML 1.1 makes of them.
 2. A mapping key that reads as a float keeps its text: ``2.10: [...]`` is the feature point "2.10", not the
    float 2.1 (which would be the chin, "2.1").
 3. A key given twice in one mapping is an error naming the line, not a silent overwrite.
+4. An integer beyond 64 bits is an error naming the line: no Mien field holds one, and numpy cannot take
+   it (an OverflowError deep inside a reader instead of a message).
 """
 
 from __future__ import annotations
@@ -44,8 +47,12 @@ _FLOAT_TAG = "tag:yaml.org,2002:float"
 _FLOAT_12 = re.compile(r"^[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)[eE][-+]?[0-9]+$")
 
 
-class _DuplicateKey(yaml.MarkedYAMLError):
-    """A mapping names the same key twice (carries the mark of the second one)."""
+class _Refused(yaml.MarkedYAMLError):
+    """Valid YAML that a Mien file may not hold (a repeated key, a huge integer); ``problem`` says why and
+    ``problem_mark`` where."""
+
+
+_INT_LIMIT = 1 << 63
 
 
 class _Loader(_SafeLoader):  # type: ignore[misc]
@@ -71,10 +78,17 @@ class _Loader(_SafeLoader):  # type: ignore[misc]
                 raise yaml.constructor.ConstructorError("while constructing a mapping", node.start_mark,
                                                         "found unhashable key", key_node.start_mark) from None
             if key in out and not merged:
-                raise _DuplicateKey(None, None, f"{_short(key)} is given twice (the second would replace "
-                                    f"the first)", key_node.start_mark)
+                raise _Refused(None, None, f"key {_short(key)} is given twice (the second would replace "
+                               f"the first)", key_node.start_mark)
             out[key] = self.construct_object(value_node, deep=deep)
         return out
+
+    def construct_yaml_int(self, node: Any) -> int:
+        value = int(super().construct_yaml_int(node))
+        if not -_INT_LIMIT <= value < _INT_LIMIT:
+            raise _Refused(None, None, f"the integer {_short(node.value)} is too large (more than 64 bits)",
+                           node.start_mark)
+        return value
 
 
 def _short(x: Any) -> str:
@@ -84,6 +98,7 @@ def _short(x: Any) -> str:
 
 _Loader.add_implicit_resolver(_FLOAT_TAG, _FLOAT_12, list("-+0123456789."))
 _Loader.add_constructor("tag:yaml.org,2002:map", _Loader.construct_yaml_map)
+_Loader.add_constructor("tag:yaml.org,2002:int", _Loader.construct_yaml_int)
 
 
 # --- writing ------------------------------------------------------------------------------------------
@@ -310,10 +325,10 @@ def load_yaml_text(text: str | bytes, path: object = "<string>") -> Any:
                               "contains a NUL byte (a binary file, not YAML text)")
     try:
         return yaml.load(text, Loader=_Loader)
-    except _DuplicateKey as e:
+    except _Refused as e:
         mark = e.problem_mark
         where = f"line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
-        raise FileFormatError(path, where, f"key {e.problem}") from None
+        raise FileFormatError(path, where, str(e.problem)) from None
     except yaml.MarkedYAMLError as e:
         mark = e.problem_mark
         where = f"line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""

@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 
 from facecore.controls import INDEX, N_CONTROLS, NAMES, _suggest
 from facecore.errors import FileFormatError
+from facecore.motion import MAX_TIME
 from facecore.yamlio import atomic_write_text, read_file_bytes
 
 F64 = NDArray[np.float64]
@@ -95,6 +96,9 @@ def parse_csv(text: str | bytes, path: object = "<csv>") -> tuple[F64, F64]:
                 raise FileFormatError(path, f"line {ln}, column {j + 1} ({cols[j]})",
                                       f"{cell.strip()[:30]!r} is not a finite number")
             if j == t_col:
+                if abs(x) > MAX_TIME:
+                    raise FileFormatError(path, f"line {ln}, column {j + 1} (time)",
+                                          f"{x:g} s is beyond the +-{MAX_TIME:g} s a unit may span")
                 times[k] = x
             else:
                 idx = targets[j]

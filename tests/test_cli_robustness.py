@@ -1,0 +1,318 @@
+"""Bad input on the command line: every command answers with exit code 2 and ONE line on stderr that names
+the file (or the option) and the reason; never a traceback, never a lost file.
+
+The inputs are made once per module in a scratch folder (``files``): broken YAML, wrong kinds of file,
+NaN, huge numbers, folders given as files, truncated FAP files, broken meshes, landmarks off the mesh. A
+case is ``(command line, text the one line must contain)``; ``{d}`` is the scratch folder. Faces are the
+small synthetic test face saved to a file, so no case builds the built-in head or renders a picture.
+"""
+
+from __future__ import annotations
+
+import os
+import shlex
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+import facecore as fc
+from app.cli import main
+from facecore.face import save_face
+from facecore.template import REQUIRED
+
+PRESETS = Path(__file__).resolve().parents[1] / "presets"
+HAPPY = (PRESETS / "happy.yaml").read_text()
+
+
+def _unit(channels: str, times: str = "[0, 1]") -> str:
+    return f"schema: mien/unit@1\nname: x\ntimes: {times}\nchannels:\n{channels}"
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The scratch folder with every good and bad input the cases name."""
+    d = tmp_path_factory.mktemp("robust")
+
+    def w(name: str, data: str | bytes) -> None:
+        (d / name).write_bytes(data if isinstance(data, bytes) else data.encode())
+
+    rng = np.random.default_rng(7)
+    junk = bytes(rng.integers(0, 256, 3000, dtype=np.uint8))
+    # Units.
+    w("happy.yaml", HAPPY)
+    w("malformed.yaml", "schema: mien/unit@1\nname: [unclosed\ntimes: [0, 1\n")
+    w("unknown_ctl.yaml", _unit("  zygomatic_majr_l: [0, 0.2]\n"))
+    w("empty.yaml", "")
+    w("random.yaml", b"\x8b" + junk)
+    w("nan.yaml", _unit("  jaw_open: [0, .nan]\n"))
+    w("huge.yaml", _unit("  jaw_open: [0, 1e400]\n"))
+    w("hugeint.yaml", _unit("  jaw_open: [0, " + "9" * 400 + "]\n"))
+    w("dupkey.yaml", _unit("  jaw_open: [0, 1]\n  jaw_open: [0, 0.5]\n"))
+    w("nul.yaml", b"schema: mien/unit@1\x00\n")
+    w("latin1.yaml", "schema: mien/unit@1\nname: caf\xe9\ntimes: [0]\nchannels: {}\n".encode("latin-1"))
+    w("long.yaml", _unit("  jaw_open: [0, 1]\n", "[0, 100000000]"))
+    w("nonincr.yaml", _unit("  jaw_open: [0, 1, 0]\n", "[0, 1, 1]"))
+    w("noschema.yaml", "name: x\ntimes: [0]\nchannels: {}\n")
+    (d / "adir.yaml").mkdir()
+    (d / "dir.fap").mkdir()
+    w("afile.txt", "not a folder\n")
+    # A face file (the synthetic face: small and quick) and files of other kinds.
+    face = fc.synthetic_face()
+    save_face(face, d / "face.yaml")
+    import trimesh
+
+    trimesh.Trimesh(np.asarray(face.rest), face.faces, process=False).export(d / "mesh.obj")
+    w("empty.obj", "")
+    w("garbage.obj", junk)
+    w("points.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\n")
+    w("mesh.xyz", "1 2 3\n")
+    obj = (d / "mesh.obj").read_text().splitlines()
+    first = next(i for i, line in enumerate(obj) if line.startswith("v "))
+    w("nan.obj", "\n".join([*obj[:first], "v nan 0 0", *obj[first + 1:]]) + "\n")
+    # Landmarks for the mesh: every required point on some vertex (the geometry is not a head, but each
+    # error below is found before the fit).
+    pts = {k: i * 7 for i, k in enumerate(REQUIRED)}
+
+    def lm(name: str, points: dict[str, object], **extra: object) -> None:
+        w(name, yaml.safe_dump({"schema": "mien/landmarks@1", "points": points, **extra}))
+
+    lm("lm_missing.yaml", {k: v for k, v in pts.items() if k not in ("2.1", "4.5", "9.15")})
+    lm("lm_oob.yaml", {**pts, "2.1": 10**9})
+    lm("lm_far.yaml", {**pts, "2.1": [5.0, 5.0, 5.0]})
+    lm("lm_unknown.yaml", {**pts, "99.1": 3})
+    lm("lm_field.yaml", pts, colour="red")
+    lm("lm_units.yaml", pts, units="furlong")
+    # Teach files on the synthetic face.
+    ok_key = {"t": 0.0, "points": {"8.3": [float(x) for x in face.rest[face.landmarks["8.3"]]]}}
+
+    def teach(name: str, keys: list[dict[str, object]], **extra: object) -> None:
+        w(name, yaml.safe_dump({"schema": "mien/teach@1", "face": "face.yaml", "keyframes": keys, **extra}))
+
+    teach("t_ok.yaml", [ok_key, {**ok_key, "t": 0.5}])
+    teach("t_fdp.yaml", [{"t": 0.0, "points": {"12.1": [0, 0, 0]}}])
+    teach("t_nonincr.yaml", [ok_key, ok_key])
+    teach("t_huge.yaml", [{"t": 0.0, "points": {"8.3": [1e300, 0.0, 0.0]}}])
+    teach("t_long.yaml", [ok_key, {**ok_key, "t": 1e7}])
+    teach("t_noface.yaml", [ok_key], face="nowhere.yaml")
+    teach("t_mode.yaml", [ok_key], mode="rotation")
+    # FAP and CSV files.
+    mask = " ".join(["0", "0", "1"] + ["0"] * 65)
+    w("ok.fap", f"2.1 x 25 2\n{mask}\n0 100\n{mask}\n1 200\n")
+    w("trunc.fap", f"2.1 x 25 3\n{mask}\n0 100\n{mask}\n")
+    w("masklen.fap", f"2.1 x 25 1\n{mask} 1\n0 100\n")
+    w("nonint.fap", f"2.1 x 25 1\n{mask}\nx 100\n")
+    w("nanval.fap", f"2.1 x 25 1\n{mask}\n0 nan\n")
+    w("slow.fap", f"2.1 x 0.000000001 2\n{mask}\n0 100\n{mask}\n1 200\n")
+    w("empty.fap", "")
+    w("random.fap", junk)
+    w("ok.csv", "frame,time,jaw_open\n0,0,0\n1,0.5,0.4\n")
+    w("badcol.csv", "frame,time,jaw_opn\n0,0,0\n")
+    w("nan.csv", "frame,time,jaw_open\n0,0,nan\n")
+    w("bigtime.csv", "frame,time,jaw_open\n0,0,0\n1,1e300,0.4\n")
+    return d
+
+
+_proc = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="/proc is Linux's read-only folder")
+
+CASES: list[tuple[str, str]] = [
+    # Reading units: every kind of bad file, for `info` (the others share the reader).
+    ("info {d}/malformed.yaml", "malformed.yaml: line 3"),
+    ("info {d}/unknown_ctl.yaml", "did you mean 'zygomatic_major_l'"),
+    ("info {d}/empty.yaml", "empty.yaml: the file is empty"),
+    ("info {d}/random.yaml", "random.yaml: byte 0: not UTF-8"),
+    ("info {d}/nan.yaml", "nan.yaml: channels.jaw_open[1]"),
+    ("info {d}/huge.yaml", "huge.yaml: channels.jaw_open[1]: inf"),
+    ("info {d}/hugeint.yaml", "hugeint.yaml: line 5"),
+    ("info {d}/dupkey.yaml", "'jaw_open' is given twice"),
+    ("info {d}/nul.yaml", "nul.yaml: line 1: contains a NUL byte"),
+    ("info {d}/latin1.yaml", "latin1.yaml: byte"),
+    ("info {d}/long.yaml", "long.yaml: times[1]"),
+    ("info {d}/nonincr.yaml", "nonincr.yaml: times[2]"),
+    ("info {d}/noschema.yaml", "noschema.yaml: schema: missing"),
+    ("info {d}/adir.yaml", "adir.yaml: is a folder"),
+    ("info {d}/missing.yaml", "missing.yaml: no such file"),
+    ("info {d}/ok.fap", "ok.fap: this is an MPEG-4 FAP file"),
+    ("info {d}/mesh.obj", "mesh.obj: this is a mesh file"),
+    # compose
+    ("compose add {d}/happy.yaml {d}/face.yaml -o {d}/o.yaml", "face.yaml: schema: this is a mien/face file"),
+    ("compose mul -1 {d}/happy.yaml -o {d}/o.yaml", "factor must be > 0"),
+    ("compose mul nan {d}/happy.yaml -o {d}/o.yaml", "factor must be a real number"),
+    ("compose", "give an operation"),
+    ("compose add happy yawn -o {d}/o.yaml", "'happy' has 3 keys"),
+    ("compose add happy yawn --resample --fps 1e9 -o {d}/o.yaml", "--fps"),
+    ("compose seq happy sad --transition 1e308 -o {d}/o.yaml", "transition"),
+    ("compose add happy happy -o {d}/adir.yaml", "adir.yaml: is a folder"),
+    ("compose add happy happy -o {d}/nofolder/o.yaml", "folder '{d}/nofolder' does not exist"),
+    ("compose add happy happy -o {d}/afile.txt/o.yaml", "afile.txt' is not a folder"),
+    pytest.param("compose add happy happy -o /proc/o.yaml", "/proc/o.yaml: cannot create files", marks=_proc),
+    ("compose add happy happy -o ''", "the output path is empty"),
+    # segment
+    ("segment happy -o {d}/afile.txt", "afile.txt: exists and is not a folder"),
+    ("segment happy -o {d}/seg --fps 0", "fps must be a positive number"),
+    ("segment happy -o {d}/seg --fps 1e9", "samples"),
+    # au
+    ("au '' -o {d}/o.yaml", "FACS code"),
+    ("au 99 -o {d}/o.yaml", "AU99 is not mapped"),
+    ("au 1+ -o {d}/o.yaml", "'1+'"),
+    ("au 12Z -o {d}/o.yaml", "'12Z'"),
+    ("au L12+R -o {d}/o.yaml", "'R' is not an action unit"),
+    ("au 12 --ramp 1e308 -o {d}/o.yaml", "--ramp"),
+    ("au 12 -o {d}/adir.yaml", "adir.yaml: is a folder"),
+    # render and sheet: all refused before any OpenGL
+    ("render happy -o {d}/r.png --size 0x0", "--size '0x0'"),
+    ("render happy -o {d}/r.png --size 99999x99999", "--size '99999x99999'"),
+    ("render happy -o {d}/r.png --size abc", "--size 'abc'"),
+    ("render happy -o {d}/r.gif --fps 0", "--fps"),
+    ("render happy -o {d}/r.png --time nan", "--time"),
+    ("render happy -o {d}/r.jpg", "r.jpg: unknown output type '.jpg'"),
+    ("render happy -o {d}/nofolder/r.png", "nofolder' does not exist"),
+    pytest.param("render happy -o /proc/r.mp4", "/proc/r.mp4", marks=_proc),
+    ("render happy -o {d}/r.png --face {d}/random.yaml", "random.yaml: byte 0"),
+    ("render happy -o {d}/r.png --face {d}/mesh.obj", "mesh.obj: this is a mesh file"),
+    ("render happy -o {d}/r.png --face {d}/adir.yaml", "adir.yaml: is a folder"),
+    ("render {d}/face.yaml -o {d}/r.png", "face.yaml: schema: this is a mien/face file, expected mien/unit"),
+    ("sheet happy sad -o {d}/s.jpg", "s.jpg"),
+    ("sheet happy sad -o {d}/s.png --columns 0", "--columns"),
+    ("sheet happy {d}/nan.yaml -o {d}/s.png", "nan.yaml: channels.jaw_open[1]"),
+    # export
+    ("export happy -o {d}/e.obj", "e.obj: unknown export type"),
+    ("export happy -o {d}/nofolder/e.csv", "nofolder' does not exist"),
+    ("export happy -o {d}/e.csv --fps 0", "--fps"),
+    ("export happy -o {d}/e.fap --face {d}/face.yaml", "face.yaml: face 'synthetic' lacks feature point"),
+    ("export {d}/long.yaml -o {d}/e.csv", "long.yaml: times[1]"),
+    # import
+    ("import {d}/trunc.fap -o {d}/i.yaml", "trunc.fap: line 4: file ends after 1 of 3 frames"),
+    ("import {d}/masklen.fap -o {d}/i.yaml", "masklen.fap: line 2: mask of frame 0 has 69 flags"),
+    ("import {d}/nonint.fap -o {d}/i.yaml", "nonint.fap: line 3"),
+    ("import {d}/nanval.fap -o {d}/i.yaml", "nanval.fap: line 3"),
+    ("import {d}/slow.fap -o {d}/i.yaml", "slow.fap: line 1"),
+    ("import {d}/empty.fap -o {d}/i.yaml", "empty.fap: line 1"),
+    ("import {d}/random.fap -o {d}/i.yaml", "random.fap: byte"),
+    ("import {d}/dir.fap -o {d}/i.yaml", "dir.fap: is a folder"),
+    ("import {d}/happy.yaml -o {d}/i.yaml", "happy.yaml: unknown import type '.yaml'"),
+    ("import {d}/badcol.csv -o {d}/i.yaml", "badcol.csv: line 1, column 3: unknown control 'jaw_opn'"),
+    ("import {d}/nan.csv -o {d}/i.yaml", "nan.csv: line 2"),
+    ("import {d}/bigtime.csv -o {d}/i.yaml", "bigtime.csv: line 3"),
+    ("import {d}/ok.csv -o {d}/adir.yaml", "adir.yaml: is a folder"),
+    ("import {d}/ok.fap -o {d}/i.yaml --face {d}/face.yaml", "face.yaml: face 'synthetic' lacks"),
+    # teach
+    ("teach {d}/t_fdp.yaml -o {d}/u.yaml", "t_fdp.yaml: keyframes[0].points.12.1: not an MPEG-4 feature point"),
+    ("teach {d}/t_nonincr.yaml -o {d}/u.yaml", "t_nonincr.yaml: keyframes[1].t: times must increase"),
+    ("teach {d}/t_huge.yaml -o {d}/u.yaml", "t_huge.yaml: keyframes[0].points.8.3"),
+    ("teach {d}/t_long.yaml -o {d}/u.yaml", "t_long.yaml: keyframes[1].t"),
+    ("teach {d}/t_noface.yaml -o {d}/u.yaml", "t_noface.yaml: face: "),
+    ("teach {d}/t_mode.yaml -o {d}/u.yaml", "t_mode.yaml: mode"),
+    ("teach {d}/t_ok.yaml -o {d}/u.yaml --fps 1e9", "fps"),
+    ("teach {d}/happy.yaml -o {d}/u.yaml", "happy.yaml: schema: this is a mien/unit file, expected mien/teach"),
+    ("teach {d}/missing.yaml -o {d}/u.yaml", "missing.yaml: no such file"),
+    ("teach {d}/t_ok.yaml -o {d}/adir.yaml", "adir.yaml: is a folder"),
+    # rig
+    ("rig {d}/empty.obj -l {d}/lm_missing.yaml -o {d}/f.yaml", "empty.obj: the file is empty"),
+    ("rig {d}/garbage.obj -l {d}/lm_missing.yaml -o {d}/f.yaml", "garbage.obj: corrupt"),
+    ("rig {d}/points.obj -l {d}/lm_missing.yaml -o {d}/f.yaml", "points.obj: no triangles"),
+    ("rig {d}/nan.obj -l {d}/lm_missing.yaml -o {d}/f.yaml", "nan.obj: vertices: not all finite"),
+    ("rig {d}/mesh.xyz -l {d}/lm_missing.yaml -o {d}/f.yaml", "mesh.xyz: .xyz: not a mesh format"),
+    ("rig {d}/adir.yaml -l {d}/lm_missing.yaml -o {d}/f.yaml", "adir.yaml: is a folder"),
+    ("rig {d}/happy.yaml -l {d}/lm_missing.yaml -o {d}/f.yaml", "happy.yaml: .yaml: not a mesh format"),
+    ("rig {d}/mesh.obj -l {d}/lm_missing.yaml -o {d}/f.yaml", "missing required feature points: 2.1, 4.5, 9.15"),
+    ("rig {d}/mesh.obj -l {d}/lm_oob.yaml -o {d}/f.yaml", "lm_oob.yaml: points.2.1: vertex 1000000000"),
+    ("rig {d}/mesh.obj -l {d}/lm_far.yaml -o {d}/f.yaml", "lm_far.yaml: points.2.1: [5, 5, 5]"),
+    ("rig {d}/mesh.obj -l {d}/lm_unknown.yaml -o {d}/f.yaml", "lm_unknown.yaml: points.99.1"),
+    ("rig {d}/mesh.obj -l {d}/lm_field.yaml -o {d}/f.yaml", "lm_field.yaml: colour: unknown field"),
+    ("rig {d}/mesh.obj -l {d}/lm_units.yaml -o {d}/f.yaml", "lm_units.yaml: units"),
+    ("rig {d}/mesh.obj -l {d}/face.yaml -o {d}/f.yaml", "face.yaml: schema: this is a mien/face file"),
+    ("rig {d}/mesh.obj -l {d}/lm_missing.yaml -o {d}/adir.yaml", "adir.yaml: is a folder"),
+    # bench and docs-images: refused before minutes of work
+    ("bench --only nosuch", "--only 'nosuch' matches no benchmark group"),
+    ("bench --only deform_cpu --json {d}/adir.yaml", "adir.yaml: is a folder"),
+    ("docs-images {d}/afile.txt", "afile.txt: exists and is not a folder"),
+    ("docs-images {d}/docs --gif-size abc", "--gif-size 'abc'"),
+    ("docs-images {d}/docs --fps 0", "--fps"),
+]
+
+
+def _run(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
+    try:
+        rc = main(argv)
+    except SystemExit as e:  # argparse
+        rc = int(e.code or 0)
+    cap = capsys.readouterr()
+    return rc, cap.out, cap.err
+
+
+@pytest.mark.parametrize(("line", "expect"), CASES)
+def test_bad_input_is_one_line_exit_2(files: Path, capsys: pytest.CaptureFixture[str], line: str,
+                                      expect: str) -> None:
+    argv = [a.replace("{d}", str(files)) for a in shlex.split(line)]
+    rc, _, err = _run(argv, capsys)
+    lines = err.strip().splitlines()
+    assert rc == 2, err
+    assert "Traceback" not in err
+    assert len(lines) == 1, err
+    assert lines[0].startswith("mien"), err
+    assert expect.replace("{d}", str(files)) in lines[0], err
+
+
+def test_validate_reports_each_bad_file_once(files: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    good = [files / "happy.yaml", files / "face.yaml", files / "t_ok.yaml", files / "ok.fap", files / "ok.csv"]
+    bad = [files / n for n in ("random.yaml", "nan.yaml", "empty.yaml", "missing.yaml", "adir.yaml",
+                               "dupkey.yaml", "lm_missing.yaml", "lm_field.yaml", "t_fdp.yaml", "trunc.fap",
+                               "badcol.csv", "mesh.obj")]
+    rc, out, err = _run(["validate", *map(str, good + bad)], capsys)
+    assert rc == 2 and "Traceback" not in err
+    err_lines = err.strip().splitlines()
+    assert len(err_lines) == len(bad), err
+    for p, line in zip(bad, err_lines, strict=True):
+        assert str(p) in line, (p, line)
+    out_lines = out.strip().splitlines()
+    assert [line.split(": ok")[0] for line in out_lines] == [str(p) for p in good], out
+    rc, out, err = _run(["validate", "-q", *map(str, good)], capsys)
+    assert rc == 0 and out == "" and err == ""
+
+
+def test_a_failed_command_leaves_the_old_output_alone(files: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = files / "keep.yaml"
+    out.write_text(HAPPY)
+    os.chmod(out, 0o640)
+    for line in (f"compose add {files}/happy.yaml {files}/nan.yaml -o {out}",
+                 f"compose mul nan happy -o {out}", f"import {files}/trunc.fap -o {out}",
+                 f"teach {files}/t_fdp.yaml -o {out}"):
+        rc, _, err = _run(shlex.split(line), capsys)
+        assert rc == 2 and err.count("\n") == 1, err
+        assert out.read_text() == HAPPY
+    # A good run replaces it, keeping its permissions (an atomic save must not leave mkstemp's 0600).
+    rc, _, err = _run(["compose", "mul", "0.5", str(files / "happy.yaml"), "-o", str(out)], capsys)
+    assert rc == 0, err
+    assert out.read_text() != HAPPY and fc.load_unit(out).n_keys == 3
+    assert os.stat(out).st_mode & 0o777 == 0o640
+    assert sorted(p.name for p in files.iterdir() if p.name.startswith(".keep.yaml")) == []
+
+
+def test_good_inputs_still_work(files: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """The checks above do not refuse the ordinary: a unit round trip through compose, CSV and segment, a
+    warning (not an error) for a value out of range, and --time past the end of a unit."""
+    o = tmp_path
+    for line in (f"compose add happy vowel_o -o {o}/a.yaml", f"compose mul 0.5 {o}/a.yaml -o {o}/m.yaml",
+                 f"au 1+2+5B+26 -o {o}/au.yaml", f"export {o}/m.yaml -o {o}/m.csv",
+                 f"import {o}/m.csv -o {o}/back.yaml", f"segment {o}/back.yaml -o {o}/segs",
+                 f"info {o}/back.yaml", f"import {files}/ok.fap -o {o}/fap.yaml",
+                 f"validate {o}/a.yaml {o}/fap.yaml {files}/face.yaml"):
+        rc, _, err = _run(shlex.split(line), capsys)
+        assert rc == 0 and err == "", (line, err)
+    (o / "loud.yaml").write_text(_unit("  jaw_open: [0, 5]\n"))
+    rc, _, err = _run(["info", str(o / "loud.yaml")], capsys)
+    assert rc == 0 and err.count("\n") == 1 and "clamped" in err
+    # YAML 1.2 numbers and FDP ids that look like floats read as written.
+    (o / "yaml12.yaml").write_text(_unit("  jaw_open: [0, 5e-1]\n"))
+    assert fc.load_unit(o / "yaml12.yaml").values[1, fc.INDEX["jaw_open"]] == 0.5
+
+
+@pytest.mark.gl
+def test_render_time_outside_the_unit_warns(files: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    rc, out, err = _run(["render", "happy", "-o", str(tmp_path / "r.png"), "--size", "16x16", "--time", "99",
+                         "--face", str(files / "face.yaml")], capsys)
+    assert rc == 0, err
+    assert err.count("\n") == 1 and "outside the unit" in err and (tmp_path / "r.png").stat().st_size > 0
