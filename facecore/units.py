@@ -182,7 +182,13 @@ def _plain(x: Any) -> Any:
 
 
 def save_unit(unit: Motion, path: str | os.PathLike[str]) -> None:
-    """Write ``mien/unit@1`` YAML atomically (temp file, fsync, rename): a crash leaves the old file."""
+    """Write ``mien/unit@1`` YAML atomically (temp file, fsync, rename): a crash leaves the old file.
+
+    A unit the loader would refuse (a blank name) is refused here instead, before anything is written.
+    """
+    name = getattr(unit, "name", "motion")
+    if not isinstance(name, str) or not name.strip():
+        raise MienError(f"{path}: a unit needs a name that is not blank, got {name!r}")
     atomic_write_text(path, dump_yaml(unit_to_doc(unit)))
 
 

@@ -161,6 +161,9 @@ CASES: list[tuple[str, str]] = [
     ("au L12+R -o {d}/o.yaml", "'R' is not an action unit"),
     ("au 12 --ramp 1e308 -o {d}/o.yaml", "--ramp"),
     ("au 12 -o {d}/adir.yaml", "adir.yaml: is a folder"),
+    ("au 12 -o {d}/o.yaml --name ' '", "--name ' ': expected a name that is not blank"),
+    ("compose mul 0.5 happy -o {d}/o.yaml --name ''", "--name ''"),
+    ("import {d}/ok.csv -o {d}/i.yaml --name ' '", "--name ' '"),
     # render and sheet: all refused before any OpenGL
     ("render happy -o {d}/r.png --size 0x0", "--size '0x0'"),
     ("render happy -o {d}/r.png --size 99999x99999", "--size '99999x99999'"),
@@ -171,6 +174,7 @@ CASES: list[tuple[str, str]] = [
     ("render happy -o {d}/nofolder/r.png", "nofolder' does not exist"),
     pytest.param("render happy -o /proc/r.mp4", "/proc/r.mp4", marks=_proc),
     ("render happy -o {d}/r.png --face {d}/random.yaml", "random.yaml: byte 0"),
+    ("render yawn -o {d}/r.gif --size 8192x8192 --fps 120", "r.gif: 301 frames of 8192x8192 need 56.4 GiB"),
     ("render happy -o {d}/r.png --face {d}/mesh.obj", "mesh.obj: this is a mesh file"),
     ("render happy -o {d}/r.png --face {d}/adir.yaml", "adir.yaml: is a folder"),
     ("render {d}/face.yaml -o {d}/r.png", "face.yaml: schema: this is a mien/face file, expected mien/unit"),

@@ -142,6 +142,13 @@ def test_sampling_and_time_limits() -> None:
         fc.seq(m, fc.Unit([0.0], np.full((1, 39), 0.05)), transition=MAX_TIME * 2)
 
 
+def test_save_unit_refuses_what_load_unit_would(tmp_path: Path) -> None:
+    u = fc.Unit([0.0], np.zeros((1, 39)), name="  ")
+    with pytest.raises(MienError, match="name that is not blank"):
+        fc.save_unit(u, tmp_path / "u.yaml")
+    assert not (tmp_path / "u.yaml").exists()
+
+
 def test_unit_and_segment_limits(tmp_path: Path) -> None:
     p = tmp_path / "u.yaml"
     p.write_text("schema: mien/unit@1\nname: x\ntimes: [0, 1.0e+300]\nchannels: {}\n")

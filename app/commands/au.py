@@ -42,6 +42,9 @@ def run(args: argparse.Namespace) -> int:
     if not (math.isfinite(hold) and 0 <= hold <= MAX_TIME / 2):
         raise MienError(f"--hold {args.hold!r}: expected seconds >= 0 (at most {MAX_TIME / 2:g})")
     check_output_path(args.output)
+    from app.commands.compose import check_name
+
+    check_name(args.name)
     intensity = (args.intensity or DEFAULT_INTENSITY).upper()
     parsed = parse_facs(args.code, default_intensity=intensity)
     name = args.name or Path(args.output).stem

@@ -32,6 +32,12 @@ def unit_arg(arg: str) -> Path:
     return cand if cand.is_file() else p
 
 
+def check_name(name: str | None, option: str = "--name") -> None:
+    """A ``--name`` that is given must not be blank: a unit file needs a name to be read back."""
+    if name is not None and not name.strip():
+        raise MienError(f"{option} {name!r}: expected a name that is not blank")
+
+
 def print_warnings(lines: list[str]) -> None:
     for line in lines:
         print(f"mien: warning: {line}", file=sys.stderr)
@@ -82,6 +88,7 @@ def run(args: argparse.Namespace) -> int:
     from facecore.yamlio import check_output_path
 
     check_output_path(args.output)
+    check_name(args.name)
     if args.op == "add" and not (math.isfinite(args.fps) and 0 < args.fps <= 1000):
         raise MienError(f"--fps {args.fps!r}: expected samples per second in (0, 1000]")
     if args.op == "add":

@@ -39,6 +39,9 @@ def run(args: argparse.Namespace) -> int:
         hint = " (a Mien unit already: mien validate or mien info reads it)" if fmt in (".yaml", ".yml") else ""
         raise MienError(f"{src}: unknown import type {fmt or '(none)'!r}; use .fap or .csv{hint}")
     check_output_path(args.output)
+    from app.commands.compose import check_name
+
+    check_name(args.name)
     if fmt == ".fap":
         from app.render.output import resolve_face
         from facecore.fap import FAPS, fap_to_unit, read_fap

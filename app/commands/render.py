@@ -46,10 +46,12 @@ def run(args: argparse.Namespace) -> int:
     from app.render.image import render_image
     from app.render.output import (
         Progress,
+        check_frame_memory,
         even_size,
         output_format,
         parse_size,
         resolve_face,
+        supersample_for,
         write_gif,
         write_mp4,
         write_png,
@@ -71,7 +73,8 @@ def run(args: argparse.Namespace) -> int:
     if fmt == ".mp4":
         size = even_size(size)
     camera = Camera.framed(face, args.view, aspect=size[0] / size[1], region=args.frame)
-    options = {"camera": camera, "overlays": tuple(args.overlay), "wireframe": args.wireframe}
+    options = {"camera": camera, "overlays": tuple(args.overlay), "wireframe": args.wireframe,
+               "supersample": supersample_for(size)}
 
     if fmt == ".png":
         if args.time is not None and not unit.start <= args.time <= unit.end:
@@ -85,6 +88,7 @@ def run(args: argparse.Namespace) -> int:
         return 0
 
     times = uniform_times(unit.start, unit.end, float(args.fps))
+    check_frame_memory(len(times), size, str(args.output))
     states = unit.sample(times).reshape(len(times), -1)
     frames = []
     bar = Progress(len(times), f"rendering {getattr(unit, 'name', 'unit')}")

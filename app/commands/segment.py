@@ -24,12 +24,13 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 def run(args: argparse.Namespace) -> int:
     import re
 
-    from app.commands.compose import read_unit_arg
+    from app.commands.compose import check_name, read_unit_arg
     from facecore.segment import segment
     from facecore.units import save_unit
     from facecore.yamlio import check_output_folder
 
     out = check_output_folder(args.output)
+    check_name(args.name)
     unit = read_unit_arg(args.motion)
     parts = segment(unit, threshold=args.threshold, min_rest=args.min_rest, fps=args.fps, name=args.name)
     for u in parts:

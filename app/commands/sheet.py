@@ -75,7 +75,7 @@ def contact_sheet(cells: Sequence[U8], labels: Sequence[str], columns: int | Non
 def run(args: argparse.Namespace) -> int:
     from app.render.camera import Camera
     from app.render.image import render_image
-    from app.render.output import Progress, parse_size, resolve_face, write_png
+    from app.render.output import Progress, check_frame_memory, parse_size, resolve_face, supersample_for, write_png
 
     if not str(args.output).lower().endswith(".png"):
         raise MienError(f"{args.output}: a sheet is written as .png")
@@ -85,13 +85,14 @@ def run(args: argparse.Namespace) -> int:
 
     size = parse_size(args.size)
     check_output_path(args.output)
+    check_frame_memory(len(args.units), size, str(args.output))
     units = [read_unit_arg(u) for u in args.units]
     face = resolve_face(args.face)
     camera = Camera.framed(face, args.view, aspect=size[0] / size[1], region=args.frame)
     cells = []
     bar = Progress(len(units), "sheet") if len(units) > 1 else None
     for k, unit in enumerate(units):
-        cells.append(render_image(face, unit.end_state, size, camera=camera))
+        cells.append(render_image(face, unit.end_state, size, camera=camera, supersample=supersample_for(size)))
         if bar is not None:
             bar.step(k + 1)
     labels = [getattr(u, "name", None) or str(a) for u, a in zip(units, args.units, strict=True)]

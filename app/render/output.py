@@ -39,6 +39,27 @@ def parse_size(text: str, option: str = "--size") -> tuple[int, int]:
     return w, h
 
 
+# A GIF or MP4 keeps its frames in memory until it is written (a GIF needs them all for its one palette):
+# beyond this many bytes of frames the command refuses before rendering rather than running out of memory.
+FRAME_BUDGET = 4 << 30
+# Above this many pixels a picture is drawn without 2x supersampling: the 2x framebuffer and its float
+# average would take over 13 GB at 8192x8192, and an image that large needs no anti-aliasing from it.
+SUPERSAMPLE_MAX_PIXELS = 4096 * 4096
+
+
+def supersample_for(size: tuple[int, int]) -> int:
+    """2 (the renderer's anti-aliasing) for ordinary sizes, 1 for very large pictures."""
+    return 2 if size[0] * size[1] <= SUPERSAMPLE_MAX_PIXELS else 1
+
+
+def check_frame_memory(n_frames: int, size: tuple[int, int], what: str) -> None:
+    """One line when ``n_frames`` frames of ``size`` would not fit :data:`FRAME_BUDGET`."""
+    need = n_frames * size[0] * size[1] * 3
+    if need > FRAME_BUDGET:
+        raise MienError(f"{what}: {n_frames} frames of {size[0]}x{size[1]} need {need / 2**30:.1f} GiB of memory "
+                        f"(at most {FRAME_BUDGET / 2**30:.0f} GiB); lower --size or --fps")
+
+
 def output_format(path: str | os.PathLike[str]) -> str:
     ext = Path(path).suffix.lower()
     if ext not in FORMATS:
