@@ -11,6 +11,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import facecore as fc
 from facecore.errors import FileFormatError, MienError, OutputError
@@ -229,3 +231,44 @@ def test_fap_and_csv_time_limits() -> None:
         parse_fap(f"2.1 x 0.000000001 2\n{mask}\n0\n{mask}\n1\n", "f.fap")
     with pytest.raises(FileFormatError, match=r"f.csv: line 3, column 2 \(time\): 1e\+300 s is beyond"):
         parse_csv("frame,time,jaw_open\n0,0,0\n1,1e300,0.4\n", "f.csv")
+
+
+# --- fuzz: nothing but the readers' own one-line errors escapes -------------------------------------
+
+_scalars = st.one_of(st.none(), st.booleans(), st.integers(-(2**70), 2**70), st.floats(allow_nan=True),
+                     st.text(max_size=8), st.sampled_from(["8.3", "2.10", "t", "points", "mien/teach@1"]))
+_docs = st.recursive(_scalars, lambda kids: st.one_of(st.lists(kids, max_size=4),
+                                                      st.dictionaries(st.one_of(st.text(max_size=6), st.sampled_from(
+                                                          ["t", "points", "keyframes", "8.3", "units", "parts"])),
+                                                          kids, max_size=4)), max_leaves=12)
+
+
+def _one_line(fn: object, *args: object) -> None:
+    try:
+        fn(*args)  # type: ignore[operator]
+    except MienError as e:
+        assert "\n" not in str(e)
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.one_of(st.binary(max_size=200), st.text(max_size=200)))
+def test_fuzz_text_readers(data: bytes | str) -> None:
+    from app.export.csv import parse_csv
+    from facecore.fap import parse_fap
+
+    _one_line(load_yaml_text, data, "f.yaml")
+    _one_line(parse_fap, data, "f.fap")
+    _one_line(parse_csv, data, "f.csv")
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(_docs, _docs)
+def test_fuzz_teach_and_landmark_documents(tmp_path: Path, keyframes: object, points: object) -> None:
+    from facecore.meshio import read_landmarks
+    from facecore.teach import teach_from_doc
+
+    _one_line(teach_from_doc, {"schema": "mien/teach@1", "keyframes": keyframes}, "t.yaml")
+    _one_line(teach_from_doc, {"schema": "mien/teach@1", "keyframes": [{"t": 0.0, "points": points}]}, "t.yaml")
+    p = tmp_path / "lm.yaml"
+    p.write_text(dump_yaml({"schema": "mien/landmarks@1", "points": points}))
+    _one_line(read_landmarks, p)

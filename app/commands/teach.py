@@ -22,7 +22,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 
 def run(args: argparse.Namespace) -> int:
-    from app.faces import resolve_face
+    from app.render.output import resolve_face
     from facecore.teach import load_teach, teach, teach_face
     from facecore.units import save_unit
     from facecore.yamlio import check_output_path
