@@ -63,7 +63,9 @@ def run_app(st: StudioState, test: Callable[[Any], None], size: tuple[int, int] 
 
     rp = studio.make_runner_params(st, size=size, remember_layout=remember_layout)
     with studio.window_gl():  # other tests in this process may hold a headless EGL context
-        testing.run(test_function=settled, runner_params=rp, add_ons_params=studio.add_ons())
+        # Xvfb now and then refuses the display right after the previous window closed: open it again.
+        studio.open_window(lambda: testing.run(test_function=settled, runner_params=rp,
+                                               add_ons_params=studio.add_ons()))
 
 
 def on_gui(ctx: Any, st: StudioState, fn: Callable[[], Any]) -> Any:

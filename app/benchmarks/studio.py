@@ -131,7 +131,7 @@ def _floor(frames: int) -> float:
     rp.ini_disable = True
     if studio.WINDOW_SAMPLES is not None:
         rp.renderer_backend_options.open_gl_options.anti_aliasing_samples = studio.WINDOW_SAMPLES
-    immapp.run(rp)
+    studio.open_window(lambda: immapp.run(rp))
     return statistics.median(times[10:])
 
 
@@ -204,7 +204,7 @@ def _studio(frames: int, scale: float, lod: bool = True) -> dict[str, Any]:
 
     rp.callbacks.pre_new_frame = pre_new_frame
     with studio.window_gl():
-        immapp.run(rp, studio.add_ons())
+        studio.open_window(lambda: immapp.run(rp, studio.add_ons()))
     # A frame's time is measured at the start of the next one: frame i deformed when the count rose
     # between log entries i and i + 1, and its duration is entry i + 1's time.
     first = max(frame["start"], 0)

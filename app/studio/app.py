@@ -664,6 +664,22 @@ def window_gl() -> Iterator[None]:
             egl.eglMakeCurrent(*saved)
 
 
+def open_window(run_once: Callable[[], object], tries: int = 4) -> None:
+    """Call ``run_once`` (one ``immapp.run`` of a window), again if GLFW could not open the display.
+
+    Under Xvfb, opening the display now and then fails just after the process closed its previous window
+    (about one window in fifteen, back to back, once frames are fast); a moment later it opens. A missing
+    display fails every try and the error is raised as before."""
+    for attempt in range(tries):
+        try:
+            run_once()
+            return
+        except RuntimeError as e:
+            if "glfwInit" not in str(e) or attempt == tries - 1:
+                raise
+            time.sleep(0.2 * (attempt + 1))
+
+
 def add_ons() -> immapp.AddOnsParams:
     return immapp.AddOnsParams(with_implot=True)
 
@@ -684,7 +700,7 @@ def make_state(file: str | None = None, face_path: str | None = None, *, screens
 def run(file: str | None = None, face_path: str | None = None, size: tuple[int, int] = (1600, 1000)) -> int:
     st = make_state(file, face_path)
     with window_gl():
-        immapp.run(make_runner_params(st, size=size), add_ons())
+        open_window(lambda: immapp.run(make_runner_params(st, size=size), add_ons()))
     return 0
 
 
@@ -713,11 +729,11 @@ def screenshot(out: str | os.PathLike[str], file: str | None = None, face_path: 
     rp = make_runner_params(st, size=size, remember_layout=False, extra_gui=extra)
     rp.fps_idling.enable_idling = False
     with window_gl():
-        immapp.run(rp, add_ons())
+        open_window(lambda: immapp.run(rp, add_ons()))
     img = np.asarray(hello_imgui.final_app_window_screenshot())
     Path(out).parent.mkdir(parents=True, exist_ok=True)
     Image.fromarray(np.ascontiguousarray(img[..., :3])).save(out)
     return st
 
 
-__all__ = ["make_runner_params", "make_state", "open_path", "run", "save", "screenshot"]
+__all__ = ["make_runner_params", "make_state", "open_path", "open_window", "run", "save", "screenshot"]

@@ -106,7 +106,7 @@ def make(out_dir: Path) -> list[Path]:
         shot(ctx, "guide_6_blend.png")
 
     rp = studio.make_runner_params(st, size=SIZE, remember_layout=False)
-    testing.run(test_function=test, runner_params=rp, add_ons_params=studio.add_ons())
+    studio.open_window(lambda: testing.run(test_function=test, runner_params=rp, add_ons_params=studio.add_ons()))
     # 6. Render the saved unit (headless, the same renderer).
     if "my_smile" in unit_path:
         out = out_dir / "guide_7_render.png"
