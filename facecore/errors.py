@@ -9,7 +9,18 @@ from __future__ import annotations
 
 
 class MienError(Exception):
-    """Base of every error a user can cause; ``str(err)`` is one line a user can act on."""
+    """Base of every error a user can cause; ``str(err)`` is one line a user can act on.
+
+    One line even when the message quotes the user's text: a field name or a FACS code with a line break
+    in it is shown with the break escaped (``\\n``), not broken over two lines.
+    """
+
+    def __str__(self) -> str:
+        return super().__str__().translate(_ESCAPES)
+
+
+# The characters str.splitlines() breaks on, each shown as its escape so that an error stays on one line.
+_ESCAPES = {ord(c): c.encode("unicode_escape").decode("ascii") for c in "\n\r\v\f\x1c\x1d\x1e\x85\u2028\u2029"}
 
 
 class ControlError(MienError, ValueError):

@@ -291,6 +291,6 @@ def rig_arrays(verts: F64, faces: I64, points: Mapping[str, Any], *, units: str 
     rest, lm, labels, pivot = prepare(verts, faces, points, units=units, parts=parts, where=where)
     try:
         rig = fit_rig(rest, faces, lm, labels, head_pivot=pivot)
-    except ValueError as e:  # a rig that fails validation: the points do not describe this mesh
+    except (ValueError, MienError) as e:  # a rig that fails validation: the points do not describe this mesh
         raise MienError(f"{where}: the template does not fit this mesh ({e})") from None
     return Face(rest, faces, rig, lm, labels, name)

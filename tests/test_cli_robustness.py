@@ -56,6 +56,7 @@ def files(tmp_path_factory: pytest.TempPathFactory) -> Path:
     w("long.yaml", _unit("  jaw_open: [0, 1]\n", "[0, 100000000]"))
     w("nonincr.yaml", _unit("  jaw_open: [0, 1, 0]\n", "[0, 1, 1]"))
     w("noschema.yaml", "name: x\ntimes: [0]\nchannels: {}\n")
+    w("nlkey.yaml", _unit('  "jaw\\nopen": [0, 1]\n'))
     (d / "adir.yaml").mkdir()
     (d / "dir.fap").mkdir()
     w("afile.txt", "not a folder\n")
@@ -132,6 +133,7 @@ CASES: list[tuple[str, str]] = [
     ("info {d}/long.yaml", "long.yaml: times[1]"),
     ("info {d}/nonincr.yaml", "nonincr.yaml: times[2]"),
     ("info {d}/noschema.yaml", "noschema.yaml: schema: missing"),
+    ("info {d}/nlkey.yaml", "nlkey.yaml: channels.jaw\\nopen: unknown control"),
     ("info {d}/adir.yaml", "adir.yaml: is a folder"),
     ("info {d}/missing.yaml", "missing.yaml: no such file"),
     ("info {d}/ok.fap", "ok.fap: this is an MPEG-4 FAP file"),
@@ -158,6 +160,7 @@ CASES: list[tuple[str, str]] = [
     ("au 99 -o {d}/o.yaml", "AU99 is not mapped"),
     ("au 1+ -o {d}/o.yaml", "'1+'"),
     ("au 12Z -o {d}/o.yaml", "'12Z'"),
+    ("au '1\n2' -o {d}/o.yaml", "FACS code '1\\n2'"),
     ("au L12+R -o {d}/o.yaml", "'R' is not an action unit"),
     ("au 12 --ramp 1e308 -o {d}/o.yaml", "--ramp"),
     ("au 12 -o {d}/adir.yaml", "adir.yaml: is a folder"),

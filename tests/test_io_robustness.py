@@ -84,6 +84,12 @@ def test_schema_errors_say_what_the_file_is(tmp_path: Path) -> None:
 # --- atomic saves -----------------------------------------------------------------------------------
 
 
+def test_errors_stay_on_one_line() -> None:
+    e = FileFormatError("f.yaml", "channels.a\nb", "unknown control")
+    assert str(e) == "f.yaml: channels.a\\nb: unknown control"
+    assert len(str(MienError("x\r\ny\u2028z")).splitlines()) == 1
+
+
 def test_output_error_is_one_line_and_an_oserror(tmp_path: Path) -> None:
     (tmp_path / "folder.yaml").mkdir()
     with pytest.raises(OutputError, match="folder.yaml: is a folder") as e:
