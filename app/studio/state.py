@@ -126,7 +126,7 @@ class StudioState:
         self.gl: Any = None
         self.renderer: Any = None
         self.proxy_renderer: Any = None  # the level-of-detail proxy's renderer, once built (viewport.py)
-        self.proxy: Any = None  # its facecore.lod.Proxy
+        self.proxy: Any = None  # (face, its facecore.lod.Proxy), once built
         self.drawn_by: str | None = None  # "full" or "proxy": which renderer drew the viewport's texture
         self.lod_draws = {"full": 0, "proxy": 0}
         self.camera: Any = None

@@ -60,7 +60,7 @@ def _build_proxy(st: StudioState, face: object, target: int) -> None:
         st.say(f"no interactive proxy for this face ({e.__class__.__name__}: {e})")
         return
     if st.face is face:
-        st.proxy = proxy
+        st.proxy = (face, proxy)  # with its face: a later face's renderer must not take it
 
 
 def _start_proxy(st: StudioState) -> None:
@@ -89,8 +89,8 @@ def ensure_proxy_renderer(st: StudioState) -> Any:
     the proxy's edge length, since the crease term (an umbrella Laplacian per unit edge) does too."""
     if st.proxy_renderer is not None or st.proxy is None or st.renderer is None or st.gl is None:
         return st.proxy_renderer
-    proxy = st.proxy
-    if proxy.cluster.shape[0] != st.face.n_vertices:
+    face, proxy = st.proxy
+    if face is not st.face:
         return None  # a proxy of an earlier face
     from app.render import FaceRenderer
     from app.render.renderer import CREASE_GAIN
@@ -116,6 +116,11 @@ def gesture_live(st: StudioState) -> bool:
     """Whether the animator is in the middle of something continuous: a widget held (slider, feature
     point, camera drag, a key in the curves) or playback."""
     return bool(imgui.is_any_item_active() or st.play.playing)
+
+
+def proxy_of(st: StudioState) -> Any:
+    """The :class:`facecore.lod.Proxy` the viewport draws during gestures (None until it is built)."""
+    return st.proxy[1] if st.proxy is not None and st.proxy[0] is st.face else None
 
 
 def rebuild_renderer(st: StudioState) -> None:
