@@ -427,9 +427,12 @@ def parse_fap(text: str | bytes, path: object = "<fap>") -> FapStream:
                 v = float(tok)
             except ValueError:
                 v = math.nan
-            if not math.isfinite(v) or abs(v) > 1e9:
+            if not math.isfinite(v):
                 raise FileFormatError(path, where, f"FAP {j + 1} ({FAPS[j].name}) value {tok[:20]!r} is not a "
                                                    f"finite number")
+            if abs(v) > 1e9:
+                raise FileFormatError(path, where, f"FAP {j + 1} ({FAPS[j].name}) value {tok[:20]!r} is out of "
+                                                   f"range (at most 1e9 FAP units)")
             values[i, j] = v
             pos += 1
     name = head[1]
