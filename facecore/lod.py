@@ -9,26 +9,32 @@ per-vertex weights and masks are indexed. Each proxy vertex therefore deforms ex
 of the full mesh, on the CPU (:func:`facecore.deform.deform`) and in the GPU shader alike, with the same
 packing.
 
-How the cells are made, and why (numbered as in :func:`cluster_vertices`):
+How the clusters are made, and why (:func:`build_proxy`):
 
-1. One grid per part (skin, lips, lids, teeth, ...): parts never share a cell, so eyes, teeth, lids and
-   lips stay separate meshes. Thin or small parts that carry expression (lids, lips, brows, iris, pupil)
-   get finer cells than the skin; the mouth interior and the teeth, mostly hidden, coarser ones.
-2. A cell is split by the direction of the rest normal (six axis cones), so the two sides of a thin
+1. Parts never share a cluster (skin, lips, lids, teeth, ...), so eyes, teeth, lids and lips stay
+   separate meshes. Thin or small parts that carry expression (lids, lips, brows, iris, pupil) get finer
+   cells than the skin (:data:`PART_SCALE`); the mouth interior and the teeth, mostly hidden, coarser.
+2. Clusters are split by the direction of the rest normal (six axis cones), so the two sides of a thin
    sheet (a lid's outer and inner surface, the lip's skin and its inner side) are never merged into one
    vertex: the sheet keeps its thickness instead of collapsing into a fold.
-3. A cell is split by how its vertices move: the jaw, lid, eye, tongue and head weights in bins. The
-   upper and lower lip (and lid) lie within a cell of each other across the closed slit but move apart;
-   merging them would glue the mouth shut and keep the lid from closing. With the bins the slit stays a
-   slit, the mouth still parts and the lid margin still meets its partner when it closes.
-4. Every feature point (``face.landmarks``) is its own cell, so the proxy keeps every landmark exactly.
-5. The kept vertex of a cell is the member nearest the members' mean (an original vertex, never a
-   new position); triangles are remapped onto the kept vertices and those with a repeated corner, zero
-   area, or a duplicate of another triangle are dropped.
+3. Clusters are split by how their vertices move: the jaw, lid, eye, tongue and head weights in bins
+   (:func:`motion_weights`). The upper and lower lip (and lid) lie within a cell of each other across the
+   closed slit but move apart; merging them would stretch triangles across the mouth and the lid opening.
+   With the bins the slit stays a slit, the mouth still parts and the lid margin still meets its partner
+   when it closes (1-3 are :func:`group_keys`).
+4. Every feature point (``face.landmarks``) is kept, so the proxy has every landmark exactly.
+5. Seeds: a grid per group at the part's scale (:func:`cell_keys`), its cell size bisected until there
+   are about ``target`` cells; per cell the member nearest the members' mean (:func:`representatives`).
+6. Lloyd relaxation (:func:`relax`): every vertex joins its nearest seed of its own group, seeds move to
+   their cluster's most central member, twice more. Compact, evenly sized clusters make well-shaped
+   triangles (grid cells cut the surface at random and leave slivers that shade badly).
+7. The seeds are the kept vertices (original ones, never new positions); triangles are remapped onto them
+   through the clusters, and those with a repeated corner, zero area, or a duplicate of another triangle
+   are dropped (:func:`remap_triangles`).
 
-The base cell size is found by bisection so the proxy has about ``target`` vertices. The whole build is
-a few array passes (well under a second for the 76k-vertex head) and cached per face
-(:func:`proxy_for`).
+The build is a few array passes and k-d tree queries (under a second for the 76k-vertex head) and is
+cached per face (:func:`proxy_for`). A renderer drawing the proxy should scale any curvature it measures
+over one-ring edges by :attr:`Proxy.edge_scale`, the proxy's edges being that much longer.
 """
 
 from __future__ import annotations
@@ -55,9 +61,10 @@ PART_SCALE: dict[str, float] = {
     "lower_teeth": 1.4,
 }
 #: Width of a motion-weight bin (step 3 of the module docstring): vertices whose jaw / lid / eye / tongue
-#: / head weights differ by more than about this never share a cell.
+#: / head weights differ by more than about this never share a cluster.
 WEIGHT_BIN = 0.25
-#: The default proxy size (vertices) and the mesh size below which the studio draws the full mesh always.
+#: The default proxy size (vertices): about a quarter of the built-in head, which still reads as the same
+#: face in the viewport (the studio's ViewSettings.lod_vertices).
 DEFAULT_TARGET = 20000
 
 
@@ -105,7 +112,7 @@ def motion_weights(rig: Rig) -> F64:
 
 def group_keys(face: Face, *, normals: F64 | None = None, weights: F64 | None = None) -> I64:
     """(V,) int64 group per vertex: the part, the normal cone and the motion-weight bins (steps 1-3 of
-    the module docstring without the grid). Vertices of different groups never share a cluster."""
+    the module docstring). Vertices of different groups never share a cluster."""
     n = face.n_vertices
     assert face.labels is not None
     labels = np.asarray(face.labels, dtype=np.int64)
@@ -119,9 +126,9 @@ def group_keys(face: Face, *, normals: F64 | None = None, weights: F64 | None = 
 
 
 def cell_keys(face: Face, cell: float, groups: I64 | None = None) -> I64:
-    """(V,) int64 cluster id per vertex for base cell size ``cell`` (metres): a grid per part at the
-    part's scale (:data:`PART_SCALE`) within each :func:`group_keys` group, and every feature point
-    alone (steps 1-4). Ids are dense (0..n-1) and deterministic (ordered by the cell's key)."""
+    """(V,) int64 cell id per vertex for base cell size ``cell`` (metres): a grid per part at the part's
+    scale (:data:`PART_SCALE`) within each :func:`group_keys` group, every feature point a cell of its
+    own (steps 4-5). Ids are dense (0..n-1) and deterministic (ordered by the cell's key)."""
     if cell <= 0:
         raise ValueError(f"cell size must be positive, got {cell}")
     rest = face.rest
@@ -141,7 +148,8 @@ def cell_keys(face: Face, cell: float, groups: I64 | None = None) -> I64:
 def representatives(rest: F64, ids: I64, landmarks: dict[str, int] | None = None,
                     n_clusters: int | None = None) -> I64:
     """(n_clusters,) int64: per cluster the member vertex nearest the members' mean (step 5), or its
-    feature point; -1 for a cluster without members. Ties go to the lower vertex index."""
+    feature point (given ``landmarks``, each alone in its cluster); -1 for a cluster without members.
+    Ties go to the lower vertex index."""
     n_c = (int(ids.max()) + 1 if len(ids) else 0) if n_clusters is None else int(n_clusters)
     count = np.bincount(ids, minlength=n_c).astype(np.float64)
     sums: F64 = np.stack([np.bincount(ids, weights=rest[:, a], minlength=n_c) for a in range(3)], axis=1)

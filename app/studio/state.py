@@ -67,7 +67,7 @@ class ViewSettings:
     # ends. Meshes with fewer than `lod_min_vertices` vertices are always drawn in full, and so is the
     # wireframe (it is the mesh itself the animator is looking at then).
     lod: bool = True
-    lod_vertices: int = 20000
+    lod_vertices: int = 20000  # facecore.lod.DEFAULT_TARGET
     lod_min_vertices: int = 40000
 
 
