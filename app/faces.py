@@ -16,6 +16,8 @@ def resolve_face(path: str | os.PathLike[str] | None) -> Face:
         return face
     from facecore.errors import FileFormatError
 
+    if os.path.isdir(path):
+        raise FileFormatError(path, "", "is a folder, not a mien/face@1 file")
     if not os.path.isfile(path):
         raise FileFormatError(path, "", "no such file")
     return facecore.load_face(path)

@@ -150,11 +150,14 @@ def load_face(path: str | os.PathLike[str]) -> Face:
         raise FileFormatError(path, "mesh", "missing or not a mapping")
     try:
         verts = np.array(mesh.get("vertices"), dtype=np.float64).reshape(-1, 3)
-        tris = np.array(mesh.get("faces"), dtype=np.int64).reshape(-1, 3)
-    except (TypeError, ValueError):
-        raise FileFormatError(path, "mesh", "vertices must be 3n numbers and faces 3m integers") from None
+    except (TypeError, ValueError, OverflowError):
+        raise FileFormatError(path, "mesh.vertices", "expected 3n numbers") from None
+    tris = _index_array(mesh.get("faces"), path, "mesh.faces").reshape(-1, 3) if mesh.get("faces") else (
+        np.zeros((0, 3), dtype=np.int64))
     if not np.isfinite(verts).all() or len(verts) == 0:
         raise FileFormatError(path, "mesh.vertices", "empty or not all finite")
+    if float(np.abs(verts).max()) > MAX_COORDINATE:
+        raise FileFormatError(path, "mesh.vertices", f"a coordinate beyond {MAX_COORDINATE:g} m: faces are in metres")
     if tris.size and (tris.min() < 0 or tris.max() >= len(verts)):
         raise FileFormatError(path, "mesh.faces", f"index outside 0..{len(verts) - 1}")
     lm = doc.get("landmarks", {})
@@ -168,11 +171,32 @@ def load_face(path: str | os.PathLike[str]) -> Face:
         if not isinstance(per, list) or len(per) != len(verts) or not isinstance(parts, list):
             raise FileFormatError(path, "labels.per_vertex", f"expected {len(verts)} part indices")
         remap = np.array([PARTS.index(p) if p in PARTS else 0 for p in parts], dtype=np.int16)
-        try:
-            labels = remap[np.array(per, dtype=np.int64)]
-        except (IndexError, ValueError, TypeError):
-            raise FileFormatError(path, "labels.per_vertex", "index outside labels.parts") from None
+        idx = _index_array(per, path, "labels.per_vertex")
+        if idx.size and (idx.min() < 0 or idx.max() >= len(remap)):
+            raise FileFormatError(path, "labels.per_vertex", "index outside labels.parts")
+        labels = remap[idx]
     rig = rig_from_doc(doc.get("rig"), path)
     if rig.n_vertices != len(verts):
         raise FileFormatError(path, "rig.n_vertices", f"{rig.n_vertices} does not match the mesh ({len(verts)})")
-    return Face(verts, tris, rig, {str(k): int(v) for k, v in lm.items()}, labels, str(doc.get("name", "face")))
+    try:
+        return Face(verts, tris, rig, {str(k): int(v) for k, v in lm.items()}, labels,
+                    str(doc.get("name", "face")))
+    except ValueError as e:
+        raise FileFormatError(path, "", str(e)) from None
+
+
+# A face is in metres; anything beyond a kilometre is a unit mistake (and would overflow when deformed).
+MAX_COORDINATE = 1e3
+
+
+def _index_array(values: object, path: object, field: str) -> NDArray[np.int64]:
+    """``values`` as an int64 array of whole numbers, or one :class:`FileFormatError` naming ``field``."""
+    if not isinstance(values, list):
+        raise FileFormatError(path, field, "expected a list of integers")
+    try:
+        a = np.array(values, dtype=np.float64)
+    except (TypeError, ValueError, OverflowError):
+        raise FileFormatError(path, field, "expected a list of integers") from None
+    if a.ndim != 1 or not np.isfinite(a).all() or (a != np.round(a)).any() or (np.abs(a) > 2**31).any():
+        raise FileFormatError(path, field, "expected a list of integers (vertex or part indices)")
+    return a.astype(np.int64)

@@ -25,6 +25,9 @@ from .yamlio import check_schema
 F64 = NDArray[np.float64]
 
 RIG_SCHEMA = "mien/rig@1"
+# Far beyond any head a studio animates (the 1M-vertex benchmark head included), and small enough that a
+# corrupt count cannot make the reader allocate gigabytes.
+MAX_VERTICES = 20_000_000
 
 
 @dataclass
@@ -260,10 +263,15 @@ class _Reader:
         if not isinstance(idx, list) or not isinstance(val, list) or len(idx) != len(val):
             raise self.fail(f"{where}.{key}", "expected 'index' and 'value' lists of equal length")
         try:
-            ia = np.array(idx, dtype=np.int64)
+            fa = np.array(idx, dtype=np.float64)
             va = np.array(val, dtype=np.float64)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise self.fail(f"{where}.{key}", "index must be integers and value numbers") from None
+        if fa.ndim != 1 or va.ndim != 1 or not np.isfinite(fa).all() or (fa != np.round(fa)).any():
+            raise self.fail(f"{where}.{key}.index", "expected a list of whole vertex numbers")
+        if fa.size and (fa.min() < 0 or fa.max() >= self.n):
+            raise self.fail(f"{where}.{key}.index", f"vertex index out of range 0..{self.n - 1}")
+        ia = fa.astype(np.int64)
         if ia.size and (ia.min() < 0 or ia.max() >= self.n):
             raise self.fail(f"{where}.{key}.index", f"vertex index out of range 0..{self.n - 1}")
         if not np.isfinite(va).all():
@@ -288,6 +296,8 @@ def rig_from_doc(doc: Any, path: object = "<rig>") -> Rig:
     n = doc.get("n_vertices")
     if not isinstance(n, int) or isinstance(n, bool) or n <= 0:
         raise FileFormatError(path, "n_vertices", f"{n!r} is not a positive integer")
+    if n > MAX_VERTICES:
+        raise FileFormatError(path, "n_vertices", f"{n} is more than the {MAX_VERTICES:,} vertices a rig may have")
     r = _Reader(path, n)
     muscles: dict[str, Muscle] = {}
     for name, m in r.map(doc.get("muscles", {}), "muscles").items():

@@ -56,3 +56,35 @@ def test_yaml_errors_are_one_line(tmp_path):
     (tmp_path / "list.yaml").write_text("- 1\n- 2\n")
     with pytest.raises(fc.FileFormatError, match="expected a mapping"):
         load_rig(str(tmp_path / "list.yaml"))
+
+
+@pytest.mark.parametrize(("mutate", "field"), [
+    (lambda d: d["jaw"]["weights"].update(index=[1e308], value=[1.0]), "jaw.weights.index"),
+    (lambda d: d["jaw"]["weights"].update(index=[1.5], value=[1.0]), "jaw.weights.index"),
+    (lambda d: d.update(n_vertices=10**15), "n_vertices"),
+])
+def test_rig_numbers_that_overflow_or_are_not_indices(synth, mutate, field):
+    doc = rig_to_doc(synth.rig)
+    mutate(doc)
+    with pytest.raises(fc.FileFormatError, match=field):
+        rig_from_doc(doc, "r.yaml")
+
+
+@pytest.mark.parametrize(("edit", "field"), [
+    (lambda d: d["mesh"].update(faces=[1e308] * 3), "mesh.faces"),
+    (lambda d: d["mesh"].update(faces=[0.5, 1, 2]), "mesh.faces"),
+    (lambda d: d["labels"].update(per_vertex=[1e308] * len(d["labels"]["per_vertex"])), "labels.per_vertex"),
+    (lambda d: d["mesh"].update(vertices=[1e300] * len(d["mesh"]["vertices"])), "mesh.vertices"),
+    (lambda d: d["landmarks"].update({"8.3": 10**9}), "landmarks"),
+])
+def test_bad_face_file_is_one_line(synth, tmp_path, edit, field):
+    from facecore.face import face_to_doc
+    from facecore.yamlio import atomic_write_text, dump_yaml
+
+    doc = face_to_doc(synth)
+    edit(doc)
+    path = tmp_path / "f.yaml"
+    atomic_write_text(path, dump_yaml(doc))
+    with pytest.raises(fc.FileFormatError) as e:
+        load_face(path)
+    assert field in str(e.value) and "\n" not in str(e.value) and str(path) in str(e.value)
