@@ -34,8 +34,10 @@ test: syscheck $(STAMP) tools/node_modules/.installed lint
 bench: $(STAMP)
 	$(VENV)/bin/mien bench --quick
 
+# Every picture in docs/: renders (headless EGL) and the guide's studio screenshots (a real window, Xvfb).
 docs: $(STAMP)
 	$(VENV)/bin/mien docs-images docs
+	xvfb-run -a -s "-screen 0 1600x1000x24" $(PY) -m app.studio.guide docs
 
 clean-venv:
 	rm -rf $(VENV)
