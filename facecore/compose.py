@@ -7,7 +7,7 @@ negative control such as a clenched jaw or a head angle can leave its range at t
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,19 +36,41 @@ def _clamp(values: FloatArray) -> FloatArray:
     return np.asarray(np.clip(values, LO, HI), dtype=np.float64)
 
 
-def mul(lam: float, unit: Motion, *, name: str | None = None) -> Unit:
-    """MUL (section 3.2.1): every control of every key times ``lam`` > 0, clamped to its range.
+def _in_range(values: FloatArray) -> bool:
+    return bool(np.all((values >= LO) & (values <= HI)))
 
-    The times and interpolation are the unit's; provenance ``{mul: [lam, name]}``.
+
+def _per_frame(parts: Sequence[Motion], combine: Callable[[list[FloatArray]], FloatArray], fps: float
+               ) -> tuple[FloatArray, FloatArray]:
+    """SPEC.md section 4 clamps MUL and ADD at every *frame*. When no key leaves its range, clamping the keys
+    is the same thing (between two keys both interpolations stay between the keys' values); when one does,
+    the curve leaves the range somewhere between keys too, so the operands are sampled on frames (the
+    union of their keys and a grid at ``fps``), combined and clamped frame by frame, linear between them."""
+    start, end = min(p.start for p in parts), max(p.end for p in parts)
+    grid = uniform_times(start, end, fps) if end > start else np.array([start])
+    ts = _merge_times(np.concatenate([grid, *[p.times for p in parts]]))
+    return ts, _clamp(combine([p.sample(ts) for p in parts]))
+
+
+def mul(lam: float, unit: Motion, *, name: str | None = None, fps: float = DEFAULT_FPS) -> Unit:
+    """MUL (section 3.2.1): every control of every frame times ``lam`` > 0, clamped to its range.
+
+    The times and interpolation are the unit's while no scaled key leaves its range; otherwise the result
+    is the unit sampled at ``fps`` (plus its keys), scaled and clamped frame by frame (see
+    :func:`_per_frame`). Provenance ``{mul: [lam, name]}``.
     """
     if isinstance(lam, bool) or not isinstance(lam, (int, float, np.floating)) or not math.isfinite(lam):
         raise MienError(f"mul: the factor must be a real number, got {lam!r}")
     if not lam > 0:
         raise MienError(f"mul: the factor must be > 0 (the paper's lambda), got {lam!r}")
     src = _name(unit)
-    return Unit(unit.times, _clamp(float(lam) * unit.values), unit.interpolation, unit.profile,
-                name=name or f"{src}_x{lam:g}", description=f"{lam:g} x {src}",
-                provenance={"mul": [float(lam), src]})
+    label, desc, prov = name or f"{src}_x{lam:g}", f"{lam:g} x {src}", {"mul": [float(lam), src]}
+    scaled = float(lam) * unit.values
+    if _in_range(scaled):
+        return Unit(unit.times, scaled, unit.interpolation, unit.profile, name=label, description=desc,
+                    provenance=prov)
+    ts, vals = _per_frame([unit], lambda v: float(lam) * v[0], fps)
+    return Unit(ts, vals, "linear", unit.profile, name=label, description=desc, provenance=prov)
 
 
 def same_times(a: Motion, b: Motion) -> str | None:
@@ -73,7 +95,8 @@ def add(
     fps: float = DEFAULT_FPS,
     name: str | None = None,
 ) -> Unit:
-    """ADD (section 3.2.2): ``a + b`` key by key, control by control, clamped to each range.
+    """ADD (section 3.2.2): ``a + b`` frame by frame, control by control, clamped to each range (key by
+    key while no sum leaves its range; otherwise on frames at ``fps``, see :func:`_per_frame`).
 
     The paper requires the same time sequence; a difference is a :class:`MienError` that says how they
     differ. With ``resample=True`` (this project's extension, explicit) both are sampled on a common
@@ -93,8 +116,12 @@ def add(
                             f"{nb!r}; resample explicitly to add them")
         if "muscle" in a.interpolation and a.profile != b.profile:
             raise MienError(f"add: {na!r} and {nb!r} use different muscle profiles; resample explicitly")
-        return Unit(a.times, _clamp(a.values + b.values), a.interpolation, a.profile, name=label,
-                    description=f"{na} + {nb}", provenance=prov)
+        summed = a.values + b.values
+        if _in_range(summed):
+            return Unit(a.times, summed, a.interpolation, a.profile, name=label, description=f"{na} + {nb}",
+                        provenance=prov)
+        ts_f, vals_f = _per_frame([a, b], lambda v: v[0] + v[1], fps)
+        return Unit(ts_f, vals_f, "linear", a.profile, name=label, description=f"{na} + {nb}", provenance=prov)
     start, end = min(a.start, b.start), max(a.end, b.end)
     grid = uniform_times(start, end, fps) if end > start else np.array([start])
     ts = _merge_times(np.concatenate([grid, a.times, b.times]))

@@ -24,10 +24,10 @@ def _unit(name, times, **cols):
 
 def test_mul_scales_and_clamps_at_both_ends():
     u = _unit("u", [0, 1], jaw_open=[-0.2, 0.6], zygomatic_major_l=[0.1, 0.2], head_pitch=[-30, 60])
-    m = mul(2.0, u)
-    assert m.values[:, J].tolist() == [-0.3, 1.0]  # low end -0.4 -> -0.3, high end 1.2 -> 1.0
-    assert m.values[:, Z].tolist() == pytest.approx([0.2, 0.3])  # 0.4 -> the 0.3 cap
-    assert m.values[:, P].tolist() == [-45.0, 90.0]
+    m = mul(2.0, u).sample(u.times)  # clamped per frame, so compare at the original keys
+    assert m[:, J].tolist() == pytest.approx([-0.3, 1.0])  # low end -0.4 -> -0.3, high end 1.2 -> 1.0
+    assert m[:, Z].tolist() == pytest.approx([0.2, 0.3])  # 0.4 -> the 0.3 cap
+    assert m[:, P].tolist() == pytest.approx([-45.0, 90.0])
     half = mul(0.5, u)
     assert half.values[:, J].tolist() == pytest.approx([-0.1, 0.3])
     assert np.array_equal(half.times, u.times) and half.provenance == {"mul": [0.5, "u"]}
@@ -40,9 +40,10 @@ def test_add_sums_and_clamps_at_both_ends():
     a = _unit("a", [0, 1, 2], jaw_open=[-0.2, 0.7, 0.1], head_pitch=[-40, 0, 80])
     b = _unit("b", [0, 1, 2], jaw_open=[-0.2, 0.7, 0.1], zygomatic_major_l=[0.2, 0.2, 0.2], head_pitch=[-40, 0, 20])
     s = add(a, b)
-    assert s.values[:, J].tolist() == pytest.approx([-0.3, 1.0, 0.2])
-    assert s.values[:, P].tolist() == [-45.0, 0.0, 90.0]
-    assert s.values[:, Z].tolist() == [0.2, 0.2, 0.2]
+    k = s.sample(a.times)  # clamped per frame, so compare at the original keys
+    assert k[:, J].tolist() == pytest.approx([-0.3, 1.0, 0.2])
+    assert k[:, P].tolist() == pytest.approx([-45.0, 0.0, 90.0])
+    assert k[:, Z].tolist() == pytest.approx([0.2, 0.2, 0.2])
     assert s.provenance == {"add": ["a", "b"]} and s.name == "a+b"
 
 
@@ -119,3 +120,26 @@ def test_clip_hold_and_release():
     assert tl.evaluate(2.6)[J] == 0.0
     with pytest.raises(MienError, match="intensity"):
         Clip(a, intensity=-1)
+
+
+def test_mul_and_add_clamp_every_frame_not_only_the_keys():
+    """SPEC section 4: every control of every frame is scaled / summed, then clamped. A ramp 0 -> 0.3
+    doubled reaches the 0.3 cap at mid-ramp, not only at the end key."""
+    import facecore as fc
+    from facecore.compose import add, mul
+    from facecore.units import Unit
+
+    z = fc.INDEX["zygomatic_major_l"]
+    vals = np.zeros((2, 39))
+    vals[1, z] = 0.3
+    ramp = Unit(np.array([0.0, 1.0]), vals, "linear", None, name="ramp")
+    doubled = mul(2.0, ramp)
+    frames = np.linspace(0, 1, 31)
+    want = np.clip(2.0 * ramp.sample(frames), fc.LO, fc.HI)
+    np.testing.assert_allclose(doubled.sample(frames), want, atol=1e-12)
+    assert doubled.sample(0.5)[z] == pytest.approx(0.3)
+    np.testing.assert_allclose(add(ramp, ramp).sample(frames), want, atol=1e-12)
+    # in range: keys, interpolation and times are kept as they are
+    half = mul(0.5, ramp)
+    np.testing.assert_array_equal(half.times, ramp.times)
+    np.testing.assert_allclose(half.sample(frames), 0.5 * ramp.sample(frames), atol=1e-15)
