@@ -21,6 +21,7 @@ if [ "$mode" = test ]; then
   command -v node >/dev/null 2>&1 || missing+=(nodejs)
   command -v npm >/dev/null 2>&1 || missing+=(npm)
 fi
+python3 -c 'import venv, ensurepip' >/dev/null 2>&1 || missing+=(python3 python3-venv)
 if [ ${#missing[@]} -gt 0 ]; then
   echo "mien: missing system packages; install them with:" >&2
   echo "  sudo apt-get install -y ${missing[*]}" >&2
