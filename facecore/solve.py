@@ -12,11 +12,17 @@ Two solvers share one forward model of the feature points and are compared on th
     program. A regulariser pulls toward the previous state, so a drag moves the face smoothly and controls
     the targets do not see stay where they were.
 ``"paper"``
-    The paper's rules (section 2.3 step 2): the independent parts (head, eyes, lids, jaw, tongue) by
-    inverting their own forward equations from the points they move; then, with the rigid parts undone,
-    each point's remaining displacement is the muscles': a point in one muscle's zone inverts that muscle,
-    a point in several splits its displacement over the two nearest muscles (eq. 3, lambda = 1), and a point
-    under a sphincter and a linear muscle follows the direction rule.
+    The paper's rules (section 2.3 step 2): the independent parts by inverting their own forward
+    equations from the points they move; then, with the rigid parts undone, each point's remaining
+    displacement is the muscles': a point in one muscle's zone inverts that muscle, a point in several
+    splits its displacement over the two nearest muscles (eq. 3, lambda = 1), and a point under a sphincter
+    and a linear muscle follows the direction rule.
+    Choices the paper leaves open: the parts are solved head first (the skull and ear points only the head
+    moves), then eyes, lids, jaw, tongue (SPEC lists eyes first; the head must be undone before the others
+    can be read); each part's forward equation is inverted numerically, by a few damped Gauss-Newton steps
+    on its own points, not in closed form; eq. 3's split is the least-squares fit of the point's
+    displacement onto the two nearest muscles' fields at that point, and a muscle seen by several points
+    takes their estimates averaged with weights proportional to its field strength squared.
 
 Both report the residual per point (metres). Unreachable targets are not errors: the solvers get as close
 as they can within the control ranges and say how close.
@@ -858,8 +864,8 @@ class _PaperTables:
         lin_seen = np.zeros(len(LINEAR_NAMES), dtype=bool)
         for _ in range(passes):
             # 1. Independent parts: invert each part's own forward equation from the points it moves
-            #    (damped Gauss-Newton over that part's controls only, everything else as it stands), in
-            #    the order of SPEC.md section 5.
+            #    (damped Gauss-Newton over that part's controls only, everything else as it stands),
+            #    head first: its points must be undone before the eyes, lids, jaw and tongue can be read.
             for _name, ctrls, pts in self.parts:
                 use = pts & given
                 free = [int(c) for c in ctrls if not locked[c]]

@@ -154,3 +154,38 @@ def test_vertex_normals_point_outward(synth):
 def test_linear_index_covers_muscles_and_sphincters():
     names = [fc.NAMES[i] for i in LINEAR_INDEX]
     assert names == list(fc.MUSCLE_NAMES) + ["orbicularis_oris", "orbicularis_oculi_l", "orbicularis_oculi_r"]
+
+
+def test_falloff_and_angle_values_follow_spec_formula():
+    """SPEC section 2 by value: R = cos((1 - D/Rs) pi/2) inside Rs, cos((D - Rs)/(Rf - Rs) pi/2) to Rf,
+    A = cos(beta / zone * pi/2)."""
+    origin, insertion = np.zeros(3), np.array([0.0, 0.04, 0.0])
+    L, rs, rf, zone = 0.04, 0.04, 0.08, 30.0
+    beta = np.radians(zone / 2)
+    probe = np.array([[0.0, rs / 2, 0.0], [0.0, rs + (rf - rs) / 2, 0.0],
+                      [rs * np.sin(beta), rs * np.cos(beta), 0.0], [0.0, rs * 0.25, 0.0]])
+    f = np.linalg.norm(muscle_field(probe, origin, insertion, zone, rs, rf), axis=1)
+    assert f[0] == pytest.approx(L * np.cos(np.pi / 4), rel=1e-12)
+    assert f[1] == pytest.approx(L * np.cos(np.pi / 4), rel=1e-12)
+    assert f[2] == pytest.approx(L * np.cos(np.pi / 4), rel=1e-12)
+    assert f[3] == pytest.approx(L * np.cos(0.75 * np.pi / 2), rel=1e-12)
+
+
+def test_head_and_eye_rotation_orders(synth):
+    """Head: R = R_y(yaw) R_x(pitch) R_z(roll) about FDP 7.1; eyes: pitch, then yaw (SPEC section 2)."""
+    from facecore.deform import rotation_matrix
+
+    hd = synth.rig.head
+    full = np.flatnonzero(hd.weights == 1.0)
+    pitch, yaw, roll = 30.0, 40.0, 20.0
+    p = fc.deform(synth, state(head_pitch=pitch, head_yaw=yaw, head_roll=roll))
+    rx, ry, rz = (rotation_matrix(hd.frame[:, k], np.radians(a)) for k, a in ((0, pitch), (1, yaw), (2, roll)))
+    want = (synth.rest[full] - hd.pivot) @ (ry @ rx @ rz).T + hd.pivot
+    np.testing.assert_allclose(p[full], want, atol=1e-12)
+    wrong = (synth.rest[full] - hd.pivot) @ (rz @ rx @ ry).T + hd.pivot
+    assert np.abs(p[full] - wrong).max() > 1e-3
+    eye = synth.rig.eyes["l"]
+    idx = np.flatnonzero(eye.weights == 1.0)
+    q = fc.deform(synth, state(eye_pitch_l=25.0, eye_yaw_l=35.0))
+    m = rotation_matrix(eye.yaw_axis, np.radians(35.0)) @ rotation_matrix(eye.pitch_axis, np.radians(25.0))
+    np.testing.assert_allclose(q[idx], (synth.rest[idx] - eye.centre) @ m.T + eye.centre, atol=1e-12)

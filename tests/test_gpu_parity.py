@@ -18,11 +18,9 @@ NORMAL_TOL = 1e-3
 
 
 def builtin_or_synthetic() -> fc.Face:
-    """The built-in head; the synthetic face only while the head layer does not exist at all."""
-    try:
-        from facecore.head import default_face
-    except ImportError:
-        return fc.synthetic_face()
+    """The built-in head (an import failure in the head layer must fail this test, not fall back)."""
+    from facecore.head import default_face
+
     return default_face()
 
 

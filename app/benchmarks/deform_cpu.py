@@ -11,14 +11,10 @@ from . import BenchContext, Row, median_ms
 
 
 def _faces(ctx: BenchContext) -> list[tuple[str, Face]]:
-    out: list[tuple[str, Face]] = []
-    try:
-        from facecore.head import default_face
+    from facecore.head import default_face
 
-        out.append(("built-in head", default_face()))
-    except ImportError:
-        pass
-    if not out or not ctx.quick:
+    out: list[tuple[str, Face]] = [("built-in head", default_face())]
+    if not ctx.quick:
         # A ~50k-vertex synthetic face: the size the built-in head aims at.
         out.append(("synthetic 50k", fc.synthetic_face(n_lat=200, n_lon=256)))
     return out

@@ -85,10 +85,8 @@ def subdivide(face: Face) -> Face:
 
 
 def builtin_head() -> tuple[str, Face]:
-    try:
-        from facecore.head import default_face  # type: ignore[import-not-found,unused-ignore]
-    except ImportError:
-        return "synthetic face (no built-in head yet)", fc.synthetic_face(n_lat=200, n_lon=256)
+    from facecore.head import default_face
+
     head: Face = default_face()
     return "built-in head", head
 

@@ -19,12 +19,9 @@ YAWN_LID = [0.0, 1.0, 1.0, 1.0, 0.0]
 
 
 def _face() -> tuple[str, Face]:
-    try:
-        from facecore.head import default_face
+    from facecore.head import default_face
 
-        return "built-in head", default_face()
-    except ImportError:
-        return "synthetic", fc.synthetic_face()
+    return "built-in head", default_face()
 
 
 def drag_times(solver: Solver, method: str, steps: int) -> list[float]:

@@ -19,7 +19,7 @@ from typing import TextIO
 import numpy as np
 from numpy.typing import NDArray
 
-from facecore.errors import FileFormatError, MienError, OutputError
+from facecore.errors import MienError, OutputError
 from facecore.face import Face
 from facecore.yamlio import atomic_write_bytes, file_mode_for
 
@@ -68,28 +68,11 @@ def output_format(path: str | os.PathLike[str]) -> str:
 
 
 def resolve_face(path: str | os.PathLike[str] | None) -> Face:
-    """The face ``--face`` names, or the built-in head. Uses the studio's ``app.faces.resolve_face`` when
-    it exists (one rule for every command); otherwise a mien/face@1 file or the built-in head (the
-    synthetic test face only while the head layer is missing)."""
-    if path is not None and os.path.isdir(path):
-        raise FileFormatError(path, "", "is a folder, not a mien/face@1 file")
-    try:
-        from app.faces import resolve_face
-    except ImportError:  # the head layer's resolver not there: fall back below
-        pass
-    else:
-        face: Face = resolve_face(None if path is None else str(path))
-        return face
-    import facecore as fc
+    """The face ``--face`` names, or the built-in head: :func:`app.faces.resolve_face`, the one rule every
+    command and the studio share."""
+    from app.faces import resolve_face
 
-    if path is not None:
-        return fc.load_face(path)
-    try:
-        from facecore.head import default_face  # type: ignore[import-not-found,unused-ignore]
-    except ImportError:
-        return fc.synthetic_face()
-    out: Face = default_face()
-    return out
+    return resolve_face(None if path is None else str(path))
 
 
 def encode_png(img: U8) -> bytes:

@@ -28,19 +28,10 @@ STEP_FPS = 30.0  # arrow keys step one frame at this rate
 
 
 def load_face(path: str | None) -> Any:
-    """The face for ``path`` (None: the built-in head), through the head helper's resolver when present."""
-    try:
-        from app.faces import resolve_face
-    except ImportError:
-        resolve_face = None
-    if resolve_face is not None:
-        return resolve_face(path)
-    if path is not None:
-        return fc.load_face(path)
-    try:
-        return fc.default_face()
-    except (AttributeError, ImportError):
-        return fc.synthetic_face()
+    """The face for ``path`` (None: the built-in head): the one resolver every command uses."""
+    from app.faces import resolve_face
+
+    return resolve_face(path)
 
 
 @dataclass
