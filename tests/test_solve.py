@@ -242,7 +242,7 @@ def test_paper_sphincter_rule_by_direction(solver: Solver) -> None:
     assert sol.state[fc.INDEX["risorius_l"]] > 0.0 or sol.state[fc.INDEX["zygomatic_major_l"]] > 0.0
 
 
-def test_paper_single_muscle_point_inverts_that_muscle(solver: Solver) -> None:
+def test_paper_two_nearest_muscles_split_exactly(solver: Solver) -> None:
     # 3.5, the left pupil, is in no muscle zone; 4.5 (outer brow) with only its two nearest muscles acting
     # is split exactly (eq. 3 with lambda = 1 is exact when the displacement lies in their span).
     t = solver._paper

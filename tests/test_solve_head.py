@@ -90,3 +90,18 @@ def test_drag_on_the_head_follows_the_mouse_and_is_local(solver: Solver, fdp: st
     moved = np.linalg.norm(now[fdp] - start[fdp])
     for other in still:
         assert np.linalg.norm(now[other] - start[other]) < 0.1 * moved, other
+
+
+def test_paper_point_in_one_muscle_zone_inverts_that_muscle(head: Face, solver: Solver) -> None:
+    """SPEC section 5 step 2, the single-zone rule, on a point whose only mover is found from the basis
+    itself (not the solver's tables): the cheek point 5.1 is reached by zygomatic_major_l alone."""
+    from facecore.deform import LINEAR_INDEX
+
+    v = head.landmarks["5.1"]
+    rows = head.basis[3 * v:3 * v + 3].toarray()
+    movers = [fc.NAMES[LINEAR_INDEX[k]] for k in range(rows.shape[1]) if np.abs(rows[:, k]).max() > 1e-9]
+    assert movers == ["zygomatic_major_l"]
+    r = fc.from_mapping({"zygomatic_major_l": 0.2})
+    sol = solver.solve({"5.1": solver.point_map(r)["5.1"]}, method="paper")
+    assert sol.state[fc.INDEX["zygomatic_major_l"]] == pytest.approx(0.2, abs=1e-6)
+    assert sol.worst < 1e-6
