@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from .controls import HI, LO, N_CONTROLS
 from .errors import MienError
-from .motion import DEFAULT_FPS, MAX_TIME, Motion, MuscleProfile, muscle_ease, uniform_times
+from .motion import DEFAULT_FPS, MAX_TIME, Motion, MuscleProfile, relax_ease, uniform_times
 from .units import Unit
 
 FloatArray = NDArray[np.float64]
@@ -244,8 +244,7 @@ class Clip:
             rel = (local > d + self.hold) & (local <= d + self.hold + self.release)
             if rel.any():
                 u = (local[rel] - d - self.hold) / self.release
-                # Relaxation to rest: the mirror in time of the contraction ease (section 4).
-                w = 1.0 - muscle_ease(1.0 - u, self.unit.profile)
+                w = relax_ease(u, self.unit.profile)  # relaxation to rest (section 4)
                 out[rel] = self.unit.end_state * (1.0 - w)[:, None]
         return self.intensity * out
 

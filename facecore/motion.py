@@ -39,7 +39,8 @@ FloatArray = NDArray[np.float64]
 
 __all__ = [
     "DEFAULT_EPSILON", "DEFAULT_FPS", "DEFAULT_SIGMA1", "DEFAULT_SIGMA2", "INTERPOLATIONS", "MAX_SAMPLES",
-    "MAX_TIME", "Motion", "MuscleProfile", "interpolate", "muscle_ease", "simplify", "uniform_times",
+    "MAX_TIME", "Motion", "MuscleProfile", "interpolate", "muscle_ease", "relax_ease", "simplify",
+    "uniform_times",
     "velocity_profile",
 ]
 
@@ -181,6 +182,12 @@ def muscle_ease(u: object, profile: MuscleProfile | None = None) -> FloatArray:
     return np.asarray(out, dtype=np.float64)
 
 
+
+def relax_ease(u: FloatArray | float, profile: MuscleProfile | None = None) -> FloatArray:
+    """The relaxation ease: the contraction ease mirrored in time, ``1 - muscle_ease(1 - u)``, which is the
+    ease of ``profile.mirrored()`` (section 4: contraction and relaxation are mirror images)."""
+    return 1.0 - muscle_ease(1.0 - np.asarray(u, dtype=np.float64), profile)
+
 def _modes(interpolation: str | Sequence[str], n_segments: int) -> tuple[str, ...]:
     if isinstance(interpolation, str):
         modes: tuple[str, ...] = (interpolation,) * n_segments
@@ -238,7 +245,7 @@ def interpolate(
     if is_muscle.any():
         um = u[is_muscle]
         ease_c = muscle_ease(um, p)
-        ease_r = 1.0 - muscle_ease(1.0 - um, p)  # mirror in time of the contraction ease
+        ease_r = relax_ease(um, p)
         relax = np.abs(r1[is_muscle]) < np.abs(r0[is_muscle])
         w[is_muscle] = np.where(relax, ease_r[:, None], ease_c[:, None])
     out = r0 + w * (r1 - r0)

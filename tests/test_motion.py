@@ -61,6 +61,9 @@ def test_profile_validation_and_mirror():
     assert (m.epsilon, m.sigma1, m.sigma2) == pytest.approx((0.7, 0.25, 0.1))
     t = np.linspace(0, 1, 101)
     assert np.allclose(velocity_profile(t, 1, 1, m), velocity_profile(1 - t, 1, 1, p))
+    from facecore.motion import muscle_ease, relax_ease
+
+    np.testing.assert_allclose(relax_ease(t, p), muscle_ease(t, m), atol=1e-9)
 
 
 def _two_keys(a: dict[str, float], b: dict[str, float], mode: str) -> Motion:
