@@ -15,6 +15,7 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import os
+import sys
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -669,7 +670,10 @@ def open_window(run_once: Callable[[], object], tries: int = 4) -> None:
 
     Under Xvfb, opening the display now and then fails just after the process closed its previous window
     (about one window in fifteen, back to back, once frames are fast); a moment later it opens. A missing
-    display fails every try and the error is raised as before."""
+    display fails every try and the error is raised as before; with no display named at all nothing is
+    tried (GLFW would print a screen of errors first)."""
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise RuntimeError("glfwInit: no display (DISPLAY and WAYLAND_DISPLAY are not set)")
     for attempt in range(tries):
         try:
             run_once()
