@@ -59,7 +59,7 @@ from .controls import HI, INDEX, LO, N_CONTROLS
 from .deform import LINEAR_INDEX, rotate
 from .errors import FileFormatError, MienError
 from .motion import MAX_TIME
-from .yamlio import atomic_write_text, read_file_bytes
+from .yamlio import atomic_write_text, decode_text, read_file_bytes
 
 if TYPE_CHECKING:
     from .face import Face
@@ -347,13 +347,7 @@ def _int_token(tok: str) -> int | None:
 def parse_fap(text: str | bytes, path: object = "<fap>") -> FapStream:
     """Parse ``.fap`` text. Anything malformed is one :class:`FileFormatError` naming the file, the line
     and the reason."""
-    if isinstance(text, bytes):
-        try:
-            text = text.decode("utf-8")
-        except UnicodeDecodeError as e:
-            raise FileFormatError(path, f"byte {e.start}", "not UTF-8 / ASCII text") from None
-    if "\0" in text:
-        raise FileFormatError(path, f"line {text[:text.index(chr(0))].count(chr(10)) + 1}", "contains a NUL byte")
+    text = decode_text(text, path, "FAP text")
     lines = [(i + 1, ln.split()) for i, ln in enumerate(text.splitlines())
              if ln.strip() and not ln.lstrip().startswith("#")]
     if not lines:

@@ -271,17 +271,25 @@ _FlowListDumper.add_implicit_resolver(_FLOAT_TAG, _FLOAT_12, list("-+0123456789.
 
 # --- reading ------------------------------------------------------------------------------------------
 
-def _decode(data: bytes, path: object) -> str:
-    """Text of a YAML file's bytes: UTF-8 (with or without a BOM) or UTF-16 with a BOM, as YAML allows."""
-    codec = "utf-16" if data.startswith((b"\xff\xfe", b"\xfe\xff")) else "utf-8-sig"
-    try:
-        return data.decode(codec)
-    except UnicodeDecodeError as e:
-        other = _other_kind(path)
-        if other:
-            raise FileFormatError(path, "", f"{other}, not a Mien YAML file") from None
-        raise FileFormatError(path, f"byte {e.start}", "not UTF-8 text (a binary file, or another encoding?)"
-                              ) from None
+def decode_text(text: str | bytes | bytearray, path: object, what: str = "YAML text") -> str:
+    """The text of a file Mien reads as text (YAML, FAP, CSV): UTF-8 with or without a BOM, or UTF-16 with
+    a BOM. Undecodable bytes or a NUL character are one :class:`FileFormatError` naming the byte or line."""
+    if isinstance(text, (bytes, bytearray)):
+        data = bytes(text)
+        codec = "utf-16" if data.startswith((b"\xff\xfe", b"\xfe\xff")) else "utf-8-sig"
+        try:
+            text = data.decode(codec)
+        except UnicodeDecodeError as e:
+            other = _other_kind(path) if what == "YAML text" else ""
+            if other:
+                raise FileFormatError(path, "", f"{other}, not a Mien YAML file") from None
+            raise FileFormatError(path, f"byte {e.start}",
+                                  "not UTF-8 text (a binary file, or another encoding?)") from None
+    nul = text.find("\x00")
+    if nul >= 0:
+        raise FileFormatError(path, f"line {text.count(chr(10), 0, nul) + 1}",
+                              f"contains a NUL byte (a binary file, not {what})")
+    return text
 
 
 # Files users hand to a command that wants Mien YAML: what they are and where they go instead.
@@ -317,12 +325,7 @@ def not_a_mapping(doc: Any, path: object, expected: str) -> FileFormatError:
 
 def load_yaml_text(text: str | bytes, path: object = "<string>") -> Any:
     """Parse YAML safely; a syntax error becomes one :class:`FileFormatError` line with the line number."""
-    if isinstance(text, (bytes, bytearray)):
-        text = _decode(bytes(text), path)
-    nul = text.find("\x00")
-    if nul >= 0:
-        raise FileFormatError(path, f"line {text.count(chr(10), 0, nul) + 1}",
-                              "contains a NUL byte (a binary file, not YAML text)")
+    text = decode_text(text, path)
     try:
         return yaml.load(text, Loader=_Loader)
     except _Refused as e:

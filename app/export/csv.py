@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 from facecore.controls import INDEX, N_CONTROLS, NAMES, _suggest
 from facecore.errors import FileFormatError
 from facecore.motion import MAX_TIME
-from facecore.yamlio import atomic_write_text, read_file_bytes
+from facecore.yamlio import atomic_write_text, decode_text, read_file_bytes
 
 F64 = NDArray[np.float64]
 
@@ -46,13 +46,7 @@ def parse_csv(text: str | bytes, path: object = "<csv>") -> tuple[F64, F64]:
 
     Values are not clamped here: the unit they become clamps (and warns) like any unit file.
     """
-    if isinstance(text, bytes):
-        try:
-            text = text.decode("utf-8-sig")
-        except UnicodeDecodeError as e:
-            raise FileFormatError(path, f"byte {e.start}", "not UTF-8 text") from None
-    if "\0" in text:
-        raise FileFormatError(path, "", "contains a NUL byte: not a text CSV file")
+    text = decode_text(text, path, "CSV text")
     try:
         rows = list(csv.reader(io.StringIO(text)))
     except csv.Error as e:
