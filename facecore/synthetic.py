@@ -11,6 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .face import PARTS, Face
+from .polar import polar_faces
 from .rig import Eye, Head, Hinge, Jaw, Muscle, Rig, Sphincter
 
 F64 = NDArray[np.float64]
@@ -30,26 +31,7 @@ def uv_sphere(centre: F64, radii: F64, n_lat: int, n_lon: int) -> tuple[F64, NDA
     t, p = np.meshgrid(th, ph, indexing="ij")
     ring = np.stack([np.sin(t) * np.sin(p), np.cos(t), np.sin(t) * np.cos(p)], axis=-1).reshape(-1, 3)
     verts = np.vstack([[0.0, 1.0, 0.0], ring, [0.0, -1.0, 0.0]]) * radii + centre
-    faces: list[tuple[int, int, int]] = []
-
-    def ring_idx(i: int, j: int) -> int:
-        return 1 + i * n_lon + (j % n_lon)
-
-    top, bottom = 0, len(verts) - 1
-    for j in range(n_lon):
-        faces.append((top, ring_idx(0, j), ring_idx(0, j + 1)))
-        faces.append((bottom, ring_idx(n_lat - 2, j + 1), ring_idx(n_lat - 2, j)))
-    for i in range(n_lat - 2):
-        for j in range(n_lon):
-            a, b, c, d = ring_idx(i, j), ring_idx(i, j + 1), ring_idx(i + 1, j), ring_idx(i + 1, j + 1)
-            faces.append((a, c, b))
-            faces.append((b, c, d))
-    f = np.array(faces, dtype=np.int64)
-    # Fix winding so normals point outward (the parametrisation's handedness decides it).
-    v0, v1, v2 = verts[f[:, 0]], verts[f[:, 1]], verts[f[:, 2]]
-    outward = np.einsum("ij,ij->i", np.cross(v1 - v0, v2 - v0), (v0 + v1 + v2) / 3 - centre) > 0
-    f[~outward] = f[~outward][:, ::-1]
-    return verts, f
+    return verts, polar_faces(verts, n_lat - 1, n_lon, centre)
 
 
 def _surface(x: float, y: float, inset: float = 0.0) -> F64:

@@ -31,7 +31,7 @@ GENERATOR_VERSION = 2
 # Modules whose source decides what the head looks like and how it is rigged.
 _SOURCES = ("head/design.py", "head/sdf.py", "head/meshing.py", "head/generate.py", "head/parts.py",
             "head/landmarks.py", "head/build.py", "template.py", "rig.py", "face.py", "deform.py",
-            "controls.py")  # control names end up in the cached rig
+            "controls.py", "polar.py")  # control names end up in the cached rig
 
 _lock = threading.Lock()
 _face: Face | None = None

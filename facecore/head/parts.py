@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from ..polar import polar_faces
 from . import design as D
 from .meshing import march_half, mirror_part, taubin
 
@@ -43,24 +44,7 @@ def eyeball(centre: F64, n_lon: int = 36) -> tuple[F64, I64, NDArray[np.str_]]:
     front = np.array([[0.0, 0.0, r + D.CORNEA_BULGE]])
     back = np.array([[0.0, 0.0, -r]])
     pos = np.vstack([front, ring.reshape(-1, 3), back]) + centre
-    nr = len(rings)
-    def idx(i: int, j: int) -> int:
-        return 1 + i * n_lon + (j % n_lon)
-
-    f: list[tuple[int, int, int]] = []
-    for j in range(n_lon):
-        f.append((0, idx(0, j), idx(0, j + 1)))
-        f.append((len(pos) - 1, idx(nr - 1, j + 1), idx(nr - 1, j)))
-    for i in range(nr - 1):
-        for j in range(n_lon):
-            a, b, c, d = idx(i, j), idx(i, j + 1), idx(i + 1, j), idx(i + 1, j + 1)
-            f.append((a, c, b))
-            f.append((b, c, d))
-    faces = np.array(f, dtype=np.int64)
-    # Wind outward.
-    v0, v1, v2 = pos[faces[:, 0]], pos[faces[:, 1]], pos[faces[:, 2]]
-    outward = np.einsum("ij,ij->i", np.cross(v1 - v0, v2 - v0), (v0 + v1 + v2) / 3 - centre) > 0
-    faces[~outward] = faces[~outward][:, ::-1]
+    faces = polar_faces(pos, len(rings), n_lon, centre)
     polar = np.concatenate([[0.0], t.ravel(), [np.pi]])
     names = np.where(polar < tp, "pupil", np.where(polar < ti, "iris", "sclera"))
     return pos, faces, names
