@@ -28,8 +28,8 @@ from imgui_bundle.immapp import testing  # noqa: E402
 
 import facecore as fc  # noqa: E402
 from app.studio import app as studio  # noqa: E402
+from app.studio import scene  # noqa: E402
 from app.studio.document import Document, load_studio  # noqa: E402
-from app.studio.panels import viewport  # noqa: E402
 from app.studio.state import StudioState  # noqa: E402
 
 ZM_L = "zygomatic_major_l"
@@ -443,7 +443,7 @@ def test_a_drag_draws_the_proxy_and_its_end_the_full_mesh(face: fc.Face) -> None
         out["during"] = {k: st.lod_draws[k] - d0[k] for k in d0}
         out["held_state"] = st.current_state().copy()
         out["proxy_pos"] = np.asarray(on_gui(ctx, st, lambda: st.proxy_renderer.positions().copy()))
-        out["kept"] = viewport.proxy_of(st).vertices.copy()
+        out["kept"] = scene.proxy_of(st).vertices.copy()
         ctx.mouse_up(0)
         ctx.yield_(3)
         out["after_by"] = st.drawn_by

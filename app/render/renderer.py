@@ -221,6 +221,14 @@ def rig_format(used: Iterable[str]) -> tuple[str, list[str]]:
     return " ".join(parts), names
 
 
+def uniform(prog: moderngl.Program, name: str) -> moderngl.Uniform:
+    """The uniform ``name`` of ``prog`` (a program also holds attributes and blocks under the same
+    subscript, hence the check); a name the program does not declare raises KeyError."""
+    u = prog[name]
+    assert isinstance(u, moderngl.Uniform), f"{name} is a {type(u).__name__}, not a uniform"
+    return u
+
+
 def _restore(fbo: moderngl.Framebuffer | None) -> None:
     """Re-bind the caller's framebuffer, unless it has been released meanwhile."""
     if fbo is not None and type(fbo.mglo).__name__ != "InvalidObject":

@@ -4,10 +4,9 @@
 docking layout is remembered in the user's config folder (``paths.layout_path()``), disabled in tests
 and screenshots so they always see the default layout.
 
-Files: New / Open / Save / Save as (atomic, through :func:`facecore.yamlio.atomic_write_text`) / recent
-files, with a prompt before unsaved changes are lost. A bad file is a message in the studio, never a crash.
-The document is autosaved to the user's data folder while it has unsaved changes; the autosave is removed
-on a clean exit, so finding one at start means the last session crashed, and the studio offers to recover.
+Files: New / Open / Save / Save as / Export / recent files, autosave and recovery are
+:mod:`app.studio.actions` (the panels call them too; their names are re-exported here); the GL side is
+:mod:`app.studio.scene`. This module only wires them to menus, shortcuts, popups and the window.
 """
 
 from __future__ import annotations
@@ -19,226 +18,36 @@ import sys
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Any
 
 from imgui_bundle import hello_imgui, imgui, immapp
 
 from facecore.errors import MienError
-from facecore.yamlio import atomic_write_text, dump_yaml, load_document
 
-from . import paths
-from .document import Document, document_from_doc, document_to_doc, from_unit, load_studio, save_document
+from . import paths, scene
+from .actions import (
+    AUTOSAVE_SECONDS,
+    autosave,
+    do_then,
+    export,
+    guard_unsaved,
+    new_document,
+    open_path,
+    read_any,
+    recover,
+    remove_autosave,
+    replace_document,
+    save,
+)
+from .document import Document
 from .panels import controls, curves, library, teach, timeline, viewport
 from .state import Popup, StudioState, load_face
 
 TITLE = "Mien studio"
-AUTOSAVE_SECONDS = 20.0
 #: Multisampling of the window's framebuffer. hello_imgui asks for 8 samples by default; ImGui anti-aliases
 #: its own shapes and text (feathered edges, a glyph atlas) and the viewport is a texture, so samples buy
 #: nothing visible, while on llvmpipe they cost about 15 ms of every 1280x720 frame. None: hello_imgui's
 #: default.
 WINDOW_SAMPLES: int | None = 0
-
-
-# ------------------------------------------------------------------------------------------------ files
-
-
-def open_path(st: StudioState, path: str | os.PathLike[str]) -> bool:
-    """Open a studio document or a unit file (its frames become keys); a bad file is a message."""
-    p = Path(path).expanduser()
-    try:
-        doc = read_any(p, st.face, st.doc.face_path)
-    except MienError as e:
-        st.error(str(e))
-        return False
-    except OSError as e:
-        st.error(f"{p}: cannot read ({e.strerror})")
-        return False
-    replace_document(st, doc)
-    st.recent = paths.add_recent(p) if doc.path else st.recent
-    st.say(f"opened {p}")
-    return True
-
-
-def read_any(p: Path, face: Any = None, face_path: str | None = None) -> Document:
-    """A document from a ``mien/studio`` file, or a new one keyed from a ``mien/unit`` file.
-
-    ``face`` / ``face_path``: the face already loaded and where from; reused when the file names the same
-    face (None: the built-in head), so opening a file does not rebuild the head."""
-    from facecore.units import load_unit
-    from facecore.yamlio import load_yaml_text, read_file_bytes
-
-    raw = load_yaml_text(read_file_bytes(p), p)
-    schema = raw.get("schema", "") if isinstance(raw, dict) else ""
-    if isinstance(schema, str) and schema.startswith("mien/unit@"):
-        doc = from_unit(load_unit(p), face=None)
-        doc.path = None  # a unit is imported; saving writes a studio document
-    else:
-        doc = load_studio(p)
-        doc.path = p
-    if doc.face_path is not None and not Path(doc.face_path).is_absolute():
-        # A face named relative to the document: look beside the document first.
-        beside = p.parent / doc.face_path
-        if beside.exists():
-            doc._face_path = str(beside)
-    if face is not None and doc.face_path == face_path:
-        doc._face = face
-    else:
-        doc._face = load_face(doc.face_path)
-    return doc
-
-
-def replace_document(st: StudioState, doc: Document) -> None:
-    face_changed = doc.face is not st.face
-    st.doc = doc
-    st.selected_keys.clear()
-    st.selected_clip = None
-    st.play.playing = False
-    st.set_time(0.0)
-    st.teach.residual = {}
-    st.needs_redraw = True
-    if face_changed:
-        viewport.rebuild_renderer(st)
-        if st.library is not None:
-            st.library.invalidate()
-
-
-def new_document(st: StudioState) -> None:
-    replace_document(st, Document(st.face, None))
-    st.say("new document")
-
-
-def save(st: StudioState, path: str | os.PathLike[str] | None = None) -> bool:
-    target = Path(path).expanduser() if path else st.doc.path
-    if target is None:
-        st.popups.append(Popup("save_as", path_input=str(Path.cwd() / f"{st.doc.name}.mien.yaml")))
-        return False
-    if target.suffix not in (".yaml", ".yml"):
-        target = target.with_name(target.name + ".mien.yaml")
-    try:
-        save_document(st.doc, target)
-    except (OSError, MienError) as e:
-        st.error(f"{target}: cannot save ({getattr(e, 'strerror', None) or e})")
-        return False
-    st.recent = paths.add_recent(target)
-    remove_autosave()
-    st.say(f"saved {target}")
-    return True
-
-
-def export(st: StudioState, path: str | os.PathLike[str]) -> bool:
-    """Export the motion by the file's suffix: ``.glb`` / ``.gltf`` (morph targets and animation),
-    ``.csv`` (times and the 39 controls), ``.png`` (the viewport as shown). Errors are messages."""
-    from .document import document_motion
-
-    target = Path(path).expanduser()
-    suffix = target.suffix.lower()
-    try:
-        if suffix in (".glb", ".gltf"):
-            from app.export.gltf import write_gltf
-
-            times, values = document_motion(st.doc)
-            baked = write_gltf(target, st.face, times, values, name=st.doc.name)
-            err = getattr(baked, "max_error", None)
-            extra = f" (baking error {err * 1000:.3f} mm)" if isinstance(err, float) else ""
-        elif suffix == ".csv":
-            from app.export.csv import write_csv
-
-            write_csv(target, *document_motion(st.doc))
-            extra = ""
-        elif suffix == ".png":
-            from app.render.output import write_png
-
-            if st.renderer is None or st.camera is None or st.fb_size[1] <= 0:
-                raise MienError("nothing drawn yet")
-            # At the viewport's full size, whatever resolution the last interactive frame used.
-            st.renderer.update(st.current_state())
-            st.renderer.draw(st.camera, st.fb_size, overlays=viewport._overlays(st), wireframe=st.view.wireframe,
-                             background=viewport.BACKGROUND)
-            st.gl.screen.use()
-            st.needs_redraw = True
-            write_png(target, st.renderer.read_image())
-            extra = ""
-        else:
-            raise MienError(f"{target}: export to .glb, .gltf, .csv or .png (got {suffix or 'no suffix'!r})")
-    except (MienError, OSError, ValueError) as e:
-        st.error(f"export: {getattr(e, 'strerror', None) or e}")
-        return False
-    st.say(f"exported {target}{extra}")
-    return True
-
-
-def guard_unsaved(st: StudioState, then: str) -> None:
-    """Run ``then`` ("new", "open:<path>", "open_dialog", "quit") now, or after asking about unsaved work."""
-    if st.doc.dirty:
-        st.popups.append(Popup("unsaved", f"'{st.doc.name}' has unsaved changes.", then=then))
-    else:
-        do_then(st, then)
-
-
-def do_then(st: StudioState, then: str) -> None:
-    if then == "new":
-        new_document(st)
-    elif then.startswith("open:"):
-        open_path(st, then[5:])
-    elif then == "open_dialog":
-        st.popups.append(Popup("open", path_input=st.open_path_default()))
-    elif then == "quit":
-        st.exit_confirmed = True
-        remove_autosave()
-        hello_imgui.get_runner_params().app_shall_exit = True
-
-
-# --------------------------------------------------------------------------------------------- autosave
-
-
-def autosave(st: StudioState, now: float | None = None, force: bool = False) -> bool:
-    """Write the document to the autosave file if it changed since the last autosave (every
-    ``AUTOSAVE_SECONDS`` at most). Returns whether it wrote."""
-    now = time.perf_counter() if now is None else now
-    if st.screenshot_mode or not st.doc.dirty or st.doc.revision == st.autosave_revision:
-        return False
-    if not force and now - st.autosave_time < AUTOSAVE_SECONDS:
-        return False
-    doc = document_to_doc(st.doc)
-    doc["autosave_of"] = str(st.doc.path) if st.doc.path else None
-    try:
-        atomic_write_text(paths.autosave_path(), dump_yaml(doc))
-    except OSError as e:
-        st.say(f"autosave failed: {e.strerror}")
-        return False
-    st.autosave_revision = st.doc.revision
-    st.autosave_time = now
-    return True
-
-
-def remove_autosave() -> None:
-    try:
-        paths.autosave_path().unlink()
-    except FileNotFoundError:
-        pass
-    except OSError:
-        pass
-
-
-def recover(st: StudioState) -> bool:
-    """Load the autosave into a new document (dirty, so the animator saves it somewhere)."""
-    p = paths.autosave_path()
-    try:
-        raw, _ = load_document(p, "studio")
-        origin = raw.pop("autosave_of", None)
-        doc = document_from_doc(raw, p)
-    except MienError as e:
-        st.error(f"cannot recover: {e}")
-        return False
-    doc._face = load_face(doc.face_path) if doc.face_path else st.face
-    doc.path = Path(origin) if isinstance(origin, str) else None
-    replace_document(st, doc)
-    # Recovered work is unsaved work: one undoable step marks it dirty without changing anything else.
-    doc.history._serial += 1
-    doc.history._clean_serial = -1
-    st.say("recovered the autosaved document")
-    return True
 
 
 # ------------------------------------------------------------------------------------------ shortcuts
@@ -302,7 +111,7 @@ def view_menu(st: StudioState) -> None:
         for name, label in viewport.VIEW_LABELS:
             if imgui.menu_item(f"{label} view", "", st.view.view == name)[0]:
                 size = st.fb_size if st.fb_size[1] > 0 else (16, 9)
-                viewport.frame_camera(st, name, size[0] / size[1])
+                scene.frame_camera(st, name, size[0] / size[1])
         c1, st.view.wireframe = imgui.menu_item("Wireframe", "", st.view.wireframe)
         c2, st.view.show_muscles = imgui.menu_item("Muscles", "", st.view.show_muscles)
         c3, st.view.show_points = imgui.menu_item("Feature points", "", st.view.show_points)
@@ -524,7 +333,7 @@ def make_runner_params(st: StudioState, *, size: tuple[int, int] = (1600, 1000),
     # 2. Callbacks.
     def post_init() -> None:
         try:
-            viewport.init_gl(st)
+            scene.init_gl(st)
         except Exception as e:  # no GL 3.3: the studio still opens and says why
             st.error(f"OpenGL: {e}")
         if not st.screenshot_mode and paths.autosave_path().exists():
@@ -536,7 +345,7 @@ def make_runner_params(st: StudioState, *, size: tuple[int, int] = (1600, 1000),
             remove_autosave()
         else:
             autosave(st, force=True)
-        viewport.release_gl(st)
+        scene.release_gl(st)
 
     def pre_new_frame() -> None:
         flat_backgrounds(rp, st)
@@ -589,13 +398,13 @@ def flat_backgrounds(rp: hello_imgui.RunnerParams, st: StudioState) -> None:
     clear = rp.imgui_window_params.background_color
     a = float(c.w)
     under = [float(clear.x), float(clear.y), float(clear.z)]
-    layers = []
+    layers: list[tuple[float, float, float, float]] = []
     for _layer in range(2):  # the dock space's host window, then the docked panel on top
         under = [a * float(u) + (1.0 - a) * v for u, v in zip((c.x, c.y, c.z), under, strict=True)]
-        layers.append((*under, 1.0))
+        layers.append((under[0], under[1], under[2], 1.0))
     st.window_bg = (float(c.x), float(c.y), float(c.z), a)
     st.status_bg = layers[0]  # the status bar lay over the host window only
-    rp.imgui_window_params.background_color = imgui.ImVec4(*under, 1.0)
+    rp.imgui_window_params.background_color = imgui.ImVec4(under[0], under[1], under[2], 1.0)
     try:
         from imgui_bundle import implot
 
@@ -697,7 +506,8 @@ def make_state(file: str | None = None, face_path: str | None = None, *, screens
     if file:
         open_path(st, file)
         if face_path is not None and st.doc.face_path is None:
-            st.doc._face, st.doc._face_path = face, face_path
+            # A file made for the built-in head, opened with --face: it is for that face now.
+            st.doc.attach_face(face, face_path)
     return st
 
 
@@ -740,4 +550,6 @@ def screenshot(out: str | os.PathLike[str], file: str | None = None, face_path: 
     return st
 
 
-__all__ = ["make_runner_params", "make_state", "open_path", "open_window", "run", "save", "screenshot"]
+__all__ = ["AUTOSAVE_SECONDS", "autosave", "do_then", "export", "guard_unsaved", "make_runner_params", "make_state",
+           "new_document", "open_path", "open_window", "read_any", "recover", "remove_autosave", "replace_document",
+           "run", "save", "screenshot"]

@@ -85,6 +85,7 @@ def make(out_dir: Path) -> list[Path]:
         ctx.scroll_to_bottom("//Library")
         shot(ctx, "guide_5_unit.png")
         lib = st.library
+        assert lib is not None  # the Library panel made it when it was shown
         e = next(x for x in lib.entries if x.source == "user")
         unit_path["my_smile"] = e.path
         # 5. Blend units on the timeline: a new document, happy on track 0, vowel O on track 1 later.

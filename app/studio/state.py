@@ -12,22 +12,31 @@ from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 import facecore as fc
 from facecore.errors import MienError
+from facecore.face import Face
 
 from .document import Document
+
+if TYPE_CHECKING:  # the GL side's types; this module imports no GL (app.studio.scene fills these fields)
+    import moderngl
+
+    from app.render import Camera, FaceRenderer
+    from facecore.lod import Proxy
+
+    from .panels.library import Library
 
 F64 = NDArray[np.float64]
 
 STEP_FPS = 30.0  # arrow keys step one frame at this rate
 
 
-def load_face(path: str | None) -> Any:
+def load_face(path: str | None) -> Face:
     """The face for ``path`` (None: the built-in head): the one resolver every command uses."""
     from app.faces import resolve_face
 
@@ -94,7 +103,7 @@ class StudioState:
     def __init__(self, doc: Document | None = None, *, screenshot_mode: bool = False) -> None:
         self.doc = doc if doc is not None else Document(load_face(None))
         if self.doc.face is None:
-            self.doc._face = load_face(self.doc.face_path)
+            self.doc.attach_face(load_face(self.doc.face_path), self.doc.face_path)
         self.play = Playback()
         self.view = ViewSettings()
         self.teach = TeachState()
@@ -113,16 +122,15 @@ class StudioState:
         self.allow_idling = True  # hello_imgui may slow to a few frames a second when nothing happens
         self.quit_requested = False
         self.exit_confirmed = False
-        # GL side, filled by the viewport in post_init
-        self.gl: Any = None
-        self.renderer: Any = None
-        self.proxy_renderer: Any = None  # the level-of-detail proxy's renderer, once built (viewport.py)
-        self.proxy: Any = None  # (face, its facecore.lod.Proxy), once built
+        # GL side, made and released by app.studio.scene (post_init, a new face, before_exit)
+        self.gl: moderngl.Context | None = None
+        self.renderer: FaceRenderer | None = None
+        self.proxy_renderer: FaceRenderer | None = None  # the level-of-detail proxy's renderer, once built
+        self.proxy: tuple[Face, Proxy] | None = None  # (face, its facecore.lod.Proxy), once built
         self.drawn_by: str | None = None  # "full" or "proxy": which renderer drew the viewport's texture
         self.lod_draws = {"full": 0, "proxy": 0}
-        self.camera: Any = None
-        self.fbo: Any = None
-        self.tex: Any = None
+        self.camera: Camera | None = None
+        self.tex: moderngl.Texture | None = None  # the viewport's picture (the drawing renderer's texture)
         self.fb_size: tuple[int, int] = (0, 0)
         self.needs_redraw = True
         self.render_scale = 1.0
@@ -134,7 +142,7 @@ class StudioState:
         self.deforms = 0
         self._cpu_positions: tuple[bytes, F64] | None = None
         # library
-        self.library: Any = None
+        self.library: Library | None = None
         # work that must run on the GUI thread (GL calls), queued by tests and tools from other threads
         self.gui_calls: list[tuple[Callable[[], Any], dict[str, Any]]] = []
         # timing
@@ -149,8 +157,11 @@ class StudioState:
 
     # 1. The face.
     @property
-    def face(self) -> Any:
-        return self.doc.face
+    def face(self) -> Face:
+        """The document's face; the studio always attaches one (constructor, open, recover)."""
+        face = self.doc.face
+        assert face is not None, "the studio's document has no face attached"
+        return face
 
     # 2. Messages.
     def say(self, text: str) -> None:
@@ -216,7 +227,7 @@ class StudioState:
     def positions(self) -> F64:
         """(V, 3) deformed positions of what is shown: read back from the renderer's buffer when there is
         one (what is on screen), else the CPU reference."""
-        if self.renderer is not None and hasattr(self.renderer, "positions"):
+        if self.renderer is not None:
             self.renderer.update(self.current_state())
             return np.asarray(self.renderer.positions(), dtype=np.float64)
         r = self.current_state()

@@ -58,11 +58,11 @@ def _side(st: StudioState) -> None:
     for label, attr, lo, hi in (("peak at", "epsilon", 0.05, 0.95), ("rise width", "sigma1", 0.05, 1.0),
                                 ("settle width", "sigma2", 0.05, 1.0)):
         imgui.set_next_item_width(SIDE_W - 110)
-        changed, v = imgui.slider_float(f"{label}##profile_{attr}", float(getattr(p, attr)), lo, hi, "%.3f")
+        changed, x = imgui.slider_float(f"{label}##profile_{attr}", float(getattr(p, attr)), lo, hi, "%.3f")
         if imgui.is_item_activated():
             doc.history.begin(f"profile {attr}")
         if changed:
-            st.run("profile.set", **{attr: v})
+            st.run("profile.set", **{attr: x})
         if imgui.is_item_deactivated():
             doc.history.end()
     u = np.linspace(0.0, 1.0, 121)

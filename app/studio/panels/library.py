@@ -24,6 +24,8 @@ import facecore as fc
 from facecore.errors import MienError
 
 from .. import paths
+from ..actions import guard_unsaved
+from ..files import to_unit
 from ..state import StudioState
 
 THUMB = 88
@@ -221,8 +223,6 @@ def _grid(st: StudioState, lib: Library, items: list[Entry]) -> None:
 
 
 def _open(st: StudioState, lib: Library, e: Entry) -> None:
-    from ..app import guard_unsaved
-
     if lib.load(e) is None:
         st.error(e.error or f"{e.path}: cannot read")
         return
@@ -265,8 +265,6 @@ def _actions(st: StudioState, lib: Library) -> None:
 
 
 def save_current_as_unit(st: StudioState, lib: Library, name: str) -> Entry | None:
-    from ..document import to_unit
-
     name = name.strip() or st.doc.name
     try:
         unit = to_unit(st.doc, name=name)

@@ -84,7 +84,7 @@ def drag_target(st: StudioState, dx_px: float, dy_px: float, size: tuple[int, in
     the mouse displacement in the image plane at the point's depth."""
     cam = st.camera
     origin = st.teach.drag_origin
-    assert origin is not None
+    assert origin is not None and cam is not None  # a drag starts on a point the viewport drew
     right, up, back = cam.basis()
     depth = float(np.dot(origin - cam.eye(), -back))
     per_px = 2.0 * depth * math.tan(math.radians(cam.fov_deg) / 2.0) / max(size[1], 1)

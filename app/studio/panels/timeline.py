@@ -15,6 +15,7 @@ placed where it is dropped.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -22,8 +23,10 @@ from imgui_bundle import imgui
 
 import facecore as fc
 
-from ..document import INTERPOLATIONS, KEY_EPS
+from ..model import INTERPOLATIONS, KEY_EPS, Key
 from ..state import STEP_FPS, StudioState
+
+Scale = Callable[[float], float]  # seconds -> lane x pixels (x_of), or back (t_of)
 
 NAME_W = 190.0
 ROW_H = 20.0
@@ -214,7 +217,7 @@ def _tick_step(pps: float) -> float:
 
 
 def _lane(st: StudioState, name: str, r_i: int, y: float, x0: float, lane_x: float, lane_w: float,
-          x_of: object, t_of: object) -> None:
+          x_of: Scale, t_of: Scale) -> None:
     doc = st.doc
     io = imgui.get_io()
     dl = imgui.get_window_draw_list()
@@ -232,32 +235,29 @@ def _lane(st: StudioState, name: str, r_i: int, y: float, x0: float, lane_x: flo
     imgui.set_next_item_allow_overlap()
     imgui.invisible_button(f"##lane_{name}", imgui.ImVec2(lane_w, ROW_H - 1))
     if imgui.is_item_hovered() and imgui.is_mouse_double_clicked(imgui.MouseButton_.left):
-        t = max(0.0, snap(t_of(io.mouse_pos.x), io.key_shift))  # type: ignore[operator]
+        t = max(0.0, snap(t_of(io.mouse_pos.x), io.key_shift))
         st.run("key.add", controls=[name], t=t, values={name: float(doc.curve(name, np.array([t]))[0])})
     elif imgui.is_item_clicked():
         if not io.key_ctrl:
             st.selected_keys.clear()
         st.play.playing = False
-        st.set_time(max(0.0, snap(t_of(io.mouse_pos.x), io.key_shift)))  # type: ignore[operator]
+        st.set_time(max(0.0, snap(t_of(io.mouse_pos.x), io.key_shift)))
     dl.add_rect_filled(imgui.ImVec2(lane_x, y), imgui.ImVec2(lane_x + lane_w, y + ROW_H - 1),
                        COL_LANE if r_i % 2 == 0 else COL_LANE_ALT)
     # Segments: a line between keys, green for muscle-profile segments.
     for a, b in zip(keys[:-1], keys[1:], strict=True):
         col = COL_KEY_MUSCLE if a.interp == "muscle" else imgui.IM_COL32(120, 110, 80, 255)
-        dl.add_line(imgui.ImVec2(x_of(a.t), y + ROW_H / 2), imgui.ImVec2(x_of(b.t), y + ROW_H / 2), col,  # type: ignore[operator]
+        dl.add_line(imgui.ImVec2(x_of(a.t), y + ROW_H / 2), imgui.ImVec2(x_of(b.t), y + ROW_H / 2), col,
                     2.0 if a.interp == "muscle" else 1.0)
     for i, k in enumerate(keys):
         _key(st, name, i, k, y, x_of, t_of)
 
 
-def _key(st: StudioState, name: str, i: int, k: object, y: float, x_of: object, t_of: object) -> None:
-    from ..document import Key
-
-    assert isinstance(k, Key)
+def _key(st: StudioState, name: str, i: int, k: Key, y: float, x_of: Scale, t_of: Scale) -> None:
     io = imgui.get_io()
     doc = st.doc
     dl = imgui.get_window_draw_list()
-    x = x_of(k.t)  # type: ignore[operator]
+    x = x_of(k.t)
     ref = (name, k.t)
     imgui.set_cursor_screen_pos(imgui.ImVec2(x - KEY_W / 2, y + 2))
     imgui.invisible_button(f"##key_{name}_{i}", imgui.ImVec2(KEY_W, ROW_H - 5))
@@ -276,7 +276,7 @@ def _key(st: StudioState, name: str, i: int, k: object, y: float, x_of: object, 
     if imgui.is_item_active() and wid in st.drags:
         d = st.drags[wid]
         drag = imgui.get_mouse_drag_delta(imgui.MouseButton_.left, 0.0)
-        pps = 1.0 / (t_of(1.0) - t_of(0.0))  # type: ignore[operator]
+        pps = 1.0 / (t_of(1.0) - t_of(0.0))
         total = snap(drag.x / pps, io.key_shift) if not io.key_shift else drag.x / pps
         delta = total - d.applied_dt
         earliest = min(t for _, t in d.refs)
@@ -311,8 +311,8 @@ def _key(st: StudioState, name: str, i: int, k: object, y: float, x_of: object, 
                 imgui.ImVec2(x - r, cy), imgui.IM_COL32(0, 0, 0, 200))
 
 
-def _track(st: StudioState, track: int, y: float, x0: float, lane_x: float, lane_w: float, x_of: object,
-           t_of: object) -> None:
+def _track(st: StudioState, track: int, y: float, x0: float, lane_x: float, lane_w: float, x_of: Scale,
+           t_of: Scale) -> None:
     doc = st.doc
     io = imgui.get_io()
     dl = imgui.get_window_draw_list()
@@ -327,7 +327,7 @@ def _track(st: StudioState, track: int, y: float, x0: float, lane_x: float, lane
         if payload is not None and st.library is not None:
             unit = st.library.unit_by_id(int(payload.data_id))
             if unit is not None:
-                start = max(0.0, snap(t_of(io.mouse_pos.x), io.key_shift))  # type: ignore[operator]
+                start = max(0.0, snap(t_of(io.mouse_pos.x), io.key_shift))
                 st.run("clip.add", unit=unit, start=start, track=track)
         imgui.end_drag_drop_target()
     dl.add_rect_filled(imgui.ImVec2(lane_x, y), imgui.ImVec2(lane_x + lane_w, y + ROW_H),
@@ -335,7 +335,7 @@ def _track(st: StudioState, track: int, y: float, x0: float, lane_x: float, lane
     for c in doc.clips:
         if c.track != track:
             continue
-        xa, xb = x_of(c.start), x_of(max(c.end, c.start + 0.05))  # type: ignore[operator]
+        xa, xb = x_of(c.start), x_of(max(c.end, c.start + 0.05))
         imgui.set_cursor_screen_pos(imgui.ImVec2(xa, y + 1))
         imgui.invisible_button(f"##clip_{c.uid}", imgui.ImVec2(max(6.0, xb - xa), ROW_H - 2))
         wid = imgui.get_item_id()
@@ -347,7 +347,7 @@ def _track(st: StudioState, track: int, y: float, x0: float, lane_x: float, lane
         if imgui.is_item_active() and wid in st.drags:
             d = st.drags[wid]
             drag = imgui.get_mouse_drag_delta(imgui.MouseButton_.left, 0.0)
-            pps = 1.0 / (t_of(1.0) - t_of(0.0))  # type: ignore[operator]
+            pps = 1.0 / (t_of(1.0) - t_of(0.0))
             start = max(0.0, snap(d.clip_start + drag.x / pps, io.key_shift))
             new_track = max(0, d.clip_track + int(round(drag.y / (ROW_H + 4))))
             if abs(start - c.start) > 1e-9 or new_track != c.track:
