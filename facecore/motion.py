@@ -38,7 +38,8 @@ from .errors import MienError
 FloatArray = NDArray[np.float64]
 
 __all__ = [
-    "DEFAULT_EPSILON", "DEFAULT_FPS", "DEFAULT_SIGMA1", "DEFAULT_SIGMA2", "INTERPOLATIONS", "MAX_SAMPLES",
+    "DEFAULT_EPSILON", "DEFAULT_FPS", "DEFAULT_SIGMA1", "DEFAULT_SIGMA2", "EPSILON_RANGE", "INTERPOLATIONS",
+    "MAX_SAMPLES", "SIGMA_RANGE",
     "MAX_TIME", "Motion", "MuscleProfile", "interpolate", "muscle_ease", "relax_ease", "simplify",
     "uniform_times",
     "velocity_profile",
@@ -59,6 +60,13 @@ MAX_TIME = 1e6
 MAX_SAMPLES = 1_000_000
 
 
+# Where eq. 1 is well defined in double precision: a bell narrower than 1 % of T (or a peak closer than 1 %
+# to an end) underflows its squared width (1e-300 squared is 0: a division by zero), and far above 10 the
+# bell is a parabola to double precision and the offsets cancel badly. A test sweeps the corners.
+EPSILON_RANGE = (0.01, 0.99)
+SIGMA_RANGE = (0.01, 10.0)
+
+
 @dataclass(frozen=True)
 class MuscleProfile:
     """The parameters of eq. 1: peak at ``epsilon * T``, widths ``sigma1 * T`` before, ``sigma2 * T`` after."""
@@ -72,13 +80,15 @@ class MuscleProfile:
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v):
                 raise MienError(f"muscle profile: {name} must be a finite number, got {v!r}")
-        if not 0.0 < self.epsilon < 1.0:
-            raise MienError(f"muscle profile: epsilon must be in (0, 1), got {self.epsilon!r}")
+        lo, hi = EPSILON_RANGE
+        if not lo <= self.epsilon <= hi:
+            raise MienError(f"muscle profile: epsilon must be in [{lo:g}, {hi:g}] (the peak as a fraction of T), "
+                            f"got {self.epsilon!r}")
         for name in ("sigma1", "sigma2"):
             v = getattr(self, name)
-            # Far above 10 the bell is a parabola to double precision and the offsets cancel badly.
-            if not 0.0 < v <= 10.0:
-                raise MienError(f"muscle profile: {name} must be in (0, 10] (a fraction of T), got {v!r}")
+            lo, hi = SIGMA_RANGE
+            if not lo <= v <= hi:
+                raise MienError(f"muscle profile: {name} must be in [{lo:g}, {hi:g}] (a fraction of T), got {v!r}")
 
     def mirrored(self) -> MuscleProfile:
         """The relaxation profile: the contraction profile reflected in time, ``v(T - t)``."""

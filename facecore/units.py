@@ -37,7 +37,7 @@ from numpy.typing import NDArray
 
 from .controls import HI, INDEX, LO, N_CONTROLS, NAMES, _suggest, check_state
 from .errors import FileFormatError, MienError
-from .motion import INTERPOLATIONS, MAX_TIME, Motion, MuscleProfile
+from .motion import INTERPOLATIONS, MAX_SAMPLES, MAX_TIME, Motion, MuscleProfile
 from .yamlio import atomic_write_text, check_schema, dump_yaml, load_yaml_text, read_file_bytes
 
 FloatArray = NDArray[np.float64]
@@ -51,6 +51,10 @@ UNIT_SCHEMA = "mien/unit@1"
 # The one-frame template: 0.5 s ramp from rest with the muscle profile, then 0.5 s hold of the pose.
 POSE_RAMP = 0.5
 POSE_HOLD = 0.5
+
+# A unit holds at most as many keys as one uniform sampling may make (about 9 hours at 30 fps): more is
+# not a facial motion, and each key costs 39 numbers of memory everywhere the unit goes.
+MAX_KEYS = MAX_SAMPLES + 1
 
 _FIELDS = ("schema", "name", "description", "provenance", "times", "interpolation", "muscle", "channels")
 
@@ -219,12 +223,23 @@ def _show(x: Any) -> str:
     return s if len(s) <= 40 else s[:37] + "..."
 
 
-def _number_list(x: Any, path: object, field: str, n: int | None = None) -> list[float]:
+def _number_list(x: Any, path: object, field: str, n: int | None = None) -> FloatArray:
+    """(len(x),) float64 of a list of finite numbers; the first bad item is named. Vectorised: a unit of a
+    million keys is read in seconds."""
     if not isinstance(x, list):
         raise FileFormatError(path, field, f"expected a list of numbers, got {type(x).__name__}")
     if n is not None and len(x) != n:
         raise FileFormatError(path, field, f"has {len(x)} values, expected {n} (one per time)")
-    return [_number(v, path, f"{field}[{i}]") for i, v in enumerate(x)]
+    if set(map(type, x)) <= {float, int}:  # not bool, which is an int to Python
+        try:
+            a = np.array(x, dtype=np.float64)
+        except OverflowError:
+            a = None
+        if a is not None and np.isfinite(a).all():
+            return a
+    for i, v in enumerate(x):  # name the first item that is not a finite number
+        _number(v, path, f"{field}[{i}]")
+    raise AssertionError("unreachable: every item is a finite number")  # pragma: no cover
 
 
 def unit_from_doc(doc: Any, path: object = "<unit>", *, warn: Warn | None = None) -> Unit:
@@ -258,14 +273,19 @@ def unit_from_doc(doc: Any, path: object = "<unit>", *, warn: Warn | None = None
     if "times" not in d:
         raise FileFormatError(path, "times", "missing")
     times = _number_list(d["times"], path, "times")
-    if not times:
+    if not len(times):
         raise FileFormatError(path, "times", "empty (a unit needs at least one key)")
-    for i, t in enumerate(times):
-        if abs(t) > MAX_TIME:
-            raise FileFormatError(path, f"times[{i}]", f"{t:g} s is beyond the +-{MAX_TIME:g} s a unit may span")
-    for i in range(1, len(times)):
-        if not times[i] > times[i - 1]:
-            raise FileFormatError(path, f"times[{i}]", f"{times[i]!r} does not increase on {times[i - 1]!r}")
+    far = np.flatnonzero(np.abs(times) > MAX_TIME)
+    if far.size:
+        i = int(far[0])
+        raise FileFormatError(path, f"times[{i}]", f"{times[i]:g} s is beyond the +-{MAX_TIME:g} s a unit may span")
+    flat = np.flatnonzero(~(np.diff(times) > 0))
+    if flat.size:
+        i = int(flat[0]) + 1
+        raise FileFormatError(path, f"times[{i}]", f"{float(times[i])!r} does not increase on "
+                              f"{float(times[i - 1])!r}")
+    if len(times) > MAX_KEYS:
+        raise FileFormatError(path, "times", f"{len(times):,} keys, more than the {MAX_KEYS:,} a unit may have")
     n = len(times)
     # 3. Interpolation: one word or one per segment.
     interp = d.get("interpolation", "linear")

@@ -88,7 +88,7 @@ def test_round_trip_is_exact(tmp_path):
         (lambda d: d.update(times=[]), "times", "empty"),
         (lambda d: d.update(name=""), "name", "non-empty"),
         (lambda d: d.update(chanels={}), "chanels", "did you mean 'channels'"),
-        (lambda d: d.update(muscle={"epsilon": 1.5}), "muscle", "epsilon must be in (0, 1)"),
+        (lambda d: d.update(muscle={"epsilon": 1.5}), "muscle", "epsilon must be in [0.01, 0.99]"),
         (lambda d: d.update(provenance=["x"]), "provenance", "mapping"),
         (lambda d: d.pop("channels"), "channels", "missing"),
     ],
