@@ -418,10 +418,10 @@ def expected() -> dict[Path, str]:
             continue
         text = path.read_text(encoding="utf-8")
         new = text
-        if "<!-- gen:controls" in new:
+        if _region_re("controls").search(new):
             new = fill_region(new, "controls", controls_table())
         for name, fn in BENCH_REGIONS.items():
-            if f"<!-- gen:{name}" in new:
+            if _region_re(name).search(new):
                 new = fill_region(new, name, fn(path))
         new = fill_inline(new, values, str(path.relative_to(ROOT)))
         if new != text:
