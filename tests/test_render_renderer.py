@@ -1,5 +1,8 @@
 """FaceRenderer behaviour: deform only on change, draw into its own texture or a caller's framebuffer,
-picking, overlays, wireframe, and pictures that show what they should (eyes, skin, background)."""
+picking, overlays, wireframe, and pictures that show what they should (eyes, skin, background).
+
+The renderer's numpy parts (materials, fans, overlay geometry) are tested without GL in
+tests/test_render_parts.py."""
 
 from __future__ import annotations
 
@@ -7,10 +10,11 @@ import numpy as np
 import pytest
 
 import facecore as fc
+from app.benchmarks.gpu import DeformInDraw
 from app.render.camera import Camera
 from app.render.context import NoGLContextError, headless_context
 from app.render.image import render_image
-from app.render.renderer import FaceRenderer, fan_lists, part_material
+from app.render.renderer import FaceRenderer
 
 pytestmark = pytest.mark.gl
 
@@ -69,45 +73,12 @@ def test_deforming_in_the_drawing_shader_draws_the_same_face(fr, face):
     cam = Camera.framed(face, "front")
     fr.draw(cam, SIZE, background=None)  # cleared to black
     a = fr.read_image().sum(axis=2) > 0
-    fr.draw_deform_in_shader(cam, SIZE)
+    heavy = DeformInDraw(fr)
+    heavy.draw(cam, SIZE)
+    heavy.release()
     b = fr.read_image().astype(int)
     b = np.abs(b - np.array([41, 43, 48])).sum(axis=2) > 6  # not the clear colour
     assert a.sum() > 1000 and (a ^ b).sum() < 0.02 * a.sum()
-
-
-def fan_normals(p, adjacency, ring):
-    idx = np.repeat(np.arange(len(p)), adjacency[:, 1])
-    a, b, va, vb = ring[:-1], ring[1:], idx[:-1], idx[1:]
-    ok = (a >= 0) & (b >= 0) & (va == vb)
-    cr = np.cross(p[a[ok]] - p[va[ok]], p[b[ok]] - p[va[ok]])
-    n = np.stack([np.bincount(va[ok], weights=cr[:, k], minlength=len(p)) for k in range(3)], axis=1)
-    return n, int(ok.sum())
-
-
-def test_fan_lists_reproduce_vertex_normals(face):
-    adjacency, ring = fan_lists(face.faces, face.n_vertices)
-    n, used = fan_normals(face.rest, adjacency, ring)
-    assert used == 3 * len(face.faces), "every triangle counted once at each of its corners"
-    # Fans: one entry per corner plus about one per vertex, not two per corner as a triangle list would be.
-    assert len(ring) <= 3 * len(face.faces) + 2 * face.n_vertices
-    n /= np.linalg.norm(n, axis=1, keepdims=True)
-    np.testing.assert_allclose(n, fc.vertex_normals(face.rest, face.faces), atol=1e-12)
-
-
-def test_fan_lists_survive_open_and_non_manifold_meshes():
-    # A fan around vertex 0 that is open (a boundary), a bowtie at vertex 5 (two fans meeting at a
-    # point), a triangle repeated with the same winding (an edge used twice) and a degenerate triangle.
-    faces = np.array([[0, 1, 2], [0, 2, 3], [0, 3, 4], [5, 6, 7], [5, 8, 9], [0, 1, 2], [3, 3, 4]])
-    rng = np.random.default_rng(0)
-    p = rng.normal(size=(10, 3))
-    adjacency, ring = fan_lists(faces, 10)
-    n, used = fan_normals(p, adjacency, ring)
-    assert used == 3 * len(faces)
-    v0, v1, v2 = (p[faces[:, k]] for k in range(3))
-    fn = np.cross(v1 - v0, v2 - v0)
-    want = np.stack([sum(np.bincount(faces[:, k], weights=fn[:, a], minlength=10) for k in range(3))
-                     for a in range(3)], axis=1)
-    np.testing.assert_allclose(n, want, atol=1e-12)
 
 
 def test_picture_shows_skin_eyes_and_background(face):
@@ -190,13 +161,6 @@ def test_supersampling_smooths_edges(face):
     # ...with softer steps along the silhouette: a hard step J split in two costs J^2 / 2 in this sum.
     energy = lambda im: (np.diff(im.sum(axis=2), axis=1).astype(float) ** 2).sum()  # noqa: E731
     assert energy(b) < 0.85 * energy(a)
-
-
-def test_materials_cover_every_part_name():
-    assert part_material("upper_teeth")[0] == part_material("molar_teeth")[0]
-    assert part_material("mouth")[1][0] < 0.5, "the mouth cavity is dark"
-    assert part_material("brows")[1][0] < 0.4
-    assert part_material("something_new") == part_material("skin")
 
 
 def test_no_context_is_one_line_naming_the_packages(monkeypatch):

@@ -8,15 +8,18 @@
    the size; the synthetic face where the head is larger than the size) against the CPU reference
    ``facecore.deform`` on the same mesh.
 
-Frame times end with ``ctx.finish()`` so the GPU's work is inside the measurement.
+Frame times end with ``ctx.finish()`` so the GPU's work is inside the measurement. The single-pass
+comparison (:class:`DeformInDraw`) lives here, not in the renderer: nothing but this benchmark draws that
+way.
 """
 
 from __future__ import annotations
 
 import statistics
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -26,6 +29,12 @@ from facecore.face import Face
 from facecore.rig import Rig
 
 from . import BenchContext, Row
+
+if TYPE_CHECKING:
+    import moderngl
+
+    from app.render.camera import Camera
+    from app.render.renderer import FaceRenderer
 
 
 def interleaved_ms(fns: list[Callable[[], object]], repeats: int, warmup: int = 2) -> list[float]:
@@ -43,6 +52,80 @@ def interleaved_ms(fns: list[Callable[[], object]], repeats: int, warmup: int = 
     return [statistics.median(t) for t in times]
 
 F64 = NDArray[np.float64]
+
+
+def rig_format(used: Iterable[str]) -> tuple[str, list[str]]:
+    """moderngl buffer format for the renderer's interleaved rig buffer when a program reads only the
+    attributes ``used``: the others become padding. Returns (format, attribute names in order)."""
+    from app.render.packing import DEFORM_ATTRIBUTES
+
+    used = set(used)
+    parts, names = [], []
+    for name, fmt in DEFORM_ATTRIBUTES.items():
+        if name in used:
+            parts.append(fmt)
+            names.append(name)
+        else:
+            parts.append(f"{4 * int(fmt[0])}x")
+    return " ".join(parts), names
+
+
+class DeformInDraw:
+    """Draws a renderer's face with the whole muscle loop in the drawing vertex shader (rest normals), no
+    buffers written: the comparison for deform-once-then-draw. It reads the renderer's rig, material and
+    index buffers and draws into the renderer's own target, in the renderer's current state."""
+
+    def __init__(self, fr: FaceRenderer) -> None:
+        from app.render.glsl import load_source
+        from app.render.packing import DEFORM_ATTRIBUTES
+        from facecore.deform import vertex_normals
+
+        self.fr = fr
+        ctx = fr.ctx
+        self.prog: moderngl.Program = ctx.program(
+            vertex_shader=load_source("shade.vert", {**fr.defines, "DEFORM_IN_DRAW": 1}),
+            fragment_shader=load_source("shade.frag"))
+        fr.write_rig(self.prog)
+        fr.write_materials(self.prog)
+        rest_normals = vertex_normals(fr.face.rest, fr.face.faces).astype(np.float32)
+        self.normal_buffer = ctx.buffer(rest_normals.tobytes())
+        fmt, names = rig_format(n for n in DEFORM_ATTRIBUTES if n in self.prog)
+        self.vao = ctx.vertex_array(self.prog, [(fr.rig_buffer, fmt, *names), (self.normal_buffer, "3f", "in_normal"),
+                                                (fr.material_buffer, "2i", "in_material")],
+                                    index_buffer=fr.index_buffer, index_element_size=4)
+
+    def draw(self, camera: Camera, size: tuple[int, int]) -> None:
+        """The renderer's current state seen by ``camera`` at ``size`` (w, h), into its own texture (read
+        it with ``fr.read_image()``); the caller's framebuffer binding is restored."""
+        import moderngl
+
+        from app.render.camera import Camera
+        from app.render.glutil import restore, uniform
+
+        fr, prog = self.fr, self.prog
+        ctx = fr.ctx
+        if fr.controls is not None:
+            uniform(prog, "u_controls").write(fr.controls.tobytes())
+        w, h = size
+        target = fr.render_target((w, h))
+        prev = ctx.fbo
+        target.fbo_color.use()
+        ctx.viewport = (0, 0, w, h)
+        target.fbo_color.clear(0.16, 0.17, 0.19, 1.0, depth=1.0)
+        ctx.enable(moderngl.DEPTH_TEST)
+        if fr.cull:  # the same raster work as FaceRenderer.draw, so the comparison is only the vertex stage
+            ctx.enable(moderngl.CULL_FACE)
+        mvp = camera.view_projection(w / h)
+        uniform(prog, "u_mvp").write(Camera.gl_bytes(mvp))
+        uniform(prog, "u_view").write(Camera.gl_bytes(camera.view()))
+        uniform(prog, "u_mode").value = 0
+        self.vao.render(moderngl.TRIANGLES)
+        ctx.disable(moderngl.CULL_FACE)
+        restore(prev)
+
+    def release(self) -> None:
+        for o in (self.vao, self.normal_buffer, self.prog):
+            o.release()
 
 
 def subdivide(face: Face) -> Face:
@@ -109,17 +192,18 @@ def sized_faces(head: Face, targets: list[int]) -> list[tuple[str, Face]]:
     return out
 
 
-def _frame_rows(ctx: BenchContext, gl: object, label: str, face: Face) -> list[Row]:
+def _frame_rows(ctx: BenchContext, gl: moderngl.Context, label: str, face: Face) -> list[Row]:
     from app.render.camera import Camera
     from app.render.renderer import FaceRenderer
 
     size = (1280, 720)
-    fr = FaceRenderer(gl, face)  # type: ignore[arg-type]
+    fr = FaceRenderer(gl, face)
+    heavy = DeformInDraw(fr)
     cam = Camera.framed(face, "three_quarter", aspect=size[0] / size[1])
     rng = np.random.default_rng(5)
     states = [rng.uniform(fc.LO, fc.HI) for _ in range(2)]
     n = ctx.repeat(15, 4)
-    finish = gl.finish  # type: ignore[attr-defined]
+    finish = gl.finish
 
     def unchanged() -> None:
         fr.update(states[0])
@@ -136,10 +220,11 @@ def _frame_rows(ctx: BenchContext, gl: object, label: str, face: Face) -> list[R
 
     def in_shader() -> None:
         fr.update(states[0])
-        fr.draw_deform_in_shader(cam, size)
+        heavy.draw(cam, size)
         finish()
 
     t_same, t_changed, t_heavy = interleaved_ms([unchanged, changed, in_shader], n)
+    heavy.release()
     fr.release()
     v = f"{face.n_vertices} vertices, 1280x720, {label}"
     return [
@@ -152,16 +237,16 @@ def _frame_rows(ctx: BenchContext, gl: object, label: str, face: Face) -> list[R
     ]
 
 
-def _scaling_rows(ctx: BenchContext, gl: object, head: Face) -> list[Row]:
+def _scaling_rows(ctx: BenchContext, gl: moderngl.Context, head: Face) -> list[Row]:
     from app.render.renderer import FaceRenderer
 
     targets = [10_000, 100_000] if ctx.quick else [10_000, 100_000, 1_000_000]
     rng = np.random.default_rng(9)
     states = [rng.uniform(fc.LO, fc.HI) for _ in range(2)]
     rows: list[Row] = []
-    finish = gl.finish  # type: ignore[attr-defined]
+    finish = gl.finish
     for label, face in sized_faces(head, targets):
-        fr = FaceRenderer(gl, face)  # type: ignore[arg-type]
+        fr = FaceRenderer(gl, face)
         n_rep = ctx.repeat(10 if face.n_vertices < 500_000 else 5, 3)
         flip = [0]
 

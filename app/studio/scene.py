@@ -142,7 +142,8 @@ def ensure_proxy_renderer(st: StudioState) -> FaceRenderer | None:
     if face is not st.face:
         return None  # a proxy of an earlier face
     from app.render import FaceRenderer
-    from app.render.renderer import CREASE_GAIN, uniform
+    from app.render.glutil import uniform
+    from app.render.materials import CREASE_GAIN
 
     try:
         fr = FaceRenderer(st.gl, proxy.face, fp64=False)

@@ -1,0 +1,153 @@
+"""What each part of a face is made of, for the shading shader: plain numpy, no GL.
+
+A part (``facecore.face.PARTS``: skin, lids, lips, eyes, teeth, ...) gets a shading model (``KIND_*``, the
+branches of ``shade.frag``) and an sRGB albedo; each vertex gets its part and, for eye-shaded vertices, the
+eye it belongs to; the eyes' centres, rest gaze and iris / pupil radii and the mouth's front point are
+measured on the rest mesh. :func:`material_uniforms` packs all of it as the bytes of ``shade.frag``'s
+uniforms, which :class:`~app.render.renderer.FaceRenderer` writes once.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from facecore.face import PARTS, Face
+
+F64 = NDArray[np.float64]
+
+#: Parts the shader distinguishes (the size of its ``u_part_kind`` / ``u_part_color`` arrays).
+MAX_PARTS = 16
+#: Crease darkening: (strength at the deepest creases, crease value where it is reached).
+CREASE_GAIN = (0.38, 0.12)
+
+KIND_SKIN, KIND_EYE, KIND_TEETH, KIND_CAVITY, KIND_WET, KIND_HAIR = range(6)
+
+#: Part name -> (shading model, albedo in sRGB). A part the head adds that is not listed is matched by
+#: :func:`part_material` on its name.
+MATERIALS: dict[str, tuple[int, tuple[float, float, float]]] = {
+    "skin": (KIND_SKIN, (0.84, 0.60, 0.49)),
+    "lids": (KIND_SKIN, (0.80, 0.56, 0.47)),
+    "lips": (KIND_SKIN, (0.74, 0.42, 0.40)),
+    "eye_l": (KIND_EYE, (0.93, 0.91, 0.88)),
+    "eye_r": (KIND_EYE, (0.93, 0.91, 0.88)),
+    "sclera": (KIND_EYE, (0.93, 0.91, 0.88)),
+    "iris": (KIND_EYE, (0.30, 0.40, 0.45)),
+    "pupil": (KIND_EYE, (0.02, 0.02, 0.02)),
+    "upper_teeth": (KIND_TEETH, (0.93, 0.90, 0.82)),
+    "lower_teeth": (KIND_TEETH, (0.92, 0.89, 0.80)),
+    "gums": (KIND_WET, (0.80, 0.42, 0.42)),
+    "mouth": (KIND_CAVITY, (0.42, 0.16, 0.16)),
+    "tongue": (KIND_WET, (0.80, 0.40, 0.40)),
+}
+
+
+def part_material(name: str) -> tuple[int, tuple[float, float, float]]:
+    """Shading model and sRGB albedo for a part name (``PARTS`` may grow with the head)."""
+    if name in MATERIALS:
+        return MATERIALS[name]
+    low = name.lower()
+    for key, mat in (("teeth", MATERIALS["upper_teeth"]), ("tooth", MATERIALS["upper_teeth"]),
+                     ("eye", MATERIALS["eye_l"]), ("sclera", MATERIALS["sclera"]), ("iris", MATERIALS["iris"]),
+                     ("pupil", MATERIALS["pupil"]), ("tongue", MATERIALS["tongue"]), ("gum", MATERIALS["gums"]),
+                     ("mouth", MATERIALS["mouth"]), ("lip", MATERIALS["lips"]), ("lid", MATERIALS["lids"])):
+        if key in low:
+            return mat
+    if any(k in low for k in ("brow", "hair", "lash")):
+        return KIND_HAIR, (0.25, 0.17, 0.12)
+    return MATERIALS["skin"]
+
+
+def part_tables() -> tuple[NDArray[np.int32], NDArray[np.float32]]:
+    """``u_part_kind`` (MAX_PARTS,) int32 and ``u_part_color`` (MAX_PARTS, 3) float32, indexed by part
+    label; slots past ``PARTS`` are skin."""
+    kinds = np.zeros(MAX_PARTS, dtype=np.int32)
+    colors = np.tile(np.array(MATERIALS["skin"][1], dtype=np.float32), (MAX_PARTS, 1))
+    for i, name in enumerate(PARTS[:MAX_PARTS]):
+        kind, col = part_material(name)
+        kinds[i], colors[i] = kind, col
+    return kinds, colors
+
+
+def vertex_materials(face: Face) -> NDArray[np.int32]:
+    """(V, 2) int32 per vertex: part label and eye slot (0, 1 in rig.eyes order) for eye-shaded
+    vertices, -1 elsewhere. The slot comes from the rig's eye weights, not the label, so any labelling
+    (eye_l / eye_r, or sclera / iris / pupil for both eyes) works."""
+    if face.labels is None:
+        raise ValueError(f"face {face.name!r} has no part labels; the renderer needs (V,) labels")
+    out = np.full((face.n_vertices, 2), -1, dtype=np.int32)
+    out[:, 0] = np.clip(face.labels, 0, MAX_PARTS - 1)
+    kinds = np.array([part_material(p)[0] for p in PARTS[:MAX_PARTS]] + [KIND_SKIN] * (MAX_PARTS - len(PARTS)))
+    is_eye = kinds[out[:, 0]] == KIND_EYE
+    for k, e in enumerate(face.rig.eyes.values()):
+        out[is_eye & (np.asarray(e.weights) > 0.5), 1] = k
+    return out
+
+
+def eye_geometry(face: Face, materials: NDArray[np.int32] | None = None
+                 ) -> tuple[F64, F64, tuple[float, float]]:
+    """Eye centres (2, 3), rest gaze directions (2, 3) and the iris / pupil angular radii (rad): measured
+    on the mesh when it labels iris and pupil (the head does), else an average human eye.
+    ``materials``: :func:`vertex_materials` of the face, if already made."""
+    centres = np.zeros((2, 3))
+    forward = np.tile([0.0, 0.0, 1.0], (2, 1))
+    for k, e in enumerate(face.rig.eyes.values()):
+        centres[k] = e.centre
+        # +pitch looks up and +yaw to the subject's left (right-handed about the stored axes), so the
+        # rest gaze is yaw_axis x pitch_axis (+z on a face looking down +z).
+        fwd = np.cross(e.yaw_axis, e.pitch_axis)
+        if np.linalg.norm(fwd) > 1e-9:
+            forward[k] = fwd / np.linalg.norm(fwd)
+    iris, pupil = 0.543, 0.173  # asin(6 / 11.6), asin(2 / 11.6): 12 mm iris, 4 mm pupil
+    mats = vertex_materials(face) if materials is None else materials
+    if face.rig.eyes and "iris" in PARTS and "sclera" in PARTS:
+        polar = np.full(face.n_vertices, np.nan)
+        for k in range(len(face.rig.eyes)):
+            sel = mats[:, 1] == k
+            d = face.rest[sel] - centres[k]
+            polar[sel] = np.arccos(np.clip((d @ forward[k]) / np.linalg.norm(d, axis=1), -1, 1))
+        lab = face.labels
+        edges = []
+        for inner, outer in (("iris", "sclera"), ("pupil", "iris")):
+            a = polar[(lab == PARTS.index(inner)) & np.isfinite(polar)]
+            b = polar[(lab == PARTS.index(outer)) & np.isfinite(polar)]
+            edges.append(0.5 * (a.max() + b.min()) if a.size and b.size else None)
+        iris = edges[0] if edges[0] is not None else iris
+        pupil = edges[1] if edges[1] is not None else pupil
+    return centres, forward, (float(iris), float(pupil))
+
+
+def mouth_front(face: Face) -> tuple[F64, float]:
+    """A rest point between the lips (3,) and the depth (m) over which the mouth interior darkens."""
+    lm = face.landmarks
+    pts = [face.rest[lm[k]] for k in ("2.2", "2.3", "8.1", "8.2") if k in lm]
+    oris = face.rig.sphincters.get("orbicularis_oris")
+    if pts:
+        front = np.mean(pts, axis=0)
+    elif oris is not None:
+        front = np.asarray(oris.centre, dtype=np.float64)
+    else:
+        front = np.array([0.0, 0.0, float(face.rest[:, 2].max())])
+    width = face.rig.jaw.mouth_width if face.rig.jaw is not None else 0.05
+    return front, 0.35 * width
+
+
+def material_uniforms(face: Face, materials: NDArray[np.int32] | None = None) -> dict[str, bytes]:
+    """``shade.frag``'s material uniforms for ``face``: uniform name -> the bytes to write (float32 and
+    int32, in the shader's layout). ``materials``: :func:`vertex_materials` of the face, if already made."""
+    kinds, colors = part_tables()
+    centres, forward, (iris, pupil) = eye_geometry(face, materials)
+    front, depth = mouth_front(face)
+    return {
+        "u_part_kind": kinds.tobytes(), "u_part_color": colors.tobytes(),
+        "u_eye_centre_rest": centres.astype(np.float32).tobytes(),
+        "u_eye_forward": forward.astype(np.float32).tobytes(),
+        "u_iris_pupil": np.array([iris, pupil], dtype=np.float32).tobytes(),
+        "u_mouth_front": front.astype(np.float32).tobytes(), "u_mouth_depth": np.float32(depth).tobytes(),
+        "u_crease_gain": np.array(CREASE_GAIN, dtype=np.float32).tobytes(),
+    }
+
+
+__all__ = ["CREASE_GAIN", "KIND_CAVITY", "KIND_EYE", "KIND_HAIR", "KIND_SKIN", "KIND_TEETH", "KIND_WET",
+           "MATERIALS", "MAX_PARTS", "eye_geometry", "material_uniforms", "mouth_front", "part_material",
+           "part_tables", "vertex_materials"]
