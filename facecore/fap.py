@@ -56,10 +56,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .controls import HI, INDEX, LO, N_CONTROLS
-from .deform import LINEAR_INDEX, rotate
+from .deform import LINEAR_INDEX, LINEAR_NAMES, rotate
 from .errors import FileFormatError, MienError
 from .motion import MAX_TIME
-from .yamlio import atomic_write_text, decode_text, read_file_bytes
+from .yamlio import atomic_write_text, decode_text, parse_decimal, read_file_bytes
+
+# Below this visibility (the share of a muscle's largest skin displacement that lies along some FAP axis)
+# a FAP stream carries a muscle poorly, and exporting a unit that moves it warns. On the built-in head
+# levator_labii_nasi (0.05) and nasalis (0.13) are below it, everything else is 0.37 or more.
+POOR_VISIBILITY = 0.25
 
 if TYPE_CHECKING:
     from .face import Face
@@ -360,9 +365,9 @@ def parse_fap(text: str | bytes, path: object = "<fap>") -> FapStream:
     if head[0] != "2.1":
         raise FileFormatError(path, where, f"version {head[0]!r} is not supported (this reader reads 2.1)")
     try:
-        fps = float(head[2])
-    except ValueError:
-        raise FileFormatError(path, where, f"frame rate {head[2]!r} is not a number") from None
+        fps = parse_decimal(head[2])
+    except ValueError as e:
+        raise FileFormatError(path, where, f"frame rate {e}") from None
     if not (math.isfinite(fps) and 0 < fps <= 1e4):
         raise FileFormatError(path, where, f"frame rate {head[2]!r} must be a positive number (at most 10000)")
     n = _int_token(head[3])
@@ -418,8 +423,10 @@ def parse_fap(text: str | bytes, path: object = "<fap>") -> FapStream:
         for j in (np.flatnonzero(mask[i, 2:]) + 2).tolist():
             tok = toks[pos]
             try:
-                v = float(tok)
-            except ValueError:
+                v = parse_decimal(tok)
+            except ValueError as e:
+                if "underscore" in str(e):
+                    raise FileFormatError(path, where, f"FAP {j + 1} ({FAPS[j].name}) value {e}") from None
                 v = math.nan
             if not math.isfinite(v):
                 raise FileFormatError(path, where, f"FAP {j + 1} ({FAPS[j].name}) value {tok[:20]!r} is not a "
@@ -519,6 +526,15 @@ class FapMapping:
         skin = np.abs(self.face.basis).max(axis=0).toarray().ravel()
         out: F64 = np.divide(along, skin, out=np.zeros_like(along), where=skin > 0)
         return out
+
+    def poorly_carried(self, values: object) -> list[tuple[str, float]]:
+        """The linear controls that move in ``values`` ((n, 39) face states) and that FAPs carry poorly on
+        this face (:meth:`visibility` below :data:`POOR_VISIBILITY`), with their visibility, in control
+        order: what an exporter warns about."""
+        v = np.asarray(values, dtype=np.float64).reshape(-1, N_CONTROLS)
+        used = np.abs(v[:, LINEAR_INDEX]).max(axis=0) > 0 if len(v) else np.zeros(len(LINEAR_INDEX), dtype=bool)
+        vis = self.visibility()
+        return [(n, float(x)) for n, u, x in zip(LINEAR_NAMES, used, vis, strict=True) if u and x < POOR_VISIBILITY]
 
     @property
     def transmitted(self) -> list[int]:

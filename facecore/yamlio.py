@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from .errors import FileFormatError, OutputError
+from .errors import FileFormatError, MienError, OutputError
 
 try:  # the C loader is ~10x faster on the large per-vertex arrays of a rig; same safe semantics
     _SafeLoader: Any = yaml.CSafeLoader
@@ -272,6 +272,46 @@ def _why(e: OSError) -> str:
     return e.strerror or str(e) or e.__class__.__name__
 
 
+# Linux's limits (NAME_MAX, PATH_MAX): a longer name makes every file call fail with ENAMETOOLONG.
+NAME_MAX = 255
+PATH_MAX = 4095
+
+
+def check_file_name(path: str | os.PathLike[str], error: type[MienError] | None = None) -> None:
+    """One line, before any file call, when ``path`` cannot name a file: a name (a part between slashes)
+    longer than 255 bytes, a path longer than 4095, or a NUL character. ``error`` is the class raised
+    (:class:`FileFormatError` for inputs, the default, or :class:`OutputError` for outputs)."""
+    text = os.fspath(path)
+    data = os.fsencode(text)
+    reason = ""
+    if b"\x00" in data:
+        reason = "the file name contains a NUL character"
+    elif len(data) > PATH_MAX:
+        reason = f"the path is {len(data)} bytes long (at most {PATH_MAX})"
+    else:
+        longest = max(data.split(b"/"), key=len)
+        if len(longest) > NAME_MAX:
+            reason = f"a file name of {len(longest)} bytes (at most {NAME_MAX} between slashes)"
+    if not reason:
+        return
+    shown = text if len(text) <= 60 else text[:40] + "..." + text[-12:]
+    if error is OutputError:
+        raise OutputError(shown, reason)
+    raise FileFormatError(shown, "", reason)
+
+
+def check_regular_output(p: Path) -> None:
+    """An existing output that is not a regular file (a device such as /dev/full, a FIFO, a socket) is
+    refused: a save replaces the file at the path, and must never replace one of those."""
+    try:
+        st = os.stat(p)
+    except OSError:
+        return
+    if not (stat.S_ISREG(st.st_mode) or stat.S_ISDIR(st.st_mode)):
+        raise OutputError(p, "exists and is not a regular file (a device, FIFO or socket); Mien writes only "
+                          "regular files")
+
+
 def check_output_path(path: str | os.PathLike[str]) -> Path:
     """Fail early, in one line, when a file cannot be written at ``path``; return it as a Path.
 
@@ -282,9 +322,11 @@ def check_output_path(path: str | os.PathLike[str]) -> Path:
     text = os.fspath(path)
     if not str(text).strip():
         raise OutputError("''", "the output path is empty")
+    check_file_name(text, OutputError)
     p = Path(text)
     if p.is_dir() or str(text).endswith(("/", os.sep)):
         raise OutputError(p, "is a folder; give a file name")
+    check_regular_output(p)
     parent = p.parent
     if not parent.exists():
         raise OutputError(p, f"folder {str(parent)!r} does not exist")
@@ -309,6 +351,7 @@ def check_output_folder(path: str | os.PathLike[str]) -> Path:
     text = os.fspath(path)
     if not str(text).strip():
         raise OutputError("''", "the output folder is empty")
+    check_file_name(text, OutputError)
     p = Path(text)
     if p.exists() and not p.is_dir():
         raise OutputError(p, "exists and is not a folder")
@@ -339,9 +382,11 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
     text = os.fspath(path)
     if not str(text).strip():
         raise OutputError("''", "the output path is empty")
+    check_file_name(text, OutputError)
     p = Path(text)
     if p.is_dir():
         raise OutputError(p, "is a folder; give a file name")
+    check_regular_output(p)
     try:
         p.parent.mkdir(parents=True, exist_ok=True)
     except OSError as e:
@@ -368,6 +413,95 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
                 f"cannot write ({_why(e)}){kept}")
             raise OutputError(p, reason) from None
         raise
+
+
+class OutputSet:
+    """Several files written into one folder as one transaction: every target is checked first, the files
+    are written into a temporary folder inside ``folder`` and moved into place only when all are written.
+
+    A failure before the move (a bad target, a full disk, an error while making a file) leaves ``folder``
+    as it was; renames need no space, so the move itself does not fail for a full disk. Each moved file
+    keeps the permissions of the file it replaces::
+
+        with OutputSet(out, ["a.yaml", "b.yaml"]) as files:
+            save_unit(a, files.path("a.yaml"))
+            save_unit(b, files.path("b.yaml"))
+
+    Parameters
+    ----------
+    folder : the output folder (made, with its parents, when it does not exist)
+    names : the file names to be written into it, all different; only these may be written
+    """
+
+    def __init__(self, folder: str | os.PathLike[str], names: list[str]) -> None:
+        self.folder = check_output_folder(folder)
+        seen: set[str] = set()
+        for name in names:
+            if not name or "/" in name or name in (".", ".."):
+                raise OutputError(self.folder / name, "not a plain file name")
+            if name in seen:
+                raise OutputError(self.folder / name, "would be written twice (two outputs of the same name)")
+            seen.add(name)
+            target = self.folder / name
+            check_file_name(target, OutputError)
+            if target.is_dir():
+                raise OutputError(target, "is a folder; give a file name")
+            check_regular_output(target)
+        self.names = list(names)
+        self._tmp: Path | None = None
+        self._made: list[Path] = []
+
+    def __enter__(self) -> OutputSet:
+        missing = []
+        base = self.folder
+        while not base.exists():
+            missing.append(base)
+            base = base.parent
+        try:
+            self.folder.mkdir(parents=True, exist_ok=True)
+            self._made = missing
+            self._tmp = Path(tempfile.mkdtemp(prefix=".mien.", suffix=".tmp", dir=self.folder))
+        except OSError as e:
+            self._cleanup()
+            raise OutputError(self.folder, f"cannot create files in this folder ({_why(e)})") from None
+        return self
+
+    def path(self, name: str) -> Path:
+        """Where to write ``name`` now (inside the temporary folder)."""
+        assert self._tmp is not None, "use OutputSet in a with block"
+        if name not in self.names:
+            raise AssertionError(f"{name!r} is not one of the outputs declared")
+        return self._tmp / name
+
+    def __exit__(self, kind: object, exc: object, tb: object) -> None:
+        if exc is not None:
+            self._cleanup()
+            return
+        assert self._tmp is not None
+        missing = [n for n in self.names if not (self._tmp / n).is_file()]
+        assert not missing, f"outputs never written: {missing}"
+        try:
+            for name in self.names:
+                target = self.folder / name
+                with contextlib.suppress(OSError):
+                    os.chmod(self._tmp / name, file_mode_for(target))
+                os.replace(self._tmp / name, target)
+        except OSError as e:
+            self._cleanup()
+            raise OutputError(self.folder / name, f"cannot move into place ({_why(e)})") from None
+        self._made = []
+        self._cleanup()
+
+    def _cleanup(self) -> None:
+        import shutil
+
+        if self._tmp is not None:
+            shutil.rmtree(self._tmp, ignore_errors=True)
+            self._tmp = None
+        for folder in self._made:  # folders this transaction made, innermost first
+            with contextlib.suppress(OSError):
+                folder.rmdir()
+        self._made = []
 
 
 def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
@@ -412,6 +546,22 @@ _FlowListDumper.add_implicit_resolver(_FLOAT_TAG, _FLOAT_12, list("-+0123456789.
 
 
 # --- reading ------------------------------------------------------------------------------------------
+
+_DECIMAL = re.compile(r"[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][-+]?[0-9]+)?")
+_NON_FINITE = ("nan", "+nan", "-nan", "inf", "+inf", "-inf", "infinity", "+infinity", "-infinity")
+
+
+def parse_decimal(text: str) -> float:
+    """A number in a text file (CSV, FAP): plain decimal notation only (``-1.5``, ``2e-3``; ``nan`` and
+    ``inf`` are read so that the caller can say they are not finite). ``ValueError`` with the reason
+    otherwise: Python's ``float()`` alone would read ``0_4`` as 4, the YAML 1.1 underscore rule."""
+    t = text.strip()
+    if _DECIMAL.fullmatch(t) or t.lower() in _NON_FINITE:
+        return float(t)
+    if "_" in t and _DECIMAL.fullmatch(t.replace("_", "")):
+        raise ValueError(f"{t[:30]!r} is an underscored number: write it without underscores")
+    raise ValueError(f"{t[:30]!r} is not a number")
+
 
 def decode_text(text: str | bytes | bytearray, path: object, what: str = "YAML text") -> str:
     """The text of a file Mien reads as text (YAML, FAP, CSV): UTF-8 with or without a BOM, or UTF-16 with
@@ -493,6 +643,7 @@ def read_file_bytes(path: str | os.PathLike[str]) -> bytes:
     p = Path(path)
     if not os.fspath(path):
         raise FileFormatError("''", "", "the file name is empty")
+    check_file_name(path)
     try:
         st = p.stat()
         if stat.S_ISDIR(st.st_mode):

@@ -154,7 +154,7 @@ CASES: list[tuple[str, str]] = [
     # segment
     ("segment happy -o {d}/afile.txt", "afile.txt: exists and is not a folder"),
     ("segment happy -o {d}/seg --fps 0", "fps must be a positive number"),
-    ("segment happy -o {d}/seg --fps 1e9", "samples"),
+    ("segment happy -o {d}/seg --fps 1e9", "argument --fps: '1e9'"),
     # au
     ("au '' -o {d}/o.yaml", "FACS code"),
     ("au 99 -o {d}/o.yaml", "AU99 is not mapped"),

@@ -423,9 +423,26 @@ def test_export_warns_about_muscles_no_fap_carries(face_file: Path, tmp_path: Pa
                                                    capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["export", "sad", "-o", str(tmp_path / "s.fap"), "--face", str(face_file)]) == 0
     err = capsys.readouterr().err
-    assert "nasalis_l, nasalis_r move(s) no MPEG-4 feature point" in err and err.count("\n") == 1
+    assert "FAPs carry nasalis_l (" in err and "nasalis_r (" in err and "poorly" in err, err
+    assert err.count("\n") == 1
     assert main(["export", "happy", "-o", str(tmp_path / "h.fap"), "--face", str(face_file)]) == 0
     assert capsys.readouterr().err == ""
+
+
+def test_export_warns_for_every_poorly_carried_muscle_on_the_builtin_head(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Issue 18: the warning fires whenever a muscle FAPs carry poorly moves (sad uses nasalis, whose
+    visibility on the built-in head is about 0.13, not 0), and names each one with its visibility."""
+    face = fc.default_face()
+    m = F.FapMapping(face)
+    poor = {n for n, v in zip(F.LINEAR_NAMES, m.visibility(), strict=True) if v < F.POOR_VISIBILITY}
+    assert {"nasalis_l", "nasalis_r"} <= poor
+    assert main(["export", "sad", "-o", str(tmp_path / "s.fap")]) == 0
+    err = capsys.readouterr().err
+    assert "nasalis_l (0.1" in err and err.count("\n") == 1, err
+    moving = {fc.NAMES[i] for i in fc.load_unit(Path(__file__).parents[1] / "presets" / "happy.yaml").moving()}
+    assert main(["export", "happy", "-o", str(tmp_path / "h.fap")]) == 0
+    assert (capsys.readouterr().err == "") == (not moving & poor)
 
 
 def test_docs_table_matches_the_code() -> None:

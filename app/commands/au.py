@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import math
 
+from app.commands._options import seconds
 from facecore.errors import MienError
 
 
@@ -21,8 +22,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("code", metavar="AUS", help="FACS code: AU numbers joined by +, each with an optional A-E")
     p.add_argument("-o", "--output", required=True, metavar="UNIT.yaml", help="the unit file to write")
     p.add_argument("--name", help="the unit's name (default: the output file's stem)")
-    p.add_argument("--ramp", type=float, default=None, help="seconds from rest to the expression (0.5)")
-    p.add_argument("--hold", type=float, default=None, help="seconds the expression is held (0.5)")
+    p.add_argument("--ramp", type=seconds(), default=None, help="seconds from rest to the expression (0.5)")
+    p.add_argument("--hold", type=seconds(zero=True), default=None, help="seconds the expression is held (0.5)")
     p.add_argument("--intensity", default=None, metavar="A-E", help="intensity of AUs written without a letter (C)")
     p.set_defaults(func=run)
 

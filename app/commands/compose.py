@@ -53,6 +53,8 @@ def read_unit_arg(arg: str):  # type: ignore[no-untyped-def]
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    from app.commands._options import fps, seconds
+
     p = sub.add_parser("compose", help="combine motion units: add, mul, seq (writes a mien/unit@1 file)")
     ops = p.add_subparsers(dest="op", metavar="OP", parser_class=type(p))
     a = ops.add_parser("add", help="ADD: A + B key by key, clamped (same time sequence unless --resample)")
@@ -60,7 +62,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     a.add_argument("b", metavar="B")
     a.add_argument("-o", "--output", required=True, metavar="OUT.yaml")
     a.add_argument("--resample", action="store_true", help="sample both on a common time sequence first")
-    a.add_argument("--fps", type=float, default=30.0, help="grid rate for --resample (default 30)")
+    a.add_argument("--fps", type=fps(1000.0), default=30.0, help="grid rate for --resample (default 30)")
     a.add_argument("--name", help="name of the result (default A+B)")
     a.set_defaults(func=run)
     m = ops.add_parser("mul", help="MUL: every control of every key times LAMBDA > 0, clamped")
@@ -72,7 +74,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     s = ops.add_parser("seq", help="A then B (then C ...), with a muscle-profile transition between states")
     s.add_argument("units", metavar="UNIT", nargs="+")
     s.add_argument("-o", "--output", required=True, metavar="OUT.yaml")
-    s.add_argument("--transition", type=float, default=0.3, help="seconds between differing states (0.3)")
+    s.add_argument("--transition", type=seconds(zero=True), default=0.3, help="seconds between differing states (0.3)")
     s.add_argument("--name", help="name of the result")
     s.set_defaults(func=run)
     p.set_defaults(func=_no_op)
@@ -83,6 +85,7 @@ def _no_op(args: argparse.Namespace) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
+    from app.commands._options import about
     from facecore.compose import add, concat, mul
     from facecore.units import save_unit
     from facecore.yamlio import check_output_path
@@ -92,14 +95,19 @@ def run(args: argparse.Namespace) -> int:
     if args.op == "add" and not (math.isfinite(args.fps) and 0 < args.fps <= 1000):
         raise MienError(f"--fps {args.fps!r}: expected samples per second in (0, 1000]")
     if args.op == "add":
-        out = add(read_unit_arg(args.a), read_unit_arg(args.b), resample=args.resample, fps=args.fps,
-                  name=args.name)
+        a, b = read_unit_arg(args.a), read_unit_arg(args.b)
+        with about(f"{args.a} + {args.b}"):
+            out = add(a, b, resample=args.resample, fps=args.fps, name=args.name)
     elif args.op == "mul":
-        out = mul(args.lam, read_unit_arg(args.a), name=args.name)
+        a = read_unit_arg(args.a)
+        with about(args.a):
+            out = mul(args.lam, a, name=args.name)
     else:
         if len(args.units) < 2:
             raise MienError("compose seq: give at least two units")
-        out = concat([read_unit_arg(u) for u in args.units], transition=args.transition, name=args.name)
+        units = [read_unit_arg(u) for u in args.units]
+        with about(" then ".join(args.units)):
+            out = concat(units, transition=args.transition, name=args.name)
     save_unit(out, args.output)
     print(f"{args.output}: {out.name}, {out.n_keys} keys, {out.duration:g} s")
     return 0

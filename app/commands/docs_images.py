@@ -15,7 +15,9 @@ import argparse
 
 import numpy as np
 
+from app.commands._options import fps
 from facecore.errors import MienError
+from facecore.yamlio import OutputSet
 
 EXPERIMENTS: tuple[str, ...] = ("happy", "sad", "vowel_o", "happy_o", "sad_o", "bittersweet")
 VIEW_FILES: dict[str, str] = {"front": "head_front.png", "three_quarter": "head_three_quarter.png",
@@ -27,19 +29,13 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("dir", metavar="DIR", help="where to write them (the repository's docs/)")
     p.add_argument("--size", default="512x512", metavar="WxH", help="still size (default 512x512)")
     p.add_argument("--gif-size", default="320x320", metavar="WxH", help="yawn GIF size (default 320x320)")
-    p.add_argument("--fps", type=float, default=20.0, help="yawn GIF frame rate (default 20)")
+    p.add_argument("--fps", type=fps(120.0, lo=0.1), default=20.0, help="yawn GIF frame rate (default 20)")
     p.add_argument("--face", metavar="FACE.yaml", help="a mien/face@1 file (default: the built-in head)")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    import facecore as fc
-    from app.commands.compose import read_unit_arg
-    from app.commands.sheet import contact_sheet
-    from app.render.camera import Camera
-    from app.render.image import render_image
-    from app.render.output import Progress, parse_size, resolve_face, write_gif, write_png
-    from facecore.motion import uniform_times
+    from app.render.output import parse_size
     from facecore.yamlio import check_output_folder
 
     size = parse_size(args.size)
@@ -47,12 +43,32 @@ def run(args: argparse.Namespace) -> int:
     if not (np.isfinite(args.fps) and 0 < args.fps <= 120):
         raise MienError(f"--fps {args.fps!r}: expected a number of frames per second in (0, 120]")
     out = check_output_folder(args.dir)
+    names = [*VIEW_FILES.values(), "head_wireframe.png", "rig_overlay.png", *(f"{u}.png" for u in EXPERIMENTS),
+             "experiments.png", "yawn.gif"]
+    # Every target is checked first; the pictures are written into a temporary folder and moved into place
+    # together at the end, so a failure halfway leaves DIR as it was.
+    with OutputSet(out, names) as files:
+        written = _make(args, files, size, gif_size)
+    print(f"wrote {len(written)} pictures to {out}: {', '.join(written)}")
+    return 0
+
+
+def _make(args: argparse.Namespace, files: OutputSet, size: tuple[int, int], gif_size: tuple[int, int]
+          ) -> list[str]:
+    import facecore as fc
+    from app.commands.compose import read_unit_arg
+    from app.commands.sheet import contact_sheet
+    from app.render.camera import Camera
+    from app.render.image import render_image
+    from app.render.output import Progress, resolve_face, write_gif, write_png
+    from facecore.motion import uniform_times
+
     face = resolve_face(args.face)
     rest = fc.zeros()
     written: list[str] = []
 
     def save(name: str, img) -> None:  # type: ignore[no-untyped-def]
-        write_png(out / name, img)
+        write_png(files.path(name), img)
         written.append(name)
 
     # 1. The head at rest from the three standard views.
@@ -88,7 +104,6 @@ def run(args: argparse.Namespace) -> int:
     for k, r in enumerate(yawn.sample(times)):
         frames.append(render_image(face, r, gif_size, camera=cam3))
         bar.step(k + 1)
-    write_gif(out / "yawn.gif", frames, float(args.fps))
+    write_gif(files.path("yawn.gif"), frames, float(args.fps))
     written.append("yawn.gif")
-    print(f"wrote {len(written)} pictures to {out}: {', '.join(written)}")
-    return 0
+    return written

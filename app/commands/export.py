@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from app.commands._options import about, fps, number
 from facecore.errors import MienError
 
 FORMATS = (".glb", ".gltf", ".fap", ".csv")
@@ -31,8 +32,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("unit", metavar="UNIT.yaml", help="a mien/unit@1 file or a preset name")
     p.add_argument("-o", "--output", required=True, metavar="OUT.glb|.gltf|.fap|.csv")
     p.add_argument("--face", metavar="FACE.yaml", help="a mien/face@1 file (default: the built-in head)")
-    p.add_argument("--fps", type=float, help="samples per second (default 30; 25 for .fap)")
-    p.add_argument("--tol", type=float, default=None,
+    p.add_argument("--fps", type=fps(1000.0), help="samples per second (default 30; 25 for .fap)")
+    p.add_argument("--tol", type=number(0.0, 1.0, what="a fraction of the head height"), default=None,
                    help="glTF: rotation baking tolerance, fraction of head height (default 1e-5)")
     p.add_argument("--no-normals", action="store_true",
                    help="glTF: leave out the normals and their morph deltas (about half the file)")
@@ -87,7 +88,8 @@ def run(args: argparse.Namespace) -> int:
         from app.export.csv import write_csv
         from facecore.motion import uniform_times
 
-        t = uniform_times(unit.start, unit.end, fps)
+        with about(args.unit):
+            t = uniform_times(unit.start, unit.end, fps)
         write_csv(out, t, unit.sample(t).reshape(len(t), -1))
         print(f"wrote {out} ({len(t)} frames at {fps:g} fps, 39 controls)")
         return 0
@@ -95,24 +97,30 @@ def run(args: argparse.Namespace) -> int:
     face = resolve_face(args.face)
     if fmt == ".fap":
         from app.commands.compose import print_warnings
-        from facecore.deform import LINEAR_INDEX, LINEAR_NAMES
         from facecore.fap import unit_to_fap, write_fap
 
         mapping = fap_mapping(face, args.face)
-        stream = unit_to_fap(face, unit, fps, mapping=mapping)
+        with about(args.unit):
+            stream = unit_to_fap(face, unit, fps, mapping=mapping)
         write_fap(stream, out)
-        used = np.abs(unit.values[:, LINEAR_INDEX]).max(axis=0) > 0
-        lost = [n for n, u, v in zip(LINEAR_NAMES, used, mapping.visibility(), strict=True) if u and v < 0.05]
-        if lost:
-            print_warnings([f"{out}: {', '.join(lost)} move(s) no MPEG-4 feature point of face {face.name!r} "
-                            f"along a FAP axis: that part of the motion is not in the file"])
+        # From the keys: between keys a control stays within its key values, so a muscle at 0 at every key
+        # never moves.
+        poor = mapping.poorly_carried(unit.values)
+        if poor:
+            from facecore.fap import POOR_VISIBILITY
+
+            names = ", ".join(f"{n} ({v:.2f})" for n, v in poor)
+            print_warnings([f"{out}: FAPs carry {names} poorly on face {face.name!r} (under "
+                            f"{POOR_VISIBILITY:g} of the muscle's skin movement lies along a FAP axis): that "
+                            f"part of the motion is mostly not in the file"])
         n_faps = int(stream.mask[0].sum()) if stream.n_frames else 0
         print(f"wrote {out} ({stream.n_frames} frames at {fps:g} fps, {n_faps} FAPs, face {face.name!r})")
         return 0
 
     from app.export.gltf import DEFAULT_TOL, write_gltf
 
-    t = sample_times(unit.start, unit.end, fps, unit.times)
+    with about(args.unit):
+        t = sample_times(unit.start, unit.end, fps, unit.times)
     values = unit.sample(t).reshape(len(t), -1)
     t = t - min(float(t[0]), 0.0)  # glTF animation times start at 0 or later
     tol = DEFAULT_TOL if args.tol is None else float(args.tol)

@@ -17,6 +17,7 @@ import sys
 
 import numpy as np
 
+from app.commands._options import about, fps, instant
 from app.commands.compose import read_unit_arg
 from facecore.errors import MienError
 
@@ -29,8 +30,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("unit", metavar="UNIT.yaml", help="a mien/unit@1 file or a preset name")
     p.add_argument("-o", "--output", required=True, metavar="OUT.png|.gif|.mp4")
     p.add_argument("--size", default="640x640", metavar="WxH", help="image size in pixels (default 640x640)")
-    p.add_argument("--fps", type=float, default=25.0, help="frames per second for GIF/MP4 (default 25)")
-    p.add_argument("--time", type=float, metavar="T", help="PNG: the instant in seconds (default: end state)")
+    p.add_argument("--fps", type=fps(120.0, lo=0.1), default=25.0, help="frames per second for GIF/MP4 (default 25)")
+    p.add_argument("--time", type=instant, metavar="T", help="PNG: the instant in seconds (default: end state)")
     p.add_argument("--view", choices=list(VIEWS), default="front", help="camera (default front)")
     p.add_argument("--face", metavar="FACE.yaml", help="a mien/face@1 file (default: the built-in head)")
     p.add_argument("--frame", choices=["face", "head"], default="face",
@@ -87,7 +88,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"wrote {args.output} ({size[0]}x{size[1]}, {when})")
         return 0
 
-    times = uniform_times(unit.start, unit.end, float(args.fps))
+    with about(args.unit):
+        times = uniform_times(unit.start, unit.end, float(args.fps))
     check_frame_memory(len(times), size, str(args.output))
     states = unit.sample(times).reshape(len(times), -1)
     frames = []

@@ -14,6 +14,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from app.commands._options import count
 from app.commands.compose import read_unit_arg
 from facecore.errors import MienError
 
@@ -27,7 +28,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("units", nargs="+", metavar="UNIT.yaml", help="mien/unit@1 files or preset names")
     p.add_argument("-o", "--output", required=True, metavar="SHEET.png")
     p.add_argument("--size", default="320x320", metavar="WxH", help="size of each cell (default 320x320)")
-    p.add_argument("--columns", type=int, help="cells per row (default: a near-square grid)")
+    p.add_argument("--columns", type=count(1, 1000), help="cells per row (default: a near-square grid)")
     p.add_argument("--view", choices=list(VIEWS), default="front")
     p.add_argument("--face", metavar="FACE.yaml", help="a mien/face@1 file (default: the built-in head)")
     p.add_argument("--frame", choices=["face", "head"], default="face",
@@ -45,6 +46,17 @@ def label_font(px: int):  # type: ignore[no-untyped-def]
         return ImageFont.load_default()
 
 
+def sheet_layout(n: int, size: tuple[int, int], columns: int | None = None) -> tuple[int, int, int, int, int, int]:
+    """(columns, rows, label strip height, padding, width, height) of a sheet of ``n`` cells of ``size``
+    (w, h) pixels: what :func:`contact_sheet` draws, known before anything is rendered."""
+    w, h = size
+    cols = max(1, min(columns or math.ceil(math.sqrt(n)), n))
+    rows = math.ceil(n / cols)
+    strip = max(18, h // 9)
+    pad = max(4, w // 40)
+    return cols, rows, strip, pad, cols * w + (cols + 1) * pad, rows * (h + strip) + (rows + 1) * pad
+
+
 def contact_sheet(cells: Sequence[U8], labels: Sequence[str], columns: int | None = None,
                   background: tuple[int, int, int] = (28, 29, 33)) -> U8:
     """Cells (all (h, w, 3)) in a grid, each with its label in a strip underneath; (H, W, 3) uint8."""
@@ -53,12 +65,8 @@ def contact_sheet(cells: Sequence[U8], labels: Sequence[str], columns: int | Non
     if not cells:
         raise MienError("a sheet needs at least one unit")
     h, w = cells[0].shape[:2]
-    cols = columns or math.ceil(math.sqrt(len(cells)))
-    cols = max(1, min(cols, len(cells)))
-    rows = math.ceil(len(cells) / cols)
-    strip = max(18, h // 9)
-    pad = max(4, w // 40)
-    sheet = Image.new("RGB", (cols * w + (cols + 1) * pad, rows * (h + strip) + (rows + 1) * pad), background)
+    cols, _, strip, pad, width, height = sheet_layout(len(cells), (w, h), columns)
+    sheet = Image.new("RGB", (width, height), background)
     draw = ImageDraw.Draw(sheet)
     font = label_font(int(strip * 0.62))
     for k, (cell, label) in enumerate(zip(cells, labels, strict=True)):
@@ -75,17 +83,16 @@ def contact_sheet(cells: Sequence[U8], labels: Sequence[str], columns: int | Non
 def run(args: argparse.Namespace) -> int:
     from app.render.camera import Camera
     from app.render.image import render_image
-    from app.render.output import Progress, check_frame_memory, parse_size, resolve_face, supersample_for, write_png
+    from app.render.output import Progress, check_sheet_memory, parse_size, resolve_face, supersample_for, write_png
 
     if not str(args.output).lower().endswith(".png"):
         raise MienError(f"{args.output}: a sheet is written as .png")
-    if args.columns is not None and args.columns < 1:
-        raise MienError(f"--columns {args.columns}: expected at least 1")
     from facecore.yamlio import check_output_path
 
     size = parse_size(args.size)
     check_output_path(args.output)
-    check_frame_memory(len(args.units), size, str(args.output))
+    *_, width, height = sheet_layout(len(args.units), size, args.columns)
+    check_sheet_memory(len(args.units), size, (width, height), str(args.output))
     units = [read_unit_arg(u) for u in args.units]
     face = resolve_face(args.face)
     camera = Camera.framed(face, args.view, aspect=size[0] / size[1], region=args.frame)

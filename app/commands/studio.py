@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 
+from app.commands._options import count, instant
 from facecore.errors import MienError
 
 
@@ -17,9 +18,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("file", nargs="?", metavar="FILE", help="a studio document or a unit to open")
     p.add_argument("--face", metavar="FACE.yaml", help="a rigged face (default: the built-in head)")
     p.add_argument("--screenshot", metavar="OUT.png", help="render --frames frames, save the window, exit")
-    p.add_argument("--frames", type=int, default=12, metavar="N", help="frames before --screenshot (12)")
+    p.add_argument("--frames", type=count(1, 100_000), default=12, metavar="N", help="frames before --screenshot (12)")
     p.add_argument("--size", default="1600x1000", metavar="WxH", help="window size (1600x1000)")
-    p.add_argument("--time", type=float, default=None, metavar="T",
+    p.add_argument("--time", type=instant, default=None, metavar="T",
                    help="with --screenshot: put the playhead at T seconds (or 'end' of FILE with --time -1)")
     p.set_defaults(func=run)
 

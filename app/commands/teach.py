@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import argparse
 
+from app.commands._options import fps
+
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser("teach", help="teach a motion unit from feature point keys (inverse kinematics)")
@@ -15,7 +17,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("-o", "--output", required=True, metavar="UNIT.yaml", help="the unit file to write")
     p.add_argument("--solver", choices=("lsq", "paper"), default="lsq",
                    help="lsq: bounded least squares over all controls (default); paper: the paper's rules")
-    p.add_argument("--fps", type=float, default=30.0, help="samples per second of the unit (30)")
+    p.add_argument("--fps", type=fps(1000.0), default=30.0, help="samples per second of the unit (30)")
     p.add_argument("--face", metavar="FACE.yaml",
                    help="solve on this face instead of the one the teach file names (default: built-in head)")
     p.set_defaults(func=run)
@@ -30,7 +32,10 @@ def run(args: argparse.Namespace) -> int:
     check_output_path(args.output)
     spec = load_teach(args.teach)
     face = resolve_face(args.face) if args.face else teach_face(spec)
-    result = teach(face, spec, args.solver, args.fps)
+    from app.commands._options import about
+
+    with about(args.teach):
+        result = teach(face, spec, args.solver, args.fps)
     for key in result.report:
         print(key.line())
     save_unit(result.unit, args.output)

@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 from facecore.controls import INDEX, N_CONTROLS, NAMES, _suggest
 from facecore.errors import FileFormatError
 from facecore.motion import MAX_TIME
-from facecore.yamlio import atomic_write_text, decode_text, read_file_bytes
+from facecore.yamlio import atomic_write_text, decode_text, parse_decimal, read_file_bytes
 
 F64 = NDArray[np.float64]
 
@@ -83,8 +83,10 @@ def parse_csv(text: str | bytes, path: object = "<csv>") -> tuple[F64, F64]:
             if cols[j] == "frame":
                 continue
             try:
-                x = float(cell)
-            except ValueError:
+                x = parse_decimal(cell)
+            except ValueError as e:
+                if "underscore" in str(e):
+                    raise FileFormatError(path, f"line {ln}, column {j + 1} ({cols[j]})", str(e)) from None
                 x = math.nan
             if not math.isfinite(x):
                 raise FileFormatError(path, f"line {ln}, column {j + 1} ({cols[j]})",

@@ -60,6 +60,23 @@ def check_frame_memory(n_frames: int, size: tuple[int, int], what: str) -> None:
                         f"(at most {FRAME_BUDGET / 2**30:.0f} GiB); lower --size or --fps")
 
 
+# The largest picture Mien writes in one PNG (a sheet of many cells): the sheet, its copy in Pillow and the
+# cells it is made of are all in memory at once, and PNG-encoding a picture this large takes minutes.
+MAX_PICTURE_PIXELS = 16384 * 16384
+
+
+def check_sheet_memory(n_cells: int, cell: tuple[int, int], sheet: tuple[int, int], what: str) -> None:
+    """One line, before rendering, when a sheet of ``n_cells`` cells of ``cell`` pixels, ``sheet`` pixels in
+    all, would be too large: beyond :data:`MAX_PICTURE_PIXELS`, or needing more than :data:`FRAME_BUDGET`
+    bytes for the cells plus two copies of the sheet."""
+    px = sheet[0] * sheet[1]
+    need = (n_cells * cell[0] * cell[1] + 2 * px) * 3
+    if px > MAX_PICTURE_PIXELS or need > FRAME_BUDGET:
+        raise MienError(f"{what}: a sheet of {n_cells} cells of {cell[0]}x{cell[1]} is {sheet[0]}x{sheet[1]} "
+                        f"pixels and needs {need / 2**30:.1f} GiB of memory (at most {MAX_PICTURE_PIXELS / 2**20:.0f} "
+                        f"megapixels and {FRAME_BUDGET / 2**30:.0f} GiB); lower --size or give fewer units")
+
+
 def output_format(path: str | os.PathLike[str]) -> str:
     ext = Path(path).suffix.lower()
     if ext not in FORMATS:
@@ -107,9 +124,12 @@ def write_mp4(path: str | os.PathLike[str], frames: Sequence[U8], fps: float) ->
     """H.264 MP4 through imageio-ffmpeg's bundled ffmpeg (works offline). Frames must have even sizes."""
     import imageio.v2 as iio
 
+    from facecore.yamlio import check_regular_output
+
     target = Path(path)
     if target.is_dir():
         raise OutputError(target, "is a folder; give a file name")
+    check_regular_output(target)
     folder = target.parent if str(target.parent) else Path(".")
     try:
         folder.mkdir(parents=True, exist_ok=True)
