@@ -15,7 +15,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from imgui_bundle import imgui
@@ -28,6 +28,12 @@ from ..actions import guard_unsaved
 from ..files import to_unit
 from ..state import StudioState
 
+if TYPE_CHECKING:
+    import moderngl
+
+    from facecore.motion import Motion
+    from facecore.units import Unit
+
 THUMB = 88
 PAYLOAD = "MIEN_UNIT"
 
@@ -38,10 +44,10 @@ class Entry:
     name: str
     path: Path
     source: str  # "preset" or "user"
-    unit: Any = None
+    unit: Unit | None = None
     error: str | None = None
-    texture: Any = None
-    fbo: Any = None
+    texture: moderngl.Texture | None = None
+    fbo: moderngl.Framebuffer | None = None
 
 
 class Library:
@@ -83,7 +89,7 @@ class Library:
             entries.append(e)
         self.entries = entries
 
-    def load(self, e: Entry) -> Any:
+    def load(self, e: Entry) -> Unit | None:
         """The entry's unit, read on first use; a bad file is remembered as the entry's error."""
         if e.unit is None and e.error is None:
             from facecore.units import load_unit
@@ -95,7 +101,7 @@ class Library:
                 e.error = str(err)
         return e.unit
 
-    def unit_by_id(self, uid: int) -> Any:
+    def unit_by_id(self, uid: int) -> Unit | None:
         for e in self.entries:
             if e.uid == uid:
                 return self.load(e)
@@ -107,7 +113,7 @@ class Library:
                 return e
         return None
 
-    def save_new(self, unit: Any) -> Entry:
+    def save_new(self, unit: Unit) -> Entry:
         """Write ``unit`` to the user's units folder (a free file name from its name) and list it."""
         from facecore.units import save_unit
 
@@ -229,7 +235,7 @@ def _open(st: StudioState, lib: Library, e: Entry) -> None:
     guard_unsaved(st, f"open:{e.path}")
 
 
-def add_clip(st: StudioState, unit: Any, start: float | None = None) -> None:
+def add_clip(st: StudioState, unit: Motion, start: float | None = None) -> None:
     """Place ``unit`` at the playhead on the first track where it overlaps nothing."""
     t = st.play.time if start is None else start
     end = t + float(unit.duration)

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from imgui_bundle import imgui
@@ -21,6 +21,9 @@ import facecore as fc
 from facecore.errors import MienError
 
 from ..state import StudioState
+
+if TYPE_CHECKING:
+    from facecore.solve import Solver
 
 SOLVERS = (("lsq", "Least squares (all controls)"), ("paper", "Paper's rules (section 2.3)"))
 # The FDP groups MPEG-4 animation moves on the face (SPEC.md section 3): chin and inner lips, eyes, brows,
@@ -31,7 +34,7 @@ FACE_GROUPS = ("2", "3", "4", "5", "8", "9")
 NEIGHBOUR_RADIUS = 0.3
 
 
-def solver(st: StudioState) -> Any:
+def solver(st: StudioState) -> Solver:
     from facecore.solve import solver_for
 
     return solver_for(st.face)
