@@ -56,11 +56,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     except MienError as e:
         print(f"mien: {e}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        return 0
+    except OSError as e:
+        # The last guard: a file call no check foresaw (a name the OS refuses, a race with another
+        # program) is still one line naming the file, not a traceback.
+        where = f"{e.filename}: " if getattr(e, "filename", None) else ""
+        print(f"mien: {where}{e.strerror or e.__class__.__name__}".splitlines()[0][:400], file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("mien: interrupted", file=sys.stderr)
         return 130
-    except BrokenPipeError:
-        return 0
 
 
 if __name__ == "__main__":

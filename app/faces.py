@@ -15,7 +15,9 @@ def resolve_face(path: str | os.PathLike[str] | None) -> Face:
         face: Face = facecore.default_face()  # type: ignore[attr-defined]
         return face
     from facecore.errors import FileFormatError
+    from facecore.yamlio import check_file_name
 
+    check_file_name(path)
     if os.path.isdir(path):
         raise FileFormatError(path, "", "is a folder, not a mien/face@1 file")
     if not os.path.isfile(path):

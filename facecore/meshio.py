@@ -37,7 +37,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .errors import FileFormatError, MienError
-from .face import PARTS, Face, fdp_sort_key
+from .face import MAX_COORDINATE, PARTS, Face, fdp_sort_key
+from .rig import MAX_VERTICES
 from .template import REQUIRED, face_frame, fit_rig
 
 F64 = NDArray[np.float64]
@@ -45,6 +46,11 @@ I64 = NDArray[np.int64]
 
 LANDMARKS_SCHEMA = "mien/landmarks@1"
 _LANDMARK_FIELDS = ("schema", "units", "points", "parts")
+# Mesh files are read whole by trimesh, which needs several times the file's size in memory: a 1.2M-vertex
+# head is about 100 MB of OBJ. Refused before reading: bigger files, and (after reading) coordinates that no
+# unit brings within MAX_COORDINATE metres (1e9 mm is 1000 km), which would also overflow on the way.
+MAX_MESH_BYTES = 512 << 20
+MAX_RAW_COORDINATE = 1e9
 # What trimesh reads as triangles (the extensions ``load_mesh`` accepts).
 MESH_FORMATS = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")
 # A point given as [x, y, z] is snapped to the nearest vertex; farther than this fraction of the mesh's
@@ -67,19 +73,31 @@ def load_mesh(path: str | os.PathLike[str]) -> tuple[F64, I64]:
 
     Raises :class:`FileFormatError` (one line) for a missing, unreadable or empty mesh.
     """
+    import stat
+
+    from .yamlio import check_file_name
+
     p = os.fspath(path)
+    check_file_name(p)
     if os.path.isdir(p):
         raise FileFormatError(p, "", "is a folder, not a mesh file")
-    if not os.path.isfile(p):
-        raise FileFormatError(p, "", "no such file")
+    try:
+        st = os.stat(p)
+    except OSError:
+        raise FileFormatError(p, "", "no such file") from None
+    if not stat.S_ISREG(st.st_mode):
+        raise FileFormatError(p, "", "is not a regular file (a device or a pipe?)")
     ext = os.path.splitext(p)[1].lower()
     if ext not in MESH_FORMATS:
         hint = " (a Mien YAML file? meshes are rigged with mien rig MESH --landmarks ...)" if ext in (
             ".yaml", ".yml") else ""
         raise FileFormatError(p, "", f"{ext or 'no extension'}: not a mesh format Mien reads "
                               f"(use {', '.join(MESH_FORMATS)}){hint}")
-    if os.path.getsize(p) == 0:
+    if st.st_size == 0:
         raise FileFormatError(p, "", "the file is empty")
+    if st.st_size > MAX_MESH_BYTES:
+        raise FileFormatError(p, "", f"is {st.st_size / 2**20:,.0f} MiB; a mesh Mien reads is at most "
+                              f"{MAX_MESH_BYTES / 2**20:,.0f} MiB (reading takes several times that in memory)")
     try:
         import trimesh
 
@@ -103,6 +121,13 @@ def load_mesh(path: str | os.PathLike[str]) -> tuple[F64, I64]:
         raise FileFormatError(p, "", "no triangles in the file")
     if not np.isfinite(verts).all():
         raise FileFormatError(p, "vertices", "not all finite")
+    if len(verts) > MAX_VERTICES:
+        raise FileFormatError(p, "vertices", f"{len(verts):,} vertices, more than the {MAX_VERTICES:,} a rig may have")
+    big = float(np.abs(verts).max())
+    if big > MAX_RAW_COORDINATE:
+        i = int(np.argmax(np.abs(verts).max(axis=1)))
+        raise FileFormatError(p, f"vertex {i}", f"a coordinate of {big:g}: beyond {MAX_RAW_COORDINATE:g} in any "
+                              f"unit (a stray or corrupt vertex?)")
     return verts, faces
 
 
@@ -190,7 +215,7 @@ def _components(n: int, faces: I64) -> I64:
 
 
 def prepare(verts: F64, faces: I64, points: Mapping[str, int | F64], *, units: str | None = None,
-            parts: Mapping[str, int] | None = None, where: str = "<landmarks>"
+            parts: Mapping[str, int] | None = None, where: str = "<landmarks>", mesh: str = "<mesh>"
             ) -> tuple[F64, dict[str, int], NDArray[np.int16], F64 | None]:
     """Resolve feature points to vertices and move the mesh into metres and SPEC axes.
 
@@ -256,6 +281,13 @@ def prepare(verts: F64, faces: I64, points: Mapping[str, int | F64], *, units: s
                         f"relative to the pupils 3.5 / 3.6")
     # 4. into metres and SPEC axes: rotate the face frame onto x, y, z; pupils' midpoint to PUPIL_MIDPOINT
     rest = (verts - fr.origin) @ fr.rot.T * scale + PUPIL_MIDPOINT
+    # The face reader's limit, checked before the fit: mien rig never writes a face mien validate refuses.
+    far = np.abs(rest).max(axis=1)
+    if float(far.max()) > MAX_COORDINATE:
+        i = int(np.argmax(far))
+        raise FileFormatError(mesh, f"vertex {i}", f"lies {float(np.linalg.norm(rest[i])):.3g} m from the face "
+                              f"once the mesh is in metres ({units or 'units from the eye separation'}), beyond "
+                              f"the {MAX_COORDINATE:g} m a face may span (a stray vertex?)")
     pivot = None
     if pivot_raw is not None and pivot_dist * scale > 0.01:
         pivot = (pivot_raw - fr.origin) @ fr.rot.T * scale + PUPIL_MIDPOINT
@@ -282,13 +314,15 @@ def rig_mesh(mesh_path: str | os.PathLike[str], landmarks_path: str | os.PathLik
     verts, faces = load_mesh(mesh_path)
     points, units, parts = read_landmarks(landmarks_path)
     return rig_arrays(verts, faces, points, units=units, parts=parts, where=os.fspath(landmarks_path),
-                      name=name or os.path.splitext(os.path.basename(os.fspath(mesh_path)))[0])
+                      name=name or os.path.splitext(os.path.basename(os.fspath(mesh_path)))[0],
+                      mesh=os.fspath(mesh_path))
 
 
 def rig_arrays(verts: F64, faces: I64, points: Mapping[str, Any], *, units: str | None = None,
-               parts: Mapping[str, int] | None = None, where: str = "<landmarks>", name: str = "face") -> Face:
+               parts: Mapping[str, int] | None = None, where: str = "<landmarks>", name: str = "face",
+               mesh: str = "<mesh>") -> Face:
     """:func:`rig_mesh` on arrays already in memory."""
-    rest, lm, labels, pivot = prepare(verts, faces, points, units=units, parts=parts, where=where)
+    rest, lm, labels, pivot = prepare(verts, faces, points, units=units, parts=parts, where=where, mesh=mesh)
     try:
         rig = fit_rig(rest, faces, lm, labels, head_pivot=pivot)
     except (ValueError, MienError) as e:  # a rig that fails validation: the points do not describe this mesh

@@ -28,6 +28,9 @@ RIG_SCHEMA = "mien/rig@1"
 # Far beyond any head a studio animates (the 1M-vertex benchmark head included), and small enough that a
 # corrupt count cannot make the reader allocate gigabytes.
 MAX_VERTICES = 20_000_000
+# A rig is in metres; anything beyond a kilometre is a unit mistake (and would overflow when deformed). The
+# face reader holds its mesh to the same limit.
+MAX_COORDINATE = 1e3
 
 
 @dataclass
@@ -146,6 +149,31 @@ class Rig:
                 raise ValueError(f"sphincters.{name}: frame must be 3x3 and semi_axes two numbers")
             if min(s.semi_axes) <= 0 or s.depth <= 0:
                 raise ValueError(f"sphincters.{name}: semi_axes and depth must be positive")
+            _frame(s.frame, f"sphincters.{name}.frame", rows=True)
+            _vec(s.centre, f"sphincters.{name}.centre")
+        # Axes and frames: a zero axis or a collapsed frame validates as numbers but turns every vertex it
+        # moves into NaN or nothing (a render of the background only, an export without the jaw).
+        hinges: list[tuple[str, Hinge]] = [(f"eyelids.{k}", h) for k, h in self.eyelids.items()]
+        if self.jaw is not None:
+            hinges.append(("jaw", self.jaw.hinge))
+            _axis(self.jaw.thrust_axis, "jaw.thrust_axis")
+            _axis(self.jaw.slide_axis, "jaw.slide_axis")
+            if not (np.isfinite(self.jaw.mouth_width) and 0 < self.jaw.mouth_width <= MAX_COORDINATE):
+                raise ValueError(f"jaw.mouth_width: {self.jaw.mouth_width!r} is not a width in metres (> 0)")
+        if self.tongue is not None:
+            hinges.append(("tongue", self.tongue))
+        for where, h in hinges:
+            _vec(h.pivot, f"{where}.pivot")
+            _axis(h.axis, f"{where}.axis")
+            if not abs(h.angle_deg) <= 360:
+                raise ValueError(f"{where}.angle_deg: {h.angle_deg!r} is not an angle within +-360 degrees")
+        for k, e in self.eyes.items():
+            _vec(e.centre, f"eyes.{k}.centre")
+            _axis(e.pitch_axis, f"eyes.{k}.pitch_axis")
+            _axis(e.yaw_axis, f"eyes.{k}.yaw_axis")
+        if self.head is not None:
+            _vec(self.head.pivot, "head.pivot")
+            _frame(self.head.frame, "head.frame", rows=False)
         weights: list[tuple[str, F64]] = [(f"masks.{k}", v) for k, v in self.masks.items()]
         if self.jaw is not None:
             weights.append(("jaw.weights", self.jaw.hinge.weights))
@@ -166,6 +194,32 @@ def _vec(a: object, where: str) -> None:
     v = np.asarray(a, dtype=np.float64)
     if v.shape != (3,) or not np.isfinite(v).all():
         raise ValueError(f"{where}: expected three finite numbers, got {a!r}")
+    if float(np.abs(v).max()) > MAX_COORDINATE:
+        raise ValueError(f"{where}: a coordinate beyond {MAX_COORDINATE:g} m (rigs are in metres)")
+
+
+def _axis(a: object, where: str) -> None:
+    """A unit direction (the reader normalises what a file gives; a zero vector has no direction)."""
+    v = np.asarray(a, dtype=np.float64)
+    if v.shape != (3,) or not np.isfinite(v).all():
+        raise ValueError(f"{where}: expected three finite numbers, got {a!r}")
+    if abs(float(np.linalg.norm(v)) - 1.0) > 1e-6:
+        raise ValueError(f"{where}: {_show(v)} is not a direction (a zero or degenerate axis)")
+
+
+def _frame(a: object, where: str, *, rows: bool) -> None:
+    """A right-handed orthonormal frame (its rows or its columns are the axes) within 1e-6."""
+    m = np.asarray(a, dtype=np.float64)
+    if m.shape != (3, 3) or not np.isfinite(m).all():
+        raise ValueError(f"{where}: expected three rows of three finite numbers")
+    axes = m if rows else m.T
+    if float(np.abs(axes @ axes.T - np.eye(3)).max()) > 1e-6 or np.linalg.det(axes) < 0:
+        raise ValueError(f"{where}: not a frame (three perpendicular unit axes, right-handed): degenerate, "
+                         f"scaled or mirrored")
+
+
+def _show(v: F64) -> str:
+    return "[" + ", ".join(f"{x:g}" for x in v) + "]"
 
 
 # ---------------------------------------------------------------------------------------------- YAML
@@ -286,8 +340,9 @@ class _Reader:
 
 
 def _unit(v: F64) -> F64:
+    """``v`` scaled to length 1; a (near) zero vector is left as it is, for :meth:`Rig.validate` to name."""
     n = float(np.linalg.norm(v))
-    return v / n if n > 0 else v
+    return v / n if n > 1e-12 else v
 
 
 def rig_from_doc(doc: Any, path: object = "<rig>") -> Rig:

@@ -20,6 +20,9 @@ from facecore.errors import MienError
 
 def unit_arg(arg: str) -> Path:
     """A unit file path: ``arg`` itself when it exists, else the preset of that name."""
+    from facecore.yamlio import check_file_name
+
+    check_file_name(arg)
     p = Path(arg)
     if p.exists() or p.suffix in (".yaml", ".yml") or "/" in arg:
         return p

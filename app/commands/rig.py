@@ -23,13 +23,12 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 
 def run(args: argparse.Namespace) -> int:
-    from facecore.face import save_face
     from facecore.meshio import rig_mesh
     from facecore.yamlio import check_output_path
 
     check_output_path(args.output)  # before the fit, which takes seconds on a big mesh
     face = rig_mesh(args.mesh, args.landmarks, name=args.name)
-    save_face(face, args.output)
+    _save_checked(face, args.output, args.mesh)
     rig = face.rig
     parts = [p for p, present in (("eyes", bool(rig.eyes)), ("jaw", rig.jaw is not None),
                                   ("tongue", rig.tongue is not None)) if present]
@@ -37,3 +36,37 @@ def run(args: argparse.Namespace) -> int:
           f"{len(rig.muscles)} muscles, {len(rig.sphincters)} sphincters, {', '.join(parts)} -> {args.output}",
           file=sys.stderr)
     return 0
+
+
+def _save_checked(face, output: str, mesh: str) -> None:  # type: ignore[no-untyped-def]
+    """Write the face and read it back with the face reader before it replaces ``output``: ``mien rig``
+    never writes a face that ``mien validate`` or ``--face`` would refuse."""
+    import contextlib
+    import os
+    import tempfile
+    from pathlib import Path
+
+    from facecore.errors import FileFormatError, MienError, OutputError
+    from facecore.face import load_face, save_face
+    from facecore.yamlio import check_regular_output, file_mode_for
+
+    out = Path(output)
+    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".check.yaml", dir=out.parent)
+    os.close(fd)
+    try:
+        save_face(face, tmp)
+        try:
+            load_face(tmp)
+        except FileFormatError as e:
+            raise MienError(f"{mesh}: the rigged face would not read back ({e.field or 'file'}: {e.reason}); "
+                            f"nothing written") from None
+        check_regular_output(out)
+        with contextlib.suppress(OSError):
+            os.chmod(tmp, file_mode_for(out))
+        try:
+            os.replace(tmp, out)
+        except OSError as e:
+            raise OutputError(out, f"cannot write ({e.strerror or e})") from None
+    finally:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
