@@ -113,6 +113,44 @@ def files(tmp_path_factory: pytest.TempPathFactory) -> Path:
     w("badcol.csv", "frame,time,jaw_opn\n0,0,0\n")
     w("nan.csv", "frame,time,jaw_open\n0,0,nan\n")
     w("bigtime.csv", "frame,time,jaw_open\n0,0,0\n1,1e300,0.4\n")
+    # Issue 19: files that read as numbers but break the maths, YAML 1.1 numbers, degenerate rigs.
+    def profile(name: str, params: str) -> None:
+        w(name, _unit("  jaw_open: [0, 0.5]\n").replace(
+            "channels:", f"interpolation: muscle\nmuscle: {{{params}}}\nchannels:"))
+
+    profile("tinysigma.yaml", "sigma1: 1.0e-300")
+    profile("tinyeps.yaml", "epsilon: 5.0e-324")
+    profile("widesigma.yaml", "sigma2: 1.0e+300")
+    w("sexa.yaml", _unit("  jaw_open: [0, 0.5]\n", "[0, 1:30]"))
+    w("underscore.yaml", _unit("  jaw_open: [0, 0_4]\n"))
+    w("octal.yaml", _unit("  jaw_open: [0, 0.5]\n", "[0, 017]"))
+    w("binary.yaml", _unit("  jaw_open: [0, 0.5]\n", "[0, 0b11]"))
+    w("under.csv", "frame,time,jaw_open\n0,0,0\n1,0.5,0_4\n")
+    w("sexa.csv", "frame,time,jaw_open\n0,0,0\n1,1:30,0.4\n")
+    w("under.fap", f"2.1 x 25 1\n{mask}\n0 1_00\n")
+    w("span.yaml", _unit("  jaw_open: [0, 0.5]\n", "[0, 1000000]"))
+    from facecore.face import face_to_doc
+    from facecore.yamlio import dump_yaml
+
+    def bad_face(name: str, edit: object) -> None:
+        doc = face_to_doc(face)
+        edit(doc["rig"])  # type: ignore[operator]
+        w(name, dump_yaml(doc))
+
+    bad_face("f_jawaxis.yaml", lambda r: r["jaw"].update(axis=[0.0, 0.0, 0.0]))
+    bad_face("f_thrust.yaml", lambda r: r["jaw"].update(thrust_axis=[1e-300, 0.0, 0.0]))
+    bad_face("f_mouth.yaml", lambda r: r["jaw"].update(mouth_width=0.0))
+    bad_face("f_headframe.yaml", lambda r: r["head"].update(frame=[[1.0, 0, 0], [1.0, 0, 0], [0, 0, 1.0]]))
+    bad_face("f_mirrored.yaml", lambda r: r["head"].update(frame=[[-1.0, 0, 0], [0, 1.0, 0], [0, 0, 1.0]]))
+    bad_face("f_sphframe.yaml", lambda r: r["sphincters"]["orbicularis_oris"].update(frame=[[0.0] * 3] * 3))
+    bad_face("f_pivot.yaml", lambda r: r["jaw"].update(pivot=[5000.0, 0.0, 0.0]))
+    bad_face("f_eyeaxis.yaml", lambda r: r["eyes"]["l"].update(yaw_axis=[0.0, 0.0, 0.0]))
+    # A mesh file far too large to read (sparse: no disk used), and outputs that are not regular files.
+    with open(d / "huge.obj", "wb") as f:
+        f.truncate(600 << 20)
+    if hasattr(os, "mkfifo"):
+        os.mkfifo(d / "fifo.yaml")
+        os.mkfifo(d / "fifo.csv")
     return d
 
 
@@ -238,6 +276,71 @@ CASES: list[tuple[str, str]] = [
     ("docs-images {d}/afile.txt", "afile.txt: exists and is not a folder"),
     ("docs-images {d}/docs --gif-size abc", "--gif-size 'abc'"),
     ("docs-images {d}/docs --fps 0", "--fps"),
+    # Issue 19, validate equals use: what the maths cannot take is refused by the reader (validate, info
+    # and every command alike), naming the field.
+    ("validate {d}/tinysigma.yaml", "tinysigma.yaml: muscle: sigma1 must be in [0.01, 10]"),
+    ("export {d}/tinysigma.yaml -o {d}/e.csv", "tinysigma.yaml: muscle: sigma1"),
+    ("segment {d}/tinyeps.yaml -o {d}/seg", "tinyeps.yaml: muscle: epsilon must be in [0.01, 0.99]"),
+    ("compose mul 0.5 {d}/tinyeps.yaml -o {d}/o.yaml", "tinyeps.yaml: muscle: epsilon"),
+    ("info {d}/widesigma.yaml", "widesigma.yaml: muscle: sigma2"),
+    ("validate {d}/f_jawaxis.yaml", "f_jawaxis.yaml: jaw.axis: [0, 0, 0] is not a direction"),
+    ("render happy -o {d}/r.png --face {d}/f_jawaxis.yaml", "f_jawaxis.yaml: jaw.axis"),
+    ("export happy -o {d}/e.glb --face {d}/f_thrust.yaml", "f_thrust.yaml: jaw.thrust_axis"),
+    ("validate {d}/f_mouth.yaml", "f_mouth.yaml: jaw.mouth_width"),
+    ("validate {d}/f_headframe.yaml", "f_headframe.yaml: head.frame: not a frame"),
+    ("info {d}/f_mirrored.yaml", "f_mirrored.yaml: head.frame: not a frame"),
+    ("validate {d}/f_sphframe.yaml", "f_sphframe.yaml: sphincters.orbicularis_oris.frame"),
+    ("validate {d}/f_pivot.yaml", "f_pivot.yaml: jaw.pivot: a coordinate beyond 1000 m"),
+    ("export happy -o {d}/e.fap --face {d}/f_eyeaxis.yaml", "f_eyeaxis.yaml: eyes.l.yaw_axis"),
+    # YAML 1.2 numbers only, in YAML, CSV and FAP files.
+    ("info {d}/sexa.yaml", "sexa.yaml: line 3, column 12: '1:30' is a YAML 1.1 base-60"),
+    ("info {d}/underscore.yaml", "underscore.yaml: line 5, column 17: '0_4' is an underscored number"),
+    ("validate {d}/octal.yaml", "octal.yaml: line 3, column 12: '017' has a leading zero"),
+    ("info {d}/binary.yaml", "'0b11' is a YAML 1.1 binary number"),
+    ("import {d}/under.csv -o {d}/i.yaml", "under.csv: line 3, column 3 (jaw_open): '0_4' is an underscored"),
+    ("import {d}/sexa.csv -o {d}/i.yaml", "sexa.csv: line 3, column 2 (time): '1:30' is not a finite number"),
+    ("import {d}/under.fap -o {d}/i.yaml", "under.fap: line 3: FAP 3 (open_jaw) value '1_00' is an underscored"),
+    # Option values: checked when the command line is read, the option named.
+    ("render happy -o {d}/r.gif --fps 0.0001", "argument --fps: '0.0001'"),
+    ("render happy -o {d}/r.mp4 --fps 1e-300", "argument --fps"),
+    ("render happy -o {d}/r.png --time 1e308", "argument --time: '1e308'"),
+    ("au 12 --hold 1e-320 -o {d}/o.yaml", "argument --hold: '1e-320': expected 0 or seconds from 0.001"),
+    ("au 12 --ramp 0 -o {d}/o.yaml", "argument --ramp: '0'"),
+    ("au 12 --ramp -inf -o {d}/o.yaml", "argument --ramp"),
+    ("compose seq happy sad --transition 1e-300 -o {d}/o.yaml", "argument --transition: '1e-300'"),
+    ("compose seq happy sad --transition -1 -o {d}/o.yaml", "argument --transition"),
+    ("compose add happy happy --resample --fps 0 -o {d}/o.yaml", "argument --fps: '0'"),
+    ("segment happy -o {d}/seg --threshold 0", "argument --threshold: '0'"),
+    ("segment happy -o {d}/seg --min-rest nan", "argument --min-rest: 'nan' is not a finite number"),
+    ("export happy -o {d}/e.glb --tol nan", "argument --tol"),
+    ("export happy -o {d}/e.csv --fps inf", "argument --fps: 'inf' is not a finite number"),
+    ("teach {d}/t_ok.yaml -o {d}/u.yaml --fps -3", "argument --fps"),
+    ("sheet happy -o {d}/s.png --columns 1e3", "argument --columns: '1e3' is not a whole number"),
+    ("studio --frames 0", "argument --frames: '0'"),
+    ("docs-images {d}/docs --fps 1e-9", "argument --fps"),
+    # A unit that spans a million seconds: the line names the unit.
+    ("render {d}/span.yaml -o {d}/r.gif --face {d}/face.yaml", "span.yaml: 1e+06 s at 25 fps"),
+    ("export {d}/span.yaml -o {d}/e.csv", "span.yaml: 1e+06 s at 30 fps"),
+    ("segment {d}/span.yaml -o {d}/seg", "span.yaml: 1e+06 s"),
+    # File names the OS cannot take: one line, input or output.
+    ("info {d}/" + "n" * 300 + ".yaml", "a file name of 305 bytes (at most 255"),
+    ("compose mul 0.5 happy -o {d}/" + "n" * 300 + ".yaml", "a file name of 305 bytes"),
+    ("render happy -o {d}/" + "n" * 300 + ".png", "a file name of 304 bytes"),
+    ("segment happy -o {d}/" + "n" * 300, "a file name of 300 bytes"),
+    ("render happy -o {d}/r.png --face " + "f" * 300 + ".yaml", "a file name of 305 bytes"),
+    ("rig {d}/" + "m" * 300 + ".obj -l {d}/lm_missing.yaml -o {d}/f.yaml", "a file name of 304 bytes"),
+    ("validate " + "/".join(["d" * 200] * 25), "the path is 5024 bytes long"),
+    # Sizes before work.
+    ("rig {d}/huge.obj -l {d}/lm_missing.yaml -o {d}/f.yaml", "huge.obj: is 600 MiB; a mesh Mien reads is at most 512"),
+    ("sheet happy sad yawn happy sad yawn happy sad yawn -o {d}/s.png --size 8192x8192",
+     "s.png: a sheet of 9 cells of 8192x8192 is 25392x28122 pixels"),
+    # Outputs that exist and are not regular files are never replaced.
+    pytest.param("compose mul 0.5 happy -o {d}/fifo.yaml", "fifo.yaml: exists and is not a regular file",
+                 marks=_proc),
+    pytest.param("export happy -o {d}/fifo.csv", "fifo.csv: exists and is not a regular file", marks=_proc),
+    pytest.param("compose mul 0.5 happy -o /dev/full", "/dev/full: exists and is not a regular file", marks=_proc),
+    pytest.param("render happy -o /dev/null", "/dev/null", marks=_proc),
+    pytest.param("info {d}/fifo.yaml", "fifo.yaml: is not a regular file", marks=_proc),
 ]
 
 
