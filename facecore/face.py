@@ -22,6 +22,9 @@ from .yamlio import atomic_write_text, dump_yaml, load_document
 if TYPE_CHECKING:
     from scipy.sparse import csr_matrix
 
+    from .deform import ForwardModel
+    from .kinematics import Chain
+
 F64 = NDArray[np.float64]
 FACE_SCHEMA = "mien/face@1"
 
@@ -82,6 +85,19 @@ class Face:
         from .deform import linear_basis
 
         return linear_basis(self.rest, self.rig)
+
+    @cached_property
+    def model(self) -> ForwardModel:
+        """Everything :func:`facecore.deform.deform` precomputes for this face (the basis in the layout the
+        rigid parts use, each rigid part's vertex sets), built on first use."""
+        from .deform import forward_model
+
+        return forward_model(self.rest, self.rig, self.basis)
+
+    @property
+    def chain(self) -> Chain:
+        """The rig's rigid parts (:func:`facecore.kinematics.rigid_chain`) with their vertex index sets."""
+        return self.model.chain
 
     @property
     def height(self) -> float:

@@ -38,13 +38,14 @@ from __future__ import annotations
 
 import weakref
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .controls import HI, INDEX, LO, N_CONTROLS, NAMES, SPAN, clamp, indices
+from . import kinematics
+from .controls import HI, INDEX, LO, N_CONTROLS, SPAN, clamp, indices
 from .deform import LINEAR_INDEX, LINEAR_NAMES
 from .errors import MienError
 from .face import fdp_sort_key
@@ -72,322 +73,6 @@ _ZONE_EPS = 1e-4
 
 class SolveError(MienError, ValueError):
     """Bad solver input a user can cause: an unknown feature point, a target that is not three numbers."""
-
-
-# ----------------------------------------------------------------------------- forward model of the points
-
-
-def _rotate(v: F64, axis: F64, ang: F64) -> F64:
-    """Rodrigues on batches: vectors ``v`` (m, n, 3) about unit ``axis`` (3,) or (m, 1, 3) by ``ang`` (m, n)
-    radians, right-handed (the same rotation as :func:`facecore.deform.rotate`)."""
-    c = np.cos(ang)[..., None]
-    s = np.sin(ang)[..., None]
-    ax = np.broadcast_to(axis, v.shape)
-    kx, ky, kz = ax[..., 0], ax[..., 1], ax[..., 2]
-    vx, vy, vz = v[..., 0], v[..., 1], v[..., 2]
-    cross = np.stack([ky * vz - kz * vy, kz * vx - kx * vz, kx * vy - ky * vx], axis=-1)
-    kv = (kx * vx + ky * vy + kz * vz)[..., None]
-    out: F64 = v * c + cross * s + ax * kv * (1.0 - c)
-    return out
-
-
-@dataclass
-class _Hinge:
-    pivot: F64  # (3,)
-    axis: F64  # (3,) unit
-    weights: F64  # (n,)
-    angle: float  # radians at control value 1
-    control: int
-
-
-@dataclass
-class _EyeOp:
-    centre: F64
-    pitch_axis: F64
-    yaw_axis: F64
-    weights: F64
-    pitch: int
-    yaw: int
-
-
-@dataclass
-class _Op:
-    """One weighted rigid motion: a rotation by ``scale * value`` radians per point about ``pivot``/``axis``
-    ("rot"; "tongue" is a rotation whose pivot rides on the jaw), or a translation by ``scale * value *
-    vector`` ("shift"); ``scale`` (n,) folds the per-vertex weight and the control's unit together."""
-
-    kind: str
-    control: int
-    scale: F64
-    pivot: F64 | None = None
-    axis: F64 | None = None
-    vector: F64 | None = None
-    kx: F64 | None = None  # skew(axis), and its square: cached, the chain runs on every drag step
-    kx2: F64 | None = None
-
-    def __post_init__(self) -> None:
-        if self.axis is not None:
-            self.kx = _skew(self.axis)
-            self.kx2 = self.kx @ self.kx
-
-
-_I3 = np.eye(3)
-
-
-def _skew(a: F64) -> F64:
-    """(3, 3) K with K @ v = a x v."""
-    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
-
-
-@dataclass
-class PointKinematics:
-    """The rigid parts of SPEC.md section 2 (steps 3-7) restricted to a few vertices, batched over states.
-
-    :func:`facecore.deform.rigid_parts` moves a whole mesh for one state; this moves n points for m states
-    at once, which is what finite-difference Jacobians and the solvers need. It reproduces ``rigid_parts``
-    exactly at those vertices (the tests check it).
-    """
-
-    n: int
-    jaw: _Hinge | None = None
-    jaw_shift_axes: F64 | None = None  # (2, 3): thrust and slide axes times the mouth width
-    lids: list[_Hinge] = field(default_factory=list)
-    eyes: list[_EyeOp] = field(default_factory=list)
-    tongue: _Hinge | None = None
-    head_pivot: F64 | None = None
-    head_frame: F64 | None = None
-    head_weights: F64 | None = None
-    _op_cache: list[_Op] | None = None
-    _rot_slot: dict[int, int] = field(default_factory=dict)
-    _rot_control: I64 = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
-    _rot_scale: F64 = field(default_factory=lambda: np.zeros((0, 0)))
-    _rot_kx: F64 = field(default_factory=lambda: np.zeros((0, 1, 3, 3)))
-    _rot_kx2: F64 = field(default_factory=lambda: np.zeros((0, 1, 3, 3)))
-
-    @classmethod
-    def from_face(cls, face: Face, vertices: I64) -> PointKinematics:
-        rig = face.rig
-        pk = cls(len(vertices))
-        if rig.jaw is not None:
-            h = rig.jaw.hinge
-            pk.jaw = _Hinge(h.pivot, h.axis, h.weights[vertices], float(np.radians(h.angle_deg)),
-                            INDEX["jaw_open"])
-            pk.jaw_shift_axes = np.stack([rig.jaw.thrust_axis, rig.jaw.slide_axis]) * rig.jaw.mouth_width
-        for side, h in rig.eyelids.items():
-            pk.lids.append(_Hinge(h.pivot, h.axis, h.weights[vertices], float(np.radians(h.angle_deg)),
-                                  INDEX[f"eyelid_{side}"]))
-        for side, e in rig.eyes.items():
-            pk.eyes.append(_EyeOp(e.centre, e.pitch_axis, e.yaw_axis, e.weights[vertices],
-                                  INDEX[f"eye_pitch_{side}"], INDEX[f"eye_yaw_{side}"]))
-        if rig.tongue is not None:
-            t = rig.tongue
-            pk.tongue = _Hinge(t.pivot, t.axis / np.linalg.norm(t.axis), t.weights[vertices],
-                               float(np.radians(t.angle_deg)), INDEX["tongue_raise"])
-        if rig.head is not None:
-            pk.head_pivot = rig.head.pivot
-            pk.head_frame = np.asarray(rig.head.frame, dtype=np.float64)
-            pk.head_weights = rig.head.weights[vertices]
-        return pk
-
-    def apply(self, q: F64, r: F64) -> F64:
-        """Positions after the rigid parts, ``(m, n, 3)``, from pre-rigid positions ``q`` (m, n, 3) or
-        (n, 3) and states ``r`` (m, 39) (already inside their ranges)."""
-        m = r.shape[0]
-        p = np.broadcast_to(q, (m, self.n, 3)).astype(np.float64, copy=True)
-        # 3. jaw: weighted rotation about the hinge, then the weighted translation.
-        tongue_pivot: F64 | None = None
-        tongue_axis: F64 | None = None
-        if self.jaw is not None and self.jaw_shift_axes is not None:
-            j = self.jaw
-            opening = r[:, j.control] * j.angle  # (m,)
-            p = j.pivot + _rotate(p - j.pivot, j.axis, j.weights[None, :] * opening[:, None])
-            shift = r[:, [INDEX["jaw_thrust"], INDEX["jaw_slide"]]] @ self.jaw_shift_axes  # (m, 3)
-            p = p + j.weights[None, :, None] * shift[:, None, :]
-            if self.tongue is not None:
-                # The tongue rides on the jaw: its root and axis turn with a fully weighted jaw vertex.
-                one = np.ones((m, 1))
-                tongue_pivot = j.pivot + _rotate((self.tongue.pivot - j.pivot)[None, None, :] * one[..., None],
-                                                 j.axis, opening[:, None]) + shift[:, None, :]
-                tongue_axis = _rotate(self.tongue.axis[None, None, :] * one[..., None], j.axis,
-                                      opening[:, None])
-        # 4. eyelids.
-        for h in self.lids:
-            ang = h.weights[None, :] * (r[:, h.control] * h.angle)[:, None]
-            p = h.pivot + _rotate(p - h.pivot, h.axis, ang)
-        # 5. eyeballs: pitch, then yaw about the fixed vertical axis.
-        for e in self.eyes:
-            pitch = np.radians(r[:, e.pitch])[:, None] * e.weights[None, :]
-            yaw = np.radians(r[:, e.yaw])[:, None] * e.weights[None, :]
-            p = e.centre + _rotate(p - e.centre, e.pitch_axis, pitch)
-            p = e.centre + _rotate(p - e.centre, e.yaw_axis, yaw)
-        # 6. tongue.
-        if self.tongue is not None:
-            t = self.tongue
-            pivot = t.pivot if tongue_pivot is None else tongue_pivot
-            axis = t.axis if tongue_axis is None else tongue_axis
-            ang = t.weights[None, :] * (r[:, t.control] * t.angle)[:, None]
-            p = pivot + _rotate(p - pivot, axis, ang)
-        # 7. head: R_y(yaw) R_x(pitch) R_z(roll) about FDP 7.1, each angle scaled by the neck weight.
-        if self.head_pivot is not None and self.head_frame is not None and self.head_weights is not None:
-            c, fr, w = self.head_pivot, self.head_frame, self.head_weights[None, :]
-            for col, name in ((2, "head_roll"), (0, "head_pitch"), (1, "head_yaw")):
-                p = c + _rotate(p - c, fr[:, col], w * np.radians(r[:, INDEX[name]])[:, None])
-        return p
-
-    def _ops(self) -> list[_Op]:
-        """The rigid parts as a flat list of weighted rotations and translations, in the order of
-        :func:`facecore.deform.rigid_parts`; parts that move none of the points are left out."""
-        if self._op_cache is not None:
-            return self._op_cache
-        ops: list[_Op] = []
-        deg = float(np.pi / 180.0)
-        if self.jaw is not None and self.jaw_shift_axes is not None:
-            j = self.jaw
-            if np.any(j.weights):
-                ops.append(_Op("rot", j.control, j.weights * j.angle, j.pivot, j.axis))
-                ops.append(_Op("shift", INDEX["jaw_thrust"], j.weights, vector=self.jaw_shift_axes[0]))
-                ops.append(_Op("shift", INDEX["jaw_slide"], j.weights, vector=self.jaw_shift_axes[1]))
-        for h in self.lids:
-            if np.any(h.weights):
-                ops.append(_Op("rot", h.control, h.weights * h.angle, h.pivot, h.axis))
-        for e in self.eyes:
-            if np.any(e.weights):
-                ops.append(_Op("rot", e.pitch, e.weights * deg, e.centre, e.pitch_axis))
-                ops.append(_Op("rot", e.yaw, e.weights * deg, e.centre, e.yaw_axis))
-        if self.tongue is not None and np.any(self.tongue.weights):
-            t = self.tongue
-            ops.append(_Op("tongue", t.control, t.weights * t.angle, t.pivot, t.axis))
-        if (self.head_pivot is not None and self.head_frame is not None and self.head_weights is not None
-                and np.any(self.head_weights)):
-            for col, name in ((2, "head_roll"), (0, "head_pitch"), (1, "head_yaw")):
-                ops.append(_Op("rot", INDEX[name], self.head_weights * deg, self.head_pivot,
-                               self.head_frame[:, col] / np.linalg.norm(self.head_frame[:, col])))
-        self._op_cache = ops
-        # The fixed-axis rotations, stacked, so one call builds all their per-point matrices (chain).
-        rot = [i for i, op in enumerate(ops) if op.kind == "rot"]
-        self._rot_slot = {i: k for k, i in enumerate(rot)}
-        self._rot_control = np.array([ops[i].control for i in rot], dtype=np.int64)
-        self._rot_scale = np.array([ops[i].scale for i in rot]).reshape(len(rot), self.n)
-        self._rot_kx = np.array([ops[i].kx for i in rot]).reshape(len(rot), 1, 3, 3)
-        self._rot_kx2 = np.array([ops[i].kx2 for i in rot]).reshape(len(rot), 1, 3, 3)
-        return ops
-
-    def chain(self, q: F64, r: F64, jacobian: bool = False) -> tuple[F64, F64 | None, F64 | None]:
-        """The rigid parts for one state, tracking their linear part and derivatives.
-
-        Parameters
-        ----------
-        q : (n, 3) pre-rigid positions (rest plus muscle displacement)
-        r : (39,) the state, inside its ranges
-        jacobian : also return the linear part A and the rigid-control Jacobian
-
-        Returns
-        -------
-        p : (n, 3) positions, the same as :meth:`apply`
-        A : (n, 3, 3) dp/dq (a rotation per point), or None
-        J : (n, 3, 39) dp/dr, non-zero only in the rigid controls' columns, or None
-
-        Each op turns x into R x + t; its derivative with respect to its control, taken at the op's output,
-        is w * (axis x (x - pivot)) for a rotation and w * vector for a translation; carried to the end
-        by the ops after it (J = R_last ... R_next @ that vector).
-        """
-        x = np.array(q, dtype=np.float64, copy=True)
-        mats: list[F64 | None] = []
-        derivs: list[list[tuple[int, F64]]] = []
-        tongue_pivot, tongue_axis = None, None
-        jaw_open = 0.0
-        ops = self._ops()
-        # All the active fixed-axis rotations' per-point matrices at once (Rodrigues: I + sin K + (1-cos) K²).
-        values = r[self._rot_control]
-        act = np.flatnonzero(values)
-        slot_of = np.full(len(values), -1)
-        slot_of[act] = np.arange(len(act))
-        if act.size:
-            ang = self._rot_scale[act] * values[act, None]
-            rms = (_I3 + np.sin(ang)[..., None, None] * self._rot_kx[act]
-                   + (1.0 - np.cos(ang))[..., None, None] * self._rot_kx2[act])
-        for i, op in enumerate(ops):
-            v = float(r[op.control])
-            d: list[tuple[int, F64]] = []
-            if op.kind == "shift":
-                assert op.vector is not None
-                if v != 0.0:
-                    x = x + (op.scale * v)[:, None] * op.vector
-                if jacobian:
-                    d.append((op.control, op.scale[:, None] * op.vector))
-                mats.append(None)
-                derivs.append(d)
-                continue
-            assert op.pivot is not None and op.axis is not None
-            pivot, axis = op.pivot, op.axis
-            if op.kind == "tongue" and self.jaw is not None and self.jaw_shift_axes is not None:
-                # The tongue rides on the jaw: its root and axis turn with a fully weighted jaw vertex.
-                j = self.jaw
-                jaw_open = float(r[j.control]) * j.angle
-                shift = r[[INDEX["jaw_thrust"], INDEX["jaw_slide"]]] @ self.jaw_shift_axes
-                tongue_pivot = j.pivot + _rotate((op.pivot - j.pivot)[None, None], j.axis,
-                                                 np.array([[jaw_open]]))[0, 0] + shift
-                tongue_axis = _rotate(op.axis[None, None], j.axis, np.array([[jaw_open]]))[0, 0]
-                pivot, axis = tongue_pivot, tongue_axis
-            kx, kx2 = (op.kx, op.kx2) if axis is op.axis else (_skew(axis), None)
-            assert kx is not None
-            slot = self._rot_slot.get(i, -1)
-            if slot >= 0 and slot_of[slot] >= 0:
-                rm = rms[slot_of[slot]]
-                x = pivot + np.einsum("nab,nb->na", rm, x - pivot)
-                mats.append(rm)
-            elif v != 0.0:
-                ang = op.scale * v
-                sn, cs = np.sin(ang), np.cos(ang)
-                rm = _I3 + sn[:, None, None] * kx + (1.0 - cs)[:, None, None] * (kx @ kx if kx2 is None else kx2)
-                x = pivot + np.einsum("nab,nb->na", rm, x - pivot)
-                mats.append(rm)
-            else:
-                mats.append(None)
-            if jacobian:
-                d.append((op.control, op.scale[:, None] * ((x - pivot) @ kx.T)))
-            derivs.append(d)
-        if not jacobian:
-            return x, None, None
-        # Backward: carry each op's derivative through the ops after it; the product is A.
-        n = len(x)
-        jac = np.zeros((n, 3, N_CONTROLS))
-        after: F64 | None = None  # R_last ... R_(o+1), None while it is the identity
-        for rmat, d in zip(reversed(mats), reversed(derivs), strict=True):
-            for c, vec in d:
-                jac[:, :, c] += vec if after is None else np.einsum("nab,nb->na", after, vec)
-            if rmat is not None:
-                after = rmat if after is None else np.einsum("nab,nbc->nac", after, rmat)
-        a = np.broadcast_to(_I3, (n, 3, 3)).copy() if after is None else after
-        if tongue_pivot is not None and self.tongue is not None and self.jaw is not None:
-            # The tongue's root moves with the jaw: for the points on the tongue the jaw columns also
-            # carry that motion, which the chain above leaves out; finite differences fill it in.
-            on = np.flatnonzero(self.tongue.weights)
-            cols = np.array([INDEX["jaw_open"], INDEX["jaw_thrust"], INDEX["jaw_slide"]], dtype=np.int64)
-            step = 1e-6 * SPAN[cols]
-            step = np.where(r[cols] + step > HI[cols], -step, step)
-            rs = np.repeat(r[None, :], 3, axis=0)
-            rs[np.arange(3), cols] += step
-            fp = self.apply(q, rs)[:, on]
-            jac[np.ix_(on, np.arange(3), cols)] = np.moveaxis((fp - x[on][None]) / step[:, None, None], 0, -1)
-        return x, a, jac
-
-    def moved_by(self, control: int) -> NDArray[np.bool_]:
-        """(n,) which of the points the rigid control can move at all."""
-        out = np.zeros(self.n, dtype=bool)
-        hinges = [h for h in [self.jaw, self.tongue, *self.lids] if h is not None]
-        for h in hinges:
-            if h.control == control or (self.jaw is h and control in (INDEX["jaw_thrust"], INDEX["jaw_slide"])):
-                out |= h.weights != 0
-        if self.tongue is not None and self.jaw is not None and control in (
-                INDEX["jaw_open"], INDEX["jaw_thrust"], INDEX["jaw_slide"]):
-            out |= self.tongue.weights != 0
-        for e in self.eyes:
-            if control in (e.pitch, e.yaw):
-                out |= e.weights != 0
-        if self.head_weights is not None and NAMES[control].startswith("head_"):
-            out |= self.head_weights != 0
-        return out
 
 
 # ------------------------------------------------------------------------------------- a box-bounded QP
@@ -526,7 +211,8 @@ class Solver:
         rows = (3 * self.vertices[:, None] + np.arange(3)[None, :]).ravel()
         self.basis: F64 = np.asarray(face.basis[rows].toarray(), dtype=np.float64).reshape(k, 3, -1)
         self.rest: F64 = np.asarray(face.rest[self.vertices], dtype=np.float64)
-        self.kin = PointKinematics.from_face(face, self.vertices)
+        # The rigid parts on the feature points: the same chain deform runs on the whole mesh.
+        self.kin = face.chain.subset(self.vertices)
         self.mouth_width = _mouth_width(face)
         # 2. Which rigid controls move any landmark: the others need no Jacobian column.
         self.rigid_active: I64 = np.array([c for c in RIGID_INDEX if self.kin.moved_by(int(c)).any()],
@@ -560,26 +246,25 @@ class Solver:
     def _forward(self, r: F64) -> F64:
         """(k, 3) feature points for one state r (39,) inside its ranges."""
         q = self.rest + self.basis @ r[LINEAR_INDEX]
-        return self.kin.chain(q, r)[0]
+        out: F64 = kinematics.apply(self.kin, q, r[None])[0]
+        return out
 
     def _linearise(self, r: F64) -> tuple[F64, F64]:
         """Feature points f (k, 3) at state r (39,) and the Jacobian df/dr (k, 3, 39).
 
         The rigid map is p = A q + t per point for a fixed state (every vertex turns about fixed pivots by
         angles set by its own weights), so the muscle columns are exactly A @ B; the rigid columns come
-        from the chain rule through the rigid parts (:meth:`PointKinematics.chain`).
+        from the chain rule through the rigid parts (:func:`facecore.kinematics.jacobian`).
         """
         q = self.rest + self.basis @ r[LINEAR_INDEX]
-        f, a, jac = self.kin.chain(q, r, jacobian=True)
-        assert a is not None and jac is not None
+        f, a, jac = kinematics.jacobian(self.kin, q, r)
         jac[:, :, LINEAR_INDEX] = np.einsum("kab,kbc->kac", a, self.basis)
         return f, jac
 
     def _affine(self, r: F64) -> tuple[F64, F64, F64]:
         """The rigid map at state r (39,) as p = A q + t per point: (q (k, 3), A (k, 3, 3), t (k, 3))."""
         q = self.rest + self.basis @ r[LINEAR_INDEX]
-        p, a, _ = self.kin.chain(q, r, jacobian=True)
-        assert a is not None
+        p, a, _ = kinematics.jacobian(self.kin, q, r)
         return q, a, p - np.einsum("kab,kb->ka", a, q)
 
     # -- input ------------------------------------------------------------------------------------------
@@ -833,26 +518,27 @@ class _PaperTables:
                 self.sphincter_frame[i] = np.asarray(sp.frame, dtype=np.float64)
         # The independent parts and the points each is inverted from (SPEC.md section 5 step 2).
         no_muscle = ~self.covers.any(axis=1)
+        stages = {st.name: st for st in kin.stages}
+        weight = {name: kin.weights(st) for name, st in stages.items()}  # (k,) per part
         rigid_w = np.zeros(k)
-        for h in [kin.jaw, kin.tongue, *kin.lids]:
-            if h is not None:
-                rigid_w = np.maximum(rigid_w, np.abs(h.weights))
-        for e in kin.eyes:
-            rigid_w = np.maximum(rigid_w, np.abs(e.weights))
+        for name, w in weight.items():
+            if name != "head":
+                rigid_w = np.maximum(rigid_w, np.abs(w))
         self.parts: list[tuple[str, I64, NDArray[np.bool_]]] = []
-        if kin.head_weights is not None:
+        if "head" in weight:
             # The head from the points nothing else moves (skull, ears, nose bridge, eye corners).
-            pts = no_muscle & (rigid_w == 0) & (kin.head_weights > 0.99)
+            pts = no_muscle & (rigid_w == 0) & (weight["head"] > 0.99)
             self.parts.append(("head", _idx(["head_pitch", "head_yaw", "head_roll"]), pts))
-        for e in kin.eyes:
-            self.parts.append(("eye", np.array([e.pitch, e.yaw], dtype=np.int64), e.weights > 0.5))
-        for h in kin.lids:
-            self.parts.append(("lid", np.array([h.control], dtype=np.int64), h.weights > 0.5))
-        if kin.jaw is not None:
-            self.parts.append(("jaw", _idx(["jaw_open", "jaw_thrust", "jaw_slide"]), kin.jaw.weights > 0.5))
-        if kin.tongue is not None:
-            self.parts.append(("tongue", np.array([kin.tongue.control], dtype=np.int64),
-                               kin.tongue.weights > 0.5))
+        for kind in ("eye", "eyelid"):
+            for name, st in stages.items():
+                if name.startswith(kind + "_"):
+                    self.parts.append((kind if kind == "eye" else "lid", np.array(st.controls, dtype=np.int64),
+                                       weight[name] > 0.5))
+        if "jaw" in weight:
+            self.parts.append(("jaw", _idx(["jaw_open", "jaw_thrust", "jaw_slide"]), weight["jaw"] > 0.5))
+        if "tongue" in weight:
+            self.parts.append(("tongue", np.array(stages["tongue"].controls, dtype=np.int64),
+                               weight["tongue"] > 0.5))
 
     def solve(self, sel: I64, y: F64, prev: F64, locked: NDArray[np.bool_], passes: int = 1) -> tuple[F64, int]:
         s = self.s

@@ -173,7 +173,7 @@ def test_falloff_and_angle_values_follow_spec_formula():
 
 def test_head_and_eye_rotation_orders(synth):
     """Head: R = R_y(yaw) R_x(pitch) R_z(roll) about FDP 7.1; eyes: pitch, then yaw (SPEC section 2)."""
-    from facecore.deform import rotation_matrix
+    from facecore.kinematics import rotation_matrices as rotation_matrix
 
     hd = synth.rig.head
     full = np.flatnonzero(hd.weights == 1.0)

@@ -1,0 +1,580 @@
+"""The rigid parts of the forward model (SPEC.md section 2, steps 3-7), written once.
+
+Jaw, eyelids, eyeballs, tongue and head are one :class:`Chain` of :class:`Stage` s, each a few weighted
+rotations and translations (:class:`Motion`) applied in order. A vertex's weight in a stage scales every
+angle and every translation of that stage (the rig's blend bands: neck, chin, lid margins, tongue root).
+The chain is built once per rig (:func:`rigid_chain`) with each stage's vertex index sets precomputed, so
+an evaluation touches only the vertices a part moves:
+
+- the fully weighted vertices of a stage (w == 1: most of the head, the lower teeth, the eyeballs) share
+  one composed affine map per state: one 3x3 product;
+- the blend band (0 < w < 1) pays for per-vertex rotations, vectorised over vertices and states, done as
+  plane rotations in the stage's own orthonormal frame when its axes allow (the head's pitch, yaw and roll
+  axes are one frame, an eye's pitch and yaw two of its axes).
+
+Every user of the rigid parts calls these functions: :func:`facecore.deform.deform` on the whole mesh,
+the solvers on the feature points (:meth:`Chain.subset`, :func:`jacobian`), the level-of-detail proxy, the
+glTF bake and the benchmarks. ``shaders/deform.glsl`` is the GPU twin, held to this by the parity test.
+
+Shapes: n vertices; positions ``(B, n, 3) float64`` (or axis-major ``(B, 3, n)``); face states
+``(B, 39) float64``, already clamped to their ranges (:func:`facecore.controls.clamp`).
+"""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .controls import HI, INDEX, N_CONTROLS, SPAN
+
+if TYPE_CHECKING:
+    from .rig import Rig
+
+F64 = NDArray[np.float64]
+I64 = NDArray[np.int64]
+
+__all__ = ["Chain", "Motion", "Stage", "apply", "apply_axis_major", "jacobian", "rigid_chain", "rotate",
+           "rotation_matrices", "skew"]
+
+_DEG = float(np.pi / 180.0)
+_JAW_CONTROLS = (INDEX["jaw_open"], INDEX["jaw_thrust"], INDEX["jaw_slide"])
+_I3 = np.eye(3)
+
+
+# ----------------------------------------------------------------------------------------- Rodrigues
+
+
+def skew(axis: F64) -> F64:
+    """(..., 3, 3) K with K @ v = axis x v, for axes (..., 3)."""
+    a = np.asarray(axis, dtype=np.float64)
+    out = np.zeros((*a.shape[:-1], 3, 3))
+    out[..., 0, 1], out[..., 0, 2] = -a[..., 2], a[..., 1]
+    out[..., 1, 0], out[..., 1, 2] = a[..., 2], -a[..., 0]
+    out[..., 2, 0], out[..., 2, 1] = -a[..., 1], a[..., 0]
+    return out
+
+
+def rotation_matrices(axis: F64, angle: F64 | float) -> F64:
+    """Right-handed rotations about unit ``axis`` (3,) or (..., 3) by ``angle`` radians (...):
+    ``(..., 3, 3)`` = I + sin(a) K + (1 - cos(a)) K² (Rodrigues)."""
+    ang = np.asarray(angle, dtype=np.float64)
+    k = skew(axis)
+    s, c1 = _sincos(ang)
+    out: F64 = _I3 + s[..., None, None] * k + c1[..., None, None] * (k @ k)
+    return out
+
+
+def _sincos(ang: F64) -> tuple[F64, F64]:
+    """(sin a, 1 - cos a) in float64, for angles of any shape."""
+    h = np.sin(0.5 * ang)
+    return np.sin(ang), 2.0 * h * h  # 1 - cos a = 2 sin²(a/2): no cancellation at small angles
+
+
+@dataclass(frozen=True)
+class BandWeights:
+    """A blend band's per-vertex weights ``w`` (k,) and, when many vertices share a weight, the distinct
+    weights ``uniq`` (u,) with ``inverse`` (k,) such that ``uniq[inverse] == w``.
+
+    Why: every band vertex turns by its own angle w * value, and a float64 sine costs as much as a dozen
+    array operations; the built-in head's neck band has half as many distinct weights as vertices, so the
+    sines are taken once per weight and gathered, with bit-identical results. (float32 sines would be
+    cheaper still, but their per-vertex rounding turns the normals of the teeth, which sit in the neck's
+    band, by more than the GPU parity allows.)
+    """
+
+    w: F64
+    w32: NDArray[np.float32]
+    uniq: F64 | None
+    inverse: NDArray[np.intp] | None
+
+    @classmethod
+    def of(cls, w: F64) -> BandWeights:
+        w = np.ascontiguousarray(w, dtype=np.float64)
+        uniq, inverse = np.unique(w, return_inverse=True)
+        if 10 * len(uniq) > 7 * len(w):  # the gather would cost more than the sines it saves
+            return cls(w, w.astype(np.float32), None, None)
+        return cls(w, w.astype(np.float32), uniq, inverse.astype(np.intp))
+
+    def sincos(self, value: F64, out: tuple[F64, F64] | None = None) -> tuple[F64, F64]:
+        """(sin a, cos a), each (B, k), of the angles a = w * value for amounts ``value`` (B, 1)."""
+        if self.uniq is None:
+            ang = self.w[None, :] * value
+            if out is None:
+                return np.sin(ang), np.cos(ang)
+            return np.sin(ang, out=out[0]), np.cos(ang, out=out[1])
+        assert self.inverse is not None
+        ang = self.uniq[None, :] * value
+        su, cu = np.sin(ang), np.cos(ang)
+        if out is None:
+            return np.take(su, self.inverse, axis=1), np.take(cu, self.inverse, axis=1)
+        return np.take(su, self.inverse, axis=1, out=out[0]), np.take(cu, self.inverse, axis=1, out=out[1])
+
+
+def _rotate_soa(x: F64, pivot: F64, k: F64, s: NDArray[np.floating[Any]], c1: NDArray[np.floating[Any]]) -> F64:
+    """Rodrigues on axis-major points ``x`` (B, 3, n) about ``pivot`` (B, 3) with skew(axis) ``k``
+    (B, 3, 3), angles given as ``s`` = sin and ``c1`` = 1 - cos (B, n): x + s K v + (1 - cos) K² v with
+    v = x - pivot. Updates ``x`` in place."""
+    v = x - pivot[:, :, None]
+    kv = k @ v
+    kkv = k @ kv
+    kv *= s[:, None, :]
+    kkv *= c1[:, None, :]
+    x += kv
+    x += kkv
+    return x
+
+
+def rotate(points: F64, pivot: F64, axis: F64, angle: F64 | float) -> F64:
+    """Rotate ``points`` (n, 3) about the line through ``pivot`` (3,) along unit ``axis`` (3,) by
+    ``angle`` radians, a scalar or one per point (n,), right-handed (Rodrigues, float64)."""
+    pts = np.asarray(points, dtype=np.float64)
+    ang = np.broadcast_to(np.asarray(angle, dtype=np.float64), pts.shape[:1])
+    s, c1 = _sincos(ang)
+    x = np.ascontiguousarray(pts.T)[None]
+    k = skew(np.asarray(axis, dtype=np.float64))[None]
+    out: F64 = _rotate_soa(x, np.asarray(pivot, dtype=np.float64)[None], k, s[None], c1[None])[0].T
+    return out
+
+
+# ------------------------------------------------------------------------------------------ the chain
+
+
+@dataclass(frozen=True)
+class Motion:
+    """One weighted motion driven by one control: a rotation by ``unit * value`` radians about the line
+    through ``pivot`` along unit ``axis`` ("rotate"), or a translation by ``unit * value * axis`` metres
+    ("translate"). A vertex of weight w moves by the same motion with ``value`` scaled by w."""
+
+    control: int
+    kind: Literal["rotate", "translate"]
+    unit: float
+    pivot: F64
+    axis: F64
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One rigid part: its motions in order, and which vertices it moves with what weight.
+
+    ``full`` (kf,) are the vertices of weight exactly 1, ``part`` (kp,) those strictly between 0 and 1 with
+    their weights ``part_w`` (kp,) (``band``: the same, with the bookkeeping for their sines); every other
+    vertex the stage leaves bit-identical. ``rides_jaw``: the stage's pivots and axes are carried by the
+    jaw's fully weighted map first (the tongue's root sits on the jaw).
+
+    ``dense`` (n,): when the band is most of the mesh, its weights over the whole array (0 off the band),
+    so the band is processed in place instead of gathered and scattered.
+
+    ``frame`` (3, 3), when not None, is an orthonormal right-handed frame whose columns are (up to sign)
+    the axes of all the stage's rotations, which share one pivot; ``plane`` then gives per motion the
+    frame column it turns about and the sign (None for a translation), and ``local`` per motion the
+    translation direction in that frame. The blend band is rotated in that frame: a rotation about a
+    coordinate axis turns two coordinates, a fraction of the work of a general Rodrigues rotation.
+    """
+
+    name: str
+    motions: tuple[Motion, ...]
+    full: I64
+    part: I64
+    part_w: F64
+    rides_jaw: bool = False
+    band: BandWeights | None = None
+    dense: BandWeights | None = None
+    dense_zero: I64 | None = None
+    frame: F64 | None = None
+    plane: tuple[tuple[int, float] | None, ...] = ()
+    local: tuple[F64 | None, ...] = ()
+
+    @property
+    def controls(self) -> tuple[int, ...]:
+        return tuple(m.control for m in self.motions)
+
+
+@dataclass(frozen=True)
+class Chain:
+    """The rigid parts of a rig in SPEC order (jaw, lids, eyes, tongue, head) over ``n`` vertices."""
+
+    n: int
+    stages: tuple[Stage, ...]
+
+    def subset(self, vertices: NDArray[np.integer]) -> Chain:
+        """The same chain on ``vertices`` (k,) only: point i of the subset is vertex ``vertices[i]``.
+        What the solvers evaluate on the feature points and the level-of-detail proxy on its vertices."""
+        idx = np.asarray(vertices, dtype=np.int64)
+        return Chain(len(idx), tuple(make_stage(st.name, st.motions, self.weights(st)[idx], st.rides_jaw)
+                                     for st in self.stages))
+
+    def weights(self, stage: Stage) -> F64:
+        """(n,) the stage's weight on every vertex (0 where it does not move)."""
+        w = np.zeros(self.n)
+        w[stage.full] = 1.0
+        w[stage.part] = stage.part_w
+        return w
+
+    def moved_by(self, control: int) -> NDArray[np.bool_]:
+        """(n,) which vertices the control can move at all (the tongue's root also moves with the jaw)."""
+        out = np.zeros(self.n, dtype=bool)
+        for st in self.stages:
+            if control in st.controls or (st.rides_jaw and control in _JAW_CONTROLS):
+                out[st.full] = True
+                out[st.part] = True
+        return out
+
+
+def _frame_of(motions: tuple[Motion, ...]) -> tuple[F64 | None, tuple[tuple[int, float] | None, ...]]:
+    """An orthonormal right-handed frame whose columns carry every rotation axis of ``motions`` (up to
+    sign), and per motion (column, sign); (None, ()) when the rotations do not share a pivot or their axes
+    are not pairwise orthogonal or parallel (then the band falls back to Rodrigues)."""
+    rots = [m for m in motions if m.kind == "rotate"]
+    if not rots or any(not np.array_equal(m.pivot, rots[0].pivot) for m in rots):
+        return None, ()
+    cols: list[F64] = []
+    for m in rots:
+        if any(abs(abs(float(m.axis @ c)) - 1.0) < 1e-12 for c in cols):
+            continue
+        if any(abs(float(m.axis @ c)) > 1e-12 for c in cols):
+            return None, ()
+        cols.append(m.axis)
+    if len(cols) == 1:  # any unit vector perpendicular to the one axis
+        a = cols[0]
+        helper = _I3[int(np.argmin(np.abs(a)))]
+        b = np.cross(a, helper)
+        cols.append(b / np.linalg.norm(b))
+    if len(cols) == 2:
+        cols.append(np.cross(cols[0], cols[1]))
+    frame = np.stack(cols, axis=1)
+    if np.linalg.det(frame) < 0:
+        frame[:, 2] = -frame[:, 2]
+    plane: list[tuple[int, float] | None] = []
+    for m in motions:
+        if m.kind == "translate":
+            plane.append(None)
+            continue
+        d = frame.T @ m.axis
+        j = int(np.argmax(np.abs(d)))
+        plane.append((j, float(np.sign(d[j]))))
+    return frame, tuple(plane)
+
+
+def make_stage(name: str, motions: tuple[Motion, ...], weights: F64, rides_jaw: bool = False) -> Stage:
+    """A :class:`Stage` from its motions and per-vertex weights (n,): the index sets and the band's frame."""
+    w = np.asarray(weights, dtype=np.float64)
+    full = np.flatnonzero(w == 1.0)
+    part = np.flatnonzero((w != 0.0) & (w != 1.0))
+    # When the band is most of the mesh, process the whole array in place (weight 0 off the band).
+    dense = BandWeights.of(np.where(w == 1.0, 0.0, w)) if 2 * part.size > len(w) else None
+    frame, plane = _frame_of(motions)
+    local = tuple(frame.T @ m.axis if frame is not None and m.kind == "translate" else None for m in motions)
+    return Stage(name, motions, full, part, np.ascontiguousarray(w[part]), rides_jaw,
+                 BandWeights.of(w[part]) if part.size and dense is None else None, dense,
+                 None if dense is None else np.flatnonzero(dense.w == 0.0), frame, plane, local)
+
+
+def _unit(v: F64) -> F64:
+    a = np.asarray(v, dtype=np.float64)
+    out: F64 = a / np.linalg.norm(a)
+    return out
+
+
+def rigid_chain(rig: Rig) -> Chain:
+    """The rig's rigid parts as a :class:`Chain` (SPEC.md section 2 steps 3-7, in that order):
+
+    3. jaw: rotation about the hinge by ``jaw_open * angle_deg``, then the translation
+       ``(jaw_thrust * thrust_axis + jaw_slide * slide_axis) * mouth_width``;
+    4. each eyelid: ``eyelid * angle_deg`` about its horizontal axis;
+    5. each eyeball: pitch, then yaw about its fixed vertical axis, about the eye's centre;
+    6. tongue: ``tongue_raise * angle_deg`` about its root, which rides on the jaw;
+    7. head: R_y(yaw) R_x(pitch) R_z(roll) about FDP 7.1, i.e. roll first.
+    """
+    zero = np.zeros(3)
+    stages: list[Stage] = []
+    if rig.jaw is not None:
+        jaw, h = rig.jaw, rig.jaw.hinge
+        stages.append(make_stage("jaw", (
+            Motion(INDEX["jaw_open"], "rotate", float(np.radians(h.angle_deg)), h.pivot, _unit(h.axis)),
+            Motion(INDEX["jaw_thrust"], "translate", float(jaw.mouth_width), zero, _unit(jaw.thrust_axis)),
+            Motion(INDEX["jaw_slide"], "translate", float(jaw.mouth_width), zero, _unit(jaw.slide_axis)),
+        ), h.weights))
+    for side, h in rig.eyelids.items():
+        stages.append(make_stage(f"eyelid_{side}", (
+            Motion(INDEX[f"eyelid_{side}"], "rotate", float(np.radians(h.angle_deg)), h.pivot, _unit(h.axis)),
+        ), h.weights))
+    for side, e in rig.eyes.items():
+        stages.append(make_stage(f"eye_{side}", (
+            Motion(INDEX[f"eye_pitch_{side}"], "rotate", _DEG, e.centre, _unit(e.pitch_axis)),
+            Motion(INDEX[f"eye_yaw_{side}"], "rotate", _DEG, e.centre, _unit(e.yaw_axis)),
+        ), e.weights))
+    if rig.tongue is not None:
+        t = rig.tongue
+        stages.append(make_stage("tongue", (
+            Motion(INDEX["tongue_raise"], "rotate", float(np.radians(t.angle_deg)), t.pivot, _unit(t.axis)),
+        ), t.weights, rides_jaw=rig.jaw is not None))
+    if rig.head is not None:
+        hd = rig.head
+        fr = np.asarray(hd.frame, dtype=np.float64)
+        stages.append(make_stage("head", tuple(
+            Motion(INDEX[name], "rotate", _DEG, hd.pivot, _unit(fr[:, col]))
+            for col, name in ((2, "head_roll"), (0, "head_pitch"), (1, "head_yaw"))), hd.weights))
+    return Chain(rig.n_vertices, tuple(stages))
+
+
+# ------------------------------------------------------------------------------------------ evaluation
+
+Carry = tuple[F64, F64]  # the jaw's map at weight 1 per state: (M (B, 3, 3), t (B, 3))
+
+
+def _placed(st: Stage, carry: Carry | None, b: int) -> tuple[F64, F64, F64 | None]:
+    """The stage's pivot (B, 3), motion axes (B, m, 3) and band frame (B, 3, 3) for this evaluation:
+    as built, or carried by the jaw's map when the stage rides it."""
+    pivots = np.stack([mo.pivot for mo in st.motions])[None]  # (1, m, 3)
+    axes = np.stack([mo.axis for mo in st.motions])[None]
+    frame = None if st.frame is None else st.frame[None]
+    if carry is not None and st.rides_jaw:
+        m, t = carry
+        pivots = pivots @ np.swapaxes(m, 1, 2) + t[:, None, :]
+        axes = axes @ np.swapaxes(m, 1, 2)
+        frame = None if frame is None else m @ frame
+    return np.broadcast_to(pivots, (b, *pivots.shape[1:])), np.broadcast_to(axes, (b, *axes.shape[1:])), frame
+
+
+def _stage_map(st: Stage, values: F64, pivots: F64, axes: F64) -> Carry:
+    """The stage's map at weight 1 for each state: x -> M x + t, (M (B, 3, 3), t (B, 3)). ``values``
+    (B, m) are the motions' amounts (radians or metres)."""
+    b = len(values)
+    m = np.broadcast_to(_I3, (b, 3, 3))
+    t = np.zeros((b, 3))
+    for i, mo in enumerate(st.motions):
+        val = values[:, i]
+        if mo.kind == "translate":
+            t = t + val[:, None] * axes[:, i]
+            continue
+        rm = rotation_matrices(axes[:, i], val)
+        c = pivots[:, i]
+        # x -> R (x - c) + c after (M, t): R M x + R (t - c) + c
+        m = rm @ m
+        t = np.einsum("bij,bj->bi", rm, t - c) + c
+    return m, t
+
+
+def apply(chain: Chain, p: F64, r: F64) -> F64:
+    """Positions after the rigid parts, ``(B, n, 3)``, from pre-rigid positions ``p`` (B, n, 3) or (n, 3)
+    (rest plus the muscle displacement) and clamped states ``r`` (B, 39). Vertices no stage moves come
+    out unchanged, bit for bit."""
+    r = np.asarray(r, dtype=np.float64)
+    if r.ndim != 2 or r.shape[1] != N_CONTROLS:
+        raise ValueError(f"states must be (B, {N_CONTROLS}), got {r.shape}")
+    x = np.array(np.broadcast_to(np.asarray(p, dtype=np.float64), (len(r), chain.n, 3)).transpose(0, 2, 1))
+    out: F64 = apply_axis_major(chain, x, r).transpose(0, 2, 1)
+    return out
+
+
+class Scratch:
+    """Work arrays reused from one evaluation to the next, by shape and role.
+
+    Why: a fresh array of a few MB is fresh memory for the allocator, and its first touch costs page
+    faults that on these machines take longer than the arithmetic (a 76k-vertex frame spent most of its
+    time there). One per thread (:func:`_scratch`), so two threads never share a buffer.
+    """
+
+    def __init__(self) -> None:
+        self._arrays: dict[tuple[str, tuple[int, ...], str], NDArray[Any]] = {}
+
+    def _get(self, role: str, shape: tuple[int, ...], dtype: type) -> NDArray[Any]:
+        key = (role, shape, np.dtype(dtype).str)
+        arr = self._arrays.get(key)
+        if arr is None:
+            if len(self._arrays) > 64:  # many shapes (proxies, subsets): start over rather than grow
+                self._arrays.clear()
+            arr = self._arrays[key] = np.empty(shape, dtype=dtype)
+        return arr
+
+    def get(self, role: str, shape: tuple[int, ...]) -> F64:
+        """A float64 work array of ``shape`` for ``role``; its contents are whatever the last user left."""
+        out: F64 = self._get(role, shape, np.float64)
+        return out
+
+    def get32(self, role: str, shape: tuple[int, ...]) -> NDArray[np.float32]:
+        out: NDArray[np.float32] = self._get(role, shape, np.float32)
+        return out
+
+
+_LOCAL = threading.local()
+
+
+def _scratch() -> Scratch:
+    sc: Scratch | None = getattr(_LOCAL, "scratch", None)
+    if sc is None:
+        sc = _LOCAL.scratch = Scratch()
+    return sc
+
+
+def apply_axis_major(chain: Chain, x: F64, r: F64) -> F64:
+    """:func:`apply` on positions stored axis-major, ``x`` (B, 3, n) C-contiguous, updated in place and
+    returned: what :func:`facecore.deform.deform` uses, since its sparse product writes that layout
+    directly, and numpy's per-point work over contiguous (n,) rows is several times faster than over
+    (n, 3) rows.
+
+    Per stage with any of its controls non-zero in some state:
+    1. the stage's map at weight 1 for each state (one composed rotation and translation, float64);
+    2. the fully weighted vertices: one 3x3 product;
+    3. the blend band: its motions one after the other, each angle and shift scaled per vertex.
+    """
+    b = len(r)
+    carry: Carry | None = None
+    sc = _scratch()
+    for st in chain.stages:
+        ctl = list(st.controls)
+        if not r[:, ctl].any():
+            if st.name == "jaw":
+                carry = (np.broadcast_to(_I3, (b, 3, 3)), np.zeros((b, 3)))
+            continue
+        values = r[:, ctl] * np.array([mo.unit for mo in st.motions])
+        pivots, axes, frame = _placed(st, carry, b)
+        m, t = _stage_map(st, values, pivots, axes)
+        if st.name == "jaw":
+            carry = (m, t)
+        if st.full.size:
+            shape = (b, 3, st.full.size)
+            g = np.take(x, st.full, axis=2, out=sc.get("gather", shape))
+            y = np.matmul(m, g, out=sc.get("full", shape))
+            y += t[:, :, None]
+            for a in range(3):
+                x[:, a, st.full] = y[:, a]
+        if st.dense is not None:
+            _blend(st, x, st.dense, values, pivots, axes, frame, sc)
+        elif st.band is not None:
+            g = np.take(x, st.part, axis=2, out=sc.get("band", (b, 3, st.part.size)))
+            band = _blend(st, g, st.band, values, pivots, axes, frame, sc)
+            for a in range(3):
+                x[:, a, st.part] = band[:, a]
+    return x
+
+
+def _blend(st: Stage, x: F64, bw: BandWeights, values: F64, pivots: F64, axes: F64, frame: F64 | None,
+           sc: Scratch) -> F64:
+    """The stage's motions on band points x (B, 3, k) of weights ``bw`` (k,), each amount scaled by its
+    point's weight; ``x`` is updated in place. Points of weight 0 (only the dense case has them) come out
+    bit-identical."""
+    b, k = len(x), x.shape[2]
+    w = bw.w
+    if frame is None:  # Rodrigues, motion by motion
+        for i, mo in enumerate(st.motions):
+            if not values[:, i].any():
+                continue
+            if mo.kind == "translate":
+                amount = w[None, :] * values[:, i, None]  # (B, k) metres along the axis
+                x += axes[:, i, :, None] * amount[:, None, :]
+            else:
+                s, c = bw.sincos(values[:, i, None])
+                _rotate_soa(x, pivots[:, i], skew(axes[:, i]), s, 1.0 - c)
+        return x
+    # In the stage's frame: u = F^T (x - c); a rotation about column j turns coordinates (j+1, j+2);
+    # then x = F u + c, and the points of weight 0 get their own positions back, bit for bit.
+    f64 = (b, k)
+    t1, t2, sn, cs = (sc.get(n, f64) for n in ("t1", "t2", "sin", "cos"))
+    u = sc.get("u", x.shape)
+    zero = st.dense_zero if bw is st.dense and st.dense_zero is not None else np.zeros(0, dtype=np.int64)
+    kept = np.take(x, zero, axis=2)
+    first = next(i for i, pl in enumerate(st.plane) if pl is not None)  # every rotation's pivot
+    c0 = pivots[:, first, :, None]
+    np.subtract(x, c0, out=x)
+    np.matmul(np.swapaxes(frame, 1, 2), x, out=u)
+    for i, pl in enumerate(st.plane):
+        if not values[:, i].any():
+            continue
+        if pl is None:
+            loc = st.local[i]
+            assert loc is not None
+            amount = w[None, :] * values[:, i, None]
+            for a in range(3):
+                if loc[a] != 0.0:
+                    u[:, a] += loc[a] * amount
+            continue
+        j, sign = pl
+        s, c = bw.sincos(sign * values[:, i, None], out=(sn, cs))
+        p, q = u[:, (j + 1) % 3], u[:, (j + 2) % 3]
+        np.multiply(p, c, out=t1)
+        np.multiply(q, s, out=t2)
+        t1 -= t2
+        np.multiply(p, s, out=t2)
+        q *= c
+        q += t2
+        np.copyto(p, t1)
+    np.matmul(frame, u, out=x)
+    x += c0
+    for a in range(3):
+        x[:, a, zero] = kept[:, a]
+    return x
+
+
+def jacobian(chain: Chain, q: F64, r: F64) -> tuple[F64, F64, F64]:
+    """The rigid parts for one state with their derivatives (what the solvers linearise).
+
+    Parameters
+    ----------
+    q : (n, 3) pre-rigid positions (rest plus muscle displacement)
+    r : (39,) the state, inside its ranges
+
+    Returns
+    -------
+    p : (n, 3) positions, exactly :func:`apply`'s
+    A : (n, 3, 3) dp/dq, a rotation per point (the map is p = A q + t for a fixed state)
+    J : (n, 3, 39) dp/dr, non-zero only in the rigid controls' columns
+
+    Each motion turns x into R x + t; its derivative with respect to its control, taken at the motion's
+    output, is w * unit * (axis x (x - pivot)) for a rotation and w * unit * axis for a translation,
+    carried to the end by the motions after it (J = R_last ... R_next @ that vector).
+    """
+    n = chain.n
+    r1 = np.asarray(r, dtype=np.float64)[None, :]
+    x = np.array(q, dtype=np.float64, copy=True)
+    mats: list[F64 | None] = []
+    derivs: list[tuple[int, F64]] = []
+    carry: Carry | None = None
+    tongue: Stage | None = None
+    for st in chain.stages:
+        values = r1[:, list(st.controls)] * np.array([mo.unit for mo in st.motions])
+        pivots, axes, _ = _placed(st, carry, 1)
+        if st.name == "jaw":
+            carry = _stage_map(st, values, pivots, axes)
+        if st.rides_jaw:
+            tongue = st
+        w = chain.weights(st)
+        for i, mo in enumerate(st.motions):
+            val = float(values[0, i])
+            if mo.kind == "translate":
+                x = x + (w * val)[:, None] * axes[0, i]
+                mats.append(None)
+                derivs.append((mo.control, (w * mo.unit)[:, None] * axes[0, i]))
+                continue
+            k = skew(axes[0, i])
+            sn, c1 = _sincos(w * val)
+            rm = _I3 + sn[:, None, None] * k + c1[:, None, None] * (k @ k)
+            c = pivots[0, i]
+            x = c + np.einsum("nab,nb->na", rm, x - c)
+            mats.append(rm)
+            derivs.append((mo.control, (w * mo.unit)[:, None] * ((x - c) @ k.T)))
+    # Backward: carry each motion's derivative through the motions after it; their product is A.
+    jac = np.zeros((n, 3, N_CONTROLS))
+    after: F64 | None = None  # R_last ... R_(o+1), None while it is the identity
+    for rmat, (col, vec) in zip(reversed(mats), reversed(derivs), strict=True):
+        jac[:, :, col] += vec if after is None else np.einsum("nab,nb->na", after, vec)
+        if rmat is not None:
+            after = rmat if after is None else np.einsum("nab,nbc->nac", after, rmat)
+    a = np.broadcast_to(_I3, (n, 3, 3)).copy() if after is None else after
+    p = apply(chain, q, r1)[0]
+    if tongue is not None and (tongue.full.size or tongue.part.size):
+        # The tongue's root moves with the jaw: for the points on the tongue the jaw columns also carry
+        # that motion, which the chain above leaves out; finite differences through apply fill it in.
+        on = np.concatenate([tongue.full, tongue.part])
+        cols = np.array(_JAW_CONTROLS, dtype=np.int64)
+        step = 1e-6 * SPAN[cols]
+        step = np.where(r1[0, cols] + step > HI[cols], -step, step)
+        rs = np.repeat(r1, 3, axis=0)
+        rs[np.arange(3), cols] += step
+        fp = apply(chain.subset(on), q[on], rs)
+        jac[np.ix_(on, np.arange(3), cols)] = np.moveaxis((fp - p[on][None]) / step[:, None, None], 0, -1)
+    return p, a, jac
