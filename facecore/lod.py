@@ -48,6 +48,7 @@ from numpy.typing import NDArray
 
 from .deform import vertex_normals
 from .face import PARTS, Face
+from .kinematics import rigid_chain
 from .rig import Eye, Head, Hinge, Jaw, Rig
 
 F64 = NDArray[np.float64]
@@ -94,20 +95,13 @@ class Proxy:
 
 
 def motion_weights(rig: Rig) -> F64:
-    """(V, k) the per-vertex weights of the rig's rigid motions (jaw, lids, eyes, tongue, head): what
-    makes two nearby vertices move differently without any muscle."""
-    cols: list[F64] = []
-    if rig.jaw is not None:
-        cols.append(np.asarray(rig.jaw.hinge.weights, dtype=np.float64))
-    cols += [np.asarray(h.weights, dtype=np.float64) for h in rig.eyelids.values()]
-    cols += [np.asarray(e.weights, dtype=np.float64) for e in rig.eyes.values()]
-    if rig.tongue is not None:
-        cols.append(np.asarray(rig.tongue.weights, dtype=np.float64))
-    if rig.head is not None:
-        cols.append(np.asarray(rig.head.weights, dtype=np.float64))
-    if not cols:
+    """(V, k) the per-vertex weights of the rig's rigid motions (jaw, lids, eyes, tongue, head, the stages
+    of :func:`facecore.kinematics.rigid_chain`): what makes two nearby vertices move differently without
+    any muscle."""
+    chain = rigid_chain(rig)
+    if not chain.stages:
         return np.zeros((rig.n_vertices, 0))
-    return np.stack(cols, axis=1)
+    return np.stack([chain.weights(st) for st in chain.stages], axis=1)
 
 
 def group_keys(face: Face, *, normals: F64 | None = None, weights: F64 | None = None) -> I64:

@@ -164,3 +164,21 @@ def test_linear_bits_cover_every_vertex_a_field_moves():
     # And the interleaved rig buffer keeps the bits exactly.
     inter = p.interleaved()
     np.testing.assert_array_equal(inter[:, 6:8].view(np.uint32), bits)
+
+
+def test_mask_slots_are_the_shaders_mat4_columns():
+    """The template packs windows into MASK_SLOTS slots; the shader reads them as one mat4 of in_mask_a..d.
+    One constant (facecore.template.MASK_SLOTS), and the shader's layout holds exactly that many."""
+    import re
+
+    from app.render.packing import DEFORM_ATTRIBUTES
+    from app.resources import shader_path
+    from facecore.template import MASK_SLOTS
+
+    assert MAX_MASKS == MASK_SLOTS
+    mask_columns = [a for a in DEFORM_ATTRIBUTES if a.startswith("in_mask_")]
+    vert = shader_path("deform.vert").read_text()
+    declared = re.findall(r"in vec4 (in_mask_\w+);", vert)
+    assert declared == mask_columns
+    assert 4 * len(declared) == MASK_SLOTS  # four components a column
+    assert "mat4 masks" in shader_path("deform.glsl").read_text()

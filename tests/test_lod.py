@@ -8,8 +8,6 @@ the mouth still parts, and what a ray from the viewer meets first is the same pa
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 
@@ -123,11 +121,9 @@ def test_cells_never_mix_parts_normal_sides_or_motions(synth: Face) -> None:
     assert np.all(np.abs(b[:, None, 0] - b[None, :200, 0])[same] == 0)
 
 
-def test_head_proxy_deforms_identically_and_is_quick(head: Face) -> None:
-    t0 = time.perf_counter()
+def test_head_proxy_deforms_identically(head: Face) -> None:
+    # How long the build takes is a `mien bench` row (head_build), not an assertion: no stopwatch in tests.
     p = lod.build_proxy(head, 20000)
-    took = time.perf_counter() - t0
-    assert took < 6.0, f"building the head's proxy took {took:.1f} s"
     assert 0.9 * 20000 <= p.n_vertices <= 1.1 * 20000
     assert len(p.face.faces) < 0.4 * len(head.faces)
     check_mesh(p, head)

@@ -34,14 +34,18 @@ import numpy as np
 from numpy.typing import NDArray
 
 from facecore.controls import HI, INDEX, LO, MUSCLE_NAMES, N_CONTROLS, SPHINCTER_NAMES, check_state
+from facecore.deform import muscle_polar, sphincter_local
 from facecore.errors import MienError
 from facecore.face import Face
 from facecore.rig import Muscle, Sphincter
+from facecore.template import MASK_SLOTS
 
 F32 = NDArray[np.float32]
 I32 = NDArray[np.int32]
 
-MAX_MASKS = 16
+# The per-vertex mask slots: the rig template packs its windows into this many, the shader reads them as
+# the four vec4 columns in_mask_a..d (a mat4). One number, defined by the template.
+MAX_MASKS = MASK_SLOTS
 
 #: Every uniform of shaders/deform.glsl, in declaration order: exactly the keys of PackedRig.uniforms.
 DEFORM_UNIFORMS: tuple[str, ...] = (
@@ -277,13 +281,7 @@ def muscle_reach(rest: NDArray[np.float64], origin: NDArray[np.float64], inserti
                  zone_deg: float, falloff_end: float) -> NDArray[np.bool_]:
     """(V,) bool: where facecore.deform.muscle_field can be non-zero (0 < D < Rf and beta < zone), with
     a little slack so rounding never skips a vertex the CPU moves."""
-    axis = insertion - origin
-    axis_u = axis / np.linalg.norm(axis)
-    rel = rest - origin
-    dist = np.linalg.norm(rel, axis=1)
-    safe = np.where(dist > 0.0, dist, 1.0)
-    cos_b = np.clip((rel @ axis_u) / safe, -1.0, 1.0)  # as facecore.deform.muscle_field
-    beta = np.arctan2(np.sqrt(np.maximum(1.0 - cos_b * cos_b, 0.0)), cos_b)
+    dist, beta, _ = muscle_polar(rest, origin, insertion)
     out: NDArray[np.bool_] = ((dist > 0.0) & (dist < falloff_end * (1.0 + _REACH_SLACK))
                               & (beta < np.radians(zone_deg) + _REACH_SLACK))
     return out
@@ -293,7 +291,6 @@ def sphincter_reach(rest: NDArray[np.float64], centre: NDArray[np.float64], fram
                     semi_axes: NDArray[np.float64], depth: float) -> NDArray[np.bool_]:
     """(V,) bool: where facecore.deform.sphincter_field can be non-zero (inside the ellipse and the depth
     limit), with slack."""
-    q = (rest - centre) @ frame.T
-    e = np.sqrt((q[:, 0] / semi_axes[0]) ** 2 + (q[:, 1] / semi_axes[1]) ** 2)
+    q, e = sphincter_local(rest, centre, frame, semi_axes)
     out: NDArray[np.bool_] = (e < 1.0 + _REACH_SLACK) & (np.abs(q[:, 2]) < depth * (1.0 + _REACH_SLACK))
     return out
