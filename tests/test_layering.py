@@ -33,3 +33,18 @@ def test_importing_facecore_loads_no_gl_or_gui_module():
             f"bad = [m for m in sys.modules if m.split('.')[0] in {FORBIDDEN!r}]\n"
             "print(bad)\nassert not bad, bad\n")
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)
+
+
+def test_facecore_lazy_names_are_explicit_and_complete():
+    """facecore re-exports its later layers from an explicit table (no module search mypy cannot see):
+    every name in the table resolves, and every public name of those modules is in the table."""
+    import importlib
+
+    import facecore
+
+    for module, names in facecore.LAZY.items():
+        mod = importlib.import_module(f"facecore.{module}")
+        missing = sorted(set(mod.__all__) - set(names))
+        assert not missing, f"add {missing} to facecore.LAZY[{module!r}] (and the TYPE_CHECKING imports)"
+        for name in names:
+            assert getattr(facecore, name) is getattr(mod, name), name
