@@ -17,9 +17,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import facecore as fc
 from app.cli import main
+from facecore.errors import OutputError
 from facecore.face import save_face
 from facecore.template import REQUIRED
 
@@ -137,6 +140,9 @@ def files(tmp_path_factory: pytest.TempPathFactory) -> Path:
         edit(doc["rig"])  # type: ignore[operator]
         w(name, dump_yaml(doc))
 
+    from test_fap import fap_face  # the synthetic face with the feature points FAP units need
+
+    save_face(fap_face(), d / "face_fap.yaml")
     bad_face("f_jawaxis.yaml", lambda r: r["jaw"].update(axis=[0.0, 0.0, 0.0]))
     bad_face("f_thrust.yaml", lambda r: r["jaw"].update(thrust_axis=[1e-300, 0.0, 0.0]))
     bad_face("f_mouth.yaml", lambda r: r["jaw"].update(mouth_width=0.0))
@@ -426,3 +432,177 @@ def test_render_time_outside_the_unit_warns(files: Path, tmp_path: Path, capsys:
                          "--face", str(files / "face.yaml")], capsys)
     assert rc == 0, err
     assert err.count("\n") == 1 and "outside the unit" in err and (tmp_path / "r.png").stat().st_size > 0
+
+
+# --- issue 19: transactional outputs ------------------------------------------------------------------
+
+def _snapshot(folder: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if p.is_file()}
+
+
+def test_segment_checks_every_target_before_writing(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A later output name taken by a folder: one line, and the earlier files are not replaced."""
+    out = tmp_path / "seg"
+    rc, _, err = _run(["segment", "yawn", "-o", str(out)], capsys)
+    assert rc == 0, err
+    names = sorted(p.name for p in out.iterdir())
+    assert len(names) >= 2
+    (out / names[0]).write_text("old\n")
+    (out / names[-1]).unlink()
+    (out / names[-1]).mkdir()
+    before = _snapshot(out)
+    rc, _, err = _run(["segment", "yawn", "-o", str(out)], capsys)
+    assert rc == 2 and err.count("\n") == 1 and f"{names[-1]}: is a folder" in err, err
+    assert _snapshot(out) == before
+    assert sorted(p.name for p in out.iterdir()) == names  # no temporary folder left behind
+
+
+def test_segment_failing_midway_leaves_the_folder_as_it_was(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                                           monkeypatch: pytest.MonkeyPatch) -> None:
+    """A full disk on the second file (simulated): nothing replaced, nothing new, no temporary files."""
+    import errno
+
+    import facecore.units as units_mod
+
+    out = tmp_path / "seg"
+    out.mkdir()
+    rc, _, err = _run(["segment", "yawn", "-o", str(out)], capsys)
+    assert rc == 0, err
+    for p in out.iterdir():
+        p.write_text("old\n")
+    (out / "other.txt").write_text("mine\n")
+    before = _snapshot(out)
+    real = units_mod.atomic_write_text
+    calls = []
+
+    def full(path: object, text: str) -> None:
+        calls.append(path)
+        if len(calls) == 2:
+            raise OutputError(path, f"cannot write ({os.strerror(errno.ENOSPC)})")
+        real(path, text)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(units_mod, "atomic_write_text", full)
+    rc, _, err = _run(["segment", "yawn", "-o", str(out)], capsys)
+    assert rc == 2 and err.count("\n") == 1 and "No space left" in err, err
+    assert _snapshot(out) == before
+    assert sorted(p.name for p in out.iterdir()) == sorted(before)
+
+
+def test_output_set_moves_all_or_nothing(tmp_path: Path) -> None:
+    from facecore.yamlio import OutputSet, atomic_write_text
+
+    out = tmp_path / "new" / "deeper"
+    with pytest.raises(RuntimeError), OutputSet(out, ["a.txt", "b.txt"]) as files:
+        atomic_write_text(files.path("a.txt"), "a")
+        raise RuntimeError("boom")
+    assert not (tmp_path / "new").exists()  # folders it made are gone again
+    with OutputSet(out, ["a.txt", "b.txt"]) as files:
+        atomic_write_text(files.path("a.txt"), "a")
+        atomic_write_text(files.path("b.txt"), "b")
+    assert sorted(p.name for p in out.iterdir()) == ["a.txt", "b.txt"]
+    with pytest.raises(OutputError, match="written twice"):
+        OutputSet(out, ["a.txt", "a.txt"])
+
+
+# --- issue 19: round trips and a face mien rig must not write -------------------------------------------
+
+def test_rig_refuses_a_stray_vertex_before_writing(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """One vertex 5 km away (in a mesh in millimetres): the face reader would refuse the face, so mien rig
+    refuses the mesh, in one line naming the vertex, before the fit and without numpy warnings."""
+    import warnings
+
+    import trimesh
+
+    from facecore.head.generate import build_skin
+
+    head = fc.default_face()
+    skin, f, _ = build_skin(4.0)
+    pts = {k: [float(c) for c in head.rest[v] * 1000.0] for k, v in head.landmarks.items()}
+    (tmp_path / "lm.yaml").write_text(yaml.safe_dump({"schema": "mien/landmarks@1", "units": "mm", "points": pts}))
+    for far, expect in ((5e6, "lies 5e+03 m from the face"), (1e300, "a coordinate of 1e+300")):
+        verts = np.vstack([skin * 1000.0, [[far, 0.0, 0.0]]])
+        trimesh.Trimesh(verts, f, process=False).export(tmp_path / "stray.obj")
+        out = tmp_path / "f.yaml"
+        out.write_text("keep\n")
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            rc, _, err = _run(["rig", str(tmp_path / "stray.obj"), "-l", str(tmp_path / "lm.yaml"), "-o", str(out)],
+                              capsys)
+        assert rc == 2 and err.count("\n") == 1, err
+        assert f"stray.obj: vertex {len(skin)}: " in err and expect in err, err
+        assert out.read_text() == "keep\n"
+
+
+_CONTROL = st.sampled_from(list(fc.NAMES))
+
+
+@st.composite
+def _units(draw: st.DrawFn) -> fc.Unit:
+    """Random valid units: 1-6 keys, either interpolation, any valid profile, a few controls in range."""
+    n = draw(st.integers(1, 6))
+    steps = draw(st.lists(st.floats(1e-3, 5.0), min_size=n - 1, max_size=n - 1))
+    start = draw(st.floats(-100.0, 100.0))
+    times = np.concatenate([[start], start + np.cumsum(steps)]) if steps else np.array([start])
+    values = np.zeros((n, len(fc.NAMES)))
+    for name in draw(st.sets(_CONTROL, max_size=5)):
+        j = fc.INDEX[name]
+        values[:, j] = draw(st.lists(st.floats(float(fc.LO[j]), float(fc.HI[j])), min_size=n, max_size=n))
+    modes = draw(st.lists(st.sampled_from(["linear", "muscle"]), min_size=n - 1, max_size=n - 1))
+    from facecore.motion import EPSILON_RANGE, SIGMA_RANGE
+
+    prof = fc.MuscleProfile(draw(st.floats(*EPSILON_RANGE)), draw(st.floats(*SIGMA_RANGE)),
+                            draw(st.floats(*SIGMA_RANGE)))
+    name = draw(st.text(st.characters(codec="utf-8", exclude_categories=("Cs",)), min_size=1, max_size=12)
+                .filter(lambda s: s.strip() != ""))
+    return fc.Unit(times, values, modes, prof, name=name, description=draw(st.text(max_size=20)))
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(unit=_units())
+def test_random_valid_units_round_trip_and_every_command_takes_them(
+        unit: fc.Unit, tmp_path_factory: pytest.TempPathFactory, files: Path) -> None:
+    """Write a random valid unit; the reader takes back exactly what was written, and validate, info,
+    compose, segment, export (CSV, FAP) and import work on it: what validates can be used."""
+    import contextlib
+    import io
+
+    d = tmp_path_factory.mktemp("prop")
+    path = d / "u.yaml"
+    fc.save_unit(unit, path)
+    back = fc.load_unit(path)
+    assert np.array_equal(back.times, unit.times) and np.array_equal(back.values, unit.values)
+    assert back.interpolation == unit.interpolation and back.name == unit.name
+    assert back.profile == unit.profile or "muscle" not in unit.interpolation
+    for argv in (["validate", str(path)], ["info", str(path)],
+                 ["compose", "mul", "0.5", str(path), "-o", f"{d}/m.yaml"],
+                 ["compose", "seq", str(path), str(path), "-o", f"{d}/s.yaml"],
+                 ["compose", "add", str(path), str(path), "--resample", "-o", f"{d}/a.yaml"],
+                 ["segment", str(path), "-o", f"{d}/seg"], ["export", str(path), "-o", f"{d}/e.csv"],
+                 ["import", f"{d}/e.csv", "-o", f"{d}/i.yaml"],
+                 ["export", str(path), "-o", f"{d}/e.fap", "--face", str(files / "face_fap.yaml")]):
+        err = io.StringIO()
+        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+            rc = main(argv)
+        assert rc == 0, (argv, err.getvalue())
+        assert "Traceback" not in err.getvalue()
+    for out in ("m.yaml", "s.yaml", "a.yaml", "i.yaml"):
+        fc.load_unit(d / out)  # everything written reads back
+
+
+def test_loading_a_million_key_unit_is_linear_and_fast(tmp_path: Path) -> None:
+    """Issue 19: a million keys (two channels, 22 MB) used to take 23-41 s and 1.5 GB; now seconds."""
+    import time
+
+    n = 1_000_000
+    rng = np.random.default_rng(3)
+    t = np.arange(n) / 30.0
+    text = ("schema: mien/unit@1\nname: big\ntimes: [" + ", ".join(f"{x:.6f}" for x in t) + "]\nchannels:\n"
+            + "".join(f"  {c}: [" + ", ".join(f"{x:.4f}" for x in rng.random(n) * 0.25) + "]\n"
+                      for c in ("jaw_open", "zygomatic_major_l")))
+    (tmp_path / "big.yaml").write_text(text)
+    t0 = time.perf_counter()
+    unit = fc.load_unit(tmp_path / "big.yaml")
+    took = time.perf_counter() - t0
+    assert unit.n_keys == n and unit.values[5, fc.INDEX["jaw_open"]] == float(text.split("jaw_open: [")[1]
+                                                                              .split(", ")[5])
+    assert took < 20.0, f"{took:.1f} s"  # about 3 s here on an idle core
