@@ -47,4 +47,6 @@ def test_facecore_lazy_names_are_explicit_and_complete():
         missing = sorted(set(mod.__all__) - set(names))
         assert not missing, f"add {missing} to facecore.LAZY[{module!r}] (and the TYPE_CHECKING imports)"
         for name in names:
+            if name in facecore.LAZY:  # facecore.segment is the module once imported (Python's own rule)
+                continue
             assert getattr(facecore, name) is getattr(mod, name), name
