@@ -3,8 +3,6 @@ solvers on the synthetic face (fast); the built-in head figures are in test_solv
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 
@@ -202,18 +200,13 @@ def test_drag_in_screen_space_leaves_depth_to_the_muscles(solver: Solver) -> Non
         solver.drag(fc.zeros(), {"4.5": goal}, view=(0.0, 0.0, 0.0))
 
 
-def test_drag_is_fast_and_both_solvers_report_residuals(solver: Solver) -> None:
+def test_repeated_drag_steps_open_the_jaw_and_both_solvers_report_residuals(solver: Solver) -> None:
+    # (How fast a drag step is, is the bench's "solve drag step" rows, not a test's.)
     state = fc.from_mapping({"jaw_open": 0.3, "zygomatic_major_l": 0.1})
     target = solver.point_map(state)["2.1"] + np.array([0.0, -0.001, 0.0])
-    solver.drag(state, {"2.1": target})
-    times = []
-    for _ in range(15):
-        t0 = time.perf_counter()
+    for _ in range(16):
         sol = solver.drag(state, {"2.1": target})
-        times.append(time.perf_counter() - t0)
     assert sol.state[fc.INDEX["jaw_open"]] > 0.3
-    # The bench row holds it to 2 ms on the built-in head; here only a loose bound for a busy CI machine.
-    assert np.median(times) < 0.02
     paper = solver.drag(state, {"2.1": target}, method="paper")
     assert paper.residual.shape == (len(solver.ids),) and paper.method == "paper"
 

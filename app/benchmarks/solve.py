@@ -6,10 +6,12 @@ from __future__ import annotations
 import time
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 import facecore as fc
+from facecore.deform import LINEAR_INDEX
 from facecore.face import Face
-from facecore.solve import Solver, random_states, round_trip_errors
+from facecore.solve import Solver
 
 from . import BenchContext, Row
 
@@ -22,6 +24,37 @@ def _face() -> tuple[str, Face]:
     from facecore.head import default_face
 
     return "built-in head", default_face()
+
+
+# ----------------------------------------------------------------------------------- round-trip checks
+
+ROUND_TRIP_RIGID: tuple[str, ...] = ("eyelid_l", "eyelid_r", "eye_pitch_l", "eye_pitch_r", "eye_yaw_l",
+                                     "eye_yaw_r", "jaw_open", "jaw_thrust", "jaw_slide")
+
+
+def random_states(n: int, seed: int = 0) -> NDArray[np.float64]:
+    """(n, 39) random reachable face states for round trips: each of the 26 muscles and sphincters on with
+    probability 1/2 at a uniform contraction in its range, jaw (open, thrust, slide), lids and eyes uniform
+    in their ranges; tongue and head at rest."""
+    rng = np.random.default_rng(seed)
+    out = np.zeros((n, fc.N_CONTROLS))
+    for r in out:
+        on = rng.uniform(size=len(LINEAR_INDEX)) < 0.5
+        r[LINEAR_INDEX] = rng.uniform(0.0, 1.0, len(LINEAR_INDEX)) * fc.HI[LINEAR_INDEX] * on
+        for name in ROUND_TRIP_RIGID:
+            i = fc.INDEX[name]
+            r[i] = rng.uniform(fc.LO[i], fc.HI[i])
+    return out
+
+
+def round_trip_errors(solver: Solver, states: ArrayLike, method: str = "lsq") -> NDArray[np.float64]:
+    """Forward each state (n, 39) to all the feature points, solve back from rest, and return the feature
+    point errors (n, k) as fractions of the mouth width."""
+    rs = fc.clamp(states)
+    out = np.zeros((len(rs), len(solver.ids)))
+    for i, r in enumerate(np.atleast_2d(rs)):
+        out[i] = solver.solve(solver.point_map(r), method=method).relative
+    return out
 
 
 def drag_times(solver: Solver, method: str, steps: int) -> list[float]:
@@ -56,6 +89,11 @@ def rows(ctx: BenchContext) -> list[Row]:
         note = "target <= 2 ms" if method == "lsq" else "the paper's rules, for comparison"
         out.append(Row(f"solve drag step {method} median ({label})", 1e3 * float(np.median(t)), "ms",
                        f"{len(t)} steps; {note}"))
+    # The synthetic face's drag (what tests/test_solve.py drags; its old stopwatch bound is this row now).
+    synth = Solver(fc.synthetic_face())
+    t = drag_times(synth, "lsq", steps)
+    out.append(Row("solve drag step lsq median (synthetic face)", 1e3 * float(np.median(t)), "ms",
+                   f"{len(t)} steps; target <= 2 ms"))
     # 2. Round trips: random reachable states -> feature points -> solved back. Over all points (the
     #    issue's figure) and over the points the state moved at all (the skull and ears never move, which
     #    flatters the first median).
