@@ -23,7 +23,7 @@ Shapes: n vertices; positions ``(B, n, 3) float64`` (or axis-major ``(B, 3, n)``
 from __future__ import annotations
 
 import threading
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
@@ -184,9 +184,18 @@ class Stage:
     band: BandWeights | None = None
     dense: BandWeights | None = None
     dense_zero: I64 | None = None
+    unmoved: I64 | None = None  # when ``full`` is most of the mesh: the vertices it does not hold
     frame: F64 | None = None
     plane: tuple[tuple[int, float] | None, ...] = ()
     local: tuple[F64 | None, ...] = ()
+    # The motions as arrays (m = number of motions), so an evaluation stacks nothing: control indices (m,),
+    # units (m,), pivots and axes (m, 3), skew(axis) and its square (m, 3, 3).
+    control_index: I64 = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    units: F64 = field(default_factory=lambda: np.zeros(0))
+    pivots: F64 = field(default_factory=lambda: np.zeros((0, 3)))
+    axes: F64 = field(default_factory=lambda: np.zeros((0, 3)))
+    k1: F64 = field(default_factory=lambda: np.zeros((0, 3, 3)))
+    k2: F64 = field(default_factory=lambda: np.zeros((0, 3, 3)))
 
     @property
     def controls(self) -> tuple[int, ...]:
@@ -268,9 +277,14 @@ def make_stage(name: str, motions: tuple[Motion, ...], weights: F64, rides_jaw: 
     dense = BandWeights.of(np.where(w == 1.0, 0.0, w)) if 2 * part.size > len(w) else None
     frame, plane = _frame_of(motions)
     local = tuple(frame.T @ m.axis if frame is not None and m.kind == "translate" else None for m in motions)
+    axes = np.array([m.axis for m in motions], dtype=np.float64).reshape(-1, 3)
+    k1 = skew(axes)
     return Stage(name, motions, full, part, np.ascontiguousarray(w[part]), rides_jaw,
                  BandWeights.of(w[part]) if part.size and dense is None else None, dense,
-                 None if dense is None else np.flatnonzero(dense.w == 0.0), frame, plane, local)
+                 None if dense is None else np.flatnonzero(dense.w == 0.0),
+                 np.flatnonzero(w != 1.0) if 2 * full.size > len(w) else None, frame, plane, local,
+                 np.array([m.control for m in motions], dtype=np.int64), np.array([m.unit for m in motions]),
+                 np.array([m.pivot for m in motions], dtype=np.float64).reshape(-1, 3), axes, k1, k1 @ k1)
 
 
 def _unit(v: F64) -> F64:
@@ -326,36 +340,41 @@ def rigid_chain(rig: Rig) -> Chain:
 Carry = tuple[F64, F64]  # the jaw's map at weight 1 per state: (M (B, 3, 3), t (B, 3))
 
 
-def _placed(st: Stage, carry: Carry | None, b: int) -> tuple[F64, F64, F64 | None]:
-    """The stage's pivot (B, 3), motion axes (B, m, 3) and band frame (B, 3, 3) for this evaluation:
-    as built, or carried by the jaw's map when the stage rides it."""
-    pivots = np.stack([mo.pivot for mo in st.motions])[None]  # (1, m, 3)
-    axes = np.stack([mo.axis for mo in st.motions])[None]
-    frame = None if st.frame is None else st.frame[None]
-    if carry is not None and st.rides_jaw:
-        m, t = carry
-        pivots = pivots @ np.swapaxes(m, 1, 2) + t[:, None, :]
-        axes = axes @ np.swapaxes(m, 1, 2)
-        frame = None if frame is None else m @ frame
-    return np.broadcast_to(pivots, (b, *pivots.shape[1:])), np.broadcast_to(axes, (b, *axes.shape[1:])), frame
+def _placed(st: Stage, carry: Carry | None, b: int) -> tuple[F64, F64, F64 | None, F64, F64]:
+    """The stage's pivots (B, m, 3), motion axes (B, m, 3), band frame (B, 3, 3), skew(axes) and its square
+    (B, m, 3, 3) for this evaluation: as built, or carried by the jaw's map when the stage rides it."""
+    if carry is None or not st.rides_jaw:
+        frame = None if st.frame is None else st.frame[None]
+        return st.pivots[None], st.axes[None], frame, st.k1[None], st.k2[None]
+    m, t = carry
+    mt = np.swapaxes(m, 1, 2)
+    pivots = st.pivots[None] @ mt + t[:, None, :]
+    axes = st.axes[None] @ mt
+    frame = None if st.frame is None else m @ st.frame
+    # skew(M a) = M skew(a) M^T for a rotation M
+    k1 = m[:, None] @ st.k1[None] @ mt[:, None]
+    return pivots, axes, frame, k1, k1 @ k1
 
 
-def _stage_map(st: Stage, values: F64, pivots: F64, axes: F64) -> Carry:
+def _stage_map(st: Stage, values: F64, pivots: F64, axes: F64, k1: F64, k2: F64) -> Carry:
     """The stage's map at weight 1 for each state: x -> M x + t, (M (B, 3, 3), t (B, 3)). ``values``
-    (B, m) are the motions' amounts (radians or metres)."""
+    (B, m) are the motions' amounts (radians or metres); the rest as :func:`_placed` gives them."""
     b = len(values)
-    m = np.broadcast_to(_I3, (b, 3, 3))
+    m: F64 | None = None
     t = np.zeros((b, 3))
     for i, mo in enumerate(st.motions):
         val = values[:, i]
         if mo.kind == "translate":
-            t = t + val[:, None] * axes[:, i]
+            t += val[:, None] * axes[:, i]
             continue
-        rm = rotation_matrices(axes[:, i], val)
+        sn, c1 = _sincos(val)
+        rm = _I3 + sn[:, None, None] * k1[:, i] + c1[:, None, None] * k2[:, i]  # Rodrigues
         c = pivots[:, i]
         # x -> R (x - c) + c after (M, t): R M x + R (t - c) + c
-        m = rm @ m
-        t = np.einsum("bij,bj->bi", rm, t - c) + c
+        m = rm if m is None else rm @ m
+        t = (rm @ (t - c)[:, :, None])[:, :, 0] + c
+    if m is None:
+        m = np.broadcast_to(_I3, (b, 3, 3))
     return m, t
 
 
@@ -431,12 +450,23 @@ def apply_axis_major(chain: Chain, x: F64, r: F64) -> F64:
             if st.name == "jaw":
                 carry = (np.broadcast_to(_I3, (b, 3, 3)), np.zeros((b, 3)))
             continue
-        values = r[:, ctl] * np.array([mo.unit for mo in st.motions])
-        pivots, axes, frame = _placed(st, carry, b)
-        m, t = _stage_map(st, values, pivots, axes)
+        values = r[:, ctl] * st.units
+        pivots, axes, frame, k1, k2 = _placed(st, carry, b)
+        m, t = _stage_map(st, values, pivots, axes, k1, k2)
         if st.name == "jaw":
             carry = (m, t)
-        if st.full.size:
+        band: F64 | None = None
+        if st.band is not None:  # from the positions before this stage, whatever step 2 does
+            band = np.take(x, st.part, axis=2, out=sc.get("band", (b, 3, st.part.size)))
+        if st.unmoved is not None:
+            # Most of the mesh turns fully (the head): transform the whole array and put back the few
+            # vertices it does not move, cheaper than gathering and scattering the many.
+            kept = np.take(x, st.unmoved, axis=2, out=sc.get("kept", (b, 3, st.unmoved.size)))
+            y = np.matmul(m, x, out=sc.get("whole", x.shape))
+            np.add(y, t[:, :, None], out=x)
+            for a in range(3):
+                x[:, a, st.unmoved] = kept[:, a]
+        elif st.full.size:
             shape = (b, 3, st.full.size)
             g = np.take(x, st.full, axis=2, out=sc.get("gather", shape))
             y = np.matmul(m, g, out=sc.get("full", shape))
@@ -444,17 +474,16 @@ def apply_axis_major(chain: Chain, x: F64, r: F64) -> F64:
             for a in range(3):
                 x[:, a, st.full] = y[:, a]
         if st.dense is not None:
-            _blend(st, x, st.dense, values, pivots, axes, frame, sc)
-        elif st.band is not None:
-            g = np.take(x, st.part, axis=2, out=sc.get("band", (b, 3, st.part.size)))
-            band = _blend(st, g, st.band, values, pivots, axes, frame, sc)
+            _blend(st, x, st.dense, values, pivots, axes, k1, frame, sc)
+        elif band is not None and st.band is not None:
+            band = _blend(st, band, st.band, values, pivots, axes, k1, frame, sc)
             for a in range(3):
                 x[:, a, st.part] = band[:, a]
     return x
 
 
-def _blend(st: Stage, x: F64, bw: BandWeights, values: F64, pivots: F64, axes: F64, frame: F64 | None,
-           sc: Scratch) -> F64:
+def _blend(st: Stage, x: F64, bw: BandWeights, values: F64, pivots: F64, axes: F64, k1: F64,
+           frame: F64 | None, sc: Scratch) -> F64:
     """The stage's motions on band points x (B, 3, k) of weights ``bw`` (k,), each amount scaled by its
     point's weight; ``x`` is updated in place. Points of weight 0 (only the dense case has them) come out
     bit-identical."""
@@ -469,7 +498,7 @@ def _blend(st: Stage, x: F64, bw: BandWeights, values: F64, pivots: F64, axes: F
                 x += axes[:, i, :, None] * amount[:, None, :]
             else:
                 s, c = bw.sincos(values[:, i, None])
-                _rotate_soa(x, pivots[:, i], skew(axes[:, i]), s, 1.0 - c)
+                _rotate_soa(x, pivots[:, i], k1[:, i], s, 1.0 - c)
         return x
     # In the stage's frame: u = F^T (x - c); a rotation about column j turns coordinates (j+1, j+2);
     # then x = F u + c, and the points of weight 0 get their own positions back, bit for bit.
@@ -536,10 +565,10 @@ def jacobian(chain: Chain, q: F64, r: F64) -> tuple[F64, F64, F64]:
     carry: Carry | None = None
     tongue: Stage | None = None
     for st in chain.stages:
-        values = r1[:, list(st.controls)] * np.array([mo.unit for mo in st.motions])
-        pivots, axes, _ = _placed(st, carry, 1)
+        values = r1[:, list(st.controls)] * st.units
+        pivots, axes, _, k1, k2 = _placed(st, carry, 1)
         if st.name == "jaw":
-            carry = _stage_map(st, values, pivots, axes)
+            carry = _stage_map(st, values, pivots, axes, k1, k2)
         if st.rides_jaw:
             tongue = st
         w = chain.weights(st)
@@ -550,9 +579,9 @@ def jacobian(chain: Chain, q: F64, r: F64) -> tuple[F64, F64, F64]:
                 mats.append(None)
                 derivs.append((mo.control, (w * mo.unit)[:, None] * axes[0, i]))
                 continue
-            k = skew(axes[0, i])
+            k = k1[0, i]
             sn, c1 = _sincos(w * val)
-            rm = _I3 + sn[:, None, None] * k + c1[:, None, None] * (k @ k)
+            rm = _I3 + sn[:, None, None] * k + c1[:, None, None] * k2[0, i]
             c = pivots[0, i]
             x = c + np.einsum("nab,nb->na", rm, x - c)
             mats.append(rm)
