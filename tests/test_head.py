@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 
@@ -63,7 +61,7 @@ def test_exactly_symmetric_with_a_mirror_map(head: fc.Face) -> None:
     assert mm is not None
     np.testing.assert_allclose(head.rest[mm] * FLIP, head.rest, atol=1e-9)
     # Feature points: every left point's mirror is its right point; midline points sit on x = 0.
-    from facecore.template import _mirror
+    from facecore.template import mirror_fdp as _mirror
 
     for k, v in head.landmarks.items():
         other = _mirror(k)
@@ -128,7 +126,9 @@ def test_generator_is_deterministic(head: fc.Face) -> None:
     np.testing.assert_array_equal(mirror, default_mirror_map())
 
 
-def test_disk_cache_loads_fast_and_rebuilds_when_corrupt(tmp_path, monkeypatch, head: fc.Face) -> None:
+def test_disk_cache_loads_and_rebuilds_when_corrupt(tmp_path, monkeypatch, head: fc.Face) -> None:
+    """How fast the cache loads is a ``mien bench`` row, not a test: here, that it is read back instead of
+    rebuilt, and rebuilt silently when corrupt."""
     monkeypatch.setenv("MIEN_CACHE_DIR", str(tmp_path))
     saved = (cache._face, cache._mirror)
     try:
@@ -141,12 +141,15 @@ def test_disk_cache_loads_fast_and_rebuilds_when_corrupt(tmp_path, monkeypatch, 
         np.testing.assert_array_equal(face.rest, head.rest)
         assert path.stat().st_size > 1_000_000
         assert not list(tmp_path.glob("*.tmp*")), "atomic write left a temporary file"
-        # 2. a fresh process state loads from disk in well under a second
+        # 2. a fresh process state loads from disk, without building
         cache.clear_memory()
-        t0 = time.perf_counter()
+        from facecore.head import build
+
+        def no_build():  # type: ignore[no-untyped-def]
+            raise AssertionError("the head was rebuilt instead of loaded from the cache")
+
+        monkeypatch.setattr(build, "build_head", no_build)
         face = fc.default_face()
-        elapsed = time.perf_counter() - t0
-        assert elapsed < 1.0, elapsed
         assert face.landmarks == head.landmarks
         np.testing.assert_array_equal(face.rig.eyelids["l"].weights, head.rig.eyelids["l"].weights)
         # 3. in memory: the same object

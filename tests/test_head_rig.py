@@ -287,9 +287,10 @@ def test_every_muscle_sees_its_own_window_in_its_shared_mask(head: fc.Face, monk
     """The windows packed into one mask slot stay out of each other's fields on this head: each muscle sees
     its own window, give or take a trace (no fallback merge), in no more slots than the shader has."""
     from facecore import template
+    from facecore.template import fit as template_fit
 
     seen: dict[str, float] = {}
-    pack = template._pack_windows
+    pack = template.pack_windows
 
     def checked(windows, strength):  # type: ignore[no-untyped-def]
         masks, slot_of = pack(windows, strength)
@@ -300,7 +301,7 @@ def test_every_muscle_sees_its_own_window_in_its_shared_mask(head: fc.Face, monk
         assert len(masks) <= template.MASK_SLOTS
         return masks, slot_of
 
-    monkeypatch.setattr(template, "_pack_windows", checked)
+    monkeypatch.setattr(template_fit, "pack_windows", checked)
     template.fit_rig(head.rest, head.faces, head.landmarks, head.labels)
     assert len(seen) == 26
     print("stray window per muscle:", {k: round(v, 3) for k, v in seen.items() if v > 0})

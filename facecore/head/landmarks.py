@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..face import PARTS
-from ..template import _mirror
+from ..template import mirror_fdp as _mirror
 from . import design as D
 from .generate import skin_shapes
 
