@@ -19,7 +19,8 @@ class _Parser(argparse.ArgumentParser):
     """argparse that reports a bad command line in one line (exit 2) instead of usage plus error."""
 
     def error(self, message: str) -> None:  # type: ignore[override]
-        self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+        # The user's text may hold a line break (an argument "1\n2"): shown escaped, as in every MienError.
+        self.exit(2, str(MienError(f"{self.prog}: error: {message} (see '{self.prog} --help')")) + "\n")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -606,3 +606,89 @@ def test_loading_a_million_key_unit_is_linear_and_fast(tmp_path: Path) -> None:
     assert unit.n_keys == n and unit.values[5, fc.INDEX["jaw_open"]] == float(text.split("jaw_open: [")[1]
                                                                               .split(", ")[5])
     assert took < 20.0, f"{took:.1f} s"  # about 3 s here on an idle core
+
+
+# --- issue 19: a bounded fuzz run over the command line ------------------------------------------------
+
+_FUZZ_COMMANDS = [
+    ["info"], ["validate"], ["compose", "add"], ["compose", "mul"], ["compose", "seq"], ["segment"], ["au"],
+    ["import"], ["export"], ["teach"], ["rig"],
+]
+_FUZZ_FILES = ["happy", "yawn", "happy.yaml", "nan.yaml", "tinysigma.yaml", "sexa.yaml", "underscore.yaml",
+               "span.yaml", "random.yaml", "empty.yaml", "face.yaml", "f_jawaxis.yaml", "f_headframe.yaml",
+               "ok.fap", "trunc.fap", "under.fap", "ok.csv", "under.csv", "badcol.csv", "t_ok.yaml",
+               "t_fdp.yaml", "mesh.obj", "garbage.obj", "lm_missing.yaml", "adir.yaml", "missing.yaml",
+               "n" * 300 + ".yaml"]
+_FUZZ_VALUES = ["0", "-1", "0.5", "1e-320", "1e308", "nan", "inf", "-inf", "1:30", "0_4", "abc", "", " ", "1e9",
+                "0.0001", "12", "1+2+5B+26", "L12E", "99", "\n", "x" * 300]
+_FUZZ_OPTIONS = ["--fps", "--transition", "--hold", "--ramp", "--threshold", "--min-rest", "--tol", "--name",
+                 "--intensity", "--solver", "--face", "--resample", "--no-normals", "--landmarks", "-l"]
+
+
+@st.composite
+def _command_lines(draw: st.DrawFn) -> tuple[list[str], str]:
+    """A command, a few arguments drawn from good and bad files and values, options with hostile values,
+    and an output (the existing ``keep`` file in one of its guises, or a FIFO)."""
+    argv = list(draw(st.sampled_from(_FUZZ_COMMANDS)))
+    for _ in range(draw(st.integers(0, 3))):
+        argv.append(draw(st.one_of(st.sampled_from(_FUZZ_FILES).map(lambda f: "{d}/" + f if "." in f else f),
+                                   st.sampled_from(_FUZZ_VALUES))))
+    for _ in range(draw(st.integers(0, 3))):
+        opt = draw(st.sampled_from(_FUZZ_OPTIONS))
+        argv.append(opt)
+        if opt not in ("--resample", "--no-normals"):
+            argv.append(draw(st.one_of(st.sampled_from(_FUZZ_VALUES),
+                                       st.sampled_from(_FUZZ_FILES).map(lambda f: "{d}/" + f))))
+    out = draw(st.sampled_from(["keep.yaml", "keep.csv", "keep.fap", "keepdir", "fifo.yaml", "adir.yaml"]))
+    if draw(st.booleans()):
+        argv += ["-o", "{d}/fuzz/" + out]
+    return argv, out
+
+
+@settings(max_examples=250, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(case=_command_lines())
+def test_fuzz_the_command_line_keeps_every_promise(case: tuple[list[str], str], files: Path,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    """Whatever the command line: exit 0 or 2, never a traceback, an error is one line starting "mien",
+    and a failed command leaves the existing output (file or folder) exactly as it was."""
+    fuzz = files / "fuzz"
+    if not fuzz.exists():
+        fuzz.mkdir()
+        for name in ("keep.yaml", "keep.csv", "keep.fap"):
+            (fuzz / name).write_text(HAPPY)
+        (fuzz / "keepdir").mkdir()
+        (fuzz / "keepdir" / "inside.yaml").write_text(HAPPY)
+        (fuzz / "adir.yaml").mkdir()
+        if hasattr(os, "mkfifo"):
+            os.mkfifo(fuzz / "fifo.yaml")
+
+    def state() -> dict[str, object]:
+        return {str(p.relative_to(fuzz)): (p.read_bytes() if p.is_file() else p.is_dir())
+                for p in sorted(fuzz.rglob("*")) if not p.is_fifo()}
+
+    argv, _ = case
+    argv = [a.replace("{d}", str(files)) for a in argv]
+    before = state()
+    rc, _, err = _run(argv, capsys)
+    assert rc in (0, 2), (argv, rc, err)
+    assert "Traceback" not in err, (argv, err)
+    lines = [ln for ln in err.splitlines() if not ln.startswith("mien: warning:")]
+    if rc == 2:
+        # validate reports each bad file on its own line; every other command fails in one line.
+        assert lines and all(ln.startswith("mien") for ln in lines), (argv, err)
+        assert len(lines) == 1 or (argv[0] == "validate" and len(lines) < len(argv)), (argv, err)
+        assert state() == before, argv
+    else:  # a success may write its output; put the scratch folder back for the next case
+        import shutil
+
+        for p in fuzz.iterdir():
+            if p.is_fifo() or p.name in ("adir.yaml",):
+                continue
+            if p.is_dir():
+                shutil.rmtree(p)
+            else:
+                p.unlink()
+        for name in ("keep.yaml", "keep.csv", "keep.fap"):
+            (fuzz / name).write_text(HAPPY)
+        (fuzz / "keepdir").mkdir()
+        (fuzz / "keepdir" / "inside.yaml").write_text(HAPPY)
