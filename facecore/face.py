@@ -154,8 +154,32 @@ def face_to_doc(face: Face) -> dict[str, Any]:
 
 
 def save_face(face: Face, path: str | os.PathLike[str]) -> None:
-    """Write ``mien/face@1`` YAML atomically."""
+    """Write ``mien/face@1`` YAML atomically. A face the reader would refuse (:func:`check_face`) is refused
+    here instead, before anything is written."""
+    check_face(face, path)
     atomic_write_text(path, dump_yaml(face_to_doc(face)))
+
+
+def check_face(face: Face, path: object) -> None:
+    """What :func:`load_face` requires of a face beyond well-formed arrays, so that a face that reads can be
+    rendered, exported and solved on: triangles, a mesh that is neither flat nor a point, coordinates
+    within :data:`MAX_COORDINATE` metres, and a rig whose axes and frames are not degenerate. Raises
+    :class:`FileFormatError` naming ``path`` and the field."""
+    if len(face.faces) == 0:
+        raise FileFormatError(path, "mesh.faces", "no triangles (a face needs a surface to draw and deform)")
+    big = float(np.abs(face.rest).max())
+    if not big <= MAX_COORDINATE:
+        raise FileFormatError(path, "mesh.vertices", f"a coordinate beyond {MAX_COORDINATE:g} m: faces are in metres")
+    extent = np.ptp(face.rest[np.unique(face.faces)], axis=0)
+    if not (extent > MIN_EXTENT).all():
+        size = " x ".join(f"{x:.3g}" for x in extent)
+        raise FileFormatError(path, "mesh.vertices", f"the triangles span {size} m: flat or a point, not a head "
+                              f"(at least {MIN_EXTENT * 1000:g} mm along each axis)")
+    try:
+        face.rig.validate()
+    except ValueError as e:
+        field_, _, reason = str(e).partition(": ")
+        raise FileFormatError(path, field_, reason) from None
 
 
 def load_face(path: str | os.PathLike[str]) -> Face:
@@ -195,14 +219,18 @@ def load_face(path: str | os.PathLike[str]) -> Face:
     if rig.n_vertices != len(verts):
         raise FileFormatError(path, "rig.n_vertices", f"{rig.n_vertices} does not match the mesh ({len(verts)})")
     try:
-        return Face(verts, tris, rig, {str(k): int(v) for k, v in lm.items()}, labels,
+        face = Face(verts, tris, rig, {str(k): int(v) for k, v in lm.items()}, labels,
                     str(doc.get("name", "face")))
     except ValueError as e:
         raise FileFormatError(path, "", str(e)) from None
+    check_face(face, path)
+    return face
 
 
 # A face is in metres; anything beyond a kilometre is a unit mistake (and would overflow when deformed).
 MAX_COORDINATE = 1e3
+# The triangles span at least this along each axis (metres): a flat or collapsed mesh frames no camera.
+MIN_EXTENT = 1e-4
 
 
 def _index_array(values: object, path: object, field: str) -> NDArray[np.int64]:

@@ -154,6 +154,8 @@ def files(tmp_path_factory: pytest.TempPathFactory) -> Path:
     # A mesh file far too large to read (sparse: no disk used), and outputs that are not regular files.
     with open(d / "huge.obj", "wb") as f:
         f.truncate(600 << 20)
+    (d / "docsbad" / "yawn.gif").mkdir(parents=True)  # docs-images: the last picture's name is a folder
+    (d / "docsbad" / "happy.png").write_bytes(b"old picture")
     if hasattr(os, "mkfifo"):
         os.mkfifo(d / "fifo.yaml")
         os.mkfifo(d / "fifo.csv")
@@ -340,6 +342,8 @@ CASES: list[tuple[str, str]] = [
     ("rig {d}/huge.obj -l {d}/lm_missing.yaml -o {d}/f.yaml", "huge.obj: is 600 MiB; a mesh Mien reads is at most 512"),
     ("sheet happy sad yawn happy sad yawn happy sad yawn -o {d}/s.png --size 8192x8192",
      "s.png: a sheet of 9 cells of 8192x8192 is 25392x28122 pixels"),
+    # Multi-file outputs check every target first (and docs-images renders nothing before that).
+    ("docs-images {d}/docsbad", "docsbad/yawn.gif: is a folder; give a file name"),
     # Outputs that exist and are not regular files are never replaced.
     pytest.param("compose mul 0.5 happy -o {d}/fifo.yaml", "fifo.yaml: exists and is not a regular file",
                  marks=_proc),
@@ -692,3 +696,25 @@ def test_fuzz_the_command_line_keeps_every_promise(case: tuple[list[str], str], 
             (fuzz / name).write_text(HAPPY)
         (fuzz / "keepdir").mkdir()
         (fuzz / "keepdir" / "inside.yaml").write_text(HAPPY)
+
+
+def test_a_face_that_reads_can_be_used_and_save_refuses_what_load_refuses(files: Path, tmp_path: Path) -> None:
+    """The face reader's checks are the writer's: a flat mesh, one without triangles, or a degenerate jaw
+    axis is refused by save_face before anything is written, with the same field load_face names."""
+    import dataclasses
+
+    from facecore.face import load_face
+
+    face = load_face(files / "face.yaml")
+    flat = dataclasses.replace(face, rest=face.rest * np.array([1.0, 1.0, 0.0]))
+    bare = dataclasses.replace(face, faces=np.zeros((0, 3), dtype=np.int64))
+    for bad, field in ((flat, "mesh.vertices: the triangles span"), (bare, "mesh.faces: no triangles")):
+        out = tmp_path / "f.yaml"
+        with pytest.raises(fc.FileFormatError, match=field):
+            save_face(bad, out)
+        assert not out.exists()
+    rig = face.rig
+    assert rig.jaw is not None
+    rig.jaw.hinge.axis = np.zeros(3)
+    with pytest.raises(fc.FileFormatError, match="jaw.axis: "):
+        save_face(face, tmp_path / "g.yaml")

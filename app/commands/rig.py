@@ -47,13 +47,14 @@ def _save_checked(face, output: str, mesh: str) -> None:  # type: ignore[no-unty
     from pathlib import Path
 
     from facecore.errors import FileFormatError, MienError, OutputError
-    from facecore.face import load_face, save_face
+    from facecore.face import check_face, load_face, save_face
     from facecore.yamlio import check_regular_output, file_mode_for
 
     out = Path(output)
     fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".check.yaml", dir=out.parent)
     os.close(fd)
     try:
+        check_face(face, mesh)  # the mesh is what is wrong, not the file about to be written
         save_face(face, tmp)
         try:
             load_face(tmp)
