@@ -184,7 +184,10 @@ class Stage:
     band: BandWeights | None = None
     dense: BandWeights | None = None
     dense_zero: I64 | None = None
-    unmoved: I64 | None = None  # when ``full`` is most of the mesh: the vertices it does not hold
+    unmoved: I64 | None = None  # when ``full`` is most of the mesh: the weight-0 vertices
+    unmoved_mask: NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    full_mask: NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    part_mask: NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, dtype=bool))
     frame: F64 | None = None
     plane: tuple[tuple[int, float] | None, ...] = ()
     local: tuple[F64 | None, ...] = ()
@@ -282,7 +285,9 @@ def make_stage(name: str, motions: tuple[Motion, ...], weights: F64, rides_jaw: 
     return Stage(name, motions, full, part, np.ascontiguousarray(w[part]), rides_jaw,
                  BandWeights.of(w[part]) if part.size and dense is None else None, dense,
                  None if dense is None else np.flatnonzero(dense.w == 0.0),
-                 np.flatnonzero(w != 1.0) if 2 * full.size > len(w) else None, frame, plane, local,
+                 np.flatnonzero(w == 0.0) if 2 * full.size > len(w) else None, w == 0.0, w == 1.0,
+                 (w != 0.0) & (w != 1.0),
+                 frame, plane, local,
                  np.array([m.control for m in motions], dtype=np.int64), np.array([m.unit for m in motions]),
                  np.array([m.pivot for m in motions], dtype=np.float64).reshape(-1, 3), axes, k1, k1 @ k1)
 
@@ -390,6 +395,28 @@ def apply(chain: Chain, p: F64, r: F64) -> F64:
     return out
 
 
+def _gather(x: F64, idx: I64, mask: NDArray[np.bool_], out: F64) -> F64:
+    """``x[..., idx]`` for axis-major x (B, 3, n) into ``out`` (B, 3, k). A large set goes row by row with
+    its boolean ``mask``, about twice as fast in numpy as an integer gather; a small one (a lid, an eye)
+    by its indices, since a mask costs a pass over all n."""
+    if 8 * len(idx) < x.shape[2]:
+        return np.take(x, idx, axis=2, out=out)
+    for b in range(len(x)):
+        for a in range(3):
+            out[b, a] = x[b, a][mask]
+    return out
+
+
+def _scatter(x: F64, idx: I64, mask: NDArray[np.bool_], y: F64) -> None:
+    """``x[..., idx] = y`` for x (B, 3, n) and y (B, 3, k) (see :func:`_gather`)."""
+    if 8 * len(idx) < x.shape[2]:
+        x[:, :, idx] = y
+        return
+    for b in range(len(x)):
+        for a in range(3):
+            x[b, a][mask] = y[b, a]
+
+
 class Scratch:
     """Work arrays reused from one evaluation to the next, by shape and role.
 
@@ -457,28 +484,25 @@ def apply_axis_major(chain: Chain, x: F64, r: F64) -> F64:
             carry = (m, t)
         band: F64 | None = None
         if st.band is not None:  # from the positions before this stage, whatever step 2 does
-            band = np.take(x, st.part, axis=2, out=sc.get("band", (b, 3, st.part.size)))
+            band = _gather(x, st.part, st.part_mask, sc.get("band", (b, 3, st.part.size)))
         if st.unmoved is not None:
             # Most of the mesh turns fully (the head): transform the whole array and put back the few
             # vertices it does not move, cheaper than gathering and scattering the many.
-            kept = np.take(x, st.unmoved, axis=2, out=sc.get("kept", (b, 3, st.unmoved.size)))
+            kept = _gather(x, st.unmoved, st.unmoved_mask, sc.get("kept", (b, 3, st.unmoved.size)))
             y = np.matmul(m, x, out=sc.get("whole", x.shape))
             np.add(y, t[:, :, None], out=x)
-            for a in range(3):
-                x[:, a, st.unmoved] = kept[:, a]
+            _scatter(x, st.unmoved, st.unmoved_mask, kept)
         elif st.full.size:
             shape = (b, 3, st.full.size)
-            g = np.take(x, st.full, axis=2, out=sc.get("gather", shape))
+            g = _gather(x, st.full, st.full_mask, sc.get("gather", shape))
             y = np.matmul(m, g, out=sc.get("full", shape))
             y += t[:, :, None]
-            for a in range(3):
-                x[:, a, st.full] = y[:, a]
+            _scatter(x, st.full, st.full_mask, y)
         if st.dense is not None:
             _blend(st, x, st.dense, values, pivots, axes, k1, frame, sc)
         elif band is not None and st.band is not None:
             band = _blend(st, band, st.band, values, pivots, axes, k1, frame, sc)
-            for a in range(3):
-                x[:, a, st.part] = band[:, a]
+            _scatter(x, st.part, st.part_mask, band)
     return x
 
 
