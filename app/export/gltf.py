@@ -109,12 +109,12 @@ class Baked:
 
 def _residual(face: Face, r: F64) -> tuple[F64, F64]:
     """(linear-only positions, rigid residual) of one clamped state, both (V, 3); residual rows of vertices
-    no rotation touches are exactly 0 (rigid_parts leaves them bit-identical)."""
+    no rigid part moves are exactly 0 (the chain leaves them bit-identical)."""
     lin = r[LINEAR_INDEX]
     p_lin = face.rest + (face.basis @ lin).reshape(-1, 3) if np.any(lin) else face.rest.copy()
     if not np.any(r[_RIGID]):
         return p_lin, np.zeros_like(p_lin)
-    return p_lin, rigid_parts(p_lin, face.rig, r) - p_lin
+    return p_lin, rigid_parts(p_lin, face.chain, r) - p_lin  # the face's chain: index sets built once
 
 
 def bake(face: Face, times: object, values: object, *, tol: float = DEFAULT_TOL, normals: bool = True,
