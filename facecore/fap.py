@@ -338,8 +338,15 @@ def format_fap(stream: FapStream) -> str:
 
 
 def write_fap(stream: FapStream, path: str | os.PathLike[str]) -> None:
-    """Write a ``.fap`` file atomically."""
-    atomic_write_text(path, format_fap(stream))
+    """Write a ``.fap`` file atomically. The text is read back first: a stream the reader would refuse
+    (no frames, a frame rate or a value out of the reader's range) is refused here, nothing written."""
+    text = format_fap(stream)
+    try:
+        parse_fap(text, path)
+    except FileFormatError as e:
+        raise MienError(f"{path}: this FAP stream would not read back ({e.field}: {e.reason}); nothing "
+                        f"written") from None
+    atomic_write_text(path, text)
 
 
 def _int_token(tok: str) -> int | None:

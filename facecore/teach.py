@@ -242,8 +242,19 @@ def teach_to_doc(spec: TeachSpec, relative_to: str | os.PathLike[str] | None = N
 
 
 def save_teach(spec: TeachSpec, path: str | os.PathLike[str]) -> None:
-    """Write ``spec`` as ``mien/teach@1`` YAML atomically; the face path relative to the file's folder."""
-    atomic_write_text(path, dump_yaml(teach_to_doc(spec, Path(path).parent)))
+    """Write ``spec`` as ``mien/teach@1`` YAML atomically; the face path relative to the file's folder.
+
+    The document is read back first: a spec the reader would refuse (times that do not increase, points
+    far from any face, an unknown feature point) is refused here, nothing written."""
+    from .yamlio import load_yaml_text
+
+    text = dump_yaml(teach_to_doc(spec, Path(path).parent))
+    try:
+        teach_from_doc(load_yaml_text(text, path), path, Path(path).parent)
+    except FileFormatError as e:
+        raise MienError(f"{path}: this teach file would not read back ({e.field}: {e.reason}); nothing "
+                        f"written") from None
+    atomic_write_text(path, text)
 
 
 def teach_face(spec: TeachSpec) -> Face:

@@ -193,6 +193,10 @@ def save_unit(unit: Motion, path: str | os.PathLike[str]) -> None:
     name = getattr(unit, "name", "motion")
     if not isinstance(name, str) or not name.strip():
         raise MienError(f"{path}: a unit needs a name that is not blank, got {name!r}")
+    if not isinstance(getattr(unit, "description", ""), str):
+        raise MienError(f"{path}: a unit's description must be a string")
+    if getattr(unit, "provenance", None) is not None and not isinstance(unit.provenance, dict):  # type: ignore[attr-defined]
+        raise MienError(f"{path}: a unit's provenance must be a mapping such as {{add: [happy, vowel_o]}}")
     atomic_write_text(path, dump_yaml(unit_to_doc(unit)))
 
 

@@ -278,3 +278,68 @@ def test_fuzz_teach_and_landmark_documents(tmp_path: Path, keyframes: object, po
     p = tmp_path / "lm.yaml"
     p.write_text(dump_yaml({"schema": "mien/landmarks@1", "points": points}))
     _one_line(read_landmarks, p)
+
+
+# --- issue 19: nothing Mien writes is refused by its own reader ----------------------------------------
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(n=st.integers(0, 6), fps=st.one_of(st.floats(1e-4, 1e5), st.sampled_from([0.0, 25.0, 1e-300])),
+       vals=st.lists(st.floats(-3e9, 3e9), min_size=6 * 68, max_size=6 * 68),
+       masks=st.lists(st.booleans(), min_size=6 * 68, max_size=6 * 68))
+def test_fap_writer_never_writes_what_the_reader_refuses(tmp_path: Path, n: int, fps: float,
+                                                        vals: list[float], masks: list[bool]) -> None:
+    from facecore.fap import FapStream, read_fap, write_fap
+
+    mask = np.array(masks).reshape(6, 68)[:n]
+    mask[:, :2] = False
+    stream = FapStream("x", fps, mask, np.array(vals).reshape(6, 68)[:n])
+    out = tmp_path / "s.fap"
+    try:
+        write_fap(stream, out)
+    except MienError as e:
+        assert "would not read back" in str(e) and "\n" not in str(e) and not out.exists()
+        return
+    back = read_fap(out)
+    assert back.n_frames == n and np.array_equal(back.mask, stream.mask)
+    sent = stream.values[stream.mask]
+    assert np.array_equal(back.values[stream.mask], np.copysign(np.floor(np.abs(sent) + 0.5), sent))
+    out.unlink()
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(times=st.lists(st.floats(-2e6, 2e6), max_size=5), value=st.floats(allow_infinity=True, allow_nan=True))
+def test_csv_writer_never_writes_what_the_reader_refuses(tmp_path: Path, times: list[float], value: float) -> None:
+    from app.export.csv import read_csv, write_csv
+
+    v = np.zeros((len(times), fc.N_CONTROLS))
+    if len(times):
+        v[-1, 0] = value
+    out = tmp_path / "m.csv"
+    try:
+        write_csv(out, times, v)
+    except MienError as e:
+        assert "would not read back" in str(e) and not out.exists()
+        return
+    t, back = read_csv(out)
+    assert np.array_equal(t, np.asarray(times)) and np.array_equal(back, v)
+    out.unlink()
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(ts=st.lists(st.floats(-2e6, 2e6), min_size=1, max_size=4),
+       xyz=st.lists(st.floats(-20.0, 20.0), min_size=3, max_size=3),
+       fdp=st.sampled_from(["8.3", "2.1", "12.1", "3.5"]), name=st.text(max_size=5))
+def test_teach_writer_never_writes_what_the_reader_refuses(tmp_path: Path, ts: list[float], xyz: list[float],
+                                                          fdp: str, name: str) -> None:
+    from facecore.teach import TeachKey, TeachSpec, load_teach, save_teach
+
+    spec = TeachSpec([TeachKey(t, {fdp: np.array(xyz)}) for t in ts], "position", None, name, "", "<teach>")
+    out = tmp_path / "t.teach.yaml"
+    try:
+        save_teach(spec, out)
+    except MienError as e:
+        assert "would not read back" in str(e) and "\n" not in str(e) and not out.exists()
+        return
+    back = load_teach(out)
+    assert [k.t for k in back.keys] == ts and np.array_equal(back.keys[0].points[fdp], xyz)
+    out.unlink()

@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from facecore.controls import INDEX, N_CONTROLS, NAMES, _suggest
-from facecore.errors import FileFormatError
+from facecore.errors import FileFormatError, MienError
 from facecore.motion import MAX_TIME
 from facecore.yamlio import atomic_write_text, decode_text, parse_decimal, read_file_bytes
 
@@ -37,7 +37,15 @@ def format_csv(times: object, values: object) -> str:
 
 
 def write_csv(path: str | os.PathLike[str], times: object, values: object) -> None:
-    """Write the CSV atomically."""
+    """Write the CSV atomically. What the reader would refuse (no rows, times that do not increase or lie
+    beyond +-MAX_TIME, a value that is not finite) is refused here instead, before anything is written."""
+    t = np.asarray(times, dtype=np.float64).reshape(-1)
+    v = np.asarray(values, dtype=np.float64)
+    why = ("no rows" if len(t) == 0 else "times that are not finite or beyond the +-MAX_TIME a unit may span"
+           if not (np.isfinite(t).all() and np.abs(t).max() <= MAX_TIME) else "times that do not increase"
+           if not (np.diff(t) > 0).all() else "values that are not finite" if not np.isfinite(v).all() else "")
+    if why:
+        raise MienError(f"{path}: a motion CSV with {why} would not read back; nothing written")
     atomic_write_text(path, format_csv(times, values))
 
 
