@@ -476,3 +476,59 @@ def test_a_drag_draws_the_proxy_and_its_end_the_full_mesh(face: fc.Face) -> None
     assert out["after"]["full"] == 1, "one full-quality frame when the gesture ends"
     assert out["idle_after"] == {"full": 0, "proxy": 0}
     np.testing.assert_allclose(out["full_pos"], fc.deform(face, out["state"]), atol=1e-5 * face.height)
+
+
+def test_teach_drag_of_8_3_on_the_built_in_head_moves_only_its_own_muscles(tmp_path: Path) -> None:
+    """Issue 17: drag the left mouth corner up and out in the studio on the built-in head. The controls
+    that change are the left side's mouth muscles, nothing of the right side, the eyes, lids or head; the
+    drag is one undo step and K keys the pose. Then a pinned point and a target out of reach: the pin holds
+    and the marker shows the gap (the capture is kept when MIEN_GUI_SHOTS names a folder)."""
+    import shutil
+
+    head = fc.default_face()
+    st = new_state(head)
+    out: dict[str, Any] = {}
+
+    def test(ctx: Any) -> None:
+        ctx.item_click("//Viewport/Teach")
+        ctx.yield_(3)
+        out["before"] = st.current_state().copy()
+        ctx.item_drag_with_delta("//Viewport/##fdp_8.3", imgui.ImVec2(14, -14))
+        ctx.yield_(2)
+        out["after"] = st.current_state().copy()
+        out["steps"] = len(st.doc.history.undo_stack)
+        out["moved"] = st.teach.moved_controls
+        ctx.key_press(imgui.Key.k)
+        ctx.yield_(2)
+        out["keyed"] = sorted(st.doc.keys)
+        st.doc.undo()
+        st.doc.undo()
+        out["after_undo"] = st.current_state().copy()
+        # A pin and a target out of reach (the brow pulled far down): the pin holds, the gap is shown.
+        st.teach.pins = {"4.5"}
+        p0 = np.asarray(on_gui(ctx, st, lambda: st.positions()[head.landmarks["4.5"]].copy()))
+        ctx.item_drag_with_delta("//Viewport/##fdp_4.3", imgui.ImVec2(0, 60))
+        ctx.yield_(3)
+        out["pin_moved"] = float(np.linalg.norm(
+            np.asarray(on_gui(ctx, st, lambda: st.positions()[head.landmarks["4.5"]].copy())) - p0))
+        out["gap"] = st.teach.gap[3] if st.teach.gap is not None else 0.0
+        out["gap_shown"] = on_gui(ctx, st, lambda: teach_gap(st))
+        testing.capture(ctx, str(tmp_path / "teach.png"), window="Viewport")
+
+    from app.studio.panels.teach import gap_shown as teach_gap
+
+    run_app(st, test)
+    if os.environ.get("MIEN_GUI_SHOTS"):
+        shutil.copy(tmp_path / "teach.png", Path(os.environ["MIEN_GUI_SHOTS"]) / "teach.png")
+    before, after = out["before"], out["after"]
+    changed = {fc.NAMES[i] for i in np.flatnonzero(np.abs(after - before) > 0.005 * fc.SPAN)}
+    assert after[fc.INDEX[ZM_L]] > 0.01, changed
+    assert changed <= {ZM_L, "risorius_l", "levator_labii_l", "depressor_anguli_l", "orbicularis_oris",
+                       "levator_labii_nasi_l"}, changed
+    assert 1 <= len(changed) <= 3, changed
+    assert set(out["moved"]) >= changed
+    assert out["steps"] == 1, "one point drag must be one undo step"
+    assert ZM_L in out["keyed"]
+    np.testing.assert_array_equal(out["after_undo"], before)
+    assert out["pin_moved"] < 1e-4
+    assert out["gap"] > 0.3e-3 and out["gap_shown"] is not None

@@ -85,6 +85,15 @@ class TeachState:
     residual: dict[str, float] = field(default_factory=dict)
     worst: float = 0.0
     last_solve_ms: float = 0.0
+    # Pinned feature points: held strongly in every drag (not saved: a way of working, not the pose).
+    pins: set[str] = field(default_factory=set)
+    drag_target: F64 | None = None  # where the mouse asks the dragged point to be, this step
+    drag_normal: F64 | None = None  # the surface normal at the dragged point (Shift-drag moves along it)
+    drag_view: F64 | None = None  # the viewing direction of a screen-plane drag step (None: along the normal)
+    # The last drag's miss, shown on the marker while the pose is the one the drag left: (fdp, target,
+    # reached, metres, the state bytes it is valid for).
+    gap: tuple[str, F64, F64, float, bytes] | None = None
+    moved_controls: tuple[str, ...] = ()  # what the last drag step let move (its active set)
 
 
 @dataclass

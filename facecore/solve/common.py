@@ -48,6 +48,7 @@ class Solution:
     method : "lsq" or "paper"
     iterations : Gauss-Newton steps (lsq) or passes (paper)
     mouth_width : the face's mouth width (8.3 to 8.4 at rest), the scale residuals are quoted against
+    controls : for a drag (lsq), the controls it let move (its active set); empty otherwise
     """
 
     state: F64
@@ -58,6 +59,7 @@ class Solution:
     method: str
     iterations: int
     mouth_width: float
+    controls: tuple[str, ...] = ()
 
     @property
     def worst(self) -> float:

@@ -23,6 +23,7 @@ from .qp import box_qp
 
 if TYPE_CHECKING:
     from ..face import Face
+    from .drag import Gesture
 
 __all__ = ["Solver", "solve_points", "solver_for"]
 
@@ -38,12 +39,13 @@ class Solver:
     smooth : weight of the pull toward the previous state in :meth:`solve`, in mouth widths of residual
         per control span. Small, so reachable targets are reached to well under 1 % of the mouth width;
         controls the targets do not determine at all still stay at their previous values.
-    drag_smooth : the same weight for :meth:`drag`: larger, so one dragged point moves the few controls
-        that move it most and leaves the rest of the face alone (a full span of a control costs as much as
-        missing the target by ``drag_smooth`` mouth widths).
+    drag_smooth : the same weight for :meth:`drag`, inside its active set (the few controls a drag lets
+        move, which is what keeps it local): small, it only picks the least change among equal fits.
+    hold_weight : how much a held point counts in a drag against the dragged point's 1; ``hold_radius``
+        (mouth widths): held points nearer the dragged one count less (weight ~ distance²)
     """
 
-    def __init__(self, face: Face, *, smooth: float = 2e-3, drag_smooth: float = 0.1, hold_weight: float = 0.1,
+    def __init__(self, face: Face, *, smooth: float = 2e-3, drag_smooth: float = 0.01, hold_weight: float = 1e-3,
                  hold_radius: float = 0.3, reg_floor: float = 0.5) -> None:
         if not face.landmarks:
             raise SolveError(f"face {face.name!r} has no feature points to solve for")
@@ -78,6 +80,8 @@ class Solver:
         self.hi_u: F64 = HI / SPAN
         self._paper = PaperTables(self)
         self._anchor: tuple[bytes, F64] = (b"", self.rest)
+        self._gesture: Gesture | None = None
+        self._rigid_cache: tuple[bytes, tuple[F64, F64, F64]] = (b"", (self.rest, self.rest, self.basis))
 
     # -- forward ---------------------------------------------------------------------------------------
 
@@ -110,6 +114,16 @@ class Solver:
         f, a, jac = kinematics.jacobian(self.kin, q, r)
         jac[:, :, LINEAR_INDEX] = np.einsum("kab,kbc->kac", a, self.basis)
         return f, jac
+
+    def _rigid_map(self, r: F64) -> tuple[F64, F64, F64]:
+        """The rigid map at r's rigid controls, p = A q + t per point, and the muscle columns A @ basis:
+        (A (k, 3, 3), t (k, 3), AB (k, 3, 26)); kept for the last rigid state asked (a drag that moves only
+        muscles asks for the same one at every step)."""
+        key = r[RIGID_INDEX].tobytes()
+        if self._rigid_cache[0] != key:
+            _, a, t = self._affine(r)
+            self._rigid_cache = (key, (a, t, np.einsum("kab,kbc->kac", a, self.basis)))
+        return self._rigid_cache[1]
 
     def _affine(self, r: F64) -> tuple[F64, F64, F64]:
         """The rigid map at state r (39,) as p = A q + t per point: (q (k, 3), A (k, 3, 3), t (k, 3))."""
@@ -209,20 +223,32 @@ class Solver:
 
     def drag(self, previous: ArrayLike, moved: Mapping[str, ArrayLike], *, method: str = "lsq",
              hold: bool | Iterable[str] = True, anchor: ArrayLike | None = None, lock: Iterable[str] = (),
-             max_iter: int = 2, view: ArrayLike | None = None) -> Solution:
+             max_iter: int = 2, view: ArrayLike | None = None, pins: Iterable[str] = (),
+             mirror: bool = False) -> Solution:
         """One step of a point drag: the points in ``moved`` go to their new positions, every other
-        feature point (``hold=True``; or only the ids in ``hold``) is held where ``anchor`` puts it.
+        feature point (``hold=True``; or only the ids in ``hold``) is held where ``anchor`` puts it, and
+        only the few controls that move the dragged point change (:mod:`facecore.solve.drag`).
 
         Parameters
         ----------
         previous : (39,) the face state before this step: the solve starts there and stays close to it
         moved : ``{fdp: (3,) position}`` of the dragged point(s)
         anchor : (39,) the state whose feature points are held (default ``previous``). Pass the state at
-            the start of the gesture, so the held points do not creep over the many steps of one drag.
-        max_iter : Gauss-Newton steps; a drag moves a little at a time, so two are plenty
+            the start of the gesture, so the held points do not creep over the many steps of one drag and
+            the controls the gesture chose stay chosen.
+        max_iter : Gauss-Newton steps; a drag moves a little at a time, so two are plenty (a few more when
+            the mouse is let go, to settle on the last target)
         view : (3,) the camera's viewing direction: a point dragged on the screen is asked to follow the
             mouse across the screen, its depth left to the muscles (:meth:`solve`'s ``view``)
+        pins : feature points held strongly where ``anchor`` puts them (the others in ``hold`` softly)
+        mirror : drag the matching point on the other side too, by the mirrored displacement; one-sided
+            controls of the other side may then move
         """
+        if method == "lsq":
+            from .drag import drag
+
+            return drag(self, previous, moved, hold=hold, anchor=anchor, lock=lock, max_iter=max_iter,
+                        view=view, pins=pins, mirror=mirror)
         prev = clamp(previous)
         held = prev if anchor is None else clamp(anchor)
         # One gesture holds one anchor over many steps: keep its feature points.
@@ -233,24 +259,16 @@ class Solver:
         keep = self.ids if hold is True else () if hold is False else tuple(hold)
         targets: dict[str, ArrayLike] = {k: now[self.index[k]] for k in keep if k in self.index}
         targets.update(moved)
-        # Held points near a dragged one are held less (weight ~ distance²): the skin there moves with it.
-        near = np.array([self.index[k] for k in moved if k in self.index], dtype=np.int64)
-        if near.size:
-            gap = np.linalg.norm(self.rest[:, None, :] - self.rest[near][None, :, :], axis=2).min(axis=1)
-            fall = np.minimum(1.0, (gap / (self.hold_radius * self.mouth_width)) ** 2) * self.hold_weight
-        else:
-            fall = np.full(len(self.ids), self.hold_weight)
-        weights = {k: float(fall[self.index[k]]) for k in keep if k not in moved and k in self.index}
-        return self.solve(targets, previous=prev, method=method, lock=lock, max_iter=max_iter,
-                          smooth=self.drag_smooth, weights=weights, view=view, view_ids=list(moved))
+        return self.solve(targets, previous=prev, method=method, lock=lock, max_iter=max_iter)
 
     def _lsq(self, sel: I64, y: F64, w: F64, prev: F64, x0: F64, locked: NDArray[np.bool_], max_iter: int,
-             smooth: float, metric: F64 | None = None) -> tuple[F64, int, F64]:
+             smooth: float, metric: F64 | None = None, chord: bool = False) -> tuple[F64, int, F64]:
         """Damped Gauss-Newton in span-scaled controls u = r / span, each step a box QP (:func:`box_qp`).
 
         Cost: sum_j w_j |M_j (f_j(r) - y_j)|² / mw² + smooth² sum_c (s_c (u_c - u_prev_c))², s the
         regulariser's per-control scale; M_j (s, 3, 3) an optional metric per target (default I);
-        locked controls have lo = hi.
+        locked controls have lo = hi. ``chord``: keep the first Jacobian for every step (a drag's steps
+        are small; each Jacobian through the rigid chain costs more than the rest of a step).
         Returns (state (39,), steps, the selected points at the state (s, 3)).
         """
         lo, hi = self.lo_u.copy(), self.hi_u.copy()
@@ -268,20 +286,38 @@ class Solver:
             out: F64 = (d * scale[:, :, 0]).reshape(-1)
             return out
 
+        # With every rigid control held, the rigid map is one fixed p = A q + t per point and the problem
+        # is linear in the contractions: the points and the Jacobian come from it without the chain.
+        fixed = None if (~locked[self.rigid_active]).any() else self._rigid_map(u_prev * SPAN)
+
+        def forward(uu: F64) -> F64:
+            if fixed is None:
+                return self._forward(uu * SPAN)[sel]
+            a, t, _ = fixed
+            q = self.rest[sel] + self.basis[sel] @ (uu * SPAN)[LINEAR_INDEX]
+            out: F64 = np.einsum("sab,sb->sa", a[sel], q) + t[sel]
+            return out
+
         def cost_of(uu: F64) -> tuple[float, F64, F64]:
             """Cost, scaled residual (3s,) and the points (s, 3) at uu."""
-            fs = self._forward(uu * SPAN)[sel]
+            fs = forward(uu)
             res = residual(fs)
             return float(res @ res + np.sum(mu2 * (uu - u_prev) ** 2)), res, fs
 
         def jacobian(uu: F64) -> tuple[F64, F64]:
             """The scaled Jacobian in u (3s, 39) at uu, and the points there (s, 3)."""
-            f, jac = self._linearise(uu * SPAN)
-            js = jac[sel]
+            if fixed is None:
+                f, jac = self._linearise(uu * SPAN)
+                js = jac[sel]
+                fs = f[sel]
+            else:
+                js = np.zeros((len(sel), 3, N_CONTROLS))
+                js[:, :, LINEAR_INDEX] = fixed[2][sel]
+                fs = forward(uu)
             if metric is not None:
                 js = np.einsum("sab,sbc->sac", metric, js)
             out: F64 = (js * (SPAN[None, None, :] * scale)).reshape(-1, N_CONTROLS)
-            return out, f[sel]
+            return out, fs
 
         # A trial point costs one forward pass; the Jacobian is taken only where a step starts.
         jac, pts = jacobian(u)
@@ -290,7 +326,7 @@ class Solver:
         damp = 1e-6
         its = 0
         for its in range(1, max_iter + 1):  # noqa: B007 - the count is returned
-            if its > 1:
+            if its > 1 and not chord:
                 jac, _ = jacobian(u)
             h0 = jac.T @ jac
             g0 = h0 @ u - jac.T @ res

@@ -125,8 +125,14 @@ def _pick_point(st: StudioState, x: float, y: float) -> None:
     st.teach.point = ids[int(np.argmin(np.linalg.norm(pos - hit.position, axis=1)))]
 
 
+PIN_COLOUR = (235, 80, 235)  # pinned points: magenta squares
+WARN_COLOUR = (255, 140, 20)  # a dragged point that misses its target: orange, with the miss in mm
+
+
 def _teach_points(st: StudioState, size: tuple[int, int], origin: Any) -> None:
-    """Every feature point as a small draggable button (``##fdp_8.3``) over the image."""
+    """Every feature point as a small draggable button (``##fdp_8.3``) over the image; pinned points as
+    squares; the dragged point's target and, when it is out of reach, the gap with the miss in mm.
+    Left-drag moves a point in the image plane (Shift: along the surface normal); right-click pins it."""
     from . import teach as teach_panel
 
     ids = teach_panel.point_ids(st)
@@ -139,6 +145,8 @@ def _teach_points(st: StudioState, size: tuple[int, int], origin: Any) -> None:
     screen = project(st, world, size)
     dl = imgui.get_window_draw_list()
     half = POINT_BUTTON / 2.0
+    io = imgui.get_io()
+    gap = teach_panel.gap_shown(st)
     for fdp, (x, y, _depth) in zip(ids, screen, strict=True):
         if not (0 <= x < size[0] and 0 <= y < size[1]):
             continue
@@ -151,18 +159,43 @@ def _teach_points(st: StudioState, size: tuple[int, int], origin: Any) -> None:
             teach_panel.begin_drag(st, fdp)
         if imgui.is_item_active() and st.teach.dragging == fdp:
             drag = imgui.get_mouse_drag_delta(imgui.MouseButton_.left, 0.0)
-            teach_panel.drag_to(st, fdp, drag.x, drag.y, size)
+            teach_panel.drag_to(st, fdp, drag.x, drag.y, size, along_normal=io.key_shift)
         if imgui.is_item_deactivated() and st.teach.dragging == fdp:
             teach_panel.end_drag(st)
+        if hovered and imgui.is_mouse_clicked(imgui.MouseButton_.right):
+            teach_panel.toggle_pin(st, fdp)
+        pinned = fdp in st.teach.pins
         if hovered:
-            imgui.set_tooltip(f"FDP {fdp}: drag to teach")
+            imgui.set_tooltip(f"FDP {fdp}{' (pinned)' if pinned else ''}: drag to teach (Shift: along the "
+                              "surface normal), right-click to " + ("unpin" if pinned else "pin"))
         selected = fdp == st.teach.point
         col = imgui.IM_COL32(255, 200, 40, 255) if selected else imgui.IM_COL32(60, 220, 255, 230)
         if st.teach.dragging == fdp:
             col = imgui.IM_COL32(255, 90, 60, 255)
+        if gap is not None and gap[0] == fdp:
+            col = imgui.IM_COL32(*WARN_COLOUR, 255)
         r = 5.0 if selected or hovered else 3.5
-        dl.add_circle_filled(imgui.ImVec2(cx, cy), r, col)
-        dl.add_circle(imgui.ImVec2(cx, cy), r + 1.0, imgui.IM_COL32(0, 0, 0, 160))
+        if pinned:
+            dl.add_rect_filled(imgui.ImVec2(cx - r, cy - r), imgui.ImVec2(cx + r, cy + r),
+                               imgui.IM_COL32(*PIN_COLOUR, 255))
+            dl.add_rect(imgui.ImVec2(cx - r - 1, cy - r - 1), imgui.ImVec2(cx + r + 1, cy + r + 1),
+                        imgui.IM_COL32(0, 0, 0, 200))
+            if selected or st.teach.dragging == fdp or (gap is not None and gap[0] == fdp):
+                dl.add_circle(imgui.ImVec2(cx, cy), r + 3.0, col, 0, 2.0)
+        else:
+            dl.add_circle_filled(imgui.ImVec2(cx, cy), r, col)
+            dl.add_circle(imgui.ImVec2(cx, cy), r + 1.0, imgui.IM_COL32(0, 0, 0, 160))
     if st.teach.dragging is not None and st.teach.drag_origin is not None:
         (x0, y0, _), = project(st, st.teach.drag_origin[None, :], size)
         dl.add_circle(imgui.ImVec2(origin.x + x0, origin.y + y0), 4.0, imgui.IM_COL32(255, 255, 255, 200))
+    if gap is not None:
+        # The gap: a line from where the point got to the target the hand asked for, and the miss in mm.
+        (xr, yr, _), (xt, yt, _) = project(st, np.array([gap[2], gap[1]]), size)
+        a, b = imgui.ImVec2(origin.x + xr, origin.y + yr), imgui.ImVec2(origin.x + xt, origin.y + yt)
+        warn = imgui.IM_COL32(*WARN_COLOUR, 255)
+        dl.add_line(a, b, warn, 2.0)
+        dl.add_circle(b, 6.0, warn, 0, 2.0)
+        label = f"{gap[3] * 1000.0:.1f} mm"
+        dl.add_rect_filled(imgui.ImVec2(b.x + 9, b.y - 9), imgui.ImVec2(b.x + 13 + 7.5 * len(label), b.y + 9),
+                           imgui.IM_COL32(0, 0, 0, 170), 3.0)
+        dl.add_text(imgui.ImVec2(b.x + 11, b.y - 7), warn, label)
