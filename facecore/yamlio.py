@@ -19,7 +19,7 @@ the code that reads it:
    numbers that differ from what the user meant.
 
 Long flow lists of plain numbers (a unit's channels, a face's vertices) are read by a fast path that reads
-exactly what the YAML parser would (same numbers, same int or float types), about 30x faster: loading a
+exactly what the YAML parser would (same numbers, same int or float types), about 10x faster: loading a
 unit is linear in its size and takes seconds for a million keys.
 """
 
@@ -137,7 +137,7 @@ _Loader.add_constructor(_FLOAT_TAG, _Loader.construct_yaml_float)
 
 # --- the fast path for long number lists ---------------------------------------------------------------
 
-# A line "key: [n, n, ...]" (or "- [n, ...]") made of digits, signs, dots, exponents and commas only; items
+# A line "key: [n, n, ...]" (the key possibly after "- ", quoted or not) made of digits, signs, dots, exponents and commas only; items
 # that are not plain decimal numbers (a leading zero, a signed ".5", which the YAML parser reads as text,
 # an empty item) leave the line to the YAML parser and its checks.
 _LIST_LINE = re.compile(r"^([ ]*(?:- )*(?:[A-Za-z0-9_.\-]+|\"[A-Za-z0-9_.\-]+\"|'[A-Za-z0-9_.\-]+'):[ ]+)"
