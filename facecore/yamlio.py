@@ -137,9 +137,9 @@ _Loader.add_constructor(_FLOAT_TAG, _Loader.construct_yaml_float)
 
 # --- the fast path for long number lists ---------------------------------------------------------------
 
-# A line "key: [n, n, ...]" (the key possibly after "- ", quoted or not) made of digits, signs, dots, exponents and commas only; items
-# that are not plain decimal numbers (a leading zero, a signed ".5", which the YAML parser reads as text,
-# an empty item) leave the line to the YAML parser and its checks.
+# A line "key: [n, n, ...]" (the key possibly after "- ", quoted or not) made of digits, signs, dots,
+# exponents and commas only; items that are not plain decimal numbers (a leading zero, a signed ".5", which
+# the YAML parser reads as text, an empty item) leave the line to the YAML parser and its checks.
 _LIST_LINE = re.compile(r"^([ ]*(?:- )*(?:[A-Za-z0-9_.\-]+|\"[A-Za-z0-9_.\-]+\"|'[A-Za-z0-9_.\-]+'):[ ]+)"
                         r"\[([-+0-9.eE, ]{256,})\][ ]*$", re.MULTILINE)
 
