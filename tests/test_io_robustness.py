@@ -343,3 +343,42 @@ def test_teach_writer_never_writes_what_the_reader_refuses(tmp_path: Path, ts: l
     back = load_teach(out)
     assert [k.t for k in back.keys] == ts and np.array_equal(back.keys[0].points[fdp], xyz)
     out.unlink()
+
+
+_PLAIN = st.one_of(st.integers(-10**6, 10**6).map(str), st.floats(allow_nan=False, allow_infinity=False).map(repr),
+                   st.sampled_from(["0", "-0", "+3", "1.", "1e5", "1.e5", "5E-3", "00.5"]))
+_ODD = st.sampled_from([".5", "-.5", "01", "-007", "99999999999999999999", "1_0", "1:30", "", "1 2", "0b1",
+                        "1e400", "1e", "--1", "1-2", ".", "1.2.3"])
+
+
+@settings(max_examples=80, deadline=None)
+@given(tokens=st.lists(_PLAIN, min_size=60, max_size=400), odd=st.one_of(st.none(), _ODD),
+       at=st.integers(0, 400), trailing=st.booleans(), key=st.sampled_from(["a", "  jaw_open", "- v", '  "2.10"']))
+def test_the_fast_number_list_path_reads_what_the_yaml_parser_reads(tokens: list[str], odd: str | None, at: int,
+                                                                   trailing: bool, key: str) -> None:
+    """Issue 19's fast path for long number lists gives the same values, types and errors as PyYAML, with
+    or without one item the fast path must leave to the parser."""
+    import yaml
+
+    from facecore import yamlio
+
+    if odd is not None:
+        tokens = [*tokens[:at], odd, *tokens[at:]]
+    body = ", ".join(tokens) + (", " if trailing else "")
+    text = f"{key}: [{body}]\n" + "# padding\n" * 500
+
+    def read(fast: bool) -> object:
+        try:
+            return yamlio.load_yaml_text(text) if fast else yaml.load(text, Loader=yamlio._Loader)
+        except (FileFormatError, yaml.YAMLError):
+            return "error"
+
+    def items(doc: object) -> list[object]:
+        d = doc[0] if isinstance(doc, list) else doc
+        assert isinstance(d, dict)
+        return list(next(iter(d.values())))
+
+    fast, slow = read(True), read(False)
+    assert fast == slow
+    if fast != "error":
+        assert [type(x) for x in items(fast)] == [type(x) for x in items(slow)]
