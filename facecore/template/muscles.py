@@ -62,6 +62,16 @@ class Attachment:
 
 
 @dataclass(frozen=True)
+class Reach:
+    """A feature point the muscle's field must cover: the falloff ends at least ``margin`` times the
+    distance from the origin to it, so the point stays in the full field however far the head's
+    curvature puts it (the outer brow wraps around the temple on some heads)."""
+
+    fdp: str
+    margin: float
+
+
+@dataclass(frozen=True)
 class MuscleSpec:
     """One Waters linear muscle of the template.
 
@@ -71,7 +81,8 @@ class MuscleSpec:
     displacement an adult face shows (zygomatic: the mouth corner ~ 1 cm). ``start`` fades the field in
     from the origin over that fraction of the length, so the skin over the origin stays put; without it the
     window straightens Waters' inner falloff into an even shortening (:func:`.windows.muscle_window`).
-    ``midline``: one muscle on the midline (no ``_l`` / ``_r``), its ends moved onto it.
+    ``midline``: one muscle on the midline (no ``_l`` / ``_r``), its ends moved onto it. ``reach``: see
+    :class:`Reach`.
     """
 
     name: str
@@ -83,16 +94,18 @@ class MuscleSpec:
     gain: float = 1.0
     start: float = 0.0
     midline: bool = False
+    reach: Reach | None = None
 
 
 @dataclass(frozen=True)
 class SphincterSpec:
-    """One elliptical sphincter: its centre ``forward`` eye separations out of the face from its anchor,
-    ``semi_axes`` in multiples of its own reference widths (see :func:`place_sphincters`), ``depth`` and
-    ``pucker`` in eye separations, ``squeeze`` the fraction of the in-plane offset it pulls in at 1."""
+    """One elliptical sphincter: its centre ``centre`` (a frame offset, :class:`Offset`, dx flipping for
+    the right side) from its anchor, ``semi_axes`` in multiples of its own reference widths (see
+    :func:`place_sphincters`), ``depth`` and ``pucker`` in eye separations, ``squeeze`` the fraction of the
+    in-plane offset it pulls in at 1."""
 
     name: str
-    forward: float
+    centre: Offset
     semi_axes: tuple[float, float]
     depth: float
     squeeze: float
@@ -111,25 +124,25 @@ def _at(fdp: str, toward: str | None = None, t: float = 0.0, dx: float = 0.0, dy
 MUSCLES_L: tuple[MuscleSpec, ...] = (
     MuscleSpec("frontalis_inner", insertion=_at("4.1", dx=0.02, dy=0.10),
                origin=_at("4.1", dx=0.03, dy=0.50, depth=0.08), zone_deg=55.0, falloff_end=1.45,
-               window=("brow", "inner", "top")),
+               window=("brow", "inner", "top"), gain=0.8),
     MuscleSpec("frontalis_outer", insertion=_at("4.3", "4.5", 0.6, dy=0.09),
                origin=_at("4.3", "4.5", 0.6, dx=-0.03, dy=0.48, depth=0.08), zone_deg=55.0, falloff_end=1.45,
-               window=("brow", "outer", "top")),
+               window=("brow", "outer", "top"), gain=0.85, reach=Reach("4.5", 1.2)),
     MuscleSpec("corrugator", insertion=_at("4.3", dx=-0.02, dy=0.04),
-               origin=_at("4.1", dx=-0.20, dy=-0.08, depth=0.10), zone_deg=50.0, falloff_end=1.7,
-               window=("brow", "half")),
+               origin=_at("4.1", dx=-0.20, dy=-0.20, depth=-0.05), zone_deg=50.0, falloff_end=1.7,
+               window=("brow", "half"), gain=0.55),
     MuscleSpec("nasalis", insertion=_at("9.1", dx=-0.09, dy=0.13),
                origin=_at("9.1", dx=0.09, dy=-0.07, depth=0.05), zone_deg=40.0, falloff_end=1.5,
                window=("upper", "side")),
-    MuscleSpec("levator_labii_nasi", insertion=_at("9.1", dy=-0.02),
-               origin=_at("3.11", dx=-0.02, dy=-0.18, depth=0.08), zone_deg=32.0, falloff_end=1.35,
-               window=("upper", "side"), gain=0.6),
+    MuscleSpec("levator_labii_nasi", insertion=_at("9.1", "8.5", 0.65),
+               origin=_at("3.11", dx=-0.02, dy=-0.18, depth=-0.02), zone_deg=36.0, falloff_end=1.6,
+               window=("upper", "side"), gain=0.65),
     MuscleSpec("levator_labii", insertion=_at("8.5", dy=0.03),
-               origin=_at("3.3", dx=-0.04, dy=-0.22, depth=0.10), zone_deg=38.0, falloff_end=1.35,
-               window=("upper", "side"), gain=0.7),
+               origin=_at("3.3", dx=-0.12, dy=-0.22, depth=0.0), zone_deg=38.0, falloff_end=1.35,
+               window=("upper", "side"), gain=0.8),
     MuscleSpec("zygomatic_major", insertion=_at("8.3", dx=0.04, dy=0.01),
                origin=_at("5.3", dx=0.20, dy=-0.06, depth=-0.12), zone_deg=34.0, falloff_end=1.3,
-               window=("side",), gain=0.62, start=0.6),
+               window=("side",), gain=0.8, start=0.6),
     MuscleSpec("risorius", insertion=_at("8.3", dx=0.04),
                origin=_at("8.3", dx=0.62, dy=0.02, dz=-0.55, depth=0.12), zone_deg=36.0, falloff_end=1.3,
                window=("side",), gain=0.6),
@@ -152,14 +165,15 @@ PROCERUS = MuscleSpec("procerus", insertion=_at("4.1", "4.2", 0.5),
 # Orbicularis oris: an ellipse reaching well past the corners (semi-axes in mouth widths 8.3-8.4 and
 # nose-to-mouth heights), so the corners sit in its middle and the purse narrows the mouth by about a
 # third (an O or a U reads as round from the front, not open).
-ORBICULARIS_ORIS = SphincterSpec("orbicularis_oris", forward=-0.05, semi_axes=(1.25, 1.3), depth=0.36,
+ORBICULARIS_ORIS = SphincterSpec("orbicularis_oris", centre=Offset(dz=-0.05), semi_axes=(1.25, 1.3), depth=0.36,
                                  squeeze=0.62, pucker=0.18, window=("skin",))
 # Orbicularis oculi: an ellipse over the orbit, a little wider than the fissure (semi-axes in fissure
 # widths, 3.7-3.11). Its orbital part reaches the cheek and the brow: contracted (AU6) it lifts the cheek and
 # the lower lid, lowers the brow a little and gathers the skin at the outer corner; the small forward push
 # is the cheek bunching up.
-ORBICULARIS_OCULI = SphincterSpec("orbicularis_oculi", forward=0.02, semi_axes=(1.3, 1.2), depth=0.45,
-                                  squeeze=0.6, pucker=0.03, window=("orbit",))
+ORBICULARIS_OCULI = SphincterSpec("orbicularis_oculi", centre=Offset(dx=0.094, dy=0.05, dz=0.02),
+                                  semi_axes=(1.35, 0.5), depth=0.45,
+                                  squeeze=0.5, pucker=0.03, window=("orbit",))
 
 
 def side_factors(window: tuple[str, ...], suffix: str) -> tuple[str, ...]:
@@ -196,17 +210,23 @@ def place_muscles(fit: Fitter) -> tuple[dict[str, Muscle], dict[str, MuscleSpec]
             if sp.midline:
                 ins, org = on_midline(fit.frame, ins), on_midline(fit.frame, org)
             length = float(np.linalg.norm(ins - org))
+            falloff_end = sp.falloff_end * length
+            if sp.reach is not None:
+                target = fit.P(sp.reach.fdp if side > 0 else mirror_fdp(sp.reach.fdp))
+                falloff_end = max(falloff_end, sp.reach.margin * float(np.linalg.norm(target - org)))
             name = sp.name + suffix
-            muscles[name] = Muscle(name, org, ins, sp.zone_deg, length, sp.falloff_end * length)
+            muscles[name] = Muscle(name, org, ins, sp.zone_deg, length, falloff_end)
             spec_of[name] = sp
             window_of[name] = side_factors(sp.window, suffix)
     order = sorted(muscles, key=MUSCLE_NAMES.index)
     return {k: muscles[k] for k in order}, spec_of, window_of
 
 
-def _sphincter(fit: Fitter, sp: SphincterSpec, name: str, anchor: F64, widths: tuple[float, float]) -> Sphincter:
+def _sphincter(fit: Fitter, sp: SphincterSpec, name: str, anchor: F64, widths: tuple[float, float],
+               side: float = 1.0) -> Sphincter:
     fr = fit.frame
-    return Sphincter(name, anchor + fr.ez * sp.forward * fr.es, fr.rot.copy(),
+    c = sp.centre
+    return Sphincter(name, anchor + fr.world_offset((side * c.dx, c.dy, c.dz)), fr.rot.copy(),
                      np.array([sp.semi_axes[0] * widths[0], sp.semi_axes[1] * widths[1]]), sp.depth * fr.es,
                      sp.squeeze, sp.pucker * fr.es)
 
@@ -231,6 +251,6 @@ def place_sphincters(fit: Fitter) -> tuple[dict[str, Sphincter], dict[str, tuple
         outer_c, inner_c = (fit.P("3.7"), fit.P("3.11")) if s > 0 else (fit.P("3.8"), fit.P("3.12"))
         width = float(np.linalg.norm(outer_c - inner_c))
         name = f"{oculi.name}_{eye_side}"
-        sph[name] = _sphincter(fit, oculi, name, pup, (width, width))
+        sph[name] = _sphincter(fit, oculi, name, pup, (width, fr.eh), s)
         window_of[name] = side_factors(oculi.window, f"_{eye_side}")
     return sph, window_of

@@ -74,13 +74,19 @@ def regions(fit: Fitter, upper: F64) -> dict[str, F64]:
     for side, s in (("_l", 1.0), ("_r", -1.0)):
         xs = s * x
         half = smoothstep(-0.08, 0.08, xs)
-        medial = 1.0 - smoothstep(0.30, 0.62, xs)
+        # The brow's inner / outer partition, measured along this brow from its inner end (4.1 / 4.2) to
+        # its outer end (4.5 / 4.6): brows differ in length and set from head to head more than the eye
+        # separation says.
+        inner_x, outer_x = (abs(float(fit.frame.local(fit.P(k))[0])) for k in (
+            ("4.1", "4.5") if s > 0 else ("4.2", "4.6")))
+        u = (xs - inner_x) / (outer_x - inner_x)
+        medial = 1.0 - smoothstep(0.08, 0.75, u)
         reg[f"half{side}"] = half
         # Strictly this side (0 from the midline across): windows of the two sides then never overlap and
         # share a mask slot; for muscles that do not reach the midline anyway.
         reg[f"side{side}"] = smoothstep(0.02, 0.15, xs)
         reg[f"inner{side}"] = half * medial
-        reg[f"outer{side}"] = half * (1.0 - medial) * (1.0 - smoothstep(0.85, 1.05, xs))
+        reg[f"outer{side}"] = half * (1.0 - medial) * (1.0 - smoothstep(1.25, 1.68, u))
     # The forehead above the brows: the frontalis lifts the brows and the skin just above them; higher up
     # its pull fades out (the galea does not slide), so the skin gathers over a broad band, not at a point.
     reg["top"] = 1.0 - smoothstep(y_brow + 0.12, y_brow + 0.42, y)
