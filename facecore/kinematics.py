@@ -390,6 +390,8 @@ def apply(chain: Chain, p: F64, r: F64) -> F64:
     r = np.asarray(r, dtype=np.float64)
     if r.ndim != 2 or r.shape[1] != N_CONTROLS:
         raise ValueError(f"states must be (B, {N_CONTROLS}), got {r.shape}")
+    if chain.n <= SMALL and np.ndim(p) == 2:  # a few points: per-point matrices, a handful of numpy calls
+        return np.stack([_apply_points(chain, p, state) for state in r])
     x = np.array(np.broadcast_to(np.asarray(p, dtype=np.float64), (len(r), chain.n, 3)).transpose(0, 2, 1))
     out: F64 = apply_axis_major(chain, x, r).transpose(0, 2, 1)
     return out
@@ -563,6 +565,87 @@ def _blend(st: Stage, x: F64, bw: BandWeights, values: F64, pivots: F64, axes: F
     return x
 
 
+# A few points (the solvers' feature points): every motion as per-point matrices, built in one go.
+SMALL = 512
+
+
+@dataclass(frozen=True)
+class _PointTable:
+    """The chain's motions flattened for a small point set: motion o is driven by control ``ctl[o]`` with
+    ``unit[o]``, weights ``w[o]`` (n,) per point, pivot, axis and skew matrices; ``stage[o]`` its stage."""
+
+    ctl: I64
+    unit: F64
+    w: F64  # (M, n)
+    rot: NDArray[np.bool_]
+    pivots: F64  # (M, 3)
+    axes: F64
+    k1: F64  # (M, 3, 3)
+    k2: F64
+    carried: NDArray[np.bool_]  # the tongue's: pivots and axes ride the jaw
+    jaw: Stage | None
+    tongue_points: I64  # points the tongue moves (their jaw columns are finite differences)
+    tongue_chain: Chain | None
+    live: NDArray[np.bool_]  # (M,) the motions that move some point
+
+
+def _table(chain: Chain) -> _PointTable:
+    cached: _PointTable | None = chain.__dict__.get("_table")
+    if cached is not None:
+        return cached
+    rows = [(st, i) for st in chain.stages for i in range(len(st.motions))]
+    w = np.array([chain.weights(st) for st, _ in rows]).reshape(len(rows), chain.n)
+    jaw = next((st for st in chain.stages if st.name == "jaw"), None)
+    tongue = next((st for st in chain.stages if st.rides_jaw), None)
+    on = np.zeros(0, dtype=np.int64) if tongue is None else np.sort(np.concatenate([tongue.full, tongue.part]))
+    def col(values: list[F64], shape: tuple[int, ...]) -> F64:
+        return np.array(values, dtype=np.float64).reshape(shape)
+
+    table = _PointTable(
+        np.array([st.control_index[i] for st, i in rows], dtype=np.int64),
+        col([st.units[i] for st, i in rows], (-1,)), w,
+        np.array([st.motions[i].kind == "rotate" for st, i in rows], dtype=bool),
+        col([st.pivots[i] for st, i in rows], (-1, 3)), col([st.axes[i] for st, i in rows], (-1, 3)),
+        col([st.k1[i] for st, i in rows], (-1, 3, 3)), col([st.k2[i] for st, i in rows], (-1, 3, 3)),
+        np.array([st.rides_jaw for st, _ in rows], dtype=bool), jaw, on,
+        chain.subset(on) if on.size and jaw is not None else None, np.asarray(w.any(axis=1), dtype=bool))
+    chain.__dict__["_table"] = table  # a frozen dataclass still has a __dict__ for caches
+    return table
+
+
+def _point_motions(chain: Chain, r: F64) -> tuple[_PointTable, F64, F64, F64, F64, F64]:
+    """For one state r (39,): the table, each motion's amount (M,), pivots and axes (M, 3) (the tongue's
+    carried by the jaw), skew(axis) (M, 3, 3) and per point and motion the rotation minus the identity,
+    R - I = sin K + (1 - cos) K² (M, n, 3, 3): a point of weight 0 gains exactly 0."""
+    tb = _table(chain)
+    vals = r[tb.ctl] * tb.unit
+    pivots, axes, k1, k2 = tb.pivots, tb.axes, tb.k1, tb.k2
+    if tb.carried.any() and tb.jaw is not None:
+        jv = r[tb.jaw.control_index][None] * tb.jaw.units
+        m, t = _stage_map(tb.jaw, jv, tb.jaw.pivots[None], tb.jaw.axes[None], tb.jaw.k1[None], tb.jaw.k2[None])
+        pivots, axes, k1, k2 = pivots.copy(), axes.copy(), k1.copy(), k2.copy()
+        c = tb.carried
+        pivots[c] = pivots[c] @ m[0].T + t[0]
+        axes[c] = axes[c] @ m[0].T
+        k1[c] = m[0] @ k1[c] @ m[0].T
+        k2[c] = k1[c] @ k1[c]
+    sn, c1 = _sincos(tb.w * vals[:, None])
+    dr = sn[..., None, None] * k1[:, None] + c1[..., None, None] * k2[:, None]
+    return tb, vals, pivots, axes, k1, dr
+
+
+def _apply_points(chain: Chain, q: F64, r: F64) -> F64:
+    """:func:`apply` for one state on a small point set (n, 3): the same motions, as per-point matrices."""
+    tb, vals, pivots, axes, _, dr = _point_motions(chain, r)
+    x = np.array(q, dtype=np.float64, copy=True)
+    for o in np.flatnonzero((vals != 0.0) & tb.live):
+        if tb.rot[o]:
+            x += np.einsum("nab,nb->na", dr[o], x - pivots[o])
+        else:
+            x += (tb.w[o] * vals[o])[:, None] * axes[o]
+    return x
+
+
 def jacobian(chain: Chain, q: F64, r: F64) -> tuple[F64, F64, F64]:
     """The rigid parts for one state with their derivatives (what the solvers linearise).
 
@@ -573,7 +656,7 @@ def jacobian(chain: Chain, q: F64, r: F64) -> tuple[F64, F64, F64]:
 
     Returns
     -------
-    p : (n, 3) positions, exactly :func:`apply`'s
+    p : (n, 3) positions, :func:`apply`'s (to rounding)
     A : (n, 3, 3) dp/dq, a rotation per point (the map is p = A q + t for a fixed state)
     J : (n, 3, 39) dp/dr, non-zero only in the rigid controls' columns
 
@@ -582,52 +665,40 @@ def jacobian(chain: Chain, q: F64, r: F64) -> tuple[F64, F64, F64]:
     carried to the end by the motions after it (J = R_last ... R_next @ that vector).
     """
     n = chain.n
-    r1 = np.asarray(r, dtype=np.float64)[None, :]
+    r = np.asarray(r, dtype=np.float64)
+    tb, vals, pivots, axes, k1, dr = _point_motions(chain, r)
     x = np.array(q, dtype=np.float64, copy=True)
-    mats: list[F64 | None] = []
-    derivs: list[tuple[int, F64]] = []
-    carry: Carry | None = None
-    tongue: Stage | None = None
-    for st in chain.stages:
-        values = r1[:, list(st.controls)] * st.units
-        pivots, axes, _, k1, k2 = _placed(st, carry, 1)
-        if st.name == "jaw":
-            carry = _stage_map(st, values, pivots, axes, k1, k2)
-        if st.rides_jaw:
-            tongue = st
-        w = chain.weights(st)
-        for i, mo in enumerate(st.motions):
-            val = float(values[0, i])
-            if mo.kind == "translate":
-                x = x + (w * val)[:, None] * axes[0, i]
-                mats.append(None)
-                derivs.append((mo.control, (w * mo.unit)[:, None] * axes[0, i]))
-                continue
-            k = k1[0, i]
-            sn, c1 = _sincos(w * val)
-            rm = _I3 + sn[:, None, None] * k + c1[:, None, None] * k2[0, i]
-            c = pivots[0, i]
-            x = c + np.einsum("nab,nb->na", rm, x - c)
-            mats.append(rm)
-            derivs.append((mo.control, (w * mo.unit)[:, None] * ((x - c) @ k.T)))
+    live = np.flatnonzero(tb.live)  # motions that move some of these points
+    derivs: list[F64] = []
+    for o in live:
+        if tb.rot[o]:
+            c = pivots[o]
+            if vals[o] != 0.0:
+                x += np.einsum("nab,nb->na", dr[o], x - c)
+            derivs.append((tb.w[o] * tb.unit[o])[:, None] * ((x - c) @ k1[o].T))
+        else:
+            if vals[o] != 0.0:
+                x = x + (tb.w[o] * vals[o])[:, None] * axes[o]
+            derivs.append((tb.w[o] * tb.unit[o])[:, None] * axes[o])
     # Backward: carry each motion's derivative through the motions after it; their product is A.
     jac = np.zeros((n, 3, N_CONTROLS))
     after: F64 | None = None  # R_last ... R_(o+1), None while it is the identity
-    for rmat, (col, vec) in zip(reversed(mats), reversed(derivs), strict=True):
-        jac[:, :, col] += vec if after is None else np.einsum("nab,nb->na", after, vec)
-        if rmat is not None:
-            after = rmat if after is None else np.einsum("nab,nbc->nac", after, rmat)
+    for o, vec in zip(live[::-1], derivs[::-1], strict=True):
+        jac[:, :, tb.ctl[o]] += vec if after is None else np.einsum("nab,nb->na", after, vec)
+        if tb.rot[o] and vals[o] != 0.0:
+            rot = _I3 + dr[o]
+            after = rot if after is None else after @ rot
     a = np.broadcast_to(_I3, (n, 3, 3)).copy() if after is None else after
-    p = apply(chain, q, r1)[0]
-    if tongue is not None and (tongue.full.size or tongue.part.size):
+    if tb.tongue_chain is not None:
         # The tongue's root moves with the jaw: for the points on the tongue the jaw columns also carry
         # that motion, which the chain above leaves out; finite differences through apply fill it in.
-        on = np.concatenate([tongue.full, tongue.part])
+        on = tb.tongue_points
         cols = np.array(_JAW_CONTROLS, dtype=np.int64)
         step = 1e-6 * SPAN[cols]
-        step = np.where(r1[0, cols] + step > HI[cols], -step, step)
-        rs = np.repeat(r1, 3, axis=0)
+        step = np.where(r[cols] + step > HI[cols], -step, step)
+        rs = np.repeat(r[None], 3, axis=0)
         rs[np.arange(3), cols] += step
-        fp = apply(chain.subset(on), q[on], rs)
-        jac[np.ix_(on, np.arange(3), cols)] = np.moveaxis((fp - p[on][None]) / step[:, None, None], 0, -1)
-    return p, a, jac
+        fp = np.stack([_apply_points(tb.tongue_chain, q[on], s) for s in rs])
+        base = _apply_points(tb.tongue_chain, q[on], r)
+        jac[np.ix_(on, np.arange(3), cols)] = np.moveaxis((fp - base[None]) / step[:, None, None], 0, -1)
+    return x, a, jac
