@@ -50,6 +50,33 @@ def describe_unit(unit) -> list[str]:  # type: ignore[no-untyped-def]
     return lines
 
 
+def describe_face_parts(face) -> list[str]:  # type: ignore[no-untyped-def]
+    """The lines ``mien info FACE.yaml`` prints about a face's parts (vertex counts) and, for a face rigged
+    from an artist's mesh, its materials (triangles, colour, opacity, texture) and UVs."""
+    import numpy as np
+
+    from facecore.face import PARTS
+
+    counts = np.bincount(np.asarray(face.labels, dtype=np.int64), minlength=len(PARTS))
+    lines = ["parts: " + ", ".join(f"{PARTS[i]} {int(c)}" for i, c in enumerate(counts) if c)]
+    s = face.surface
+    if s is None:
+        return lines
+    n_tri = np.bincount(s.triangle_material[s.triangle_material >= 0], minlength=len(s.materials))
+    lines.append(f"materials: {len(s.materials)}")
+    for m, k in zip(s.materials, n_tri, strict=True):
+        col = " ".join(f"{c:.2f}" for c in m.color)
+        tex = f", texture {m.texture}" if m.texture else ""
+        lines.append(f"  {m.name:<22} {int(k)} triangles, colour {col}, opacity {m.alpha:g}{tex}")
+    if s.has_uv:
+        lines.append(f"uv: {len(s.uv)} coordinates")
+    if len(s.normals):
+        lines.append(f"normals: {len(s.normals)} per-corner normals")
+    if s.source:
+        lines.append(f"source: {s.source}")
+    return lines
+
+
 def run(args: argparse.Namespace) -> int:
     from app.commands.compose import print_warnings, unit_arg
     from app.commands.validate import schema_kind
@@ -71,6 +98,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"{path}: {schema}")
         print(f"name: {face.name}\nvertices: {len(face.rest)}\ntriangles: {len(face.faces)}\n"
               f"landmarks: {len(face.landmarks)}\nmuscles: {len(face.rig.muscles)}")
+        print("\n".join(describe_face_parts(face)))
         return 0
     if kind == "rig":
         from facecore.rig import load_rig
