@@ -12,5 +12,5 @@ channels:
   frontalis_inner_r: [0.0, 0.07, 0.07]
   frontalis_outer_l: [0.0, 0.1, 0.1]
   frontalis_outer_r: [0.0, 0.1, 0.1]
-  zygomatic_major_l: [0.0, 0.28, 0.28]
-  zygomatic_major_r: [0.0, 0.28, 0.28]
+  zygomatic_major_l: [0.0, 0.3, 0.3]
+  zygomatic_major_r: [0.0, 0.3, 0.3]

@@ -9,11 +9,11 @@ muscle:
   sigma1: 0.2
   sigma2: 0.3
 channels:
-  corrugator_l: [0.0, 0.22, 0.22]
-  corrugator_r: [0.0, 0.22, 0.22]
-  nasalis_l: [0.0, 0.15, 0.15]
-  nasalis_r: [0.0, 0.15, 0.15]
+  corrugator_l: [0.0, 0.3, 0.3]
+  corrugator_r: [0.0, 0.3, 0.3]
+  nasalis_l: [0.0, 0.1, 0.1]
+  nasalis_r: [0.0, 0.1, 0.1]
   depressor_anguli_l: [0.0, 0.3, 0.3]
   depressor_anguli_r: [0.0, 0.3, 0.3]
-  eyelid_l: [0.0, 0.3, 0.3]
-  eyelid_r: [0.0, 0.3, 0.3]
+  eyelid_l: [0.0, 0.25, 0.25]
+  eyelid_r: [0.0, 0.25, 0.25]

@@ -8,5 +8,5 @@ muscle:
   sigma1: 0.2
   sigma2: 0.3
 channels:
-  orbicularis_oris: [0.0, 0.9, 0.9]
-  jaw_open: [0.0, 0.45, 0.45]
+  orbicularis_oris: [0.0, 1.0, 1.0]
+  jaw_open: [0.0, 0.5, 0.5]

@@ -36,13 +36,13 @@ ROOT = Path(__file__).resolve().parent.parent
 # The paper's one-frame expressions (section 4 of the paper, SPEC.md section 6), with the controls it names.
 HAPPY = {  # zygomatic major (mouth corners up) and frontalis (brows up), fig. 4
     "frontalis_inner_l": 0.07, "frontalis_inner_r": 0.07, "frontalis_outer_l": 0.1, "frontalis_outer_r": 0.1,
-    "zygomatic_major_l": 0.28, "zygomatic_major_r": 0.28,
+    "zygomatic_major_l": 0.3, "zygomatic_major_r": 0.3,
 }
 SAD = {  # corrugator (brows together and down), lids partly closed, nasalis, depressor anguli oris, fig. 5
-    "corrugator_l": 0.22, "corrugator_r": 0.22, "eyelid_l": 0.3, "eyelid_r": 0.3,
-    "nasalis_l": 0.15, "nasalis_r": 0.15, "depressor_anguli_l": 0.3, "depressor_anguli_r": 0.3,
+    "corrugator_l": 0.3, "corrugator_r": 0.3, "eyelid_l": 0.25, "eyelid_r": 0.25,
+    "nasalis_l": 0.1, "nasalis_r": 0.1, "depressor_anguli_l": 0.3, "depressor_anguli_r": 0.3,
 }
-VOWEL_O = {"jaw_open": 0.45, "orbicularis_oris": 0.9}  # jaw and orbicularis oris, fig. 6
+VOWEL_O = {"jaw_open": 0.5, "orbicularis_oris": 1.0}  # jaw and orbicularis oris, fig. 6
 
 # Visemes: mouth shapes for speech (a common 10-shape set; the lips, jaw and tongue controls only).
 VISEME_RAMP, VISEME_HOLD = 0.12, 0.08

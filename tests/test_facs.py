@@ -63,10 +63,14 @@ def test_sums_clamp_and_facs_unit_is_a_pose():
 
 @pytest.mark.parametrize("name", list(EMOTIONS))
 def test_emotion_presets_agree_with_their_facs_prototype(name):
+    """The preset is the FACS code in its provenance (the prototype's AUs, in order; the intensities are
+    retuned for readability in scripts/make_presets.py), and says so in its description."""
     u = fc.load_unit(presets_dir() / f"{name}.yaml")
-    code = EMOTIONS[name][0]
-    assert u.provenance == {"facs": code}
+    code = u.provenance["facs"]
+    assert set(u.provenance) == {"facs"}
     assert np.array_equal(u.end_state, facs_state(code))
+    assert u.description == EMOTIONS[name][1]
+    assert [au for au, _, _ in parse_facs(code)] == [au for au, _, _ in parse_facs(EMOTIONS[name][0])]
     # the AU numbers are SPEC.md section 6's prototype
     spec = {"happiness": "6+12", "sadness": "1+4+15", "surprise": "1+2+5+26", "fear": "1+2+4+5+7+20+26",
             "anger": "4+5+7+23", "disgust": "9+15+16"}[name]
