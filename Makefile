@@ -23,13 +23,26 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/mypy facecore
 
+# A separate environment with the face landmark detector for the tests of `mien rig` without --landmarks
+# (app/landmarks): mediapipe 0.10.21 pins numpy<2 and brings several hundred MB, so it stays out of
+# .venv; the tests reach it through MIEN_LANDMARK_PYTHON.
+LM_VENV  ?= .venv-landmarks
+LM_STAMP := $(LM_VENV)/.installed
+
+$(LM_STAMP):
+	$(PYTHON) -m venv $(LM_VENV)
+	echo "*" > $(LM_VENV)/.gitignore  # ignored by git without touching .gitignore
+	$(LM_VENV)/bin/python -m pip install -q --upgrade pip
+	$(LM_VENV)/bin/python -m pip install -q "mediapipe==0.10.21"
+	touch $(LM_STAMP)
+
 # The Khronos glTF validator (npm) that the export tests run.
 tools/node_modules/.installed: tools/package.json tools/package-lock.json
 	cd tools && npm ci --silent --no-audit --no-fund
 	touch $@
 
-test: syscheck $(STAMP) tools/node_modules/.installed lint
-	xvfb-run -a -s "-screen 0 1600x1000x24" $(PY) -m pytest -q
+test: syscheck $(STAMP) $(LM_STAMP) tools/node_modules/.installed lint
+	MIEN_LANDMARK_PYTHON=$(abspath $(LM_VENV))/bin/python xvfb-run -a -s "-screen 0 1600x1000x24" $(PY) -m pytest -q
 
 bench: $(STAMP)
 	$(VENV)/bin/mien bench --quick

@@ -1,0 +1,349 @@
+"""Automatic feature points: render the mesh, detect a face, lift the landmarks to the surface, map them to
+MPEG-4 FDPs, combine the views and check the result.
+
+1. Orientations: the mesh as stored (+y up, facing +z, glTF's and most tools' convention), then turned to
+   face -z, then +z up (facing -y, then +y); the first in which Face Mesh finds a face is kept.
+2. A front view framing the whole mesh finds the face; the face's own box then frames the views the points
+   are read from: the front and ``yaws`` (a camera turned toward the subject's left and right).
+3. Each landmark is lifted through the ID buffer (:mod:`app.landmarks.views`): the surface point nearest
+   the camera within a couple of ID pixels, so a point on the lip parting line lands on a lip, not in the
+   0.3 mm gap between them.
+4. Each FDP (:mod:`app.landmarks.mapping`) is a blend of landmarks, from the front view or from the front
+   and its own side's yaw view (weighted by how squarely each sees the surface), refined on the mesh where
+   its definition says so, and snapped to the nearest vertex of the triangle it hit.
+5. The pupils: where the iris centre does not land on an eyeball in front of the lids (a mesh without
+   eyes), 3.5 / 3.6 are estimated on the iris centre's ray at the depth of the lid margins.
+6. Checks (:func:`check_points`): sides, vertical order, proportions.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from facecore.errors import MienError
+
+from .mapping import Rule, all_rules
+
+F64 = NDArray[np.float64]
+I64 = NDArray[np.int64]
+
+#: Image size the detector sees (px, square) and how much finer the ID buffer is.
+SIZE = 448
+SUPERSAMPLE = 2
+#: Yaw angles (degrees) of the side views; 0 is the front.
+YAWS = (30.0, -30.0)
+#: Lifting window: ID-buffer pixels either side of a landmark's pixel.
+WINDOW = 2
+#: The face's box is enlarged by this for the views the points are read from (Face Mesh's face detector
+#: wants some head around the face).
+FACE_MARGIN = 1.3
+
+
+def _rot_x(deg: float) -> F64:
+    a = np.radians(deg)
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[1.0, 0, 0], [0, c, -s], [0, s, c]])
+
+
+#: (what it is called in a message, rotation taking the mesh into +y up / facing +z).
+ORIENTATIONS: tuple[tuple[str, F64], ...] = (
+    ("+y up facing +z", np.eye(3)),
+    ("+y up facing -z", np.diag([-1.0, 1.0, -1.0])),
+    ("+z up facing -y", _rot_x(-90.0)),
+    ("+z up facing +y", np.diag([-1.0, 1.0, -1.0]) @ _rot_x(-90.0)),
+)
+
+
+class NoFaceFound(MienError):
+    """The detector found no face in any orientation tried."""
+
+
+@dataclass
+class Detection:
+    """What :func:`find_landmarks` found.
+
+    Attributes
+    ----------
+    points : FDP id -> vertex index, or a (3,) point in mesh units (a pupil estimated without an eyeball)
+    positions : FDP id -> (3,) the point in mesh units (the vertex's position, or the estimate)
+    source : FDP id -> how it was placed ("front", "front+yaw30", "estimated", ...)
+    orientation : the orientation the face was found in
+    views : the rendered views (for debugging pictures), with their landmarks (478, 3) or None
+    """
+
+    points: dict[str, int | F64]
+    positions: dict[str, F64]
+    source: dict[str, str]
+    orientation: str
+    views: list[tuple[object, F64 | None]] = field(default_factory=list)
+
+
+def _lift(view, lm: F64, blend: tuple[tuple[int, float], ...], eye: F64,  # type: ignore[no-untyped-def]
+          allowed: NDArray[np.bool_] | None = None) -> tuple[int, F64] | None:
+    """The blend of landmarks ``lm`` (478, 3) lifted through ``view``'s ID buffer: (triangle, point) of the
+    hit nearest the camera within :data:`WINDOW` ID pixels (on an ``allowed`` triangle), or None."""
+    w_sum = sum(w for _, w in blend)
+    xy = sum(w * lm[i, :2] for i, w in blend) / w_sum
+    h, w = view.triangle.shape
+    cx, cy = int(xy[0] * w), int(xy[1] * h)
+    for grow in (1, 3, 6):  # nothing allowed nearby (a lid margin over the eyeball): look a little wider
+        r = WINDOW * grow
+        y0, y1 = max(cy - r, 0), min(cy + r + 1, h)
+        x0, x1 = max(cx - r, 0), min(cx + r + 1, w)
+        tri = view.triangle[y0:y1, x0:x1].ravel()
+        pts = view.world[y0:y1, x0:x1].reshape(-1, 3).astype(np.float64)
+        ok = tri >= 0
+        if allowed is not None:
+            ok[ok] = allowed[tri[ok]]
+        if not ok.any():
+            continue
+        if grow == 1:
+            j = int(np.argmin(np.linalg.norm(pts[ok] - eye, axis=1)))
+        else:
+            yy, xx = np.mgrid[y0:y1, x0:x1]
+            j = int(np.argmin(((yy.ravel() - cy) ** 2 + (xx.ravel() - cx) ** 2)[ok]))
+        return int(tri[ok][j]), pts[ok][j]
+    return None
+
+
+def _facing(normals: F64, tri: int, direction: F64) -> float:
+    return float(abs(normals[tri] @ direction))
+
+
+def find_landmarks(verts: F64, faces: I64, *, mesh: str = "<mesh>", labels: NDArray[np.int16] | None = None,
+                   size: int = SIZE, yaws: tuple[float, ...] = YAWS, keep_views: bool = False) -> Detection:
+    """Feature points of a head mesh (V, 3) / (F, 3), found by rendering it and running Face Mesh.
+
+    Raises :class:`app.landmarks.detect.DetectorMissing` without a detector, :class:`NoFaceFound` (one
+    line naming ``mesh`` and what was tried) when no view shows a face, :class:`MienError` when the points
+    found fail :func:`check_points`.
+    """
+    from .detect import backend, detect
+    from .views import ViewRenderer, camera_for
+
+    backend()  # fail early, before rendering, when there is no detector
+    verts = np.asarray(verts, dtype=np.float64)
+    faces = np.asarray(faces, dtype=np.int64)
+    tried = []
+    for name, rot in ORIENTATIONS:
+        v = verts @ rot.T
+        vr = ViewRenderer(v, faces, labels)
+        try:
+            first = vr.render(camera_for(v, 0.0), size, SUPERSAMPLE)
+            (lm0,) = detect([first.image])
+            tried.append(name)
+            if lm0 is None:
+                continue
+            # 2. the face's box from the first view's landmarks, then the views the points are read from
+            hits = [_lift(first, lm0, ((i, 1.0),), first.eye) for i in range(468)]
+            box = np.array([p for t, p in (h for h in hits if h is not None)])
+            if len(box) < 100:
+                continue
+            views = [vr.render(camera_for(box, yaw, margin=FACE_MARGIN), size, SUPERSAMPLE)
+                     for yaw in (0.0, *yaws)]
+            found = detect([x.image for x in views])
+            if found[0] is None:
+                continue
+            det = _points(v, faces, views, found, mesh, labels)
+        finally:
+            vr.release()
+        # back into the mesh's own axes
+        det.positions = {k: p @ rot for k, p in det.positions.items()}
+        det.points = {k: (p if isinstance(p, int) else np.asarray(p) @ rot) for k, p in det.points.items()}
+        det.orientation = name
+        if keep_views:
+            det.views = list(zip(views, found, strict=True))
+        check_points(det.positions, mesh)
+        return det
+    raise NoFaceFound(f"{mesh}: no face found: rendered it front-on ({', '.join(tried)}) and ran MediaPipe Face "
+                      f"Mesh on each view; give the feature points with --landmarks FILE")
+
+
+def _skin_triangles(v: F64, faces: I64, labels: NDArray[np.int16] | None, front, lm: F64 | None  # type: ignore[no-untyped-def]
+                    ) -> NDArray[np.bool_]:
+    """Triangles a skin feature point may land on: the connected piece under the nose tip, less any part
+    labelled eye, eyelash, tooth or mouth (a lid margin must not land on the eyeball behind it)."""
+    from facecore.face import PARTS
+    from facecore.head.meshing import components
+
+    comp = components(len(v), faces)[faces[:, 0]]
+    ok = np.ones(len(faces), dtype=bool)
+    if lm is not None:
+        hit = _lift(front, lm, ((4, 1.0),), front.eye)
+        if hit is not None:
+            ok = comp == comp[hit[0]]
+    if labels is not None:
+        not_skin = [PARTS.index(p) for p in ("eye_l", "eye_r", "sclera", "iris", "pupil", "cornea", "eyelashes",
+                                             "upper_teeth", "lower_teeth", "gums", "tongue", "shell")
+                    if p in PARTS]
+        ok &= ~np.isin(labels[faces], not_skin).all(axis=1)
+    return ok
+
+
+def _points(v: F64, faces: I64, views: list, found: list[F64 | None], mesh: str,  # type: ignore[type-arg]
+            labels: NDArray[np.int16] | None = None) -> Detection:
+    from facecore.template import face_frame
+
+    tri_n = np.cross(v[faces[:, 1]] - v[faces[:, 0]], v[faces[:, 2]] - v[faces[:, 0]])
+    tri_n /= np.maximum(np.linalg.norm(tri_n, axis=1, keepdims=True), 1e-30)
+    rules = all_rules()
+    skin = _skin_triangles(v, faces, labels, views[0], found[0])
+    raw: dict[str, tuple[int, F64, str]] = {}
+    for k, rule in rules.items():
+        got = _combine(k, rule, views, found, tri_n, None if k in ("3.5", "3.6") else skin)
+        if got is None:  # nothing of the skin near it (an eye that is not told apart): take what is there
+            got = _combine(k, rule, views, found, tri_n, None)
+        if got is not None:
+            raw[k] = got
+    missing = [k for k in ("3.5", "3.6", "2.1") if k not in raw]
+    if missing:
+        raise NoFaceFound(f"{mesh}: a face was found but {', '.join(missing)} did not land on the mesh; "
+                          f"give the feature points with --landmarks FILE")
+    pos = {k: p for k, (_, p, _) in raw.items()}
+    fr = face_frame(pos)
+    # 5. refinements on the mesh, in the face frame
+    local = (v - fr.origin) @ fr.rot.T
+    for k, rule in rules.items():
+        if rule.refine and k in raw:
+            tri, p, src = raw[k]
+            q = (p - fr.origin) @ fr.rot.T
+            near = np.linalg.norm(local - q, axis=1) < rule.radius_es * fr.es
+            if k in ("2.1", "2.10", "9.3"):  # on the midline
+                near &= np.abs(local[:, 0]) < 0.03 * fr.es
+            idx = np.flatnonzero(near)
+            if idx.size:
+                j = int(idx[np.argmax(local[idx, 2])] if rule.refine == "front" else idx[np.argmin(local[idx, 1])])
+                raw[k] = (-1 - j, v[j], src + f"+{rule.refine}")
+    points: dict[str, int | F64] = {}
+    positions: dict[str, F64] = {}
+    source: dict[str, str] = {}
+    for k, (tri, p, src) in raw.items():
+        if tri < 0:  # already a vertex (refined)
+            j = -1 - tri
+        else:
+            corners = faces[tri]
+            j = int(corners[int(np.argmin(np.linalg.norm(v[corners] - p, axis=1)))])
+        points[k], positions[k], source[k] = j, v[j], src
+    # 6. pupils without eyeballs: on the iris centre's ray at the lid margins' depth
+    for pupil, up, lo in (("3.5", "3.1", "3.3"), ("3.6", "3.2", "3.4")):
+        if up not in positions or lo not in positions:
+            continue
+        lid = 0.5 * (positions[up] + positions[lo])
+        front = views[0]
+        d_pupil = float((raw[pupil][1] - front.eye) @ -front.direction)
+        d_lid = float((lid - front.eye) @ -front.direction)
+        if d_pupil - d_lid > 0.08 * fr.es or d_pupil - d_lid < -0.15 * fr.es:
+            ray = raw[pupil][1] - front.eye
+            ray /= np.linalg.norm(ray)
+            t = d_lid / float(ray @ -front.direction)
+            est = front.eye + t * ray
+            points[pupil], positions[pupil], source[pupil] = est, est, "estimated (no eyeball)"
+    return Detection(points, positions, source, "")
+
+
+def _combine(k: str, rule: Rule, views: list, found: list[F64 | None], tri_n: F64,  # type: ignore[type-arg]
+             allowed: NDArray[np.bool_] | None) -> tuple[int, F64, str] | None:
+    """One FDP from the views its policy allows: (triangle, point, source)."""
+    cands: list[tuple[int, F64, float, str]] = []
+    side = _side(k)
+    for view, lm in zip(views, found, strict=True):
+        if lm is None:
+            continue
+        yaw = view.yaw_deg
+        if yaw != 0.0 and (rule.policy == "front" or side == 0 or np.sign(yaw) != side):
+            continue
+        hit = _lift(view, lm, rule.blend, view.eye, allowed)
+        if hit is None:
+            continue
+        tri, p = hit
+        cands.append((tri, p, _facing(tri_n, tri, view.direction) ** 2, "front" if yaw == 0 else f"yaw{yaw:+.0f}"))
+    if not cands:
+        return None
+    if len(cands) == 1:
+        return cands[0][0], cands[0][1], cands[0][3]
+    # Views disagreeing by much more than the lifting error: one of them hit another surface; keep the
+    # one that sees the point most squarely.
+    best = max(cands, key=lambda c: c[2])
+    pts = np.array([c[1] for c in cands])
+    w = np.array([c[2] for c in cands])
+    mean = (w[:, None] * pts).sum(axis=0) / max(w.sum(), 1e-12)
+    spread = np.linalg.norm(pts - best[1], axis=1).max()
+    if spread > 0.0 and spread > _agree_limit(views):
+        return best[0], best[1], best[3]
+    # the triangle nearest the mean among the candidates'
+    j = int(np.argmin(np.linalg.norm(pts - mean, axis=1)))
+    return cands[j][0], mean, "+".join(c[3] for c in cands)
+
+
+def _agree_limit(views: list) -> float:  # type: ignore[type-arg]
+    """How far two views' reading of one point may differ (mesh units): 2 % of the face box's depth."""
+    v = views[0]
+    return 0.02 * float(np.linalg.norm(v.eye - v.world[v.triangle >= 0].mean(axis=0)))
+
+
+def _side(k: str) -> int:
+    """+1 for the subject's left (odd) points, -1 for the right (even), 0 on the midline."""
+    from facecore.template import mirror_fdp
+
+    if mirror_fdp(k) == k:
+        return 0
+    return 1 if int(k.split(".")[1]) % 2 else -1
+
+
+def check_points(pos: dict[str, F64], mesh: str) -> None:
+    """Sides, order and proportions of detected points (mesh units); raises :class:`MienError` naming the
+    first that fails, suggesting --save-landmarks to look and --landmarks to correct."""
+    from facecore.template import face_frame
+
+    fr = face_frame(pos)
+    q = {k: (p - fr.origin) @ fr.rot.T / fr.es for k, p in pos.items()}
+    problems: list[str] = []
+    for left, right in (("3.7", "3.8"), ("3.11", "3.12"), ("4.1", "4.2"), ("4.5", "4.6"), ("8.3", "8.4"),
+                        ("3.1", "3.2"), ("9.1", "9.2")):
+        if left in q and right in q and not q[left][0] > 0 > q[right][0]:
+            problems.append(f"{left} / {right} are not on the subject's left / right")
+    for outer, inner in (("3.7", "3.11"), ("4.5", "4.1")):
+        if outer in q and inner in q and not q[outer][0] > q[inner][0]:
+            problems.append(f"{outer} is not outside {inner}")
+    order = ["4.1", "3.1", "3.5", "3.3", "9.3", "9.15", "8.1", "2.2", "8.2", "2.1"]
+    have = [k for k in order if k in q]
+    for a, b in zip(have, have[1:], strict=False):
+        if not q[a][1] > q[b][1] - 0.02:
+            problems.append(f"{a} is not above {b}")
+    if "9.3" in q and not q["9.3"][2] > 0.1:
+        problems.append("the nose tip 9.3 is not in front of the eyes")
+    checks = [("mouth width 8.3-8.4", "8.3", "8.4", 0, 0.5, 1.3), ("eye-to-chin 3.5-2.1", "3.5", "2.1", 1, 1.2, 2.6),
+              ("eye width 3.7-3.11", "3.7", "3.11", 0, 0.25, 0.7)]
+    for what, a, b, axis, lo, hi in checks:
+        if a in q and b in q:
+            r = abs(q[a][axis] - q[b][axis])
+            if not lo <= r <= hi:
+                problems.append(f"{what} is {r:.2f} eye separations (a face: {lo}-{hi})")
+    if problems:
+        raise MienError(f"{mesh}: the detected feature points do not look like a face ({problems[0]}"
+                        f"{f'; {len(problems) - 1} more' if len(problems) > 1 else ''}); write them with "
+                        f"--save-landmarks FILE, correct them and rig with --landmarks FILE")
+
+
+def save_landmarks(path: str | os.PathLike[str], det: Detection, units: str | None = None,
+                   given: dict[str, object] | None = None) -> None:
+    """Write the points used as a ``mien/landmarks@1`` file ``--landmarks`` reads (vertex indices; an
+    estimated pupil as [x, y, z]), each with where it came from."""
+    from facecore.face import fdp_sort_key
+    from facecore.yamlio import atomic_write_text
+
+    lines = ["# Feature points found by `mien rig` (MediaPipe Face Mesh on rendered views); correct any and",
+             "# rig again with --landmarks this file. Vertex indices are the mesh file's own.",
+             "schema: mien/landmarks@1"]
+    if units:
+        lines.append(f"units: {units}")
+    lines.append("points:")
+    for k in sorted(det.points, key=fdp_sort_key):
+        p = det.points[k]
+        val = str(p) if isinstance(p, (int, np.integer)) else "[" + ", ".join(f"{float(x):.6g}" for x in p) + "]"
+        lines.append(f'  "{k}": {val}  # {det.source.get(k, "given")}')
+    atomic_write_text(path, "\n".join(lines) + "\n")
