@@ -388,6 +388,9 @@ def rig_arrays(verts: F64, faces: I64, points: Mapping[str, Any], *, units: str 
     except (ValueError, MienError) as e:  # a rig that fails validation: the points do not describe this mesh
         raise MienError(f"{where}: the template does not fit this mesh ({e})") from None
     attach_to_skin(rig, rest, labels)
+    cornea = labels == PARTS.index("cornea")
+    for side, eye in rig.eyes.items():  # the template turns the eyeball parts; the cornea turns with them
+        eye.weights[cornea & ((rest[:, 0] > 0) == (side == "l"))] = 1.0
     if surface is not None:
         surface.to_file = to_file
     return Face(rest, faces, rig, lm, labels, name, surface)
@@ -465,7 +468,34 @@ def _apply_named(labels: NDArray[np.int16], named: NDArray[np.int16], comp: I64,
         centre_y = np.bincount(inv, weights=rest[teeth, 1]) / np.bincount(inv)
         upper = centre_y[inv] >= mouth_y
         out[teeth] = np.where(upper, PARTS.index("upper_teeth"), PARTS.index("lower_teeth"))
+    _find_cornea(out, rest)
     return out
+
+
+def _find_cornea(labels: NDArray[np.int16], rest: F64) -> None:
+    """Relabel, in place, the front of each sclera as ``cornea`` when the mesh has an iris but no cornea:
+    a production eyeball is often one sclera sphere whose front (clear in its texture) covers a recessed
+    iris, and drawn as a plain surface it hides the iris. The front is the sclera within
+    :data:`CORNEA_DEG` of the gaze (+z, the face's forward) seen from the sphere fitted to the sclera."""
+    sclera, iris = PARTS.index("sclera"), PARTS.index("iris")
+    if (labels == PARTS.index("cornea")).any():
+        return
+    for side in (1.0, -1.0):
+        s_ = np.flatnonzero((labels == sclera) & (rest[:, 0] * side > 0))
+        if len(s_) < 10 or not ((labels == iris) & (rest[:, 0] * side > 0)).any():
+            continue
+        pts = rest[s_]
+        a = np.hstack([2 * pts, np.ones((len(pts), 1))])
+        centre = np.linalg.lstsq(a, (pts ** 2).sum(axis=1), rcond=None)[0][:3]
+        d = pts - centre
+        cos = d[:, 2] / np.maximum(np.linalg.norm(d, axis=1), 1e-12)
+        front = s_[cos >= np.cos(np.radians(CORNEA_DEG))]
+        if len(front) < len(s_) // 2:
+            labels[front] = PARTS.index("cornea")
+
+
+#: The cornea's angular radius on an eyeball, degrees: a 12 mm iris on a 24 mm eye is about 30 (asin 0.5).
+CORNEA_DEG = 32.0
 
 
 # ------------------------------------------------------------------------------------------------ OBJ
@@ -504,13 +534,20 @@ def _token_counts(data: bytes, n_lines: int) -> tuple[I64, I64]:
     return np.bincount(tok_line, minlength=n_lines).astype(np.int64), tok_line
 
 
-def _numbers(tokens: list[bytes]) -> F64 | None:
-    """Tokens as float64, or None if any is not a number (the caller then finds the line)."""
+def _numbers(data: bytes, expected: int) -> F64 | None:
+    """The ``expected`` whitespace-separated numbers of ``data`` as float64 (numpy's C text parser), or None
+    if any token is not a number (the caller then finds the line)."""
+    import warnings
+
+    if expected == 0:
+        return np.zeros(0)
     try:
-        out: F64 = np.array(tokens, dtype=np.bytes_).astype(np.float64) if tokens else np.zeros(0)
-    except ValueError:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", DeprecationWarning)  # numpy's "could not be read to its end"
+            out: F64 = np.fromstring(data, dtype=np.float64, sep=" ")
+    except (ValueError, DeprecationWarning):
         return None
-    return out
+    return out if len(out) == expected else None
 
 
 def _first_bad_number(lines: list[bytes], skip: int = 1) -> tuple[int, str]:
@@ -607,8 +644,7 @@ def read_obj(path: str | os.PathLike[str]) -> MeshData:
             return np.zeros((0, keep))
         data = b"\n".join(sel)
         counts, _ = _token_counts(data, len(sel))
-        toks = data.split()
-        nums = _numbers(toks)
+        nums = _numbers(data, int(counts.sum()))
         if nums is None:
             j, tok = _first_bad_number(sel, skip=0)
             raise FileFormatError(p, line_no(int(idx[j])), f"{what}: {tok!r} is not a number")
@@ -636,18 +672,21 @@ def read_obj(path: str | os.PathLike[str]) -> MeshData:
     few = np.flatnonzero(counts < 3)
     if few.size:
         raise FileFormatError(p, line_no(int(f_idx[few[0]])), f"f: {int(counts[few[0]])} corners; a face needs 3")
-    toks = fdata.split()
+    n_tok = int(counts.sum())
     b = np.frombuffer(fdata, dtype=np.uint8)
     ws = _WS[b]
     tok_id = np.cumsum(~ws & np.r_[True, ws[:-1]]) - 1
     slash = b == ord("/")
-    n_slash = np.bincount(tok_id[slash], minlength=len(toks))
+    n_slash = np.bincount(tok_id[slash], minlength=n_tok)
     if (n_slash > 2).any():
         k = int(np.argmax(n_slash > 2))
-        raise FileFormatError(p, line_no(int(f_idx[tok_line[k]])), f"f: corner {toks[k].decode('utf-8', 'replace')!r} "
-                              f"is not v, v/vt, v//vn or v/vt/vn")
+        tok = fdata.split()[k].decode("utf-8", "replace")
+        raise FileFormatError(p, line_no(int(f_idx[tok_line[k]])), f"f: corner {tok!r} is not v, v/vt, v//vn "
+                              f"or v/vt/vn")
     # '//' (no vt) -> a 0.5 placeholder, which no index can be; every corner then has n_slash + 1 numbers.
-    nums = _numbers(fdata.replace(b"//", b"/0.5/").replace(b"/", b" ").split())
+    has_double = b"//" in fdata
+    flat = (fdata.replace(b"//", b"/0.5/") if has_double else fdata).replace(b"/", b" ")
+    nums = _numbers(flat, int((n_slash + 1).sum()))
     if nums is None:
         j, tok = _first_bad_number([x.replace(b"//", b"/0.5/").replace(b"/", b" ") for x in fl], skip=0)
         raise FileFormatError(p, line_no(int(f_idx[j])), f"f: {tok!r} is not a vertex index")

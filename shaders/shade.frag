@@ -12,7 +12,7 @@ const int KIND_TEETH = 2;
 const int KIND_CAVITY = 3;
 const int KIND_WET = 4;
 const int KIND_HAIR = 5;
-const int MAX_PARTS = 16;
+const int MAX_PARTS = 32;
 
 uniform int u_part_kind[MAX_PARTS];
 uniform vec3 u_eye_centre_rest[2];
@@ -22,6 +22,14 @@ uniform vec3 u_mouth_front;         // a rest point between the lips: how deep i
 uniform float u_mouth_depth;        // metres behind the lips over which the mouth falls into shadow
 uniform vec2 u_crease_gain;         // (how much the deepest creases darken, crease value for full effect)
 uniform int u_mode;                 // 0 shaded, 1 flat wire colour
+// A face's own materials (from its MTL / glTF): linear base colour and opacity, and the layer of its
+// base-colour texture in u_textures (-1: none). Used where v_mat >= 0 (the draw vertices of a face with a
+// surface); everything else keeps the part's look.
+const int MAX_MATERIALS = 32;
+uniform vec4 u_mat_color[MAX_MATERIALS];
+uniform int u_mat_tex[MAX_MATERIALS];
+uniform sampler2DArray u_textures;
+uniform int u_prim_offset;          // first triangle of this draw call (the opaque and transparent passes)
 uniform vec4 u_wire_color;
 
 in vec3 v_world;
@@ -30,8 +38,10 @@ in vec3 v_pos_view;
 in vec3 v_rest;
 in vec3 v_albedo;
 in float v_crease;
+in vec2 v_uv;
 flat in int v_label;
 flat in int v_eye;
+flat in int v_mat;
 
 layout(location = 0) out vec4 f_color;
 layout(location = 1) out int f_id;        // triangle + 1 (0 = background), for picking
@@ -68,7 +78,7 @@ vec3 eye_albedo(vec3 dir, vec3 fwd) {
 }
 
 void main() {
-    f_id = gl_PrimitiveID + 1;
+    f_id = gl_PrimitiveID + u_prim_offset + 1;
     f_world = vec4(v_world, 1.0);
     if (u_mode == 1) {
         f_color = u_wire_color;
@@ -83,7 +93,17 @@ void main() {
     }
     vec3 v = normalize(-v_pos_view);
 
-    if (kind == KIND_EYE && v_eye >= 0) {
+    float alpha = 1.0;
+    if (v_mat >= 0) {
+        int m = min(v_mat, MAX_MATERIALS - 1);
+        albedo = u_mat_color[m].rgb;
+        alpha = u_mat_color[m].a;
+        if (u_mat_tex[m] >= 0) {
+            vec4 t = texture(u_textures, vec3(v_uv, float(u_mat_tex[m])));
+            albedo = srgb(t.rgb);
+            alpha *= t.a;
+        }
+    } else if (kind == KIND_EYE && v_eye >= 0) {
         albedo = eye_albedo(normalize(v_rest - u_eye_centre_rest[v_eye]), normalize(u_eye_forward[v_eye]));
     }
 
@@ -132,5 +152,5 @@ void main() {
         col += rim * rim_col * albedo * 0.8;
     }
     col = col / (1.0 + 0.35 * col);  // gentle highlight roll-off instead of clipping
-    f_color = vec4(to_srgb(col), 1.0);
+    f_color = vec4(to_srgb(col), alpha);
 }

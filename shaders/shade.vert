@@ -12,14 +12,28 @@ in vec4 in_hinge_w;
 in vec4 in_hinge_w_lo;
 in vec3 in_rigid_w;
 in vec3 in_rigid_w_lo;
+#elif defined MIEN_GATHER
+// A face with UVs and materials is drawn from its own draw vertices, split at UV seams and material
+// borders: draw vertex i copies face vertex in_source, whose deformed position and normal are fetched
+// from textures copied (on the GPU) from the deformation's buffers.
+in int in_source;
+uniform sampler2D u_positions;  // (hi, lo) float triples, two texels per face vertex
+uniform sampler2D u_normals;    // normal + crease, one texel per face vertex
+const int GATHER_WIDTH = 4096;  // app/render/topology.py TEXTURE_WIDTH
 #else
 in vec3 in_position;
 #endif
+#ifndef MIEN_GATHER
 in vec3 in_normal;
+#endif
 #ifdef DEFORM_IN_DRAW
 const float in_crease = 0.0;
-#else
+#elif !defined MIEN_GATHER
 in float in_crease;  // concavity of the deformed surface, from the normal pass
+#endif
+#ifdef MIEN_GATHER
+in vec2 in_uv;
+in int in_mat;       // index into the face's source materials (u_mat_color), -1 for none
 #endif
 in vec3 in_rest;
 in ivec2 in_material;  // (part label into facecore.face.PARTS, eye slot 0/1 or -1)
@@ -27,7 +41,7 @@ in ivec2 in_material;  // (part label into facecore.face.PARTS, eye slot 0/1 or 
 uniform mat4 u_mvp;
 uniform mat4 u_view;
 
-const int MAX_PARTS = 16;
+const int MAX_PARTS = 32;
 uniform vec3 u_part_color[MAX_PARTS];
 
 out vec3 v_world;
@@ -36,24 +50,44 @@ out vec3 v_pos_view;
 out vec3 v_rest;
 out vec3 v_albedo;
 out float v_crease;  // interpolated, so the colour changes softly across a label border (lips, lids)
+out vec2 v_uv;
 flat out int v_label;
 flat out int v_eye;
+flat out int v_mat;
 
 void main() {
 #ifdef DEFORM_IN_DRAW
     mat4 masks = mat4(in_mask_a, in_mask_b, in_mask_c, in_mask_d);  // 16 mask slots
     vec3 p = vec3(deform_point(real3(in_rest), in_bits, masks, in_hinge_w, in_hinge_w_lo,
                    in_rigid_w, in_rigid_w_lo));
+    vec3 nrm = in_normal;
+    float crease = in_crease;
+#elif defined MIEN_GATHER
+    int k = 2 * in_source;
+    vec3 p = texelFetch(u_positions, ivec2(k % GATHER_WIDTH, k / GATHER_WIDTH), 0).xyz
+           + texelFetch(u_positions, ivec2((k + 1) % GATHER_WIDTH, (k + 1) / GATHER_WIDTH), 0).xyz;
+    vec4 nc = texelFetch(u_normals, ivec2(in_source % GATHER_WIDTH, in_source / GATHER_WIDTH), 0);
+    vec3 nrm = nc.xyz;
+    float crease = nc.w;
 #else
     vec3 p = in_position;
+    vec3 nrm = in_normal;
+    float crease = in_crease;
+#endif
+#ifdef MIEN_GATHER
+    v_uv = in_uv;
+    v_mat = in_mat;
+#else
+    v_uv = vec2(0.0);
+    v_mat = -1;
 #endif
     v_world = p;
     v_rest = in_rest;
-    v_crease = in_crease;
+    v_crease = crease;
     v_label = clamp(in_material.x, 0, MAX_PARTS - 1);
     v_eye = in_material.y;
     v_albedo = pow(u_part_color[v_label], vec3(2.2));  // sRGB albedo to linear
     v_pos_view = (u_view * vec4(p, 1.0)).xyz;
-    v_normal_view = mat3(u_view) * in_normal;  // the view matrix is a rigid motion: no inverse-transpose
+    v_normal_view = mat3(u_view) * nrm;  // the view matrix is a rigid motion: no inverse-transpose
     gl_Position = u_mvp * vec4(p, 1.0);
 }

@@ -223,7 +223,10 @@ def test_ict_rig_keeps_every_vertex_and_names_its_parts(ict_face: fc.Face, tmp_p
     def part(p: str) -> set[int]:
         return set(np.flatnonzero(lab == PARTS.index(p)).tolist())
 
-    assert part("sclera") == set(range(21451, 22221)) | set(range(23021, 23791))
+    # the sclera's front, over the recessed iris, is the cornea (hidden when drawn, turning with the eye)
+    assert part("sclera") | part("cornea") == set(range(21451, 22221)) | set(range(23021, 23791))
+    assert 0 < len(part("cornea")) < len(part("sclera"))
+    assert face.rig.eyes["l"].weights[sorted(part("cornea"))].min() in (0.0, 1.0)
     assert part("iris") == set(range(22221, 23021)) | set(range(23791, 24591))
     assert part("shell") == set(range(24591, 25351))
     assert part("eyelashes") == set(range(25351, 26719))

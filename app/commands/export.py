@@ -8,6 +8,11 @@
   rotation target for every sample). ``--no-normals`` halves the file. See docs/interop.md.
 * ``.fap``: MPEG-4 FAPs at ``--fps`` (default 25) in the face's FAP units.
 * ``.csv``: one row per frame at ``--fps`` (default 30), one column per control.
+* ``.obj`` / ``.ply``: the deformed mesh, with exactly the source mesh's vertex count and order, in its
+  units and axes (a face rigged from a file), the UVs and (OBJ) the materials in a ``.mtl`` beside it.
+  ``--time T`` writes the one frame at T seconds to OUT; without it every frame at ``--fps`` (default 30)
+  is written as ``OUT_0000.obj``, ``OUT_0001.obj``, ... (one file per frame, the way OBJ sequences are
+  read back: Blender's mesh sequence cache, Houdini's ``$F`` file SOP), all in one transaction.
 
 UNIT may be a preset name (``happy``).
 """
@@ -23,14 +28,17 @@ import numpy as np
 from app.commands._options import about, fps, number
 from facecore.errors import MienError
 
-FORMATS = (".glb", ".gltf", ".fap", ".csv")
-DEFAULT_FPS = {".glb": 30.0, ".gltf": 30.0, ".fap": 25.0, ".csv": 30.0}
+FORMATS = (".glb", ".gltf", ".fap", ".csv", ".obj", ".ply")
+DEFAULT_FPS = {".glb": 30.0, ".gltf": 30.0, ".fap": 25.0, ".csv": 30.0, ".obj": 30.0, ".ply": 30.0}
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    p = sub.add_parser("export", help="export a unit as glTF (.glb/.gltf), MPEG-4 FAPs (.fap) or CSV")
+    p = sub.add_parser("export", help="export a unit as glTF (.glb/.gltf), MPEG-4 FAPs (.fap), CSV or the "
+                       "deformed mesh (.obj/.ply)")
     p.add_argument("unit", metavar="UNIT.yaml", help="a mien/unit@1 file or a preset name")
-    p.add_argument("-o", "--output", required=True, metavar="OUT.glb|.gltf|.fap|.csv")
+    p.add_argument("-o", "--output", required=True, metavar="OUT.glb|.gltf|.fap|.csv|.obj|.ply")
+    p.add_argument("--time", type=number(-1e9, 1e9, what="seconds"), default=None,
+                   help="OBJ/PLY: the one frame at this time (default: every frame at --fps, OUT_0000.obj ...)")
     p.add_argument("--face", metavar="FACE.yaml", help="a mien/face@1 file (default: the built-in head)")
     p.add_argument("--fps", type=fps(1000.0), help="samples per second (default 30; 25 for .fap)")
     p.add_argument("--tol", type=number(0.0, 1.0, what="a fraction of the head height"), default=None,
@@ -78,6 +86,8 @@ def run(args: argparse.Namespace) -> int:
         raise MienError(f"--tol {args.tol!r}: expected a fraction of the head height >= 0")
     if (args.tol is not None or args.no_normals) and fmt not in (".glb", ".gltf"):
         raise MienError("--tol and --no-normals apply to glTF export only")
+    if args.time is not None and fmt not in (".obj", ".ply"):
+        raise MienError("--time applies to .obj and .ply export only (one frame)")
     from facecore.yamlio import check_output_path
 
     check_output_path(out)
@@ -95,6 +105,8 @@ def run(args: argparse.Namespace) -> int:
         return 0
 
     face = resolve_face(args.face)
+    if fmt in (".obj", ".ply"):
+        return _export_mesh(out, fmt, face, unit, args.time, fps, args.unit)
     if fmt == ".fap":
         from app.commands.compose import print_warnings
         from facecore.fap import unit_to_fap, write_fap
@@ -129,4 +141,33 @@ def run(args: argparse.Namespace) -> int:
     mb = out.stat().st_size / 1e6
     print(f"wrote {out} ({mb:.1f} MB: {len(t)} keys, 26 muscle + {n_rigid} rotation targets, {face.n_vertices} "
           f"vertices, baking error {baked.max_error / face.height:.1e} of head height)")
+    return 0
+
+
+def _export_mesh(out: Path, fmt: str, face, unit, time: float | None, fps: float,  # type: ignore[no-untyped-def]
+                 unit_arg: str) -> int:
+    """OBJ / PLY of one frame (``--time``) or of every frame, with the OBJ's ``.mtl``: one transaction."""
+    from app.export.mesh import write_mtl, write_obj, write_ply
+    from facecore.deform import deform
+    from facecore.motion import uniform_times
+    from facecore.yamlio import OutputSet
+
+    with about(unit_arg):
+        times = np.array([float(time)]) if time is not None else uniform_times(unit.start, unit.end, fps)
+    stem = out.stem
+    names = [out.name] if time is not None else [f"{stem}_{k:04d}{fmt}" for k in range(len(times))]
+    mtl = f"{stem}.mtl" if fmt == ".obj" and face.surface is not None and face.surface.materials else None
+    with OutputSet(out.parent if str(out.parent) else ".", names + ([mtl] if mtl else [])) as files:
+        if mtl:
+            write_mtl(files.path(mtl), face, folder=files.folder)
+        for name, t in zip(names, times, strict=True):
+            pos = deform(face, unit.sample(float(t)))
+            if fmt == ".obj":
+                write_obj(files.path(name), face, pos, mtl=mtl)
+            else:
+                write_ply(files.path(name), face, pos)
+    what = (f"t = {times[0]:g} s" if time is not None
+            else f"{len(times)} frames at {fps:g} fps, {names[0]} .. {names[-1]}")
+    first = out if time is not None else out.parent / names[0]
+    print(f"wrote {first} ({what}, {face.n_vertices} vertices in the source's order{', ' + mtl if mtl else ''})")
     return 0

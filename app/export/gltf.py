@@ -291,42 +291,87 @@ def build_gltf(face: Face, baked: Baked, name: str = "unit") -> tuple[pygltflib.
 
     gltf = pygltflib.GLTF2(asset=pygltflib.Asset(version="2.0", generator=f"Mien {__version__}"))
     blob = _Blob(gltf)
-    n = face.n_vertices
-    pos = blob.accessor(face.rest.astype(np.float32), "VEC3", target=pygltflib.ARRAY_BUFFER, bounds=True)
+    # A face with UVs is split where a vertex's corners disagree on the UV (a seam): copy i of the file's
+    # vertex source[i] shares its position and every target row, and the map is written in mesh.extras.
+    split = seam_split(face)
+    source = split[0] if split is not None else np.arange(face.n_vertices)
+    faces = split[1] if split is not None else face.faces
+    n = len(source)
+    pos = blob.accessor(face.rest[source].astype(np.float32), "VEC3", target=pygltflib.ARRAY_BUFFER, bounds=True)
     attrs: dict[str, int] = {"POSITION": pos}
     if baked.normals:
         nrm = vertex_normals(face.rest, face.faces)
         bad = np.linalg.norm(nrm, axis=1) < 0.5  # isolated vertices: any unit vector keeps the validator happy
         nrm[bad] = (0.0, 0.0, 1.0)
-        attrs["NORMAL"] = blob.accessor(nrm.astype(np.float32), "VEC3", target=pygltflib.ARRAY_BUFFER)
+        attrs["NORMAL"] = blob.accessor(nrm[source].astype(np.float32), "VEC3", target=pygltflib.ARRAY_BUFFER)
+    if split is not None:
+        uv = split[2].astype(np.float32).copy()
+        uv[:, 1] = 1.0 - uv[:, 1]  # glTF's v runs down the image, OBJ's up
+        attrs["TEXCOORD_0"] = blob.accessor(uv, "VEC2", target=pygltflib.ARRAY_BUFFER)
+
+    def remap(f: SparseField) -> SparseField:
+        if split is None:
+            return f
+        return SparseField.from_dense(f.dense(face.n_vertices)[source])
+
     targets: list[pygltflib.Attributes] = []
     for j, pf in enumerate(baked.positions):
-        ta = pygltflib.Attributes(POSITION=blob.vec3_target(pf, n))
+        ta = pygltflib.Attributes(POSITION=blob.vec3_target(remap(pf), n))
         if baked.normals:
-            ta.NORMAL = blob.vec3_target(baked.normals[j], n)
+            ta.NORMAL = blob.vec3_target(remap(baked.normals[j]), n)
         targets.append(ta)
 
-    # One primitive per part, each with its own indices and material, all sharing the attributes.
     assert face.labels is not None
-    tri_part = face.labels[face.faces[:, 0]]
     index_type = np.uint16 if n <= 65535 else np.uint32
     prims: list[pygltflib.Primitive] = []
-    for pi, part in enumerate(PARTS):
-        tris = face.faces[tri_part == pi]
-        if len(tris) == 0:
-            continue
-        gltf.materials.append(pygltflib.Material(
-            name=part, doubleSided=part in ("mouth", "tongue"),
-            pbrMetallicRoughness=pygltflib.PbrMetallicRoughness(
-                baseColorFactor=[*_PART_COLOURS.get(part, (0.8, 0.8, 0.8)), 1.0], metallicFactor=0.0,
-                roughnessFactor=0.6)))
+
+    def primitive(tris: NDArray[np.int64], material: int) -> None:
         ind = blob.accessor(tris.reshape(-1).astype(index_type), "SCALAR",
                             target=pygltflib.ELEMENT_ARRAY_BUFFER, bounds=True)
         prims.append(pygltflib.Primitive(attributes=pygltflib.Attributes(**attrs), indices=ind,
-                                         material=len(gltf.materials) - 1, targets=targets))
+                                         material=material, targets=targets))
+
+    surf = face.surface
+    if surf is not None and surf.materials and surf.triangle_material is not None:
+        # One primitive per source material, with its colour, opacity and base-colour texture.
+        for mi, m in enumerate(surf.materials):
+            tris = faces[surf.triangle_material == mi]
+            if len(tris) == 0:
+                continue
+            pbr = pygltflib.PbrMetallicRoughness(baseColorFactor=[*m.color, m.alpha], metallicFactor=0.0,
+                                                 roughnessFactor=0.6)
+            if m.texture and split is not None and os.path.isfile(m.texture):
+                pbr.baseColorTexture = pygltflib.TextureInfo(index=_texture(gltf, blob, m.texture))
+            gltf.materials.append(pygltflib.Material(name=m.name, pbrMetallicRoughness=pbr,
+                                                     alphaMode="BLEND" if m.alpha < 1 else "OPAQUE"))
+            primitive(tris, len(gltf.materials) - 1)
+        rest_tris = faces[surf.triangle_material < 0]
+        if len(rest_tris):
+            gltf.materials.append(pygltflib.Material(name="default"))
+            primitive(rest_tris, len(gltf.materials) - 1)
+    else:
+        # One primitive per part, each with its own indices and material, all sharing the attributes.
+        tri_part = face.labels[face.faces[:, 0]]
+        for pi, part in enumerate(PARTS):
+            tris = faces[tri_part == pi]
+            if len(tris) == 0:
+                continue
+            gltf.materials.append(pygltflib.Material(
+                name=part, doubleSided=part in ("mouth", "tongue"),
+                pbrMetallicRoughness=pygltflib.PbrMetallicRoughness(
+                    baseColorFactor=[*_PART_COLOURS.get(part, (0.8, 0.8, 0.8)), 1.0], metallicFactor=0.0,
+                    roughnessFactor=0.6)))
+            primitive(tris, len(gltf.materials) - 1)
     first = [float(x) for x in baked.weights[0]]
-    gltf.meshes.append(pygltflib.Mesh(name=face.name, primitives=prims, weights=first,
-                                      extras={"targetNames": baked.names}))
+    extras: dict[str, Any] = {"targetNames": baked.names}
+    if surf is not None:
+        # How to lay the animation back onto the source file: vertex i of every primitive is the file's
+        # vertex sourceVertex[i] (seam copies repeat it), and toFile (row-major 4x4) takes these metres
+        # back to the file's own units and axes.
+        extras["sourceVertex"] = [int(x) for x in source]
+        extras["sourceVertexCount"] = face.n_vertices
+        extras["toFile"] = [float(x) for x in surf.to_file.ravel()]
+    gltf.meshes.append(pygltflib.Mesh(name=face.name, primitives=prims, weights=first, extras=extras))
     gltf.nodes.append(pygltflib.Node(name=face.name, mesh=0))
     gltf.scenes.append(pygltflib.Scene(name=name, nodes=[0]))
     gltf.scene = 0
@@ -341,6 +386,40 @@ def build_gltf(face: Face, baked: Baked, name: str = "unit") -> tuple[pygltflib.
     data = blob.data()
     gltf.buffers.append(pygltflib.Buffer(byteLength=len(data)))
     return gltf, data
+
+
+def seam_split(face: Face) -> tuple[NDArray[np.int64], NDArray[np.int64], F64] | None:
+    """For a face with UVs: (source (D,) file vertex of each glTF vertex, triangles (F, 3) into them, uv
+    (D, 2)); a vertex is copied once per distinct UV of its corners. None for a face without UVs."""
+    s = face.surface
+    if s is None or not s.has_uv:
+        return None
+    key = np.stack([face.faces.ravel(), s.corner_uv.ravel()], axis=1)
+    uniq, inverse = np.unique(key, axis=0, return_inverse=True)
+    uv = np.zeros((len(uniq), 2))
+    has = uniq[:, 1] >= 0
+    uv[has] = s.uv[uniq[has, 1]]
+    return uniq[:, 0].astype(np.int64), inverse.reshape(-1, 3).astype(np.int64), uv
+
+
+def _texture(gltf: pygltflib.GLTF2, blob: _Blob, path: str) -> int:
+    """A base-colour image embedded in the buffer (PNG or JPEG as is, anything else re-encoded as PNG)."""
+    data = Path(path).read_bytes()
+    mime = "image/png" if data[:8] == b"\x89PNG\r\n\x1a\n" else "image/jpeg" if data[:2] == b"\xff\xd8" else ""
+    if not mime:
+        import io
+
+        from PIL import Image
+
+        buf = io.BytesIO()
+        with Image.open(path) as im:
+            im.save(buf, format="PNG")
+        data, mime = buf.getvalue(), "image/png"
+    gltf.images.append(pygltflib.Image(bufferView=blob.view(data), mimeType=mime, name=Path(path).name))
+    if not gltf.samplers:
+        gltf.samplers.append(pygltflib.Sampler(magFilter=9729, minFilter=9987))
+    gltf.textures.append(pygltflib.Texture(source=len(gltf.images) - 1, sampler=0))
+    return len(gltf.textures) - 1
 
 
 def write_gltf(path: str | os.PathLike[str], face: Face, times: object, values: object, *, name: str = "unit",

@@ -17,7 +17,14 @@ from facecore.face import PARTS, Face
 F64 = NDArray[np.float64]
 
 #: Parts the shader distinguishes (the size of its ``u_part_kind`` / ``u_part_color`` arrays).
-MAX_PARTS = 16
+MAX_PARTS = 32
+#: Materials of a source mesh the shader holds (``u_mat_color``); more share the last slot's look.
+MAX_MATERIALS = 32
+#: Base-colour textures are resampled to one layer size of a texture array (``u_mat_tex``).
+TEXTURE_SIZE = 1024
+#: Parts never drawn: a production head's helper shells (eye occlusion, tear line, lacrimal fluid, eye
+#: blend) are meant for a renderer with screen-space tricks; drawn as plain surfaces they hide the eyes.
+HIDDEN_PARTS = ("shell", "cornea")
 #: Crease darkening: (strength at the deepest creases, crease value where it is reached).
 CREASE_GAIN = (0.38, 0.12)
 
@@ -53,6 +60,10 @@ def part_material(name: str) -> tuple[int, tuple[float, float, float]]:
                      ("mouth", MATERIALS["mouth"]), ("lip", MATERIALS["lips"]), ("lid", MATERIALS["lids"])):
         if key in low:
             return mat
+    if low == "shell":
+        return KIND_WET, (0.9, 0.9, 0.9)
+    if low == "cornea":
+        return MATERIALS["sclera"]
     if any(k in low for k in ("brow", "hair", "lash")):
         return KIND_HAIR, (0.25, 0.17, 0.12)
     return MATERIALS["skin"]
@@ -148,6 +159,65 @@ def material_uniforms(face: Face, materials: NDArray[np.int32] | None = None) ->
     }
 
 
-__all__ = ["CREASE_GAIN", "KIND_CAVITY", "KIND_EYE", "KIND_HAIR", "KIND_SKIN", "KIND_TEETH", "KIND_WET",
+def draw_split(face: Face) -> tuple[NDArray[np.int32], NDArray[np.int32], NDArray[np.float32], NDArray[np.int32]]:
+    """The draw buffers of a face with a :class:`~facecore.face.Surface`: a vertex is split where its
+    corners disagree on the UV or the material (a seam), here only, never in the face.
+
+    Returns ``source`` (D,) int32, the face vertex each draw vertex copies (positions and normals are read
+    from the deformed buffers by this index), ``triangles`` (F, 3) int32 into the draw vertices (the face's
+    triangles in order), ``uv`` (D, 2) float32 and ``material`` (D,) int32 (-1: none).
+    """
+    s = face.surface
+    assert s is not None and s.triangle_material is not None
+    n_tri = len(face.faces)
+    uv_idx = s.corner_uv if len(s.uv) else np.full((n_tri, 3), -1, dtype=np.int64)
+    mat = np.repeat(s.triangle_material[:, None], 3, axis=1)
+    key = np.stack([face.faces.ravel(), uv_idx.ravel(), mat.ravel()], axis=1)
+    uniq, inverse = np.unique(key, axis=0, return_inverse=True)
+    uv = np.zeros((len(uniq), 2), dtype=np.float32)
+    has = uniq[:, 1] >= 0
+    uv[has] = s.uv[uniq[has, 1]]
+    return (uniq[:, 0].astype(np.int32), inverse.reshape(-1, 3).astype(np.int32), uv,
+            uniq[:, 2].astype(np.int32))
+
+
+def material_table(face: Face) -> tuple[NDArray[np.float32], NDArray[np.int32], list[str]]:
+    """``u_mat_color`` (MAX_MATERIALS, 4) float32 (linear RGB, opacity), ``u_mat_tex`` (MAX_MATERIALS,)
+    int32 (layer of the texture array or -1) and the texture files in layer order, for a face's source
+    materials (all slots the built-in skin look when the face has none)."""
+    colors = np.tile(np.array([*(c ** 2.2 for c in MATERIALS["skin"][1]), 1.0], dtype=np.float32),
+                     (MAX_MATERIALS, 1))
+    tex = np.full(MAX_MATERIALS, -1, dtype=np.int32)
+    files: list[str] = []
+    s = face.surface
+    for i, m in enumerate(s.materials if s is not None else []):
+        k = min(i, MAX_MATERIALS - 1)
+        colors[k] = (*m.color, m.alpha)
+        if m.texture:
+            if m.texture not in files:
+                files.append(m.texture)
+            tex[k] = files.index(m.texture)
+    return colors, tex, files
+
+
+def load_textures(files: list[str], size: int = TEXTURE_SIZE) -> NDArray[np.uint8]:
+    """(L, size, size, 4) uint8 RGBA layers of the base-colour images (PNG, JPEG, ... through Pillow),
+    resampled to one size, rows bottom-up as GL samples them with OBJ / glTF-flipped v. A file that cannot
+    be read becomes a mid-grey layer (a warning belongs to whoever reads the face, not to the renderer)."""
+    from PIL import Image
+
+    out = np.full((max(len(files), 1), size, size, 4), 128, dtype=np.uint8)
+    for i, f in enumerate(files):
+        try:
+            with Image.open(f) as im:
+                rgba = im.convert("RGBA").resize((size, size), Image.Resampling.BILINEAR)
+        except (OSError, ValueError):
+            continue
+        out[i] = np.asarray(rgba, dtype=np.uint8)[::-1]  # image rows top-down; v = 0 is the bottom
+    return out
+
+
+__all__ = ["CREASE_GAIN", "HIDDEN_PARTS", "MAX_MATERIALS", "TEXTURE_SIZE", "draw_split", "load_textures",
+           "material_table", "KIND_CAVITY", "KIND_EYE", "KIND_HAIR", "KIND_SKIN", "KIND_TEETH", "KIND_WET",
            "MATERIALS", "MAX_PARTS", "eye_geometry", "material_uniforms", "mouth_front", "part_material",
            "part_tables", "vertex_materials"]

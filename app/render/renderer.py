@@ -30,7 +30,12 @@ from .glutil import restore as _restore
 from .glutil import uniform
 from .materials import (
     CREASE_GAIN,
+    HIDDEN_PARTS,
     MATERIALS,
+    TEXTURE_SIZE,
+    draw_split,
+    load_textures,
+    material_table,
     material_uniforms,
     part_material,
     vertex_materials,
@@ -118,7 +123,11 @@ class FaceRenderer:
         self.normals_program = ctx.program(vertex_shader=load_source("normals.vert",
                                                                      {"MIEN_SSBO": 1} if self.ssbo else {}),
                                            varyings=("v_normal", "v_crease"))
-        self.shade_program = ctx.program(vertex_shader=load_source("shade.vert"),
+        #: A face with a surface (UVs, materials) is drawn from split draw vertices (materials.draw_split)
+        #: that fetch their deformed position and normal by face-vertex index.
+        self.gather = face.surface is not None
+        gd = {"MIEN_GATHER": 1} if self.gather else {}
+        self.shade_program = ctx.program(vertex_shader=load_source("shade.vert", gd),
                                          fragment_shader=load_source("shade.frag"))
         self.overlay_program = ctx.program(vertex_shader=load_source("overlay.vert", d),
                                            fragment_shader=load_source("overlay.frag"))
@@ -131,7 +140,9 @@ class FaceRenderer:
         rig_rows = self.packed.interleaved()
         self.rig_buffer = ctx.buffer(rig_rows.tobytes())
         self.position_buffer = ctx.buffer(reserve=self._rows * TEXTURE_WIDTH * 12)  # = 24 bytes per vertex
-        self.normal_buffer = ctx.buffer(reserve=max(n, 1) * 16)  # normal (3) + crease (1) per vertex
+        # normal (3) + crease (1) per vertex; whole texture rows when the draw pass reads it as a texture
+        self._n_rows = _texture_rows(n)
+        self.normal_buffer = ctx.buffer(reserve=(self._n_rows * TEXTURE_WIDTH if self.gather else max(n, 1)) * 16)
         assert face.labels is not None
         materials = vertex_materials(face)
         self.material_buffer = ctx.buffer(materials.tobytes())
@@ -141,13 +152,20 @@ class FaceRenderer:
         self.ring_buffer = ctx.buffer(ring.tobytes() if len(ring) else b"\xff\xff\xff\xff")
         self.corner_texture: moderngl.Texture | None = None
         self.position_texture: moderngl.Texture | None = None
+        self.normal_texture: moderngl.Texture | None = None
+        if self.gather:
+            self.position_texture = ctx.texture((TEXTURE_WIDTH, self._rows), 3, dtype="f4")
+            self.normal_texture = ctx.texture((TEXTURE_WIDTH, self._n_rows), 4, dtype="f4")
+            for tex in (self.position_texture, self.normal_texture):
+                tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
         if not self.ssbo:
             # Without storage buffers: the ring two entries per RG32I texel, positions copied into a texture.
             c_rows = _texture_rows((len(ring) + 1) // 2 + 1)
             padded = np.full(c_rows * TEXTURE_WIDTH * 2, -1, dtype=np.int32)
             padded[: len(ring)] = ring
             self.corner_texture = ctx.texture((TEXTURE_WIDTH, c_rows), 2, padded.tobytes(), dtype="i4")
-            self.position_texture = ctx.texture((TEXTURE_WIDTH, self._rows), 3, dtype="f4")
+            if self.position_texture is None:
+                self.position_texture = ctx.texture((TEXTURE_WIDTH, self._rows), 3, dtype="f4")
             for tex in (self.corner_texture, self.position_texture):
                 tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
 
@@ -158,11 +176,24 @@ class FaceRenderer:
             (self.adjacency_buffer, "2i", "in_adjacency"),
             (self.position_buffer, "3f 3f", "in_hi", "in_lo")])
         stride_rest = 4 * (sum(int(f[0]) for f in DEFORM_ATTRIBUTES.values()) - 3)  # after in_rest
-        self.draw_vao = ctx.vertex_array(
-            self.shade_program,
-            [(self.position_buffer, "3f 12x", "in_position"), (self.normal_buffer, "3f 1f", "in_normal", "in_crease"),
-             (self.rig_buffer, f"3f {stride_rest}x", "in_rest"), (self.material_buffer, "2i", "in_material")],
-            index_buffer=self.index_buffer, index_element_size=4)
+        self.draw_buffers: list[moderngl.Buffer] = []
+        self.texture_array: moderngl.TextureArray | None = None
+        if self.gather:
+            self._draw_vao_gather(face, materials)
+        else:
+            # Triangles of hidden parts are left out of the index buffer (drawn: `_draw_triangles`).
+            keep = self._visible(face.faces)
+            self._draw_triangles = np.flatnonzero(keep).astype(np.int64)
+            self._n_opaque = len(self._draw_triangles)
+            if not keep.all():
+                self.index_buffer.release()
+                self.index_buffer = ctx.buffer(np.ascontiguousarray(face.faces[keep], dtype=np.int32).tobytes())
+            self.draw_vao = ctx.vertex_array(
+                self.shade_program,
+                [(self.position_buffer, "3f 12x", "in_position"),
+                 (self.normal_buffer, "3f 1f", "in_normal", "in_crease"),
+                 (self.rig_buffer, f"3f {stride_rest}x", "in_rest"), (self.material_buffer, "2i", "in_material")],
+                index_buffer=self.index_buffer, index_element_size=4)
         self._tiny = ctx.simple_framebuffer((1, 1))
         self._background_vao = ctx.vertex_array(self.background_program, [])
 
@@ -173,6 +204,49 @@ class FaceRenderer:
         if len(geometry.data):
             self.write_rig(self.overlay_program)
         self.overlays = OverlayPass(ctx, self.overlay_program, geometry)
+
+    def _visible(self, faces: NDArray[np.int64]) -> NDArray[np.bool_]:
+        """(F,) the triangles drawn: all but those of :data:`~app.render.materials.HIDDEN_PARTS`."""
+        assert self.face.labels is not None
+        hidden = [PARTS.index(p) for p in HIDDEN_PARTS if p in PARTS]
+        keep: NDArray[np.bool_] = ~np.isin(self.face.labels[faces], hidden).all(axis=1)
+        return keep
+
+    def _draw_vao_gather(self, face: Face, materials: NDArray[np.int32]) -> None:
+        """Draw buffers split at UV seams and material borders; opaque triangles first, then those of
+        transparent materials (drawn blended, after everything opaque)."""
+        ctx = self.ctx
+        source, tris, uv, mat = draw_split(face)
+        colors, tex_layer, files = material_table(face)
+        keep = self._visible(face.faces)
+        tri_mat = np.asarray(face.surface.triangle_material if face.surface is not None else [])
+        clear = np.zeros(len(tris), dtype=bool)
+        ok = tri_mat >= 0
+        clear[ok] = colors[np.minimum(tri_mat[ok], len(colors) - 1), 3] < 0.999
+        order = np.concatenate([np.flatnonzero(keep & ~clear), np.flatnonzero(keep & clear)])
+        self._draw_triangles = order.astype(np.int64)
+        self._n_opaque = int((keep & ~clear).sum())
+        self.index_buffer.release()
+        self.index_buffer = ctx.buffer(np.ascontiguousarray(tris[order], dtype=np.int32).tobytes())
+        rest = np.ascontiguousarray(face.rest[source], dtype=np.float32)
+        per = [ctx.buffer(source.astype(np.int32).tobytes()), ctx.buffer(uv.astype(np.float32).tobytes()),
+               ctx.buffer(mat.astype(np.int32).tobytes()), ctx.buffer(rest.tobytes()),
+               ctx.buffer(np.ascontiguousarray(materials[source]).tobytes())]
+        self.draw_buffers = per
+        self.draw_vao = ctx.vertex_array(
+            self.shade_program,
+            [(per[0], "i", "in_source"), (per[1], "2f", "in_uv"), (per[2], "i", "in_mat"), (per[3], "3f", "in_rest"),
+             (per[4], "2i", "in_material")],
+            index_buffer=self.index_buffer, index_element_size=4)
+        self.n_draw_vertices = len(source)
+        prog = self.shade_program
+        uniform(prog, "u_mat_color").write(colors.astype(np.float32).tobytes())
+        uniform(prog, "u_mat_tex").write(tex_layer.astype(np.int32).tobytes())
+        if files:
+            layers = load_textures(files, TEXTURE_SIZE)
+            self.texture_array = ctx.texture_array((TEXTURE_SIZE, TEXTURE_SIZE, len(layers)), 4, layers.tobytes())
+            self.texture_array.build_mipmaps()
+            self.texture_array.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
 
     # ------------------------------------------------------------------------------------ uniforms
 
@@ -226,6 +300,10 @@ class FaceRenderer:
         self.revision += 1
         self.deform_pass()
         self.normal_pass()
+        if self.gather:
+            assert self.position_texture is not None and self.normal_texture is not None
+            self.position_texture.write(self.position_buffer)  # GPU-side copies (pixel unpack buffer)
+            self.normal_texture.write(self.normal_buffer)
         self._dirty = False
         return True
 
@@ -370,7 +448,7 @@ class FaceRenderer:
         uniform(prog, "u_mode").value = 0
         if wireframe:
             ctx.polygon_offset = (1.0, 1.0)
-        self.draw_vao.render(moderngl.TRIANGLES)
+        self._render_mesh(prog, blend_clear=True)
         ctx.polygon_offset = (0.0, 0.0)
 
         # 3. Wireframe on top of the surface it belongs to.
@@ -381,7 +459,7 @@ class FaceRenderer:
             ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA
             uniform(prog, "u_mode").value = 1
             uniform(prog, "u_wire_color").value = (0.05, 0.08, 0.12, 0.45)
-            self.draw_vao.render(moderngl.TRIANGLES)
+            self._render_mesh(prog, blend_clear=False)
             ctx.wireframe = False
             uniform(prog, "u_mode").value = 0
 
@@ -396,6 +474,35 @@ class FaceRenderer:
         ctx.enable(moderngl.DEPTH_TEST)
         _restore(prev)
         return None if target is None else target.color
+
+    def _render_mesh(self, prog: moderngl.Program, *, blend_clear: bool) -> None:
+        """The drawn triangles: the opaque ones, then (blended, without depth writes) the transparent ones."""
+        if self.gather:
+            assert self.position_texture is not None and self.normal_texture is not None
+            self.position_texture.use(2)
+            self.normal_texture.use(3)
+            uniform(prog, "u_positions").value = 2
+            uniform(prog, "u_normals").value = 3
+            if self.texture_array is not None:
+                self.texture_array.use(4)
+            if "u_textures" in prog:
+                uniform(prog, "u_textures").value = 4
+        if "u_prim_offset" in prog:
+            uniform(prog, "u_prim_offset").value = 0
+        self.draw_vao.render(moderngl.TRIANGLES, vertices=3 * self._n_opaque)
+        n_clear = len(self._draw_triangles) - self._n_opaque
+        if n_clear:
+            ctx = self.ctx
+            if blend_clear:
+                ctx.enable(moderngl.BLEND)
+                ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA
+                ctx.depth_mask = False
+            if "u_prim_offset" in prog:
+                uniform(prog, "u_prim_offset").value = self._n_opaque
+            self.draw_vao.render(moderngl.TRIANGLES, vertices=3 * n_clear, first=3 * self._n_opaque)
+            if blend_clear:
+                ctx.depth_mask = True
+                ctx.disable(moderngl.BLEND)
 
     def read_image(self) -> NDArray[np.uint8]:
         """The last :meth:`draw` into the renderer's own texture as (H, W, 3) uint8, top row first."""
@@ -419,8 +526,9 @@ class FaceRenderer:
         gy = h - 1 - y  # GL rows run bottom-up
         vp = (x, gy, 1, 1)
         tri = int(np.frombuffer(t.fbo_pick.read(vp, components=1, attachment=1, dtype="i4"), dtype=np.int32)[0]) - 1
-        if tri < 0 or tri >= self.n_triangles:
+        if tri < 0 or tri >= len(self._draw_triangles):
             return None
+        tri = int(self._draw_triangles[tri])  # the draw order back to the face's triangle
         raw = t.fbo_pick.read(vp, components=4, attachment=2, dtype="f4")
         hit = np.frombuffer(raw, dtype=np.float32)[:3].astype(np.float64)
         corners = self.face.faces[tri]
@@ -442,7 +550,9 @@ class FaceRenderer:
                            self.index_buffer, self.adjacency_buffer, self.ring_buffer, self._tiny,
                            self.deform_program, self.normals_program, self.shade_program, self.overlay_program,
                            self.background_program]
-        objs += [t for t in (self.corner_texture, self.position_texture) if t is not None]
+        objs += [t for t in (self.corner_texture, self.position_texture, self.normal_texture, self.texture_array)
+                 if t is not None]
+        objs += self.draw_buffers
         for o in objs:
             o.release()
         self.overlays.release()
