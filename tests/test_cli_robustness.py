@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 import shlex
+import subprocess
 import sys
 from pathlib import Path
 
@@ -593,23 +594,40 @@ def test_random_valid_units_round_trip_and_every_command_takes_them(
         fc.load_unit(d / out)  # everything written reads back
 
 
-def test_loading_a_million_key_unit_is_linear_and_fast(tmp_path: Path) -> None:
-    """Issue 19: a million keys (two channels, 22 MB) used to take 23-41 s and 1.5 GB; now seconds."""
-    import time
-
-    n = 1_000_000
+def test_a_long_unit_loads_exactly_through_the_fast_number_path(tmp_path: Path) -> None:
+    """Issue 19: a million keys used to take 23-41 s and 1.5 GB. Long number lists now bypass PyYAML's
+    per-node construction; here 200k keys load with the same values as the text says. How long a million
+    takes is a `mien bench` row (io), not an assertion: no stopwatch in tests."""
+    n = 200_000
     rng = np.random.default_rng(3)
     t = np.arange(n) / 30.0
     text = ("schema: mien/unit@1\nname: big\ntimes: [" + ", ".join(f"{x:.6f}" for x in t) + "]\nchannels:\n"
             + "".join(f"  {c}: [" + ", ".join(f"{x:.4f}" for x in rng.random(n) * 0.25) + "]\n"
                       for c in ("jaw_open", "zygomatic_major_l")))
     (tmp_path / "big.yaml").write_text(text)
-    t0 = time.perf_counter()
     unit = fc.load_unit(tmp_path / "big.yaml")
-    took = time.perf_counter() - t0
-    assert unit.n_keys == n and unit.values[5, fc.INDEX["jaw_open"]] == float(text.split("jaw_open: [")[1]
-                                                                              .split(", ")[5])
-    assert took < 20.0, f"{took:.1f} s"  # about 3 s here on an idle core
+    jaw = [float(v) for v in text.split("jaw_open: [")[1].split("]")[0].split(", ")]
+    assert unit.n_keys == n
+    np.testing.assert_array_equal(unit.values[:, fc.INDEX["jaw_open"]], jaw)
+    np.testing.assert_array_equal(unit.times, [float(v) for v in text.split("times: [")[1].split("]")[0].split(", ")])
+
+
+def test_studio_document_with_a_far_key_or_a_bad_profile_is_one_line_before_any_window(tmp_path: Path) -> None:
+    """Issue 19: a key at 1e308 s hung the studio; a tiny-sigma profile gave three lines about a window."""
+    far = tmp_path / "far.mien"
+    far.write_text("schema: mien/studio@1\nname: far\nkeys:\n  jaw_open: [[0, 0], [1e308, 0.5]]\n")
+    bad = tmp_path / "bad.mien"
+    bad.write_text("schema: mien/studio@1\nname: bad\nprofile: {epsilon: 0.5, sigma1: 1e-300, sigma2: 1.0}\n")
+    clip = tmp_path / "clip.mien"
+    clip.write_text("schema: mien/studio@1\nname: c\nclips:\n- {start: 1e307, intensity: 1, track: 0, unit: "
+                    "{schema: mien/unit@1, name: u, times: [0, 1], channels: {jaw_open: [0, 0.2]}}}\n")
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    for path, field in ((far, "keys.jaw_open[1].t"), (bad, "profile"), (clip, "clips[0]")):
+        res = subprocess.run([sys.executable, "-m", "app", "studio", str(path)], capture_output=True, text=True,
+                             env=env, timeout=120)
+        assert res.returncode == 2, res.stderr
+        lines = res.stderr.strip().splitlines()
+        assert len(lines) == 1 and str(path) in lines[0] and field in lines[0], res.stderr
 
 
 # --- issue 19: a bounded fuzz run over the command line ------------------------------------------------

@@ -41,7 +41,11 @@ def rows(ctx: BenchContext) -> list[Row]:
     proxy = f"proxy of {data['proxy_vertices']} vertices while dragging" if data.get("proxy_vertices") else \
         "no proxy (mesh below the level-of-detail threshold)"
     ratio = data["drag_full_ms"] / data["drag_ms"] if data["drag_ms"] > 0 else float("nan")
+    teach = data["teach_ms"]
     out = [
+        Row("studio frame during a teach drag of 8.3 (built-in head, 1280x720)", teach, "ms",
+            f"target <= {TARGET_MS:g} ms: {'ok' if teach <= TARGET_MS else 'MISSED'}; the solver runs every "
+            f"frame ({data['teach_frames']} frames)"),
         Row("studio frame while dragging a slider (built-in head, 1280x720)", data["drag_ms"], "ms",
             f"{note}; {proxy}"),
         Row("studio frame while dragging, full mesh (level of detail off)", data["drag_full_ms"], "ms",
@@ -69,10 +73,12 @@ def rows(ctx: BenchContext) -> list[Row]:
 def _run_child(frames: int) -> dict[str, Any]:
     """One child process per measurement (a fresh window each), merged."""
     out: dict[str, Any] = {}
-    for mode in ("floor", "lod", "full", "half"):
+    for mode in ("floor", "lod", "full", "half", "teach"):
         out[mode] = _child(["--mode", mode, "--frames", str(frames)])
     lod = out["lod"]
     return {
+        "teach_ms": statistics.median(out["teach"]["drag"]) if out["teach"]["drag"] else float("nan"),
+        "teach_frames": len(out["teach"]["drag"]),
         "drag_ms": statistics.median(lod["drag"]),
         "drag_full_ms": statistics.median(out["full"]["drag"]),
         "drag_half_ms": statistics.median(out["half"]["drag"]),
@@ -143,13 +149,15 @@ def _settled(st: Any) -> bool:
     lib = st.library
     thumbs = lib is None or all(e.texture is not None or e.error is not None for e in lib.entries)
     lod_pending = (st.view.lod and st.face.n_vertices >= st.view.lod_min_vertices
-                   and st.proxy_renderer is None)
+                   and st.proxy_renderer is None and not st.teach.active)  # teach mode draws no proxy
     return bool(thumbs and not lod_pending and st.renderer is not None and st.camera is not None)
 
 
-def _studio(frames: int, scale: float, lod: bool = True) -> dict[str, Any]:
+def _studio(frames: int, scale: float, lod: bool = True, teach: str | None = None) -> dict[str, Any]:
     """Drag the slider with real mouse events (``io.add_mouse_pos_event`` before each frame, as the
-    window system would send them), one new position per frame, and time the frames that deformed."""
+    window system would send them), one new position per frame, and time the frames that deformed.
+    ``teach``: drag that feature point's handle in teach mode instead (up and out, then back), so every
+    frame runs a solver step."""
     from imgui_bundle import hello_imgui, imgui, immapp
 
     from app.studio import app as studio
@@ -160,7 +168,8 @@ def _studio(frames: int, scale: float, lod: bool = True) -> dict[str, Any]:
     st = StudioState(Document(face, None), screenshot_mode=True)
     st.view.interactive_scale = scale
     st.view.lod = lod
-    st.track_rect = CONTROL
+    st.track_rect = CONTROL if teach is None else f"fdp_{teach}"
+    st.teach.active = teach is not None
     st.allow_idling = False  # every frame is a real frame, as while the animator's mouse moves
     rp = studio.make_runner_params(st, size=SIZE, remember_layout=False)
     rp.fps_idling.enable_idling = False
@@ -175,7 +184,9 @@ def _studio(frames: int, scale: float, lod: bool = True) -> dict[str, Any]:
         n = frame["n"]
         frame["n"] += 1
         log.append((st.frame_times[-1] if st.frame_times else 0.0, st.deforms))
-        rect = st.item_rects.get(CONTROL)
+        rect = st.item_rects.get(st.track_rect)
+        if teach is not None and rect is not None and frame["start"] >= 0:
+            rect = frame.setdefault("rect", rect)  # the handle moves with the face: keep where it was grabbed
         io = imgui.get_io()
         if frame["start"] < 0:
             if n >= SETTLE[1] or (n >= SETTLE[0] and rect is not None and _settled(st)):
@@ -189,14 +200,20 @@ def _studio(frames: int, scale: float, lod: bool = True) -> dict[str, Any]:
         k = n - frame["start"]
         if k < 0:
             return
+        u = ((k - 2) % 24) / 23.0  # a sweep there and back, one position per frame
+        u = u if ((k - 2) // 24) % 2 == 0 else 1.0 - u
+        if teach is not None:  # the handle's centre, then up and out by up to 12 px and back
+            start = ((x0 + x1) / 2, (y0 + y1) / 2)
+            at = (start[0] + 12.0 * u, start[1] - 12.0 * u)
+        else:  # along the slider
+            start = (x0 + 3, (y0 + y1) / 2)
+            at = (x0 + 3 + u * (x1 - x0 - 6), (y0 + y1) / 2)
         if k == 0:
-            io.add_mouse_pos_event(x0 + 3, (y0 + y1) / 2)
+            io.add_mouse_pos_event(*start)
         elif k == 1:
             io.add_mouse_button_event(0, True)
         elif k < frames + 2:
-            u = ((k - 2) % 24) / 23.0
-            u = u if ((k - 2) // 24) % 2 == 0 else 1.0 - u
-            io.add_mouse_pos_event(x0 + 3 + u * (x1 - x0 - 6), (y0 + y1) / 2)
+            io.add_mouse_pos_event(*at)
         elif k == frames + 2:
             io.add_mouse_button_event(0, False)
         elif k > frames + 2 + idle:
@@ -270,6 +287,8 @@ def main(argv: list[str]) -> int:
         result = _studio(frames, 1.0, lod=False)
     elif mode == "half":
         result = _studio(max(20, frames // 2), 0.5)
+    elif mode == "teach":
+        result = _studio(max(20, frames // 2), 1.0, teach="8.3")
     else:
         raise SystemExit(f"unknown --mode {mode!r}")
     print(json.dumps(result))

@@ -8,6 +8,7 @@ the window and exits (docs and smoke tests). FILE may be a studio document (``mi
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from app.commands._options import count, instant
 from facecore.errors import MienError
@@ -41,8 +42,11 @@ def run(args: argparse.Namespace) -> int:
         raise MienError(f"--frames must be at least 1, got {args.frames}")
     try:
         from app.studio import app as studio
+        from app.studio.actions import check_file
     except ImportError as e:
         raise MienError(f"the studio cannot start: {e} (reinstall mien with its GUI dependencies)") from None
+    if args.file:
+        check_file(Path(args.file))  # a bad document is one line before any window or display question
     try:
         if args.screenshot:
             studio.screenshot(args.screenshot, args.file, args.face, frames=args.frames, size=size,

@@ -47,6 +47,20 @@ def open_path(st: StudioState, path: str | os.PathLike[str]) -> bool:
     return True
 
 
+def check_file(p: Path) -> None:
+    """Read a document or unit the studio was asked to open, without a face or a window: a bad file is
+    one line naming it before any window opens (and without a display, instead of the display error)."""
+    from facecore.units import load_unit
+    from facecore.yamlio import load_yaml_text, read_file_bytes
+
+    raw = load_yaml_text(read_file_bytes(p), p)
+    schema = raw.get("schema", "") if isinstance(raw, dict) else ""
+    if isinstance(schema, str) and schema.startswith("mien/unit@"):
+        load_unit(p)
+    else:
+        load_studio(p)
+
+
 def read_any(p: Path, face: Face | None = None, face_path: str | None = None) -> Document:
     """A document from a ``mien/studio`` file, or a new one keyed from a ``mien/unit`` file.
 

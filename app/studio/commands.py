@@ -404,7 +404,8 @@ def _clip_set(doc: Document, uid: int, start: float | None = None, intensity: fl
 
 def _profile_set(doc: Document, epsilon: float | None = None, sigma1: float | None = None,
                  sigma2: float | None = None) -> DocCommand | None:
-    """Change the eq. 1 parameters of every ``muscle`` segment (epsilon in (0, 1), sigmas in (0, 10])."""
+    """Change the eq. 1 parameters of every ``muscle`` segment (epsilon in [0.01, 0.99], sigmas in
+    [0.01, 10]: the range facecore.motion.MuscleProfile accepts)."""
     p = doc.profile
     try:
         new = MuscleProfile(

@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 
 import facecore as fc
 from facecore.errors import FileFormatError, MienError
-from facecore.motion import MuscleProfile
+from facecore.motion import MAX_TIME, MuscleProfile
 from facecore.yamlio import atomic_write_text, dump_yaml, load_document
 
 from .model import INTERPOLATIONS, KEY_EPS, Clip, Key
@@ -188,6 +188,8 @@ def document_from_doc(raw: Mapping[str, Any], path: object, face: Face | None = 
                 raise FileFormatError(path, where, f"interpolation {mode!r} is not linear or muscle")
             if t < 0 or (ks and t <= ks[-1].t + KEY_EPS):
                 raise FileFormatError(path, where, "key times must be >= 0 and increasing")
+            if t > MAX_TIME:  # a key at 1e308 s would make the timeline sample forever
+                raise FileFormatError(path, where + ".t", f"{t:g} s is beyond the {MAX_TIME:g} s a motion may span")
             ks.append(Key(t, float(np.clip(v, fc.LO[j], fc.HI[j])), str(mode)))
         read_keys[str(n)] = tuple(ks)
     clips = raw.get("clips") or []
@@ -207,6 +209,9 @@ def document_from_doc(raw: Mapping[str, Any], path: object, face: Face | None = 
                 or track < 0:
             raise FileFormatError(path, where, "start and hold must be >= 0, intensity > 0 and track a whole "
                                   "number >= 0")
+        if start + unit.duration + hold > MAX_TIME or track > 1000:
+            raise FileFormatError(path, where, f"a clip must end within {MAX_TIME:g} s and sit on a track "
+                                  "up to 1000")
         placed.append(Clip(0, unit, start, intensity, track, hold))  # the document numbers its clips
     return Document.restore(face, face_path, name=str(name), pose=state, keys=read_keys, clips=placed,
                             profile=profile)

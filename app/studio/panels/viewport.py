@@ -154,6 +154,8 @@ def _teach_points(st: StudioState, size: tuple[int, int], origin: Any) -> None:
         imgui.set_cursor_screen_pos(imgui.ImVec2(cx - half, cy - half))
         imgui.set_next_item_allow_overlap()  # overlapping handles: the one submitted last takes the mouse
         imgui.invisible_button(f"##fdp_{fdp}", imgui.ImVec2(POINT_BUTTON, POINT_BUTTON))
+        if st.track_rect == f"fdp_{fdp}":  # the benchmark drags this handle with real mouse events
+            st.item_rects[st.track_rect] = ((cx - half, cy - half), (cx + half, cy + half))
         hovered = imgui.is_item_hovered()
         if imgui.is_item_activated():
             teach_panel.begin_drag(st, fdp)
