@@ -194,7 +194,7 @@ def test_cli_exports_a_preset_on_a_face_file(synth: fc.Face, tmp_path: Path, cap
         err = np.abs(pos[k] - fc.deform(synth, unit.sample(float(t)))).max() / synth.height
         assert err < TOL, (t, err)
     _check_validator(out)
-    assert main(["export", "yawn", "-o", str(tmp_path / "x.obj"), "--face", str(face_file)]) == 2
+    assert main(["export", "yawn", "-o", str(tmp_path / "x.stl"), "--face", str(face_file)]) == 2
     assert "unknown export type" in capsys.readouterr().err
 
 
