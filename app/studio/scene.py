@@ -235,7 +235,8 @@ def draw_viewport(st: StudioState, size: tuple[int, int], live: bool) -> None:
         st.render_scale = scale
         draw_size = (max(16, int(size[0] * scale)), max(16, int(size[1] * scale)))
         st.tex = fr.draw(st.camera, draw_size, overlays=overlays(st), wireframe=st.view.wireframe,
-                         pick=st.teach.active, background=BACKGROUND, highlight=st.highlighted)
+                         pick=st.teach.active and st.teach.dragging is None,  # no picking mid-drag
+                         background=BACKGROUND, highlight=st.highlighted)
         st.gl.screen.use()  # or ImGui would draw into the renderer's framebuffer
         st.needs_redraw = False
         st.draws += 1
