@@ -83,15 +83,26 @@ def test_drag_on_the_head_follows_the_mouse_and_is_local(solver: Solver, fdp: st
 
 
 def test_paper_point_in_one_muscle_zone_inverts_that_muscle(head: Face, solver: Solver) -> None:
-    """SPEC section 5 step 2, the single-zone rule, on a point whose only mover is found from the basis
-    itself (not the solver's tables): the cheek point 5.1 is reached by zygomatic_major_l alone."""
+    """SPEC section 5 step 2, the single-zone rule, on points whose only mover is found from the basis
+    itself (not the solver's tables): one linear control (muscle or sphincter) reaches them and no rigid
+    part but the head moves them. (The cheek point 5.1 used to be such a point; since the cheek raiser lifts the cheek,
+    as AU 6 does, two muscles reach it, and the head's single-mover points are its sphincters'.)"""
     from facecore.deform import LINEAR_INDEX
 
-    v = head.landmarks["5.1"]
-    rows = head.basis[3 * v:3 * v + 3].toarray()
-    movers = [fc.NAMES[LINEAR_INDEX[k]] for k in range(rows.shape[1]) if np.abs(rows[:, k]).max() > 1e-9]
-    assert movers == ["zygomatic_major_l"]
-    r = fc.from_mapping({"zygomatic_major_l": 0.2})
-    sol = solver.solve({"5.1": solver.point_map(r)["5.1"]}, method="paper")
-    assert sol.state[fc.INDEX["zygomatic_major_l"]] == pytest.approx(0.2, abs=1e-6)
-    assert sol.worst < 1e-6
+    # the head turns every point; jaw, lids, eyes and tongue are the rigid parts that compete locally
+    rigid = np.any([solver.kin.moved_by(int(c)) for c in range(fc.N_CONTROLS)
+                    if not fc.NAMES[c].startswith("head_")], axis=0)
+    found = []
+    for fdp in solver.ids:
+        v = head.landmarks[fdp]
+        rows = head.basis[3 * v:3 * v + 3].toarray()
+        movers = [fc.NAMES[LINEAR_INDEX[k]] for k in range(rows.shape[1]) if np.abs(rows[:, k]).max() > 1e-9]
+        if len(movers) == 1 and not rigid[solver.index[fdp]]:
+            found.append((fdp, movers[0]))
+    assert found, "no feature point is reached by a single control"
+    for fdp, mover in found:
+        value = 0.5 * fc.HI[fc.INDEX[mover]]
+        r = fc.from_mapping({mover: value})
+        sol = solver.solve({fdp: solver.point_map(r)[fdp]}, method="paper")
+        assert sol.state[fc.INDEX[mover]] == pytest.approx(value, abs=1e-6), (fdp, mover)
+        assert sol.worst < 1e-6, (fdp, mover)
