@@ -55,6 +55,7 @@ def rig_detected(mesh_path: str, landmarks_path: str | None, *, name: str | None
     from facecore.face import PARTS
 
     from .auto import Detection, find_landmarks, save_landmarks
+    from .detect import DetectorMissing
 
     verts, faces, surface, labels, warns = _load(mesh_path)
     if warnings is not None:
@@ -69,7 +70,15 @@ def rig_detected(mesh_path: str, landmarks_path: str | None, *, name: str | None
         if labels is not None:
             hidden = np.isin(labels, [PARTS.index(p) for p in HIDDEN_PARTS if p in PARTS])
             tri = faces[~hidden[faces].all(axis=1)]
-        det = find_landmarks(verts, tri, mesh=mesh_path, labels=labels)
+        try:
+            det = find_landmarks(verts, tri, mesh=mesh_path, labels=labels)
+        except DetectorMissing as e:
+            if landmarks_path is None:
+                raise
+            from facecore.template import missing_required
+
+            raise MienError(f"{landmarks_path}: missing feature points {', '.join(missing_required(given))} "
+                            f"and {e}") from None
     else:
         det = Detection({}, {}, {}, "")
     points: dict[str, Any] = {**det.points, **given}
