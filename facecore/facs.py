@@ -115,12 +115,12 @@ for _au in _AUS:
 
 # The six basic emotions as FACS prototypes (SPEC.md section 6), with the intensities the presets use.
 EMOTIONS: dict[str, tuple[str, str]] = {
-    "happiness": ("6C+12D", "happiness, FACS 6+12: cheeks raised, lip corners pulled up"),
-    "sadness": ("1D+4C+15D", "sadness, FACS 1+4+15: inner brows up and together, lip corners down"),
-    "surprise": ("1D+2D+5D+26C", "surprise, FACS 1+2+5+26: brows up, eyes wide, jaw dropped"),
-    "fear": ("1D+2C+4C+5D+7B+20D+26B", "fear, FACS 1+2+4+5+7+20+26: brows up and drawn, lips stretched"),
-    "anger": ("4E+5C+7C+23D", "anger, FACS 4+5+7+23: brows lowered, lids tight, lips pressed thin"),
-    "disgust": ("9D+15C+16C", "disgust, FACS 9+15+16: nose wrinkled, lip corners and lower lip down"),
+    "happiness": ("6E+12E", "happiness, FACS 6+12: cheeks raised, lip corners pulled up"),
+    "sadness": ("1E+4D+15E", "sadness, FACS 1+4+15: inner brows up and together, lip corners down"),
+    "surprise": ("1E+2E+5E+26D", "surprise, FACS 1+2+5+26: brows up, eyes wide, jaw dropped"),
+    "fear": ("1E+2C+4D+5E+7B+20E+26C", "fear, FACS 1+2+4+5+7+20+26: brows up and drawn, lips stretched"),
+    "anger": ("4E+5D+7E+23E", "anger, FACS 4+5+7+23: brows lowered, lids tight, lips pressed thin"),
+    "disgust": ("9D+15C+16A", "disgust, FACS 9+15+16: nose wrinkled, lip corners and lower lip down"),
 }
 
 _TOKEN = re.compile(r"^(?:AU)?([LR])?(?:AU)?(\d{1,2})([A-E])?$", re.IGNORECASE)

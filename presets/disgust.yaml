@@ -2,7 +2,7 @@ schema: mien/unit@1
 name: disgust
 description: 'disgust, FACS 9+15+16: nose wrinkled, lip corners and lower lip down'
 provenance:
-  facs: 9D+15C+16C
+  facs: 9D+15C+16A
 times: [0.0, 0.5, 1.0]
 interpolation: [muscle, linear]
 muscle:
@@ -17,6 +17,6 @@ channels:
   levator_labii_nasi_r: [0.0, 0.24, 0.24]
   depressor_anguli_l: [0.0, 0.18, 0.18]
   depressor_anguli_r: [0.0, 0.18, 0.18]
-  depressor_labii_l: [0.0, 0.18, 0.18]
-  depressor_labii_r: [0.0, 0.18, 0.18]
-  jaw_open: [0.0, 0.03, 0.03]
+  depressor_labii_l: [0.0, 0.06, 0.06]
+  depressor_labii_r: [0.0, 0.06, 0.06]
+  jaw_open: [0.0, 0.01, 0.01]

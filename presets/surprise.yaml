@@ -2,7 +2,7 @@ schema: mien/unit@1
 name: surprise
 description: 'surprise, FACS 1+2+5+26: brows up, eyes wide, jaw dropped'
 provenance:
-  facs: 1D+2D+5D+26C
+  facs: 1E+2E+5E+26D
 times: [0.0, 0.5, 1.0]
 interpolation: [muscle, linear]
 muscle:
@@ -10,8 +10,8 @@ muscle:
   sigma1: 0.2
   sigma2: 0.3
 channels:
-  frontalis_inner_l: [0.0, 0.24, 0.24]
-  frontalis_inner_r: [0.0, 0.24, 0.24]
-  frontalis_outer_l: [0.0, 0.24, 0.24]
-  frontalis_outer_r: [0.0, 0.24, 0.24]
-  jaw_open: [0.0, 0.27, 0.27]
+  frontalis_inner_l: [0.0, 0.3, 0.3]
+  frontalis_inner_r: [0.0, 0.3, 0.3]
+  frontalis_outer_l: [0.0, 0.3, 0.3]
+  frontalis_outer_r: [0.0, 0.3, 0.3]
+  jaw_open: [0.0, 0.36, 0.36]
