@@ -10,7 +10,7 @@ A teach file looks like::
     schema: mien/teach@1
     name: yawn                 # optional: the unit's name (default: the file's stem)
     description: ...           # optional
-    face: faces/alice.yaml     # optional: a mien/face@1 file, relative to this file (default: built-in head)
+    face: faces/alice.yaml     # optional: a mien/face file, relative to this file (default: built-in head)
     mode: position             # or displacement (from the face's rest position); default position
     keyframes:
       - t: 0.75                # seconds, strictly increasing
@@ -172,7 +172,7 @@ def teach_from_doc(doc: Any, path: object = "<teach>", base_dir: str | os.PathLi
     face: Path | None = None
     if doc.get("face") is not None:
         if not isinstance(doc["face"], str) or not doc["face"].strip():
-            raise _fail(path, "face", "expected the path of a mien/face@1 file")
+            raise _fail(path, "face", "expected the path of a mien/face file")
         face = Path(doc["face"])
         if not face.is_absolute():
             face = Path(base_dir or ".") / face
@@ -265,7 +265,7 @@ def teach_face(spec: TeachSpec) -> Face:
         if not spec.face.exists():
             raise FileFormatError(spec.source, "face", f"{spec.face}: no such file")
         if spec.face.is_dir():
-            raise FileFormatError(spec.source, "face", f"{spec.face}: is a folder, not a mien/face@1 file")
+            raise FileFormatError(spec.source, "face", f"{spec.face}: is a folder, not a mien/face file")
         return load_face(spec.face)
     import importlib
 

@@ -30,7 +30,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--size", default="512x512", metavar="WxH", help="still size (default 512x512)")
     p.add_argument("--gif-size", default="320x320", metavar="WxH", help="yawn GIF size (default 320x320)")
     p.add_argument("--fps", type=fps(120.0, lo=0.1), default=20.0, help="yawn GIF frame rate (default 20)")
-    p.add_argument("--face", metavar="FACE.yaml", help="a mien/face@1 file (default: the built-in head)")
+    p.add_argument("--face", metavar="FACE.yaml", help="a face file from mien rig (default: the built-in head)")
     p.set_defaults(func=run)
 
 

@@ -39,7 +39,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("-o", "--output", required=True, metavar="OUT.glb|.gltf|.fap|.csv|.obj|.ply")
     p.add_argument("--time", type=number(-1e9, 1e9, what="seconds"), default=None,
                    help="OBJ/PLY: the one frame at this time (default: every frame at --fps, OUT_0000.obj ...)")
-    p.add_argument("--face", metavar="FACE.yaml", help="a mien/face@1 file (default: the built-in head)")
+    p.add_argument("--face", metavar="FACE.yaml", help="a face file from mien rig (default: the built-in head)")
     p.add_argument("--fps", type=fps(1000.0), help="samples per second (default 30; 25 for .fap)")
     p.add_argument("--tol", type=number(0.0, 1.0, what="a fraction of the head height"), default=None,
                    help="glTF: rotation baking tolerance, fraction of head height (default 1e-5)")

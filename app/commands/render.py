@@ -33,7 +33,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--fps", type=fps(120.0, lo=0.1), default=25.0, help="frames per second for GIF/MP4 (default 25)")
     p.add_argument("--time", type=instant, metavar="T", help="PNG: the instant in seconds (default: end state)")
     p.add_argument("--view", choices=list(VIEWS), default="front", help="camera (default front)")
-    p.add_argument("--face", metavar="FACE.yaml", help="a mien/face@1 file (default: the built-in head)")
+    p.add_argument("--face", metavar="FACE.yaml", help="a face file from mien rig (default: the built-in head)")
     p.add_argument("--frame", choices=["face", "head"], default="face",
                    help="what the view frames: the face, brows to chin (default), or the whole head")
     p.add_argument("--overlay", nargs="+", choices=list(OVERLAYS), default=[], metavar="LAYER",

@@ -1,8 +1,10 @@
 """``mien rig MESH [--landmarks LANDMARKS.yaml] -o FACE.yaml``: rig any head mesh from its feature points.
 
-The mesh is anything trimesh reads (OBJ, PLY, GLB, OFF, STL); the landmarks file maps MPEG-4 FDP ids to
+The mesh is OBJ (read by Mien's own reader, which keeps the file's vertices) or anything trimesh reads (PLY, GLB,
+OFF, STL); the landmarks file (optional: without it the points are detected) maps MPEG-4 FDP ids to
 vertex indices or [x, y, z] points (see :mod:`facecore.meshio`). The rig comes from the same template as the
-built-in head's (:mod:`facecore.template`); the result is one ``mien/face@1`` file for ``--face``.
+built-in head's (:mod:`facecore.template`); the result is one face file for ``--face`` (``mien/face@1``,
+or ``@2`` with the mesh's UVs and materials).
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ import sys
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    p = sub.add_parser("rig", help="rig a head mesh from its MPEG-4 feature points (writes mien/face@1)",
+    p = sub.add_parser("rig", help="rig a head mesh from its MPEG-4 feature points (writes a mien/face file)",
                        description=__doc__.split("\n\n")[0] if __doc__ else None)
     p.add_argument("mesh", metavar="MESH", help="the head mesh (OBJ, PLY, GLB, OFF or STL)")
     p.add_argument("--landmarks", "-l", metavar="LANDMARKS.yaml",

@@ -30,7 +30,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--size", default="320x320", metavar="WxH", help="size of each cell (default 320x320)")
     p.add_argument("--columns", type=count(1, 1000), help="cells per row (default: a near-square grid)")
     p.add_argument("--view", choices=list(VIEWS), default="front")
-    p.add_argument("--face", metavar="FACE.yaml", help="a mien/face@1 file (default: the built-in head)")
+    p.add_argument("--face", metavar="FACE.yaml", help="a face file from mien rig (default: the built-in head)")
     p.add_argument("--frame", choices=["face", "head"], default="face",
                    help="what the view frames: the face, brows to chin (default), or the whole head")
     p.set_defaults(func=run)
