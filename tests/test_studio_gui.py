@@ -23,7 +23,7 @@ pytestmark = [
 ]
 
 imgui_bundle = pytest.importorskip("imgui_bundle")
-from imgui_bundle import imgui  # noqa: E402
+from imgui_bundle import hello_imgui, imgui  # noqa: E402
 from imgui_bundle.immapp import testing  # noqa: E402
 
 import facecore as fc  # noqa: E402
@@ -532,3 +532,109 @@ def test_teach_drag_of_8_3_on_the_built_in_head_moves_only_its_own_muscles(tmp_p
     np.testing.assert_array_equal(out["after_undo"], before)
     assert out["pin_moved"] < 1e-4
     assert out["gap"] > 0.3e-3 and out["gap_shown"] is not None
+
+
+def test_rig_mode_open_mesh_move_a_point_save_reopen_and_a_slider_moves_it(face: fc.Face, tmp_path: Path) -> None:
+    """Issue 12 item 3: File > Open mesh on the built-in head written as a PLY with its own feature points in
+    a landmarks file (no detector needed), drag the left mouth corner's marker along the surface (one undo
+    step, the rig refitted), save the face and its landmarks, reopen the face: a slider moves it, and the
+    landmarks file rigs the mesh again as ``mien rig --landmarks`` would (the capture of the Rig mode is kept
+    when MIEN_GUI_SHOTS names a folder)."""
+    import shutil
+
+    import trimesh
+
+    from app.studio.actions import replace_document
+    from facecore import meshio
+    from facecore.face import load_face
+    from facecore.yamlio import dump_yaml
+
+    head = fc.default_face()
+    mesh = tmp_path / "head.ply"
+    trimesh.Trimesh(vertices=head.rest, faces=head.faces, process=False).export(mesh)
+    landmarks = tmp_path / "head.landmarks.yaml"
+    landmarks.write_text(dump_yaml({"schema": "mien/landmarks@1", "units": "m",
+                                    "points": {k: int(v) for k, v in head.landmarks.items()}}))
+    saved = tmp_path / "out" / "head.face.yaml"
+    saved.parent.mkdir()
+    st = new_state(face)
+    out: dict[str, Any] = {}
+
+    def test(ctx: Any) -> None:
+        import time
+
+        # A 76k-vertex head refits in seconds, and its face file is big: give this test more than the engine's
+        # 60 s, which a loaded machine can take.
+        imgui.test_engine.get_io(hello_imgui.get_imgui_test_engine()).config_watchdog_kill_test = 600.0
+        t0 = time.perf_counter()
+        ctx.window_focus("//Rig")
+        ctx.yield_(2)
+        ctx.item_click("//Rig/Open mesh...##rig_open")
+        ctx.yield_(2)
+        ctx.item_input_value("//###mien_popup/##popup_landmarks", str(landmarks))
+        ctx.item_input_value("//###mien_popup/##popup_path", str(mesh))  # Enter opens
+        ctx.yield_(4)
+        out["opened"] = (st.face.n_vertices, dict(st.face.landmarks), st.rig.message, [p.text for p in st.popups])
+        out["open_ms"] = st.rig.refit_ms
+        out["t_open"] = time.perf_counter() - t0
+        ctx.yield_(4)
+        v0 = st.face.landmarks["8.3"]
+        ctx.item_drag_with_delta("//Viewport/##rig_8.3", imgui.ImVec2(10, -12))
+        ctx.yield_(4)
+        out["moved"] = (v0, st.face.landmarks["8.3"], len(st.doc.history.undo_stack), st.rig.refit_ms)
+        out["t_move"] = time.perf_counter() - t0
+        out["renderer_face"] = st.renderer is not None and st.renderer.face is st.face
+        out["muscles"] = len(st.face.rig.muscles)
+        testing.capture(ctx, str(tmp_path / "rig.png"), window="Viewport")
+        testing.capture(ctx, str(tmp_path / "rig_panel.png"), window="Rig")
+        st.doc.undo()
+        ctx.yield_(2)
+        out["undone"] = (st.face.landmarks["8.3"], st.renderer is not None and st.renderer.face is st.face)
+        st.doc.redo()
+        ctx.yield_(2)
+        out["moved_face"] = st.face
+        ctx.window_focus("//Rig")
+        ctx.item_click("//Rig/Save face...##rig_save")
+        ctx.yield_(2)
+        ctx.item_input_value("//###mien_popup/##popup_path", str(saved))  # Enter saves
+        ctx.yield_(2)
+        out["popups"] = [p.text for p in st.popups]
+        out["t_save"] = time.perf_counter() - t0
+        # Reopen the saved face and try it out with a slider.
+        reopened = load_face(saved)
+        on_gui(ctx, st, lambda: replace_document(st, Document(reopened, str(saved))))
+        ctx.yield_(3)
+        out["reopened"] = st.face is reopened
+        out["t_reopen"] = time.perf_counter() - t0
+        p0 = gpu_positions(ctx, st)
+        ctx.window_focus("//Controls")
+        ctx.item_drag_with_delta("//Controls/" + ZM_L, imgui.ImVec2(80, 0))
+        ctx.yield_(3)
+        out["slider"] = (st.doc.value(ZM_L), float(np.abs(gpu_positions(ctx, st) - p0).max()))
+
+    run_app(st, test)
+    print({k: v for k, v in out.items() if k.startswith("t_") or k == "open_ms"}, out["moved"][3])
+    if os.environ.get("MIEN_GUI_SHOTS"):
+        for name in ("rig.png", "rig_panel.png"):
+            shutil.copy(tmp_path / name, Path(os.environ["MIEN_GUI_SHOTS"]) / name)
+    n, points, message, popups = out["opened"]
+    assert (n, message, popups) == (head.n_vertices, "", [])
+    assert points == head.landmarks
+    v0, v1, steps, _refit_ms = out["moved"]
+    assert v1 != v0, "the marker drag did not move 8.3"
+    assert steps == 1, "one marker drag must be one undo step"
+    assert out["renderer_face"] and out["muscles"] == len(head.rig.muscles)
+    # the marker moved up and out on the surface: the vertex it snapped to is left of and above the old one
+    assert head.rest[v1][0] > head.rest[v0][0] and head.rest[v1][1] > head.rest[v0][1]
+    assert out["undone"] == (v0, True)
+    assert out["popups"] == []
+    assert saved.exists()
+    lm_saved = saved.with_name("head.landmarks.yaml")
+    assert lm_saved.exists()
+    assert out["reopened"]
+    assert load_face(saved).landmarks == out["moved_face"].landmarks
+    assert load_face(saved).landmarks["8.3"] == v1
+    # the saved landmarks rig the mesh again from the command line's code path, to the same points
+    assert meshio.rig_mesh(str(mesh), str(lm_saved)).landmarks == out["moved_face"].landmarks
+    value, moved = out["slider"]
+    assert value > 0.02 and moved > 1e-4 * head.height

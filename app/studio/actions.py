@@ -13,6 +13,7 @@ import os
 import time
 from pathlib import Path
 
+import numpy as np
 from imgui_bundle import hello_imgui
 
 from facecore.errors import MienError
@@ -160,7 +161,8 @@ def export(st: StudioState, path: str | os.PathLike[str]) -> bool:
 
 
 def guard_unsaved(st: StudioState, then: str) -> None:
-    """Run ``then`` ("new", "open:<path>", "open_dialog", "quit") now, or after asking about unsaved work."""
+    """Run ``then`` ("new", "open:<path>", "open_dialog", "open_mesh_dialog", "open_mesh:<path>", "quit") now,
+    or after asking about unsaved work."""
     if st.doc.dirty:
         st.popups.append(Popup("unsaved", f"'{st.doc.name}' has unsaved changes.", then=then))
     else:
@@ -174,10 +176,199 @@ def do_then(st: StudioState, then: str) -> None:
         open_path(st, then[5:])
     elif then == "open_dialog":
         st.popups.append(Popup("open", path_input=st.open_path_default()))
+    elif then == "open_mesh_dialog":
+        st.popups.append(Popup("open_mesh", path_input=st.rig.mesh_path or st.open_path_default()))
+    elif then.startswith("open_mesh:"):
+        open_mesh(st, then[10:], st.rig.landmarks_input or None)
     elif then == "quit":
         st.exit_confirmed = True
         remove_autosave()
         hello_imgui.get_runner_params().app_shall_exit = True
+
+
+# --------------------------------------------------------------------------------------------- rig mode
+
+
+def open_mesh(st: StudioState, path: str | os.PathLike[str], landmarks: str | os.PathLike[str] | None = None
+              ) -> bool:
+    """Rig mode: load a head mesh (OBJ, PLY, GLB, ...) and rig it from its feature points, which come from
+    ``landmarks`` (a ``mien/landmarks@1`` file) when it has every required point, else from the detector
+    (its points overridden by the file's). The fresh face becomes a new document's face, so the sliders try
+    it out at once. Without a detector, or when detection fails, the mesh stays loaded and
+    ``st.rig.message`` says in one line what is missing (the panel shows it, and a landmarks file named
+    there rigs it). A bad file is a message, never a crash."""
+    from facecore import meshio
+
+    p = Path(path).expanduser()
+    rig = st.rig
+    try:
+        data = meshio.load_mesh_data(p)
+    except MienError as e:
+        st.error(str(e))
+        return False
+    rig.mesh_path, rig.positions, rig.triangles, rig.surface = str(p), data.positions, data.triangles, data.surface
+    rig.face, rig.point, rig.dragging, rig.drag_vertex, rig.marker_cache = None, None, None, None, None
+    rig.landmarks_input = str(landmarks) if landmarks else rig.landmarks_input
+    try:
+        points, units, parts, source = _feature_points(p, landmarks)
+    except MienError as e:
+        rig.message = str(e)
+        rig.active = False
+        st.say(f"opened {p}: {rig.message}")
+        return False
+    rig.raw_points, rig.units, rig.parts, rig.source = points, units, parts, source
+    try:
+        face = rig_face(st, {k: v for k, v in points.items()})
+    except MienError as e:
+        rig.message = str(e)
+        st.say(f"opened {p}: {rig.message}")
+        return False
+    rig.message = ""
+    replace_document(st, Document(face, None, name=p.stem))
+    rig.active = True
+    st.view.show_muscles = True
+    st.needs_redraw = True
+    st.say(f"rigged {p.name}: {face.n_vertices} vertices, {len(face.landmarks)} feature points {source} "
+           f"(refit {rig.refit_ms:.0f} ms)")
+    return True
+
+
+def _feature_points(mesh: Path, landmarks: str | os.PathLike[str] | None
+                    ) -> tuple[dict[str, object], str | None, dict[str, int], str]:
+    """(points, units, parts, where they came from) for ``mesh``: the landmarks file's when complete, else
+    the detector's with the file's on top. Raises :class:`MienError` with one line saying what is
+    missing."""
+    from facecore import meshio
+
+    given: dict[str, object] = {}
+    units: str | None = None
+    parts: dict[str, int] = {}
+    if landmarks:
+        given, units, parts = meshio.read_landmarks(Path(landmarks).expanduser())  # type: ignore[assignment]
+        from app.landmarks.rigging import needs_detection
+
+        if not needs_detection(given):
+            return given, units, parts, f"from {Path(landmarks).name}"
+    from app.landmarks.detect import DetectorMissing, backend
+
+    try:
+        backend()
+    except DetectorMissing:
+        lacking = "a landmarks file with every required point" if landmarks else "a landmarks file"
+        raise MienError(f"no face landmark detector here (install mediapipe==0.10.21 or set "
+                        f"MIEN_LANDMARK_PYTHON): name {lacking} (mien/landmarks@1) to rig this mesh") from None
+    detected = _detect(mesh, landmarks)
+    return {**detected, **given}, units, parts, ("detected" + (f", {len(given)} from {Path(landmarks).name}"
+                                                               if landmarks else ""))
+
+
+def _detect(mesh: Path, landmarks: str | os.PathLike[str] | None) -> dict[str, object]:
+    """Detected feature points, through ``mien rig --save-landmarks`` in a child process: the detector
+    renders through EGL, which must not become current on the window's thread (see app.window_gl)."""
+    import subprocess
+    import sys
+    import tempfile
+
+    from facecore import meshio
+
+    with tempfile.TemporaryDirectory(prefix="mien-rig-") as tmp:
+        saved = Path(tmp) / "points.landmarks.yaml"
+        cmd = [sys.executable, "-m", "app", "rig", str(mesh), "-o", str(Path(tmp) / "face.yaml"),
+               "--save-landmarks", str(saved)] + (["--landmarks", str(landmarks)] if landmarks else [])
+        try:
+            run = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+        except (OSError, subprocess.TimeoutExpired) as e:
+            raise MienError(f"{mesh}: feature point detection did not run ({e}); name a landmarks file") from None
+        if not saved.exists():
+            lines = [ln for ln in run.stderr.splitlines() if ln.strip()]
+            why = lines[-1].removeprefix("mien: ") if lines else f"exit code {run.returncode}"
+            raise MienError(f"detection failed: {why}; name a landmarks file")
+        points, _units, _parts = meshio.read_landmarks(saved)
+    return dict(points)
+
+
+def rig_face(st: StudioState, points: dict[str, object]) -> Face:
+    """Rig the open mesh (``st.rig``) on ``points`` (FDP -> vertex index, or a raw point as the landmarks
+    file gave it) with the template: the refit after every point move. Times it into ``st.rig.refit_ms``.
+    A 7.1 given as an interior point (the head pivot) is kept as given while it is not moved."""
+    import copy
+
+    from facecore import meshio
+
+    rig = st.rig
+    assert rig.positions is not None and rig.triangles is not None, "no mesh open in rig mode"
+    pts = dict(points)
+    raw71 = rig.raw_points.get("7.1")
+    if raw71 is not None and not isinstance(raw71, (int, np.integer)) and rig.face is not None \
+            and pts.get("7.1") == rig.face.landmarks.get("7.1"):
+        pts["7.1"] = raw71
+    t0 = time.perf_counter()
+    # Each face keeps its own surface: the fit writes the way back to the file's axes into it.
+    face = meshio.rig_arrays(rig.positions, rig.triangles, pts, units=rig.units, parts=rig.parts,
+                             where=rig.source or "rig mode", name=Path(rig.mesh_path or "face").stem,
+                             mesh=rig.mesh_path or "<mesh>", surface=copy.copy(rig.surface))
+    rig.refit_ms = (time.perf_counter() - t0) * 1000.0
+    rig.face = face
+    return face
+
+
+def move_rig_point(st: StudioState, fdp: str, vertex: int) -> bool:
+    """One undoable ``rig.point``: ``fdp`` to mesh vertex ``vertex``, the rig refitted."""
+    if st.rig.positions is None:
+        st.error("rig mode: open a mesh first (File > Open mesh...)")
+        return False
+    cmd = st.run("rig.point", fdp=fdp, vertex=vertex, refit=lambda pts: rig_face(st, pts))
+    if cmd is None:
+        return False
+    st.say(f"moved {fdp} to vertex {vertex}; refit {st.rig.refit_ms:.0f} ms")
+    return True
+
+
+def save_face_files(st: StudioState, path: str | os.PathLike[str]) -> bool:
+    """Write the document's face (``mien/face@1``/``@2``, atomic) and beside it the feature points it was
+    rigged from (``<name>.landmarks.yaml``, mien/landmarks@1, vertex indices of the mesh file), so
+    ``mien rig MESH --landmarks`` rigs it again. The document then names the saved face."""
+    from facecore.face import save_face
+
+    target = Path(path).expanduser()
+    if target.suffix not in (".yaml", ".yml"):
+        target = target.with_name(target.name + ".face.yaml")
+    stem = target.name.removesuffix(".yaml").removesuffix(".yml").removesuffix(".face")
+    lm_path = target.with_name(stem + ".landmarks.yaml")
+    face = st.face
+    points: dict[str, object] = {k: int(v) for k, v in face.landmarks.items()}
+    raw71 = st.rig.raw_points.get("7.1")
+    if raw71 is not None and not isinstance(raw71, (int, np.integer)) and st.rig.face is not None:
+        points["7.1"] = [float(x) for x in np.asarray(raw71, dtype=np.float64)]
+    doc: dict[str, object] = {"schema": "mien/landmarks@1"}
+    if st.rig.units:
+        doc["units"] = st.rig.units
+    doc["points"] = points
+    if st.rig.parts:
+        doc["parts"] = dict(st.rig.parts)
+    try:
+        atomic_write_text(lm_path, dump_yaml(doc))
+        save_face(face, target)
+    except (OSError, MienError) as e:
+        st.error(f"{target}: cannot save the face ({getattr(e, 'strerror', None) or e})")
+        return False
+    st.doc.attach_face(face, str(target))
+    st.say(f"saved {target} and {lm_path.name}")
+    return True
+
+
+def sync_face(st: StudioState) -> None:
+    """Rebuild the GL side when the document's face changed under it (a rig point moved, or undone),
+    keeping the camera: the same mesh, refitted, is where the animator was looking."""
+    if st.renderer is None or st.renderer.face is st.face:
+        return
+    camera = st.camera
+    scene.rebuild_renderer(st)
+    if camera is not None and st.rig.positions is not None and st.face.n_vertices == len(st.rig.positions):
+        st.camera = camera
+    st.rig.marker_cache = None
+    if st.library is not None:
+        st.library.invalidate()
 
 
 # --------------------------------------------------------------------------------------------- autosave
@@ -231,5 +422,6 @@ def recover(st: StudioState) -> bool:
     return True
 
 
-__all__ = ["AUTOSAVE_SECONDS", "autosave", "do_then", "export", "guard_unsaved", "new_document", "open_path",
-           "read_any", "recover", "remove_autosave", "replace_document", "save"]
+__all__ = ["AUTOSAVE_SECONDS", "autosave", "do_then", "export", "guard_unsaved", "move_rig_point", "new_document",
+           "open_mesh", "open_path", "read_any", "recover", "remove_autosave", "replace_document", "rig_face", "save",
+           "save_face_files", "sync_face"]

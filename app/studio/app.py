@@ -31,18 +31,21 @@ from .actions import (
     export,
     guard_unsaved,
     new_document,
+    open_mesh,
     open_path,
     read_any,
     recover,
     remove_autosave,
     replace_document,
     save,
+    save_face_files,
 )
 from .document import Document
-from .panels import controls, curves, library, teach, timeline, viewport
+from .panels import controls, curves, library, rig, teach, timeline, viewport
 from .state import Popup, StudioState, load_face
 
 TITLE = "Mien studio"
+MESH_SUFFIXES = (".obj", ".ply", ".glb", ".gltf", ".off", ".stl")  # facecore.meshio.MESH_FORMATS
 #: Multisampling of the window's framebuffer. hello_imgui asks for 8 samples by default; ImGui anti-aliases
 #: its own shapes and text (feathered edges, a glyph atlas) and the viewport is a texture, so samples buy
 #: nothing visible, while on llvmpipe they cost about 15 ms of every 1280x720 frame. None: hello_imgui's
@@ -138,11 +141,15 @@ def file_menu(st: StudioState) -> None:
                 if imgui.menu_item(p, "", False)[0]:
                     guard_unsaved(st, f"open:{p}")
             imgui.end_menu()
+        if imgui.menu_item("Open mesh...", "", False)[0]:
+            guard_unsaved(st, "open_mesh_dialog")
         imgui.separator()
         if imgui.menu_item("Save", "Ctrl+S", False)[0]:
             save(st)
         if imgui.menu_item("Save as...", "Ctrl+Shift+S", False)[0]:
             st.popups.append(Popup("save_as", path_input=str(st.doc.path or Path.cwd() / "untitled.mien.yaml")))
+        if imgui.menu_item("Save face...", "", False, rig.live(st))[0]:
+            rig.ask_save_face(st)
         imgui.separator()
         if imgui.begin_menu("Export"):
             base = (st.doc.path.parent if st.doc.path else Path.cwd()) / st.doc.name
@@ -202,7 +209,8 @@ def popups(st: StudioState) -> None:
         return
     p = st.popups[0]
     title = {"message": "Message", "unsaved": "Unsaved changes", "recover": "Recover",
-             "open": "Open", "save_as": "Save as", "export": "Export"}[p.kind] + "###mien_popup"
+             "open": "Open", "save_as": "Save as", "export": "Export", "open_mesh": "Open mesh",
+             "save_face": "Save face"}[p.kind] + "###mien_popup"
     if not imgui.is_popup_open("###mien_popup"):
         imgui.open_popup(title)
     imgui.set_next_window_size(imgui.ImVec2(560, 0))
@@ -235,8 +243,8 @@ def popups(st: StudioState) -> None:
         if imgui.button("Discard##popup_discard"):
             done = True
             remove_autosave()
-    elif p.kind in ("open", "save_as", "export"):
-        imgui.text("File path:")
+    elif p.kind in ("open", "save_as", "export", "open_mesh", "save_face"):
+        imgui.text("File path:" if p.kind != "open_mesh" else "Mesh (OBJ, PLY, GLB, glTF, OFF, STL):")
         imgui.set_next_item_width(540)
         enter, p.path_input = imgui.input_text("##popup_path", p.path_input,
                                                imgui.InputTextFlags_.enter_returns_true)
@@ -251,12 +259,18 @@ def popups(st: StudioState) -> None:
             if imgui.selectable("..##up", False)[0]:
                 p.path_input = str(folder.parent)
             for e in entries[:300]:
-                if e.name.startswith(".") or not (e.is_dir() or e.suffix in (".yaml", ".yml")):
+                wanted = MESH_SUFFIXES if p.kind == "open_mesh" else (".yaml", ".yml")
+                if e.name.startswith(".") or not (e.is_dir() or e.suffix.lower() in wanted):
                     continue
                 if imgui.selectable(e.name + ("/" if e.is_dir() else ""), False)[0]:
                     p.path_input = str(e)
             imgui.end_child()
-        verb = {"open": "Open", "save_as": "Save", "export": "Export"}[p.kind]
+        if p.kind == "open_mesh":
+            imgui.text("Landmarks file (optional: without it, or for the points it lacks, the detector's):")
+            imgui.set_next_item_width(540)
+            _, st.rig.landmarks_input = imgui.input_text("##popup_landmarks", st.rig.landmarks_input)
+        verb = {"open": "Open", "save_as": "Save", "export": "Export", "open_mesh": "Open",
+                "save_face": "Save"}[p.kind]
         if imgui.button(f"{verb}##popup_go") or enter:
             target = Path(p.path_input).expanduser()
             if target.is_dir():
@@ -265,6 +279,10 @@ def popups(st: StudioState) -> None:
                 done = True
                 if p.kind == "open":
                     open_path(st, target)
+                elif p.kind == "open_mesh":
+                    open_mesh(st, target, st.rig.landmarks_input or None)
+                elif p.kind == "save_face":
+                    save_face_files(st, target)
                 elif p.kind == "export":
                     export(st, target)
                 else:
@@ -328,6 +346,7 @@ def make_runner_params(st: StudioState, *, size: tuple[int, int] = (1600, 1000),
         win("Curves", "BottomSpace", curves.curves_panel),
         win("Library", "RightSpace", library.library_panel),
         win("Teach", "RightSpace", teach.teach_panel),
+        win("Rig", "RightSpace", rig.rig_panel),
     ]
 
     # 2. Callbacks.
@@ -551,5 +570,5 @@ def screenshot(out: str | os.PathLike[str], file: str | None = None, face_path: 
 
 
 __all__ = ["AUTOSAVE_SECONDS", "autosave", "do_then", "export", "guard_unsaved", "make_runner_params", "make_state",
-           "new_document", "open_path", "open_window", "read_any", "recover", "remove_autosave", "replace_document",
-           "run", "save", "screenshot"]
+           "new_document", "open_mesh", "open_path", "open_window", "read_any", "recover", "remove_autosave",
+           "replace_document", "run", "save", "save_face_files", "screenshot"]

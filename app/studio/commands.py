@@ -160,6 +160,29 @@ class SetFace(DocCommand):
         return self.before_path == self.after_path and self.before_face is self.after_face
 
 
+@dataclass
+class SetRigPoint(DocCommand):
+    """``rig.point``: feature point ``fdp`` goes from vertex ``before_vertex`` to ``after_vertex``, and with
+    it the face: ``after_face`` is the mesh refitted on the moved point (the points are the face's
+    ``landmarks``, so swapping the face is the whole change). The face file path stays as it is."""
+
+    fdp: str
+    before_vertex: int
+    after_vertex: int
+    before_face: Face
+    after_face: Face
+    name: str = "rig.point"
+
+    def apply(self, doc: Document) -> None:
+        doc._set_face(self.after_face, doc.face_path)
+
+    def revert(self, doc: Document) -> None:
+        doc._set_face(self.before_face, doc.face_path)
+
+    def is_noop(self) -> bool:
+        return self.before_vertex == self.after_vertex
+
+
 # ----------------------------------------------------------------------------------- command builders
 
 
@@ -430,6 +453,29 @@ def _face_set(doc: Document, face: Face | None, face_path: str | None) -> DocCom
     return SetFace(doc.face_path, doc.face, face_path, face)
 
 
+def _rig_point(doc: Document, fdp: str, vertex: int, refit: Callable[[dict[str, int]], Face]
+               ) -> DocCommand | None:
+    """Move feature point ``fdp`` of the document's face to mesh vertex ``vertex``; ``refit`` rigs the mesh
+    on the new points (FDP -> vertex) and returns the fresh face (Rig mode's session does: it has the mesh
+    file's own positions). A point the template cannot fit is a :class:`DocumentError`, nothing changes."""
+    face = doc.face
+    if face is None:
+        raise DocumentError("rig.point: the document has no face")
+    if fdp not in face.landmarks:
+        raise DocumentError(f"rig.point: the face has no feature point {fdp}")
+    v = int(vertex)
+    if not 0 <= v < face.n_vertices:
+        raise DocumentError(f"rig.point {fdp}: vertex {v} outside 0..{face.n_vertices - 1}")
+    before = int(face.landmarks[fdp])
+    if v == before:
+        return None
+    try:
+        fresh = refit({**face.landmarks, fdp: v})
+    except MienError as e:
+        raise DocumentError(f"rig.point {fdp}: {e}") from None
+    return SetRigPoint(fdp, before, v, face, fresh)
+
+
 COMMANDS: dict[str, Callable[..., DocCommand | None]] = {
     "controls.set": _controls_set,
     "controls.reset": _controls_reset,
@@ -444,7 +490,8 @@ COMMANDS: dict[str, Callable[..., DocCommand | None]] = {
     "profile.set": _profile_set,
     "doc.rename": _doc_rename,
     "face.set": _face_set,
+    "rig.point": _rig_point,
 }
 
 __all__ = ["COMMANDS", "DocCommand", "EditClips", "EditKeys", "KeyRef", "SetControls", "SetFace", "SetField",
-           "with_key"]
+           "SetRigPoint", "with_key"]

@@ -222,7 +222,8 @@ def draw_viewport(st: StudioState, size: tuple[int, int], live: bool) -> None:
     # renderer is only made between gestures, so a drag never stalls on building one.
     proxy = st.proxy_renderer if (st.proxy_renderer is not None or live) else ensure_proxy_renderer(st)
     # With the wireframe on the animator is looking at the mesh itself: always the full one.
-    use_proxy = (st.view.lod and not st.view.wireframe and live and proxy is not None
+    # In rig mode the markers snap to the vertex under the mouse: the full mesh's own, so the full mesh.
+    use_proxy = (st.view.lod and not st.view.wireframe and not st.rig.active and live and proxy is not None
                  and (st.needs_redraw or st.tex is None))
     if not live and st.drawn_by == "proxy":
         st.needs_redraw = True
@@ -235,7 +236,8 @@ def draw_viewport(st: StudioState, size: tuple[int, int], live: bool) -> None:
         st.render_scale = scale
         draw_size = (max(16, int(size[0] * scale)), max(16, int(size[1] * scale)))
         st.tex = fr.draw(st.camera, draw_size, overlays=overlays(st), wireframe=st.view.wireframe,
-                         pick=st.teach.active and st.teach.dragging is None,  # no picking mid-drag
+                         # teach: no picking mid-drag; rig: the drag itself picks (the picture is still)
+                         pick=(st.teach.active and st.teach.dragging is None) or st.rig.active,
                          background=BACKGROUND, highlight=st.highlighted)
         st.gl.screen.use()  # or ImGui would draw into the renderer's framebuffer
         st.needs_redraw = False

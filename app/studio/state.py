@@ -2,7 +2,8 @@
 
 Panels read the document and the state and issue commands (:meth:`Document.run`); they keep no model state
 of their own. What lives here and not in the document: the playhead and playback, selections, the camera
-and overlays, the GL objects, teach mode's drag, the library's cache, messages, and frame timing.
+and overlays, the GL objects, teach mode's drag, rig mode's mesh and drag, the library's cache, messages, and
+frame timing.
 """
 
 from __future__ import annotations
@@ -97,10 +98,38 @@ class TeachState:
 
 
 @dataclass
+class RigState:
+    """Rig mode: a mesh opened with File > Open mesh, its feature points corrected by dragging markers.
+
+    The points themselves are the document's face's ``landmarks`` (FDP -> vertex index of the mesh file,
+    whose vertex order the face keeps), so undo of a point move is undo of the face (``rig.point``). What
+    lives here is what a refit needs and the face does not keep: the mesh file's own positions (file units
+    and axes), triangles and surface, the landmarks file's units, parts and raw points."""
+
+    active: bool = False  # the markers are drawn and draggable in the viewport
+    mesh_path: str | None = None
+    positions: F64 | None = None  # (V, 3) float64, the file's units and axes
+    triangles: NDArray[np.int64] | None = None  # (F, 3) int64
+    surface: Any = None  # facecore.face.Surface or None
+    units: str | None = None
+    parts: dict[str, int] = field(default_factory=dict)
+    raw_points: dict[str, Any] = field(default_factory=dict)  # as read or detected (index or (3,) point)
+    source: str = ""  # where the points came from, one line
+    message: str = ""  # what is missing (no detector, detection failed), one line; "" when rigged
+    face: Face | None = None  # the face the session rigged last (the rig is live while the document has it)
+    landmarks_input: str = ""
+    point: str | None = None  # the selected feature point
+    dragging: str | None = None
+    drag_vertex: int | None = None  # the vertex under the mouse during a drag (snapped)
+    refit_ms: float = 0.0  # the last refit's wall time
+    marker_cache: tuple[Any, F64] | None = None  # (key, (k, 3) marker positions as shown)
+
+
+@dataclass
 class Popup:
     """A modal question or message, shown by the app shell."""
 
-    kind: str  # "message", "unsaved", "recover", "open", "save_as"
+    kind: str  # "message", "unsaved", "recover", "open", "save_as", "export", "open_mesh", "save_face"
     text: str = ""
     then: str | None = None  # for "unsaved": what to do after Save / Discard ("new", "open:<path>", "quit")
     path_input: str = ""
@@ -116,6 +145,7 @@ class StudioState:
         self.play = Playback()
         self.view = ViewSettings()
         self.teach = TeachState()
+        self.rig = RigState()
         self.mirror = False
         self.hover_control: str | None = None  # the slider under the mouse: its muscle is highlighted
         self.filter_text = ""

@@ -1,5 +1,5 @@
 """Viewport: the deformed head, orbit / pan / zoom, standard views, wireframe and overlays, and teach
-mode's draggable feature points.
+mode's draggable feature points, and rig mode's markers (:mod:`app.studio.panels.rig`).
 
 The face is drawn by :class:`app.render.FaceRenderer` into its own texture, shown with ``imgui.image``;
 which renderer draws (the full mesh, or the level-of-detail proxy during a gesture) and when is
@@ -16,8 +16,9 @@ from typing import Any
 import numpy as np
 from imgui_bundle import imgui
 
-from .. import scene
+from .. import actions, scene
 from ..state import StudioState
+from . import rig as rig_panel
 
 VIEW_LABELS = (("front", "Front"), ("three_quarter", "3/4"), ("side", "Side"))
 POINT_BUTTON = 12.0  # px: the grab area of a feature point in teach mode
@@ -66,6 +67,7 @@ def viewport_panel(st: StudioState) -> None:
     toolbar(st)
     avail = imgui.get_content_region_avail()
     size = (max(16, int(avail.x)), max(16, int(avail.y)))
+    actions.sync_face(st)  # a rig point moved (or was undone): the face under the renderer changed
     if st.renderer is None:
         imgui.text_disabled("No renderer (see the status bar).")
         return
@@ -83,6 +85,8 @@ def viewport_panel(st: StudioState) -> None:
     _camera_input(st, size, origin)
     if st.teach.active:
         _teach_points(st, size, origin)
+    if st.rig.active and rig_panel.live(st):
+        rig_panel.draw_markers(st, size, origin)
 
 
 def _camera_input(st: StudioState, size: tuple[int, int], origin: Any) -> None:
