@@ -545,11 +545,13 @@ def test_rig_mode_open_mesh_move_a_point_save_reopen_and_a_slider_moves_it(face:
     import trimesh
 
     from app.studio.actions import replace_document
-    from facecore import meshio
+    from facecore import lod, meshio
     from facecore.face import load_face
     from facecore.yamlio import dump_yaml
 
-    head = fc.default_face()
+    # The built-in head's level-of-detail proxy: the same head and feature points in 20k vertices, so the
+    # refits and the face file of this test take a quarter of the full head's time.
+    head = lod.build_proxy(fc.default_face(), 20000).face
     mesh = tmp_path / "head.ply"
     trimesh.Trimesh(vertices=head.rest, faces=head.faces, process=False).export(mesh)
     landmarks = tmp_path / "head.landmarks.yaml"
