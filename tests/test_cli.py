@@ -9,25 +9,19 @@ from app.resources import data_dir
 
 
 def test_help_lists_commands(capsys):
-    with pytest.raises(SystemExit) as e:
-        main(["--help"])
-    assert e.value.code == 0
+    assert main(["--help"]) == 0  # main returns argparse's exit code (the console script exits with it)
     out = capsys.readouterr().out
     assert "bench" in out
 
 
 def test_version(capsys):
-    with pytest.raises(SystemExit) as e:
-        main(["--version"])
-    assert e.value.code == 0
+    assert main(["--version"]) == 0
     assert capsys.readouterr().out.startswith("mien 0.")
 
 
 @pytest.mark.parametrize("argv", [["frobnicate"], ["bench", "--nope"], ["bench", "--json"]])
 def test_bad_arguments_exit_2_with_one_line(capsys, argv):
-    with pytest.raises(SystemExit) as e:
-        main(argv)
-    assert e.value.code == 2
+    assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("mien")
 

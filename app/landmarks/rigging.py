@@ -72,13 +72,15 @@ def rig_detected(mesh_path: str, landmarks_path: str | None, *, name: str | None
             tri = faces[~hidden[faces].all(axis=1)]
         try:
             det = find_landmarks(verts, tri, mesh=mesh_path, labels=labels)
-        except DetectorMissing as e:
+        except MienError as e:
             if landmarks_path is None:
                 raise
+            # The file lacks points and the detector could not give them: say both, in one line.
             from facecore.template import missing_required
 
+            how = "and " if isinstance(e, DetectorMissing) else "and detecting them failed: "
             raise MienError(f"{landmarks_path}: missing feature points {', '.join(missing_required(given))} "
-                            f"and {e}") from None
+                            f"{how}{e}") from None
     else:
         det = Detection({}, {}, {}, "")
     points: dict[str, Any] = {**det.points, **given}
