@@ -135,15 +135,12 @@ def _run(*argv: str) -> tuple[int, str]:
 
 @pytest.fixture(scope="module")
 def head_obj(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The built-in head as an OBJ a user brings, without its landmarks: its 20k-vertex level-of-detail
-    proxy (the same surface), so the two `mien rig` runs below do not spend minutes writing 76k-vertex faces."""
+    """The built-in head's skin as an OBJ (a mesh a user brings, without its landmarks)."""
     import trimesh
 
-    from facecore import lod
-
-    proxy = lod.build_proxy(fc.default_face(), 20000).face
+    v, f, lab, _ = _builtin()
     path = tmp_path_factory.mktemp("mesh") / "head.obj"
-    trimesh.Trimesh(proxy.rest * 100.0, proxy.faces, process=False).export(path)  # in centimetres
+    trimesh.Trimesh(v * 100.0, f, process=False).export(path)  # in centimetres
     return path
 
 
