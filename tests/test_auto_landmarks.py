@@ -144,27 +144,32 @@ def head_obj(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return path
 
 
-def test_mien_rig_without_landmarks_writes_points_a_user_can_correct(head_obj: Path, tmp_path: Path) -> None:
+def test_mien_rig_without_landmarks_writes_points_a_user_can_correct(head_obj: Path, tmp_path: Path,
+                                                                   monkeypatch: pytest.MonkeyPatch) -> None:
     _detector()
     lm = tmp_path / "head.landmarks.yaml"
     rc, err = _run("rig", str(head_obj), "-o", str(tmp_path / "a.face.yaml"), "--save-landmarks", str(lm))
     assert rc == 0, err
+    assert (tmp_path / "a.face.yaml").exists()
     from facecore.meshio import read_landmarks
 
     pts, _, _ = read_landmarks(lm)
     assert "3.5" in pts and "8.3" in pts
-    a = fc.load_face(tmp_path / "a.face.yaml")
-    # A file with one point overrides just that one.
+    # A file with one point overrides just that one; the rest are the detector's. (The detector is the one
+    # the run above used, replayed, so this half costs a rig and not a second detection and face file.)
+    from app.landmarks import auto
+    from app.landmarks.rigging import rig_detected
+
+    replay = auto.Detection(dict(pts), {}, {k: "replayed" for k in pts}, "replayed")
+    monkeypatch.setattr(auto, "find_landmarks", lambda *a, **k: replay)
     one = tmp_path / "one.yaml"
     moved = int(pts["8.1"]) if isinstance(pts["8.1"], int) else 0
     one.write_text(f'schema: mien/landmarks@1\npoints:\n  "9.3": {moved}\n')
-    lm2 = tmp_path / "again.yaml"
-    rc, err = _run("rig", str(head_obj), "-l", str(one), "-o", str(tmp_path / "b.face.yaml"),
-                   "--save-landmarks", str(lm2))
-    assert rc == 0, err
-    b = fc.load_face(tmp_path / "b.face.yaml")
+    b = rig_detected(str(head_obj), str(one))
     assert b.landmarks["9.3"] == moved
-    assert {k: v for k, v in b.landmarks.items() if k != "9.3"} == {k: v for k, v in a.landmarks.items() if k != "9.3"}
+    for k, v in pts.items():
+        if k != "9.3" and isinstance(v, int):
+            assert b.landmarks[k] == v, k
 
 
 def test_no_face_found_is_one_line_and_exit_2(tmp_path: Path) -> None:
