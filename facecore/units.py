@@ -193,6 +193,8 @@ def save_unit(unit: Motion, path: str | os.PathLike[str]) -> None:
     name = getattr(unit, "name", "motion")
     if not isinstance(name, str) or not name.strip():
         raise MienError(f"{path}: a unit needs a name that is not blank, got {name!r}")
+    if not name.isprintable():
+        raise MienError(f"{path}: a unit's name must be printable text (no control characters), got {name!r}")
     if not isinstance(getattr(unit, "description", ""), str):
         raise MienError(f"{path}: a unit's description must be a string")
     if getattr(unit, "provenance", None) is not None and not isinstance(unit.provenance, dict):  # type: ignore[attr-defined]
@@ -265,6 +267,10 @@ def unit_from_doc(doc: Any, path: object = "<unit>", *, warn: Warn | None = None
     name = d.get("name")
     if not isinstance(name, str) or not name.strip():
         raise FileFormatError(path, "name", "missing or not a non-empty string")
+    if not name.isprintable():
+        # The name goes into file headers (FAP, glTF), the studio and one-line messages: a NUL or a line
+        # break there would write what the readers refuse.
+        raise FileFormatError(path, "name", f"contains a control character ({name!r})")
     description = d.get("description", "")
     if description is None:
         description = ""

@@ -558,7 +558,7 @@ def _units(draw: st.DrawFn) -> fc.Unit:
     prof = fc.MuscleProfile(draw(st.floats(*EPSILON_RANGE)), draw(st.floats(*SIGMA_RANGE)),
                             draw(st.floats(*SIGMA_RANGE)))
     name = draw(st.text(st.characters(codec="utf-8", exclude_categories=("Cs",)), min_size=1, max_size=12)
-                .filter(lambda s: s.strip() != ""))
+                .filter(lambda s: s.strip() != "" and s.isprintable()))  # a unit name is printable text
     return fc.Unit(times, values, modes, prof, name=name, description=draw(st.text(max_size=20)))
 
 
