@@ -2,9 +2,18 @@
 
 from __future__ import annotations
 
+import os
+
 import pytest
+from hypothesis import settings
 
 import facecore as fc
+
+# Property tests draw the same cases on every run of `make test` (a CI that fails at random is a broken CI);
+# MIEN_HYPOTHESIS=explore draws new ones, for hunting bugs on purpose.
+settings.register_profile("ci", derandomize=True, print_blob=True)
+settings.register_profile("explore", derandomize=False, print_blob=True)
+settings.load_profile(os.environ.get("MIEN_HYPOTHESIS", "ci"))
 
 
 @pytest.fixture(scope="session")
