@@ -63,7 +63,7 @@ from .yamlio import atomic_write_text, decode_text, parse_decimal, read_file_byt
 
 # Below this visibility (the share of a muscle's largest skin displacement that lies along some FAP axis)
 # a FAP stream carries a muscle poorly, and exporting a unit that moves it warns. On the built-in head the
-# nasalis (0.13) is below it and everything else is 0.44 or more (docs/_generated/measured.json has the
+# nasalis (0.13) is below it and everything else is 0.43 or more (docs/_generated/measured.json has the
 # measured values).
 POOR_VISIBILITY = 0.25
 
