@@ -563,12 +563,9 @@ def test_rig_mode_open_mesh_move_a_point_save_reopen_and_a_slider_moves_it(face:
     out: dict[str, Any] = {}
 
     def test(ctx: Any) -> None:
-        import time
-
-        # A 76k-vertex head refits in seconds, and its face file is big: give this test more than the engine's
-        # 60 s, which a loaded machine can take.
+        # Refits and face files take seconds: give this test more than the engine's 60 s, which a loaded
+        # machine can take. (How long a refit takes is for `mien bench`, not for this test.)
         imgui.test_engine.get_io(hello_imgui.get_imgui_test_engine()).config_watchdog_kill_test = 600.0
-        t0 = time.perf_counter()
         ctx.window_focus("//Rig")
         ctx.yield_(2)
         ctx.item_click("//Rig/Open mesh...##rig_open")
@@ -577,14 +574,11 @@ def test_rig_mode_open_mesh_move_a_point_save_reopen_and_a_slider_moves_it(face:
         ctx.item_input_value("//###mien_popup/##popup_path", str(mesh))  # Enter opens
         ctx.yield_(4)
         out["opened"] = (st.face.n_vertices, dict(st.face.landmarks), st.rig.message, [p.text for p in st.popups])
-        out["open_ms"] = st.rig.refit_ms
-        out["t_open"] = time.perf_counter() - t0
         ctx.yield_(4)
         v0 = st.face.landmarks["8.3"]
         ctx.item_drag_with_delta("//Viewport/##rig_8.3", imgui.ImVec2(10, -12))
         ctx.yield_(4)
         out["moved"] = (v0, st.face.landmarks["8.3"], len(st.doc.history.undo_stack), st.rig.refit_ms)
-        out["t_move"] = time.perf_counter() - t0
         out["renderer_face"] = st.renderer is not None and st.renderer.face is st.face
         out["muscles"] = len(st.face.rig.muscles)
         testing.capture(ctx, str(tmp_path / "rig.png"), window="Viewport")
@@ -601,13 +595,11 @@ def test_rig_mode_open_mesh_move_a_point_save_reopen_and_a_slider_moves_it(face:
         ctx.item_input_value("//###mien_popup/##popup_path", str(saved))  # Enter saves
         ctx.yield_(2)
         out["popups"] = [p.text for p in st.popups]
-        out["t_save"] = time.perf_counter() - t0
         # Reopen the saved face and try it out with a slider.
         reopened = load_face(saved)
         on_gui(ctx, st, lambda: replace_document(st, Document(reopened, str(saved))))
         ctx.yield_(3)
         out["reopened"] = st.face is reopened
-        out["t_reopen"] = time.perf_counter() - t0
         p0 = gpu_positions(ctx, st)
         ctx.window_focus("//Controls")
         ctx.item_drag_with_delta("//Controls/" + ZM_L, imgui.ImVec2(80, 0))
@@ -615,7 +607,6 @@ def test_rig_mode_open_mesh_move_a_point_save_reopen_and_a_slider_moves_it(face:
         out["slider"] = (st.doc.value(ZM_L), float(np.abs(gpu_positions(ctx, st) - p0).max()))
 
     run_app(st, test)
-    print({k: v for k, v in out.items() if k.startswith("t_") or k == "open_ms"}, out["moved"][3])
     if os.environ.get("MIEN_GUI_SHOTS"):
         for name in ("rig.png", "rig_panel.png"):
             shutil.copy(tmp_path / name, Path(os.environ["MIEN_GUI_SHOTS"]) / name)
