@@ -95,15 +95,7 @@ def camera_for(points: F64, yaw_deg: float, pitch_deg: float = 0.0, margin: floa
     """An :class:`app.render.camera.Camera` at ``yaw_deg`` framing ``points`` (N, 3) in a square image."""
     from app.render.camera import Camera
 
-    lo, hi = points.min(axis=0), points.max(axis=0)
-    cam = Camera(target=(lo + hi) / 2.0, distance=1.0, yaw_deg=yaw_deg, pitch_deg=pitch_deg, fov_deg=fov_deg)
-    right, up, back = cam.basis()
-    rel = points - cam.target
-    t = math.tan(math.radians(fov_deg) / 2.0)
-    b = rel @ back
-    need = b + np.maximum(np.abs(rel @ right), np.abs(rel @ up)) * margin / t
-    cam.distance = float(max(need.max(), b.max() * 1.5, 1e-6))
-    return cam
+    return Camera.around(points, yaw_deg, pitch_deg, 1.0, margin, fov_deg)
 
 
 class ViewRenderer:

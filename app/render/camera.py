@@ -72,9 +72,15 @@ class Camera:
         if view not in VIEWS:
             raise MienError(f"unknown view {view!r}; expected one of {', '.join(VIEWS)}")
         yaw, pitch = VIEWS[view]
-        pts = framing_points(face, positions, region)
+        return cls.around(framing_points(face, positions, region), yaw, pitch, aspect, margin, fov_deg)
+
+    @classmethod
+    def around(cls, pts: F64, yaw_deg: float, pitch_deg: float = 0.0, aspect: float = 1.0, margin: float = 1.12,
+               fov_deg: float = 25.0) -> Camera:
+        """A camera at ``yaw_deg`` / ``pitch_deg`` aimed at the middle of ``pts`` (N, 3), just far enough that
+        every point fits the frame of ``aspect`` (width / height) with ``margin``."""
         lo, hi = pts.min(axis=0), pts.max(axis=0)
-        cam = cls(target=(lo + hi) / 2.0, distance=1.0, yaw_deg=yaw, pitch_deg=pitch, fov_deg=fov_deg)
+        cam = cls(target=(lo + hi) / 2.0, distance=1.0, yaw_deg=yaw_deg, pitch_deg=pitch_deg, fov_deg=fov_deg)
         # Each point must fit inside the frustum: seen from the distance d, a point at depth b toward the
         # camera and offset x across the view is at x / (d - b) of the half-angle's tangent.
         right, up, back = cam.basis()
