@@ -426,9 +426,16 @@ def write_gltf(path: str | os.PathLike[str], face: Face, times: object, values: 
                tol: float = DEFAULT_TOL, normals: bool = True) -> Baked:
     """Write the motion as ``.glb`` (binary) or ``.gltf`` (JSON with the buffer embedded as a data URI),
     atomically; returns what was baked (its ``max_error`` is the baking error in metres)."""
-    p = Path(path)
     baked = bake(face, times, values, tol=tol, normals=normals)
     gltf, data = build_gltf(face, baked, name)
+    save_gltf(path, gltf, data)
+    return baked
+
+
+def save_gltf(path: str | os.PathLike[str], gltf: pygltflib.GLTF2, data: bytes) -> None:
+    """Write a built document and its binary buffer as ``.glb`` (the buffer as the GLB's blob) or ``.gltf``
+    (JSON with the buffer embedded as a data URI), atomically."""
+    p = Path(path)
     suffix = p.suffix.lower()
     if suffix == ".glb":
         gltf.set_binary_blob(data)
@@ -438,7 +445,6 @@ def write_gltf(path: str | os.PathLike[str], face: Face, times: object, values: 
         atomic_write_text(p, gltf.gltf_to_json(separators=(",", ":"), indent=None) + "\n")
     else:
         raise MienError(f"{p}: glTF export writes .glb or .gltf, not {suffix or 'no suffix'!r}")
-    return baked
 
 
 # --------------------------------------------------------------------------------------------- reading
