@@ -118,14 +118,15 @@ def _residual(face: Face, r: F64) -> tuple[F64, F64]:
 
 
 def bake(face: Face, times: object, values: object, *, tol: float = DEFAULT_TOL, normals: bool = True,
-         window: int = 64) -> Baked:
+         window: int = 64, rigid: bool = True) -> Baked:
     """Bake a motion ``(times (K,), values (K, 39))`` on ``face`` into morph targets and per-key weights.
 
     Steps: 1. the 26 muscle targets at full contraction; 2. the rigid residual of every key; 3. drop the
     residual keys that the linear cross-fade of the kept neighbours reproduces within ``tol * face.height``
     (greedy, at most ``window`` keys per span); 4. weights per key. Normal targets are the change of the
     area-weighted vertex normals of each target's own shape: exact at a key for a pure residual, a linear
-    approximation when several targets mix (viewers renormalise).
+    approximation when several targets mix (viewers renormalise). ``rigid=False`` stops after step 1 and
+    4: the muscle targets and their weights only, for a skinned export whose joints carry the rotations.
     """
     t = np.asarray(times, dtype=np.float64).reshape(-1)
     vals = np.clip(check_state(values, what="motion values"), LO, HI)
@@ -147,6 +148,11 @@ def bake(face: Face, times: object, values: object, *, tol: float = DEFAULT_TOL,
         for f, h in zip(fields, hi, strict=True):
             nrm_targets.append(SparseField.from_dense(vertex_normals(face.rest + f * h, face.faces) - base_n,
                                                       1e-7))
+
+    if not rigid:
+        w0 = np.zeros((len(t), len(names)))
+        w0[:] = vals[:, LINEAR_INDEX] / hi
+        return Baked(names, pos_targets, nrm_targets, t, w0, 0.0, list(range(len(t))))
 
     # 2.-3. residuals, greedily thinned: from anchor a, extend b while every key strictly between is within
     # tol of the cross-fade R_a -> R_b at its time.
@@ -243,7 +249,7 @@ class _Blob:
     def accessor(self, a: NDArray[Any], kind: str, *, target: int | None = None, bounds: bool = False) -> int:
         a = np.ascontiguousarray(a)
         ctype = {np.dtype(np.float32): pygltflib.FLOAT, np.dtype(np.uint32): pygltflib.UNSIGNED_INT,
-                 np.dtype(np.uint16): pygltflib.UNSIGNED_SHORT}[a.dtype]
+                 np.dtype(np.uint16): pygltflib.UNSIGNED_SHORT, np.dtype(np.uint8): pygltflib.UNSIGNED_BYTE}[a.dtype]
         flat = a.reshape(len(a), -1)
         acc = pygltflib.Accessor(bufferView=self.view(a.tobytes(), target), componentType=ctype, count=len(a),
                                  type=kind)
@@ -285,8 +291,11 @@ class _Blob:
         return b"".join(self.chunks)
 
 
-def build_gltf(face: Face, baked: Baked, name: str = "unit") -> tuple[pygltflib.GLTF2, bytes]:
-    """The glTF document and its binary buffer for ``baked`` on ``face`` (buffer 0's uri left unset)."""
+def build_gltf(face: Face, baked: Baked, name: str = "unit", skin: Any = None) -> tuple[pygltflib.GLTF2, bytes]:
+    """The glTF document and its binary buffer for ``baked`` on ``face`` (buffer 0's uri left unset).
+
+    ``skin``, an :class:`app.export.skinned.SkinAnimation`, adds its joints, the skin (JOINTS_0 /
+    WEIGHTS_0 on every primitive) and the joints' channels to the animation."""
     from facecore import __version__
 
     gltf = pygltflib.GLTF2(asset=pygltflib.Asset(version="2.0", generator=f"Mien {__version__}"))
@@ -308,6 +317,11 @@ def build_gltf(face: Face, baked: Baked, name: str = "unit") -> tuple[pygltflib.
         uv = split[2].astype(np.float32).copy()
         uv[:, 1] = 1.0 - uv[:, 1]  # glTF's v runs down the image, OBJ's up
         attrs["TEXCOORD_0"] = blob.accessor(uv, "VEC2", target=pygltflib.ARRAY_BUFFER)
+    if skin is not None:
+        jt = np.uint8 if skin.skeleton.n_joints <= 256 else np.uint16
+        attrs["JOINTS_0"] = blob.accessor(skin.skeleton.joints[source].astype(jt), "VEC4",
+                                          target=pygltflib.ARRAY_BUFFER)
+        attrs["WEIGHTS_0"] = blob.accessor(skin.weights32()[source], "VEC4", target=pygltflib.ARRAY_BUFFER)
 
     def remap(f: SparseField) -> SparseField:
         if split is None:
@@ -378,11 +392,14 @@ def build_gltf(face: Face, baked: Baked, name: str = "unit") -> tuple[pygltflib.
 
     inp = blob.accessor(baked.times.astype(np.float32), "SCALAR", bounds=True)
     out = blob.accessor(baked.weights.astype(np.float32).reshape(-1), "SCALAR")
-    gltf.animations.append(pygltflib.Animation(
+    anim = pygltflib.Animation(
         name=name,
         samplers=[pygltflib.AnimationSampler(input=inp, output=out, interpolation=pygltflib.ANIM_LINEAR)],
         channels=[pygltflib.AnimationChannel(sampler=0, target=pygltflib.AnimationChannelTarget(
-            node=0, path="weights"))]))
+            node=0, path="weights"))])
+    if skin is not None:
+        skin.add_to(gltf, blob, anim, inp)
+    gltf.animations.append(anim)
     data = blob.data()
     gltf.buffers.append(pygltflib.Buffer(byteLength=len(data)))
     return gltf, data
