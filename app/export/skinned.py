@@ -35,7 +35,7 @@ from facecore.controls import HI, LO, check_state
 from facecore.deform import LINEAR_INDEX, deform
 from facecore.errors import FileFormatError, MienError
 from facecore.face import Face
-from facecore.skinning import Skeleton, build_skeleton, joint_maps, skin
+from facecore.skinning import Skeleton, build_skeleton, joint_maps
 
 F64 = NDArray[np.float64]
 
@@ -278,10 +278,9 @@ class SkinnedPlayer:
     end: float
 
     def _sample(self, times: F64, values: F64, t: float, path: str) -> F64:
-        if t <= times[0]:
-            return values[0]
-        if t >= times[-1]:
-            return values[-1]
+        if t <= times[0] or t >= times[-1]:
+            end: F64 = np.asarray(values[0] if t <= times[0] else values[-1], dtype=np.float64)
+            return end
         i = int(np.searchsorted(times, t, side="right")) - 1
         s = (t - times[i]) / (times[i + 1] - times[i])
         a, b = values[i], values[i + 1]
