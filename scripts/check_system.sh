@@ -20,6 +20,9 @@ if [ "$mode" = test ]; then
   # node + npm run the Khronos glTF validator in the export tests
   command -v node >/dev/null 2>&1 || missing+=(nodejs)
   command -v npm >/dev/null 2>&1 || missing+=(npm)
+  # optional: the exported GLB is checked in headless Blender when it is there (tests/test_blender.py)
+  command -v blender >/dev/null 2>&1 || echo "mien: note: no blender, so tests/test_blender.py will be skipped" \
+    "(sudo apt-get install -y blender python3-numpy)" >&2
 fi
 python3 -c 'import venv, ensurepip' >/dev/null 2>&1 || missing+=(python3 python3-venv)
 if [ ${#missing[@]} -gt 0 ]; then

@@ -185,5 +185,12 @@ def test_export_csv_and_gltf(face: fc.Face, tmp_path: Path) -> None:
     assert studio.export(st, tmp_path / "m.glb")
     anim = read_gltf(tmp_path / "m.glb")
     assert anim is not None
+    # the skinned file plays the document: the jaw open at its last key, as Mien deforms it
+    from app.export.skinned import read_skinned
+
+    player = read_skinned(tmp_path / "m.glb")
+    want = fc.deform(face, st.doc.evaluate(2.0))[player.source]
+    assert np.abs(player.positions(2.0) - want).max() < 0.5e-3
+    assert "skinning error" in st.status
     assert not studio.export(st, tmp_path / "m.obj")
     assert "export" in st.popups[-1].text

@@ -129,18 +129,19 @@ def save(st: StudioState, path: str | os.PathLike[str] | None = None) -> bool:
 
 
 def export(st: StudioState, path: str | os.PathLike[str]) -> bool:
-    """Export the motion by the file's suffix: ``.glb`` / ``.gltf`` (morph targets and animation),
+    """Export the motion by the file's suffix: ``.glb`` / ``.gltf`` (the skinned character: joints, muscle
+    morph targets and their animation),
     ``.csv`` (times and the 39 controls), ``.png`` (the viewport as shown). Errors are messages."""
     target = Path(path).expanduser()
     suffix = target.suffix.lower()
     try:
         if suffix in (".glb", ".gltf"):
-            from app.export.gltf import write_gltf
+            from app.export.skinned import write_skinned
 
             times, values = document_motion(st.doc)
-            baked = write_gltf(target, st.face, times, values, name=st.doc.name)
-            err = getattr(baked, "max_error", None)
-            extra = f" (baking error {err * 1000:.3f} mm)" if isinstance(err, float) else ""
+            res = write_skinned(target, st.face, times - min(float(times[0]), 0.0), values, name=st.doc.name)
+            extra = (f" (skinned: {res.skeleton.n_joints} joints, skinning error {res.max_error * 1000:.2f} mm; "
+                     f"`mien export --baked` writes the exact bake)")
         elif suffix == ".csv":
             from app.export.csv import write_csv
 
