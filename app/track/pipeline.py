@@ -1,0 +1,201 @@
+"""From landmarks over time to a motion unit (the steps are :mod:`facecore.track`'s module docstring).
+
+:func:`track` runs the detector over a video or an image folder and hands the frames to
+:func:`solve_frames`, which does the rest and can be called on its own (the studio's Track panel, tests
+with recorded landmarks).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from facecore.face import Face
+from facecore.track import (
+    OneEuro,
+    TrackSolver,
+    axis_units,
+    bridge,
+    facing,
+    fapu_of,
+    head_angles,
+    image_plane_displacement,
+    pick_neutral,
+    ray_rotation,
+    refine_depth,
+    similarity_fit,
+)
+from facecore.units import Unit
+
+from .layout import Layout, layout, to_points
+from .stream import Frame, LandmarkStream, VideoError
+
+F64 = NDArray[np.float64]
+
+#: Below this eye separation (pixels) Face Mesh's points are too coarse to read an expression from.
+MIN_EYE_SEPARATION_PX = 20.0
+#: The neutral stretch: this long (auto), or from the given time on.
+NEUTRAL_WINDOW_S = 0.4
+#: One Euro filter on the points in eye separations: 1 Hz at rest, opening up with speed (beta in
+#: Hz per eye separation per second), so a 0.1 s blink passes.
+MIN_CUTOFF_HZ = 1.5
+BETA = 4.0
+#: The camera's vertical field of view when none is given: a webcam's or a phone's front camera.
+DEFAULT_FOV_DEG = 50.0
+
+
+@dataclass
+class Tracked:
+    """What tracking found: the unit, per-frame data and the counts its provenance reports."""
+
+    unit: Unit
+    times: F64  # (n,) seconds in the source
+    states: F64  # (n, 39)
+    found: NDArray[np.bool_]  # (n,) a face was detected in the frame (else bridged)
+    neutral: tuple[float, float]  # seconds in the source
+    eye_separation_px: float
+    residual: F64  # (n,) worst solve residual per frame, mouth widths
+    timings: dict[str, float] = field(default_factory=dict)  # seconds per stage (reported, never asserted)
+
+    @property
+    def bridged(self) -> int:
+        return int((~self.found).sum())
+
+
+def track(source: str | os.PathLike[str], face: Face, *, fps: float | None = None, start: float = 0.0,
+          end: float | None = None, neutral: float | None = None, name: str | None = None,
+          fov_deg: float | None = DEFAULT_FOV_DEG) -> Tracked:
+    """Track the video file or image folder ``source`` onto ``face``; ``neutral``: the time (s) of the
+    performer's neutral, or None to pick the most relaxed stretch."""
+    path = Path(source)
+    if not path.exists():
+        raise VideoError(f"{source}: no such file or folder")
+    if path.is_file() and path.stat().st_size == 0:
+        raise VideoError(f"{source}: the file is empty")
+    t0 = time.perf_counter()
+    with LandmarkStream(path, fps=fps, start=start, end=end) as s:
+        frames = list(s)
+        width, height, rate = s.width, s.height, s.fps
+    t1 = time.perf_counter()
+    if not frames:
+        raise VideoError(f"{source}: no frames between --start {start:g} s and --end "
+                         f"{'the end' if end is None else f'{end:g} s'}")
+    out = solve_frames(frames, width, height, face, neutral=neutral, source=str(source),
+                       name=name or path.stem or "tracked", fps=rate, fov_deg=fov_deg)
+    out.timings["detect_s"] = t1 - t0
+    return out
+
+
+def solve_frames(frames: Sequence[Frame], width: int, height: int, face: Face, *, neutral: float | None = None,
+                 source: str = "<frames>", name: str = "tracked", fps: float = 25.0,
+                 lay: Layout | None = None, fov_deg: float | None = None) -> Tracked:
+    """The frames' landmarks -> :class:`Tracked` (steps 1-5 of :mod:`facecore.track`)."""
+    t0 = time.perf_counter()
+    lay = lay or layout()
+    n = len(frames)
+    times = np.array([f.time for f in frames], dtype=np.float64)
+    lm = np.full((n, 478, 3), np.nan)
+    for i, f in enumerate(frames):
+        if f.landmarks is not None:
+            lm[i] = f.landmarks
+    pts = to_points(lm, width, height, lay)
+    try:
+        pts, found = bridge(pts)
+    except Exception:
+        raise VideoError(f"{source}: no face found in any of its {n} frame(s)") from None
+    r35, r36 = lay.row("3.5"), lay.row("3.6")
+    es = float(np.median(np.linalg.norm(pts[found, r35] - pts[found, r36], axis=1)))
+    if not es >= MIN_EYE_SEPARATION_PX:
+        raise VideoError(f"{source}: the face is too small ({es:.0f} px between the pupils; tracking needs "
+                         f"at least {MIN_EYE_SEPARATION_PX:.0f} px, about a {4 * MIN_EYE_SEPARATION_PX:.0f} px "
+                         f"wide face)")
+    # 1. Filter, in eye separations.
+    p = pts / es
+    filt = OneEuro(MIN_CUTOFF_HZ, BETA)
+    for i in range(n):
+        p[i] = filt(p[i], times[i])
+    st = lay.stable
+    fdp_rows = np.arange(len(lay.fdps))
+    # 2. A rough pose against the first frame with a face, for picking the neutral.
+    ref = p[int(np.argmax(found))]
+    rough = np.empty_like(p)
+    for i in range(n):
+        s, rot, t = similarity_fit(p[i, st], ref[st])
+        rough[i] = s * p[i] @ rot.T + t
+    # 3. The neutral stretch.
+    if neutral is None:
+        turn = facing(p[:, lay.row("3.7")], p[:, lay.row("3.8")])
+        a, b = pick_neutral(rough[:, fdp_rows], times, scale=1.0, mouth=(lay.row("2.2"), lay.row("2.3")),
+                            window_s=NEUTRAL_WINDOW_S, turn=turn)
+    else:
+        inside = np.flatnonzero((times >= neutral - 1e-9) & (times < neutral + NEUTRAL_WINDOW_S))
+        if not len(inside):
+            raise VideoError(f"{source}: --neutral {neutral:g} s is outside the tracked frames "
+                             f"({times[0]:.3f}..{times[-1]:.3f} s)")
+        a, b = int(inside[0]), int(inside[-1]) + 1
+    mid = p[(a + b) // 2]
+    acc = np.zeros_like(mid)
+    for i in range(a, b):
+        s, rot, t = similarity_fit(p[i, st], mid[st])
+        acc += s * p[i] @ rot.T + t
+    neut = acc / (b - a)
+    # 4. Pose per frame against the neutral; the pose taken out.
+    #    The rotation is the fit's, less what the face's place in the frame makes it look like
+    #    (ray_rotation; needs the camera's field of view). The displacements are read in the image plane.
+    canon = np.empty_like(p)
+    disp = np.empty_like(p)
+    angles = np.zeros((n, 3))
+    centre = np.array([0.5 * width, -0.5 * height, 0.0]) / es
+    focal = (0.5 * height / np.tan(np.radians(0.5 * fov_deg))) / es if fov_deg else None
+    ray0 = np.eye(3) if focal is None else ray_rotation((neut[st].mean(axis=0) - centre)[:2], focal)
+    poses = [similarity_fit(neut[st], p[i, st]) for i in range(n)]
+    # The detector's depth of the neutral, corrected where the head's turning shows it wrong.
+    neut = neut.copy()
+    neut[:, 2] += refine_depth(p, neut, poses)
+    for i, (s, rot, t) in enumerate(poses):
+        canon[i] = ((p[i] - t) @ rot) / s
+        disp[i] = image_plane_displacement(p[i], neut, s, rot, t)
+        ray = np.eye(3) if focal is None else ray_rotation((p[i, st].mean(axis=0) - centre)[:2], focal)
+        angles[i] = head_angles(ray.T @ rot @ ray0)
+    # 5. Retarget and solve.
+    ts = TrackSolver(face, lay.fdps)
+    rows = np.array([lay.row(k) for k in ts.ids])
+    perf = fapu_of({k: neut[lay.row(k)] for k in ("3.5", "3.6", "9.15", "2.2", "8.3", "8.4")})
+    factor = axis_units(ts.ids, perf, ts.fapu)
+    gap0 = np.array([(neut[e[:, 0], 1] - neut[e[:, 1], 1]).mean() for e in lay.lids])
+    gaps = gap0[None, :] + np.stack([(disp[:, e[:, 0], 1] - disp[:, e[:, 1], 1]).mean(axis=1) for e in lay.lids],
+                                    axis=1)
+    lid = gaps / np.maximum(gap0, 1e-9)
+    states = np.zeros((n, 39))
+    residual = np.zeros(n)
+    prev = np.zeros(39)
+    t_solve = time.perf_counter()
+    for i in range(n):
+        step = ts.step(disp[i, rows] * factor, lid[i], prev, tuple(angles[i]))  # type: ignore[arg-type]
+        states[i], residual[i] = step.state, step.residual
+        prev = step.state
+    t_end = time.perf_counter()
+    t_rel = times - times[0]
+    prov: dict[str, Any] = {
+        "track": {
+            "source": os.path.basename(source) or source,
+            "detector": "MediaPipe Face Mesh 0.10.21 (478 landmarks, refined irises)",
+            "frames": n, "detected": int(found.sum()), "bridged": int((~found).sum()),
+            "fps": float(fps), "start": float(times[0]), "end": float(times[-1]),
+            "size": [int(width), int(height)],
+            "neutral": {"start": float(times[a]), "end": float(times[b - 1]),
+                        "picked": "auto" if neutral is None else "given"},
+            "face": face.name,
+        }
+    }
+    unit = Unit(t_rel if n > 1 else np.array([0.0]), states, "linear", name=name,
+                description=f"tracked from {os.path.basename(source) or source}", provenance=prov)
+    return Tracked(unit, times, states, found, (float(times[a]), float(times[b - 1])), es, residual,
+                   {"prepare_s": t_solve - t0, "solve_s": t_end - t_solve, "frames": float(n)})

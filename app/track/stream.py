@@ -1,0 +1,148 @@
+"""The landmark worker as a stream: one process tracks the whole video (:func:`app.landmarks.worker.stream`)
+and this reads its records as they arrive, so decoding and detection (there) overlap the solving (here).
+
+The worker runs in the Python that has mediapipe (this one, or ``MIEN_LANDMARK_PYTHON``:
+:func:`app.landmarks.detect.backend`). Its stderr goes to a temporary file, so a chatty detector cannot
+fill a pipe and stall it; the last line of it explains a failure.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+from collections.abc import Iterator
+from dataclasses import dataclass
+from typing import IO, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from app.landmarks.detect import ENV_PYTHON, INSTALL_HINT, WORKER, DetectorMissing, backend
+from facecore.errors import MienError
+
+F64 = NDArray[np.float64]
+N_LANDMARKS = 478
+RECORD_FLOATS = 3 + 3 * N_LANDMARKS
+
+
+class VideoError(MienError):
+    """A video (or image folder) that cannot be tracked: the message names the file and the reason."""
+
+
+@dataclass
+class Frame:
+    index: int  # frame number in the source
+    time: float  # seconds from the source's start
+    landmarks: F64 | None  # (478, 3) x, y normalised (y down), z relative depth; None: no face
+
+
+class LandmarkStream:
+    """``with LandmarkStream(path, fps=, start=, end=) as s:`` ``s.width``, ``s.height``, ``s.fps``, and
+    iterating gives :class:`Frame` s in order."""
+
+    def __init__(self, source: str | os.PathLike[str], *, fps: float | None = None, start: float = 0.0,
+                 end: float | None = None) -> None:
+        self.source = str(source)
+        self.args = ["--stream", self.source, "--start", repr(float(start))]
+        if fps:
+            self.args += ["--fps", repr(float(fps))]
+        if end is not None:
+            self.args += ["--end", repr(float(end))]
+        self.proc: subprocess.Popen[bytes] | None = None
+        self.err: IO[bytes] | None = None
+        self.header: dict[str, Any] = {}
+
+    def __enter__(self) -> LandmarkStream:
+        where = backend()
+        python = sys.executable if where == "in-process" else where
+        env = dict(os.environ)
+        env.pop("PYTHONPATH", None)  # the worker must not pick up this environment's numpy
+        env.setdefault("GLOG_minloglevel", "2")
+        env.setdefault("TF_CPP_MIN_LOG_LEVEL", "2")
+        self.err = tempfile.TemporaryFile(prefix="mien-track-")
+        try:
+            self.proc = subprocess.Popen([python, str(WORKER), *self.args], stdout=subprocess.PIPE,
+                                         stderr=self.err, stdin=subprocess.DEVNULL, env=env)
+        except OSError as e:
+            raise DetectorMissing(f"{ENV_PYTHON}={python}: the landmark worker did not start ({e}); "
+                                  f"{INSTALL_HINT}") from None
+        assert self.proc.stdout is not None
+        line = self.proc.stdout.readline()
+        try:
+            head = json.loads(line.decode("utf-8", "replace")) if line else None
+        except ValueError:
+            head = None
+        if not isinstance(head, dict):
+            self._fail()
+        assert isinstance(head, dict)
+        if "error" in head:
+            self.close()
+            raise VideoError(f"{self.source}: {head['error']}")
+        self.header = head
+        return self
+
+    @property
+    def width(self) -> int:
+        return int(self.header["width"])
+
+    @property
+    def height(self) -> int:
+        return int(self.header["height"])
+
+    @property
+    def fps(self) -> float:
+        return float(self.header["fps"])
+
+    @property
+    def frame_count(self) -> int:
+        return int(self.header.get("frames", 0))
+
+    def __iter__(self) -> Iterator[Frame]:
+        assert self.proc is not None and self.proc.stdout is not None
+        size = 4 * RECORD_FLOATS
+        while True:
+            buf = self.proc.stdout.read(size)
+            if len(buf) < size:
+                self._fail()
+            rec = np.frombuffer(buf, dtype=np.float32)
+            if rec[0] < 0:
+                return
+            lm = None if rec[2] < 0.5 else rec[3:].astype(np.float64).reshape(N_LANDMARKS, 3)
+            yield Frame(int(rec[0]), float(rec[1]), lm)
+
+    def _stderr_tail(self) -> str:
+        if self.err is None:
+            return ""
+        self.err.seek(0)
+        lines = [ln for ln in self.err.read().decode("utf-8", "replace").splitlines() if ln.strip()]
+        return lines[-1][:200] if lines else ""
+
+    def _fail(self) -> None:
+        assert self.proc is not None
+        try:
+            self.proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+        tail = self._stderr_tail()
+        self.close()
+        if "No module named 'mediapipe'" in tail or "No module named 'cv2'" in tail:
+            raise DetectorMissing(f"{ENV_PYTHON} has no mediapipe; {INSTALL_HINT}")
+        raise VideoError(f"{self.source}: the landmark worker stopped ({tail or 'no output'})")
+
+    def close(self) -> None:
+        if self.proc is not None:
+            if self.proc.poll() is None:
+                self.proc.kill()
+            self.proc.wait()
+            if self.proc.stdout is not None:
+                self.proc.stdout.close()
+            self.proc = None
+        if self.err is not None:
+            self.err.close()
+            self.err = None
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

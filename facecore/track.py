@@ -1,0 +1,437 @@
+"""Performance capture maths (issue 14), detector-free: feature points seen on video -> face states.
+
+The detector (MediaPipe Face Mesh, in :mod:`app.track`) gives per frame a set of 3-D points in the
+camera's frame (x right = the subject's left in a front view, y up, z toward the camera, pixels). This
+module turns their trajectories into the 39 controls of one rigged face:
+
+1. **Filter** (:class:`OneEuro`, Casiez et al. 2012): a low-pass whose cutoff rises with the speed, so a
+   face at rest does not jitter and a blink is not smeared. Frames with no face are bridged first
+   (:func:`bridge`: linear between the nearest frames that have one, held at the ends).
+2. **Pose** (:func:`similarity_fit`, Umeyama 1991): a rigid fit with scale of the stable points (eye
+   corners, nose bridge, upper forehead) onto the performer's neutral gives the head rotation, which
+   :func:`head_angles` splits into ``head_yaw`` / ``head_pitch`` / ``head_roll`` in the rig's own order
+   (SPEC section 2 step 7: R = R_y(yaw) R_x(pitch) R_z(roll)). The fit's inverse takes the pose out.
+3. **Neutral** (:func:`pick_neutral`): the most relaxed stretch (still, mouth closed, nearest the clip's
+   typical shape), or a given time.
+4. **Retarget** (:func:`axis_units`): each feature point's displacement from the neutral, per axis in the
+   performer's FAP unit for that region (SPEC section 7: ES across, ENS for the brows and eyes, MNS and
+   MW for the mouth), times the same unit of the rig.
+5. **Solve** (:class:`TrackSolver`): the teach solver's bounded least squares on the retargeted points
+   with the previous frame as prior and start, in the image plane (depth counts 1 %: monocular depth is
+   weak), the head, the tongue and the lids locked; then the lids from the lid aperture relative to the
+   neutral, through the rig's own aperture-versus-closure curve.
+
+Shapes: n frames, m points; trajectories ``(n, m, 3) float64``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .controls import INDEX, N_CONTROLS
+from .errors import MienError
+
+F64 = NDArray[np.float64]
+
+__all__ = ["LID_FDPS", "OneEuro", "TrackSolver", "TrackStep", "axis_units", "bridge", "facing", "fapu_of",
+           "head_angles", "head_rotation", "image_plane_displacement", "pick_neutral", "ray_rotation",
+           "refine_depth", "similarity_fit"]
+
+
+# ------------------------------------------------------------------------------------------ filtering
+
+class OneEuro:
+    """The One Euro filter over arrays of any shape: per element, an exponential smoother whose cutoff is
+    ``min_cutoff + beta * |speed|`` (Hz; speed in the caller's units per second, itself smoothed at
+    ``d_cutoff``). Low speed: strong smoothing (no jitter at rest); high speed: little (no lag)."""
+
+    def __init__(self, min_cutoff: float = 1.0, beta: float = 2.0, d_cutoff: float = 1.0) -> None:
+        if not (min_cutoff > 0 and beta >= 0 and d_cutoff > 0):
+            raise MienError(f"One Euro filter: need min_cutoff > 0, beta >= 0, d_cutoff > 0, got "
+                            f"{min_cutoff}, {beta}, {d_cutoff}")
+        self.min_cutoff, self.beta, self.d_cutoff = float(min_cutoff), float(beta), float(d_cutoff)
+        self._x: F64 | None = None
+        self._dx: F64 | None = None
+        self._t = 0.0
+
+    @staticmethod
+    def _alpha(cutoff: F64 | float, dt: float) -> F64:
+        tau = 1.0 / (2.0 * np.pi * np.asarray(cutoff, dtype=np.float64))
+        out: F64 = 1.0 / (1.0 + tau / dt)
+        return out
+
+    def reset(self) -> None:
+        self._x = self._dx = None
+
+    def __call__(self, x: ArrayLike, t: float) -> F64:
+        """The filtered value of sample ``x`` taken at time ``t`` (seconds, increasing)."""
+        xs = np.asarray(x, dtype=np.float64)
+        if self._x is None or self._dx is None or not t > self._t:
+            if self._x is None or self._x.shape != xs.shape:
+                self._x, self._dx, self._t = xs.copy(), np.zeros_like(xs), float(t)
+                return xs.copy()
+            return self._x.copy()  # a repeated time stamp: nothing new to filter
+        dt = float(t) - self._t
+        dx = (xs - self._x) / dt
+        self._dx = self._dx + self._alpha(self.d_cutoff, dt) * (dx - self._dx)
+        a = self._alpha(self.min_cutoff + self.beta * np.abs(self._dx), dt)
+        self._x = self._x + a * (xs - self._x)
+        self._t = float(t)
+        return self._x.copy()
+
+
+def bridge(points: ArrayLike) -> tuple[F64, NDArray[np.bool_]]:
+    """Fill frames without a face: ``points`` (n, m, 3) with NaN rows for them -> (filled, found (n,)).
+    Linear between the nearest found frames, held before the first and after the last. None found:
+    :class:`MienError`."""
+    p = np.array(points, dtype=np.float64)
+    found: NDArray[np.bool_] = np.asarray(np.isfinite(p.reshape(len(p), -1)).all(axis=1), dtype=bool)
+    if not found.any():
+        raise MienError("no frame has a face")
+    idx = np.flatnonzero(found)
+    k = np.arange(len(p))
+    flat = p.reshape(len(p), -1)
+    for c in range(flat.shape[1]):
+        flat[:, c] = np.interp(k, idx, flat[idx, c])
+    filled: F64 = flat.reshape(p.shape)
+    return filled, found
+
+
+# ----------------------------------------------------------------------------------------------- pose
+
+def similarity_fit(src: ArrayLike, dst: ArrayLike, weights: ArrayLike | None = None) -> tuple[float, F64, F64]:
+    """(s, R (3, 3), t (3,)) minimising sum w |dst - (s R src + t)|² (Umeyama 1991); R a proper rotation.
+    ``src``, ``dst``: (m, 3) corresponding points, m >= 3 not all on a line."""
+    a = np.asarray(src, dtype=np.float64)
+    b = np.asarray(dst, dtype=np.float64)
+    if a.shape != b.shape or a.ndim != 2 or a.shape[1] != 3 or len(a) < 3:
+        raise MienError(f"similarity fit needs two (m, 3) point sets with m >= 3, got {a.shape} and {b.shape}")
+    w = np.ones(len(a)) if weights is None else np.asarray(weights, dtype=np.float64)
+    w = w / w.sum()
+    ma, mb = w @ a, w @ b
+    a0, b0 = a - ma, b - mb
+    cov = (b0 * w[:, None]).T @ a0
+    u, sv, vt = np.linalg.svd(cov)
+    d = np.ones(3)
+    if np.linalg.det(u) * np.linalg.det(vt) < 0:
+        d[2] = -1.0
+    rot = (u * d) @ vt
+    var = float(w @ np.sum(a0 * a0, axis=1))
+    s = float((sv * d).sum() / var) if var > 0 else 1.0
+    return s, rot, mb - s * rot @ ma
+
+
+def head_rotation(yaw_deg: float, pitch_deg: float, roll_deg: float) -> F64:
+    """R = R_y(yaw) R_x(pitch) R_z(roll), the rig's head rotation (SPEC section 2 step 7; + yaw turns the
+    face toward +x, the subject's left; + pitch nods down)."""
+    y, p, r = np.radians([yaw_deg, pitch_deg, roll_deg])
+    ry = np.array([[np.cos(y), 0, np.sin(y)], [0, 1, 0], [-np.sin(y), 0, np.cos(y)]])
+    rx = np.array([[1, 0, 0], [0, np.cos(p), -np.sin(p)], [0, np.sin(p), np.cos(p)]])
+    rz = np.array([[np.cos(r), -np.sin(r), 0], [np.sin(r), np.cos(r), 0], [0, 0, 1]])
+    out: F64 = ry @ rx @ rz
+    return out
+
+
+def head_angles(rot: ArrayLike) -> tuple[float, float, float]:
+    """(yaw, pitch, roll) in degrees with ``head_rotation(yaw, pitch, roll) == rot``."""
+    m = np.asarray(rot, dtype=np.float64)
+    pitch = np.arcsin(np.clip(-m[1, 2], -1.0, 1.0))
+    yaw = np.arctan2(m[0, 2], m[2, 2])
+    roll = np.arctan2(m[1, 0], m[1, 1])
+    return float(np.degrees(yaw)), float(np.degrees(pitch)), float(np.degrees(roll))
+
+
+def ray_rotation(offset: ArrayLike, focal: float) -> F64:
+    """(3, 3) the rotation a face appears to have from where it sits in the frame alone: a face at
+    ``offset`` (x right, y up, pixels from the image centre) before a camera of focal length ``focal``
+    (pixels) is seen along its own ray, not the optical axis, so a face that faces straight ahead off the
+    axis looks turned away from it. ``apparent = ray_rotation(...) @ true``."""
+    o = np.asarray(offset, dtype=np.float64)
+    d = np.array([-o[0], -o[1], float(focal)])
+    d /= np.linalg.norm(d)
+    axis = np.cross(d, [0.0, 0.0, 1.0])
+    sn, cs = float(np.linalg.norm(axis)), float(d[2])
+    if sn < 1e-12:
+        return np.eye(3)
+    k = axis / sn
+    kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    out: F64 = np.eye(3) + sn * kx + (1.0 - cs) * kx @ kx
+    return out
+
+
+def image_plane_displacement(observed: ArrayLike, neutral: ArrayLike, s: float, rot: ArrayLike,
+                             t: ArrayLike) -> F64:
+    """(m, 3) each point's displacement from the neutral in the neutral's frame, read from the image
+    alone (weak perspective): the observed x, y minus the posed neutral's, carried back through the
+    pose's 2 x 2 image-plane part; depth 0 (the detector's depth is a guess, and the pose turns its
+    errors into sideways motion)."""
+    o = np.asarray(observed, dtype=np.float64)
+    n = np.asarray(neutral, dtype=np.float64)
+    r = np.asarray(rot, dtype=np.float64)
+    posed = s * n @ r.T + np.asarray(t, dtype=np.float64)
+    m = s * r[:2, :2]
+    out = np.zeros_like(o)
+    out[:, :2] = np.linalg.solve(m, (o[:, :2] - posed[:, :2]).T).T
+    return out
+
+
+def refine_depth(observed: ArrayLike, neutral: ArrayLike, poses: Sequence[tuple[float, F64, F64]], *,
+                 ridge_deg: float = 5.0) -> F64:
+    """(m,) a depth correction per neutral point from the clip's head motion (a little structure from
+    motion): a point whose depth is wrong by dz drifts across the image by s R[:2, 2] dz as the head
+    turns, which no expression does in step with the turn. Least squares per point over the frames, with
+    a ridge worth ``n`` frames turned ``ridge_deg`` (a clip with little turning changes little).
+
+    ``observed`` (n, m, 3), ``neutral`` (m, 3), ``poses`` n (s, R, t) with observed ~ s R neutral + t."""
+    o = np.asarray(observed, dtype=np.float64)
+    nt = np.asarray(neutral, dtype=np.float64)
+    num = np.zeros(len(nt))
+    den = 0.0
+    for i, (s, rot, t) in enumerate(poses):
+        a = s * rot[:2, 2]  # (2,) image motion per unit of depth
+        res = o[i, :, :2] - (s * nt @ rot.T + t)[:, :2]  # (m, 2)
+        num += res @ a
+        den += float(a @ a)
+    s_mean = float(np.mean([p[0] for p in poses])) if poses else 1.0
+    den += len(poses) * (s_mean * np.sin(np.radians(ridge_deg))) ** 2
+    out: F64 = num / den if den > 0 else num
+    return out
+
+
+# ------------------------------------------------------------------------------------- neutral, FAPU
+
+def pick_neutral(shapes: ArrayLike, times: ArrayLike, *, scale: float, mouth: tuple[int, int] | None = None,
+                 window_s: float = 0.4, turn: ArrayLike | None = None) -> tuple[int, int]:
+    """Frames [a, b) of the most relaxed stretch of about ``window_s`` seconds.
+
+    ``shapes`` (n, m, 3): the points with the pose taken out (any one reference); ``scale`` a face size
+    (pixels) the scores are measured in; ``mouth`` the rows of the inner lip midpoints (upper, lower).
+    Score per window: its mean distance from the clip's median shape, its motion (spread about its own
+    mean), with ``mouth`` its mean lip gap, with ``turn`` (n,) (radians, how far each frame's head is
+    from facing the camera) its mean turn; the smallest wins (ties: the earliest)."""
+    c = np.asarray(shapes, dtype=np.float64) / scale
+    ts = np.asarray(times, dtype=np.float64)
+    n = len(c)
+    if n == 0:
+        raise MienError("no frames to pick a neutral from")
+    step = float(np.median(np.diff(ts))) if n > 1 else 1.0
+    w = int(max(1, min(n, round(window_s / max(step, 1e-6)))))
+    med = np.median(c, axis=0)
+    far = np.sqrt(np.mean(np.sum((c - med) ** 2, axis=2), axis=1))  # (n,)
+    gap = np.zeros(n) if mouth is None else np.abs(c[:, mouth[0], 1] - c[:, mouth[1], 1])
+    if turn is not None:
+        gap = gap + np.abs(np.asarray(turn, dtype=np.float64))
+    best, at = np.inf, 0
+    for a in range(0, n - w + 1):
+        seg = c[a:a + w]
+        motion = float(np.sqrt(np.mean(np.sum((seg - seg.mean(axis=0)) ** 2, axis=2))))
+        score = float(far[a:a + w].mean() + gap[a:a + w].mean() + 2.0 * motion)
+        if score < best - 1e-12:
+            best, at = score, a
+    return at, at + w
+
+
+def facing(left: ArrayLike, right: ArrayLike) -> F64:
+    """(n,) radians: how far each frame's face is turned from the camera in yaw and roll (summed
+    magnitudes), from the 3-D line between the outer eye corners ``left``, ``right`` (n, 3). (Pitch has no
+    such cue: faces differ in profile.)"""
+    e = np.asarray(left, dtype=np.float64) - np.asarray(right, dtype=np.float64)
+    out: F64 = np.abs(np.arctan2(-e[:, 2], e[:, 0])) + np.abs(np.arctan2(e[:, 1], e[:, 0]))
+    return out
+
+
+def fapu_of(points: Mapping[str, ArrayLike]) -> dict[str, float]:
+    """The FAP unit distances (not yet / 1024) of a neutral face from its feature points: ES (3.5 to 3.6,
+    across), ENS (the pupils' height above 9.15), MNS (9.15 above 2.2), MW (8.3 to 8.4, across)."""
+    need = [k for k in ("3.5", "3.6", "9.15", "2.2", "8.3", "8.4") if k not in points]
+    if need:
+        raise MienError(f"the FAP units need feature point(s) {', '.join(need)}")
+    p = {k: np.asarray(v, dtype=np.float64) for k, v in points.items()}
+    out = {"ES": float(p["3.5"][0] - p["3.6"][0]),
+           "ENS": float(0.5 * (p["3.5"][1] + p["3.6"][1]) - p["9.15"][1]),
+           "MNS": float(p["9.15"][1] - p["2.2"][1]),
+           "MW": float(p["8.3"][0] - p["8.4"][0])}
+    bad = [k for k, v in out.items() if not v > 0]
+    if bad:
+        raise MienError(f"FAP unit(s) {', '.join(bad)} not positive: the feature points do not look like a "
+                        f"front view of a face")
+    return out
+
+
+def _region_units(fdp: str) -> tuple[str, str, str]:
+    """The FAP unit of each axis (x, y, z) for a feature point, after MPEG-4's FAP table: the mouth in MW
+    across and MNS up and out, brows / eyes / cheeks / nose in ES across and ENS up and out."""
+    group = fdp.split(".")[0]
+    if group in ("2", "8"):
+        return ("MW", "MNS", "MNS")
+    return ("ES", "ENS", "ENS")
+
+
+def axis_units(ids: Sequence[str], performer: Mapping[str, float], rig: Mapping[str, float]) -> F64:
+    """(k, 3) factors taking each point's displacement from the performer's units to the rig's."""
+    out = np.ones((len(ids), 3))
+    for i, fdp in enumerate(ids):
+        for a, u in enumerate(_region_units(fdp)):
+            out[i, a] = rig[u] / performer[u]
+    return out
+
+
+# ---------------------------------------------------------------------------------------------- solve
+
+#: The upper and lower lid midpoints per eye (left, right): the lids are solved from their gap, not as
+#: targets (a lid point dragged down by a squint must not read as a blink).
+LID_FDPS: tuple[tuple[str, str], tuple[str, str]] = (("3.1", "3.3"), ("3.2", "3.4"))
+_LID_TARGETS = {"3.1", "3.2", "3.3", "3.4", "3.13", "3.14"}
+_LOCKED = ("head_pitch", "head_yaw", "head_roll", "tongue_raise", "eyelid_l", "eyelid_r", "jaw_thrust")
+_PUPILS = ("3.5", "3.6")
+
+
+@dataclass
+class TrackStep:
+    """One solved frame: the state (39,) and the worst target residual in mouth widths."""
+
+    state: F64
+    residual: float
+
+
+class TrackSolver:
+    """Per-frame inverse kinematics for tracking on one rigged face (module docstring, step 5).
+
+    One damped Gauss-Newton step per frame, linearised at the previous frame's state (a warm start: at
+    video rates the face moves little between frames, and what one step leaves is taken up by the next),
+    in the teach solver's span-scaled controls with its regulariser (:class:`facecore.solve.Solver`), on
+    a rigid chain cut down to the tracked points. ``ids``: the feature points the tracker sees (those the
+    face lacks, and the lid points, are dropped from the targets).
+    """
+
+    def __init__(self, face: object, ids: Sequence[str], *, smooth: float = 5e-3, sparsity: float = 0.03) -> None:
+        from .deform import LINEAR_INDEX
+        from .solve import solver_for
+
+        s = solver_for(face)  # type: ignore[arg-type]
+        self.solver = s
+        self.ids = tuple(k for k in ids if k in s.index and k not in _LID_TARGETS)
+        lid_ids = [k for pair in LID_FDPS for k in pair if k in s.index]
+        self.lids = [(len(self.ids) + lid_ids.index(a), len(self.ids) + lid_ids.index(b))
+                     if a in lid_ids and b in lid_ids else None for a, b in LID_FDPS]
+        rows = np.array([s.index[k] for k in (*self.ids, *lid_ids)], dtype=np.int64)
+        self.k = len(self.ids)
+        self.rest_all: F64 = s.rest[rows]
+        self.rest: F64 = self.rest_all[:self.k]
+        self.basis: F64 = s.basis[rows]
+        full = s.face.chain.subset(s.vertices[rows])
+        self.full_chain = full
+        # The solve linearises only the rigid parts it may move (the jaw, the eyes): the lids, the tongue
+        # and the head are locked at 0 there, where their stages are the identity.
+        from .kinematics import Chain
+
+        self.chain = Chain(full.n, tuple(st for st in full.stages if st.name in ("jaw", "eye_l", "eye_r")))
+        self.linear = LINEAR_INDEX
+        self.mw = s.mouth_width
+        self.fapu = fapu_of({k: s.rest[i] for k, i in s.index.items()})
+        self.locked = np.zeros(N_CONTROLS, dtype=bool)
+        self.locked[[INDEX[n] for n in _LOCKED]] = True
+        self.free = np.flatnonzero(~self.locked)
+        from .controls import HI, LO, SPAN
+
+        self.mu2: F64 = (float(smooth) * s.reg_scale) ** 2
+        # A pull toward rest on the contractions (an L1 term, linear since they are >= 0): a muscle
+        # joins only when the residual's share along its own motion exceeds ``sparsity`` mouth widths,
+        # so the detector's noise (a few % of the mouth width) does not wake the muscles that barely
+        # move any point (nasalis moves 9.1 by 4 % at full contraction).
+        l1 = np.zeros(N_CONTROLS)
+        jac0 = s._linearise(np.zeros(N_CONTROLS))[1][rows[:self.k], :2]  # the image plane's columns
+        cols = np.linalg.norm(jac0.reshape(-1, N_CONTROLS), axis=0)
+        l1[LINEAR_INDEX] = float(sparsity) * cols[LINEAR_INDEX] * SPAN[LINEAR_INDEX] / s.mouth_width
+        # The jaw too (toward closed), so that lips pulled down by their muscles are not read as a jaw.
+        self.jaw = INDEX["jaw_open"]
+        l1[self.jaw] = float(sparsity) * cols[self.jaw] * SPAN[self.jaw] / s.mouth_width
+        self.l1: F64 = l1[self.free]
+        self.span, self.lo, self.hi = SPAN, LO, HI
+        self.depth = np.array([1.0, 1.0, 0.1])  # sqrt of the solver's 1 % depth weight
+        self.pupil_rows = np.array([i for i, k in enumerate(self.ids) if k in _PUPILS], dtype=np.int64)
+        # The rig's lid gap (y) as each eyelid closes from 0 to 1, every other control at rest, relative
+        # to the open gap.
+        self.closure = np.linspace(0.0, 1.0, 21)
+        self.gap_curve: list[F64 | None] = []
+        for side, pair in zip(("l", "r"), self.lids, strict=True):
+            if pair is None:
+                self.gap_curve.append(None)
+                continue
+            g = []
+            for c in self.closure:
+                r = np.zeros(N_CONTROLS)
+                r[INDEX[f"eyelid_{side}"]] = c
+                p = self._forward(r)
+                g.append(p[pair[0], 1] - p[pair[1], 1])
+            curve = np.asarray(g)
+            self.gap_curve.append(np.minimum.accumulate(curve / curve[0]) if curve[0] > 0 else None)
+
+    def _forward(self, r: F64) -> F64:
+        from . import kinematics
+
+        q = self.rest_all + self.basis @ r[self.linear]
+        out: F64 = kinematics.apply(self.full_chain, q, r[None])[0]
+        return out
+
+    def _linearise(self, r: F64) -> tuple[F64, F64]:
+        from . import kinematics
+
+        q = self.rest_all + self.basis @ r[self.linear]
+        f, a, jac = kinematics.jacobian(self.chain, q, r)
+        jac[:, :, self.linear] = np.einsum("kab,kbc->kac", a, self.basis)
+        return f, jac
+
+    def step(self, displacement: ArrayLike, lid_fraction: ArrayLike, previous: ArrayLike,
+             head: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> TrackStep:
+        """Solve one frame: ``displacement`` (k, 3) rig metres from rest for :attr:`ids`; ``lid_fraction``
+        (2,) each eye's lid gap over its neutral gap (left, right); ``previous`` (39,) the last frame's
+        state; ``head`` (yaw, pitch, roll) degrees, written as they are."""
+        from .solve import box_qp
+
+        r0 = np.clip(np.asarray(previous, dtype=np.float64), self.lo, self.hi)
+        r0[self.locked] = 0.0
+        y = self.rest + np.asarray(displacement, dtype=np.float64)
+        lf = np.clip(np.asarray(lid_fraction, dtype=np.float64), 0.0, 1.5)
+        w = np.ones(self.k)
+        # A closing lid hides the iris: the gaze then keeps its last value instead of following noise.
+        w[self.pupil_rows] = float(np.clip(lf.min(), 0.0, 1.0)) ** 2
+        scale = (np.sqrt(w) / self.mw)[:, None] * self.depth[None, :]  # (k, 3)
+        f, jac = self._linearise(r0)
+        res = ((f[:self.k] - y) * scale).reshape(-1)
+        js = (jac[:self.k][:, :, self.free] * (self.span[self.free] * scale[:, :, None])).reshape(-1, len(self.free))
+        h = js.T @ js + np.diag(self.mu2[self.free] + 1e-9)
+        u0 = r0[self.free] / self.span[self.free]
+        l1 = self.l1 if r0[self.jaw] >= 0 else self.l1 * np.where(self.free == self.jaw, -1.0, 1.0)
+        g = -js.T @ res - l1
+        lo = self.lo[self.free] / self.span[self.free] - u0
+        hi = self.hi[self.free] / self.span[self.free] - u0
+        # Warm active set: the controls at a bound in the last frame start held there (most muscles rest
+        # at 0 for many frames, and releasing them one by one costs a solve each); one that then wants to
+        # move inward is released by a second, short pass.
+        at_lo, at_hi = lo >= -1e-12, hi <= 1e-12
+        du, _ = box_qp(h, g, np.where(at_hi, 0.0, lo), np.where(at_lo, 0.0, hi), np.zeros(len(self.free)))
+        grad = h @ du - g
+        if ((at_lo & (grad < -1e-12)) | (at_hi & (grad > 1e-12))).any():
+            du, _ = box_qp(h, g, lo, hi, du)
+        r = r0.copy()
+        r[self.free] = (u0 + du) * self.span[self.free]
+        dr = r - r0
+        pts = f + jac @ dr  # the step's linear prediction, lid points included
+        # The lids: the closure whose rig gap, on top of what the other controls do to it, matches the
+        # performer's gap relative to the neutral.
+        for side, pair, curve, frac in zip(("l", "r"), self.lids, self.gap_curve, lf, strict=True):
+            if pair is None or curve is None:
+                continue
+            rest_gap = self.rest_all[pair[0], 1] - self.rest_all[pair[1], 1]
+            other = (pts[pair[0], 1] - pts[pair[1], 1]) / max(rest_gap, 1e-9)
+            want = float(frac) / max(float(other), 1e-3)
+            # the curve falls from 1 (open) toward 0 (shut): the closure at the wanted fraction.
+            r[INDEX[f"eyelid_{side}"]] = float(np.interp(want, curve[::-1], self.closure[::-1]))
+        r[INDEX["head_yaw"]], r[INDEX["head_pitch"]], r[INDEX["head_roll"]] = head
+        miss = float(np.max(np.linalg.norm(pts[:self.k] - y, axis=1))) / self.mw if self.k else 0.0
+        return TrackStep(np.clip(r, self.lo, self.hi), miss)
