@@ -10,7 +10,8 @@ What it writes:
 1. ``docs/cli.md``, whole: every command, option and default, read from the argparse parsers of
    ``app.cli.build_parser()``, plus the environment variables and file locations.
 2. The controls table in ``docs/model.md``, between ``<!-- gen:controls -->`` and ``<!-- /gen:controls -->``,
-   from ``facecore.CONTROLS``.
+   from ``facecore.CONTROLS``; the ARKit-52 table in ``docs/arkit.md`` (``gen:arkit``) from
+   ``facecore.arkit``.
 3. Measured numbers: ``--measure`` runs ``mien bench --quick --json`` and a few exports and measurements
    and writes them, with the machine they ran on, to ``docs/_generated/bench.json`` and
    ``docs/_generated/measured.json``. Every doc then shows them through markers: inline
@@ -420,6 +421,10 @@ def expected() -> dict[Path, str]:
         new = text
         if _region_re("controls").search(new):
             new = fill_region(new, "controls", controls_table())
+        if _region_re("arkit").search(new):  # docs/arkit.md: the ARKit-52 table of facecore/arkit.py
+            from facecore.arkit import table_markdown
+
+            new = fill_region(new, "arkit", table_markdown())
         for name, fn in BENCH_REGIONS.items():
             if _region_re(name).search(new):
                 new = fill_region(new, name, fn(path))

@@ -6,7 +6,8 @@ Writes, into DIR: the head at rest from three views (``head_front.png``, ``head_
 ``head_side.png``), the paper's experiments as end states (``happy.png``, ``sad.png``, ``vowel_o.png``,
 ``happy_o.png``, ``sad_o.png``, ``bittersweet.png``, like its figures 4 to 10) and all six in one sheet
 (``experiments.png``), the yawn as ``yawn.gif``, and the rig overlays and wireframe (``rig_overlay.png``,
-``head_wireframe.png``) for docs/rendering.md. Every file is rewritten atomically.
+``head_wireframe.png``) for docs/rendering.md, and the 52 ARKit blendshapes of ``mien export --arkit`` in
+one labelled sheet (``arkit_sheet.png``) for docs/arkit.md. Every file is rewritten atomically.
 """
 
 from __future__ import annotations
@@ -44,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
         raise MienError(f"--fps {args.fps!r}: expected a number of frames per second in (0, 120]")
     out = check_output_folder(args.dir)
     names = [*VIEW_FILES.values(), "head_wireframe.png", "rig_overlay.png", *(f"{u}.png" for u in EXPERIMENTS),
-             "experiments.png", "yawn.gif"]
+             "experiments.png", "yawn.gif", "arkit_sheet.png"]
     # Every target is checked first; the pictures are written into a temporary folder and moved into place
     # together at the end, so a failure halfway leaves DIR as it was.
     with OutputSet(out, names) as files:
@@ -106,4 +107,27 @@ def _make(args: argparse.Namespace, files: OutputSet, size: tuple[int, int], gif
         bar.step(k + 1)
     write_gif(files.path("yawn.gif"), frames, float(args.fps))
     written.append("yawn.gif")
+
+    # 4. The ARKit pack, each shape at full weight.
+    save("arkit_sheet.png", arkit_sheet(face))
     return written
+
+
+ARKIT_CELL = (220, 220)
+
+
+def arkit_sheet(face, cell: tuple[int, int] = ARKIT_CELL, columns: int = 8):  # type: ignore[no-untyped-def]
+    """The 52 ARKit shapes of :mod:`facecore.arkit` on ``face``, front view of the face, labelled: (H, W, 3)."""
+    from app.commands.sheet import contact_sheet
+    from app.render.camera import Camera
+    from app.render.image import render_image
+    from app.render.output import Progress
+    from facecore.arkit import ARKIT_NAMES, TABLE
+
+    camera = Camera.framed(face, "front", aspect=cell[0] / cell[1], region="face")
+    bar = Progress(len(TABLE), "arkit_sheet.png")
+    cells = []
+    for k, r in enumerate(TABLE):
+        cells.append(render_image(face, r, cell, camera=camera))
+        bar.step(k + 1)
+    return contact_sheet(cells, list(ARKIT_NAMES), columns=columns)

@@ -15,6 +15,14 @@
   read back: Blender's mesh sequence cache, Houdini's ``$F`` file SOP), all in one transaction.
 
 UNIT may be a preset name (``happy``).
+
+    mien export --arkit [--face FACE.yaml] -o CHARACTER.glb|.gltf [--no-normals]
+    mien export UNIT.yaml -o TAKE.csv --format livelink [--fps N]
+
+* ``--arkit``: no unit; the face (default: the built-in head) with Apple's 52 ARKit blendshapes as morph
+  targets named as ARKit names them, made through the table of facecore/arkit.py (docs/arkit.md).
+* ``--format livelink``: the unit as a Live Link Face take (timecode, the 52 ARKit weights that best
+  reproduce its controls, head and eye angles) at ``--fps`` (default 60, a whole number).
 """
 
 from __future__ import annotations
@@ -35,7 +43,8 @@ DEFAULT_FPS = {".glb": 30.0, ".gltf": 30.0, ".fap": 25.0, ".csv": 30.0, ".obj": 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser("export", help="export a unit as glTF (.glb/.gltf), MPEG-4 FAPs (.fap), CSV or the "
                        "deformed mesh (.obj/.ply)")
-    p.add_argument("unit", metavar="UNIT.yaml", help="a mien/unit@1 file or a preset name")
+    p.add_argument("unit", metavar="UNIT.yaml", nargs="?",
+                   help="a mien/unit@1 file or a preset name (none with --arkit)")
     p.add_argument("-o", "--output", required=True, metavar="OUT.glb|.gltf|.fap|.csv|.obj|.ply")
     p.add_argument("--time", type=number(-1e9, 1e9, what="seconds"), default=None,
                    help="OBJ/PLY: the one frame at this time (default: every frame at --fps, OUT_0000.obj ...)")
@@ -45,6 +54,11 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                    help="glTF: rotation baking tolerance, fraction of head height (default 1e-5)")
     p.add_argument("--no-normals", action="store_true",
                    help="glTF: leave out the normals and their morph deltas (about half the file)")
+    p.add_argument("--arkit", action="store_true",
+                   help="write the face's 52 ARKit blendshapes as named morph targets (.glb/.gltf; no UNIT)")
+    p.add_argument("--format", choices=["controls", "livelink"], default=None,
+                   help=".csv: Mien's control columns (default) or a Live Link Face take (52 ARKit values, "
+                        "head and eye angles; --fps default 60)")
     p.set_defaults(func=run)
 
 
@@ -77,6 +91,15 @@ def run(args: argparse.Namespace) -> int:
 
     out = Path(args.output)
     fmt = out.suffix.lower()
+    if args.arkit:
+        return _export_arkit(args, out, fmt)
+    if args.unit is None:
+        raise MienError("mien export: a UNIT is needed (a unit file or a preset name), or --arkit for the ARKit "
+                        "blendshape pack")
+    if args.format == "livelink" and fmt != ".csv":
+        raise MienError(f"{out}: --format livelink writes a Live Link Face CSV: name the output .csv")
+    if args.format is not None and fmt != ".csv":
+        raise MienError("--format applies to .csv export only")
     if fmt not in FORMATS:
         raise MienError(f"{out}: unknown export type {fmt or '(none)'!r}; use {', '.join(FORMATS)}")
     fps = DEFAULT_FPS[fmt] if args.fps is None else float(args.fps)
@@ -93,6 +116,8 @@ def run(args: argparse.Namespace) -> int:
     check_output_path(out)
     unit = read_unit_arg(args.unit)
     name = getattr(unit, "name", "unit")
+    if args.format == "livelink":
+        return _export_livelink(args, out, unit)
 
     if fmt == ".csv":
         from app.export.csv import write_csv
@@ -170,4 +195,54 @@ def _export_mesh(out: Path, fmt: str, face, unit, time: float | None, fps: float
             else f"{len(times)} frames at {fps:g} fps, {names[0]} .. {names[-1]}")
     first = out if time is not None else out.parent / names[0]
     print(f"wrote {first} ({what}, {face.n_vertices} vertices in the source's order{', ' + mtl if mtl else ''})")
+    return 0
+
+
+def _export_arkit(args: argparse.Namespace, out: Path, fmt: str) -> int:
+    """``--arkit``: the face's 52 ARKit blendshapes as morph targets (app/export/arkit.py)."""
+    from app.render.output import resolve_face
+    from facecore.yamlio import check_output_path
+
+    if args.unit is not None:
+        raise MienError(f"--arkit writes a character's 52 blendshapes, not a unit: leave out {args.unit!r} "
+                        "(the face is --face, default the built-in head)")
+    if fmt not in (".glb", ".gltf"):
+        raise MienError(f"{out}: --arkit writes glTF: name the output .glb or .gltf")
+    given = [o for o, v in (("--time", args.time), ("--fps", args.fps), ("--tol", args.tol),
+                            ("--format", args.format)) if v is not None]
+    if given:
+        raise MienError(f"{', '.join(given)} do(es) not apply to --arkit (52 still shapes, no unit to sample)")
+    check_output_path(out)
+    face = resolve_face(args.face)
+    from app.export.arkit import write_arkit
+
+    baked = write_arkit(out, face, normals=not args.no_normals)
+    moved = sum(1 for f in baked.positions if f.rows.size)
+    mb = out.stat().st_size / 1e6
+    print(f"wrote {out} ({mb:.1f} MB: the 52 ARKit blendshapes of face {face.name!r} as morph targets "
+          f"({moved} move the mesh), {face.n_vertices} vertices, a {baked.times[-1]:g} s preview of each in turn)")
+    return 0
+
+
+def _export_livelink(args: argparse.Namespace, out: Path, unit) -> int:  # type: ignore[no-untyped-def]
+    """``--format livelink``: the unit as a Live Link Face take (app/export/livelink.py)."""
+    from app.commands.compose import print_warnings
+    from app.export.livelink import DEFAULT_LIVELINK_FPS, write_livelink
+    from facecore.controls import NAMES, SPAN
+    from facecore.motion import uniform_times
+
+    rate = DEFAULT_LIVELINK_FPS if args.fps is None else float(args.fps)
+    if rate != int(rate):
+        raise MienError(f"--fps {args.fps!r}: a Live Link timecode counts whole frames per second; give a whole "
+                        "number (30, 60)")
+    with about(args.unit):
+        t = uniform_times(unit.start, unit.end, rate)
+    res = write_livelink(out, t, unit.sample(t).reshape(len(t), -1), int(rate))
+    # What the 52 shapes could not carry, as a fraction of each control's range, worst control first.
+    worst = np.abs(res).max(axis=0) / SPAN
+    lost = [f"{NAMES[i]} ({worst[i]:.2f})" for i in np.argsort(-worst)[:4] if worst[i] > 0.02]
+    if lost:
+        print_warnings([f"{out}: the ARKit shapes carry {', '.join(lost)} only in part (largest miss, fraction "
+                        "of the control's range)"])
+    print(f"wrote {out} ({len(t)} frames at {rate:g} fps, Live Link Face: 52 ARKit values, head and eye angles)")
     return 0

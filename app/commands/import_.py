@@ -1,11 +1,14 @@
-"""``mien import``: an MPEG-4 FAP file or a motion CSV back into a motion unit.
+"""``mien import``: an MPEG-4 FAP file, a motion CSV or a Live Link Face take back into a motion unit.
 
-    mien import FILE.fap|FILE.csv -o UNIT.yaml [--face FACE.yaml] [--name NAME]
+    mien import FILE.fap|FILE.csv -o UNIT.yaml [--face FACE.yaml] [--name NAME] [--fps N]
 
 A ``.fap`` file is decoded on the face (default: the built-in head): the direct FAPs (jaw, lids, eyes,
 tongue, head) by inverting their part's equation, the lip, brow, cheek and nose FAPs by solving the
-muscle contractions through the feature points (docs/interop.md). A ``.csv`` file has one row per frame
-and one column per control (as ``mien export`` writes it). The unit has one linear key per frame.
+muscle contractions through the feature points (docs/interop.md). A ``.csv`` file is either Mien's own
+(one row per frame, one column per control, as ``mien export`` writes it) or a Live Link Face take (its
+header starts ``Timecode,BlendShapeCount``): the 52 ARKit values go through the ARKit table
+(facecore/arkit.py, docs/arkit.md), the head and eye angles to the head and eye controls; ``--fps`` is the
+take's frame rate when its timecodes cannot tell. The unit has one linear key per frame.
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from app.commands._options import fps
 from facecore.errors import MienError
 
 
@@ -22,6 +26,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("-o", "--output", required=True, metavar="UNIT.yaml", help="the unit file to write")
     p.add_argument("--face", metavar="FACE.yaml", help=".fap: decode on this face (default: the built-in head)")
     p.add_argument("--name", help="the unit's name (default: the FAP file's name, or the CSV file's stem)")
+    p.add_argument("--fps", type=fps(1000.0),
+                   help="Live Link Face CSV: the take's frame rate (default: read from its timecodes; 60 when "
+                        "a take shorter than a second cannot tell)")
     p.set_defaults(func=run)
 
 
@@ -42,6 +49,8 @@ def run(args: argparse.Namespace) -> int:
     from app.commands.compose import check_name
 
     check_name(args.name)
+    if args.fps is not None and fmt != ".csv":
+        raise MienError("--fps applies to Live Link Face CSV import only")
     if fmt == ".fap":
         from app.render.output import resolve_face
         from facecore.fap import FAPS, fap_to_unit, read_fap
@@ -60,9 +69,17 @@ def run(args: argparse.Namespace) -> int:
               f"largest FAP the muscles could not reproduce: {worst:.1f} units)")
         return 0
     if fmt == ".csv":
-        from app.export.csv import read_csv
+        from app.export.csv import parse_csv
+        from app.export.livelink import looks_like_livelink
+        from facecore.yamlio import read_file_bytes
 
-        times, values = read_csv(src)
+        data = read_file_bytes(src)
+        if looks_like_livelink(data):
+            return _import_livelink(src, data, args)
+        if args.fps is not None:
+            raise MienError(f"{src}: --fps applies to Live Link Face CSV import only (this is a control CSV, "
+                            "its rows carry their own times)")
+        times, values = parse_csv(data, src)
         out = (values < LO) | (values > HI)
         if out.any():
             print_warnings([f"{src}: {int(out.sum())} value(s) outside their control's range clamped"])
@@ -72,3 +89,31 @@ def run(args: argparse.Namespace) -> int:
         print(f"wrote {args.output} ({len(times)} keys)")
         return 0
     raise MienError(f"{src}: unknown import type {fmt or '(none)'!r}; use .fap or .csv")
+
+
+def _import_livelink(src: Path, data: bytes, args: argparse.Namespace) -> int:
+    """A Live Link Face take: the 52 ARKit values through the table, the angles to the head and eyes."""
+    from app.commands.compose import print_warnings
+    from app.export.livelink import parse_livelink
+    from facecore.units import Unit, save_unit
+
+    take = parse_livelink(data, src, args.fps)
+    unit = Unit(take.times, take.controls(), "linear", name=args.name or src.stem,
+                description=f"imported from {src.name} (Live Link Face, {take.fps:g} fps)")
+    warns = []
+    if take.clamped:
+        warns.append(f"{src}: {take.clamped} blendshape value(s) outside [0, 1] clamped")
+    if take.fps_guessed:
+        warns.append(f"{src}: the take stays within one second, so its timecodes do not tell its frame rate; "
+                     f"read at {take.fps:g} fps (give --fps if it was recorded at another)")
+    missing = 52 - take.n_shapes
+    if missing:
+        warns.append(f"{src}: {missing} of the 52 ARKit shapes have no column and are read as 0")
+    print_warnings(warns)
+    save_unit(unit, args.output)
+    how = "from its timecodes" if take.fps_inferred and not take.fps_guessed else "as given" if not \
+        take.fps_inferred else "guessed"
+    eyes = "eye angles from their columns" if take.has_eye_angles else "eyes from the eyeLook shapes"
+    print(f"wrote {args.output} ({len(take.times)} keys, Live Link Face take at {take.fps:g} fps ({how}), "
+          f"{eyes})")
+    return 0
