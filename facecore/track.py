@@ -347,10 +347,16 @@ class TrackSolver:
         jac0 = s._linearise(np.zeros(N_CONTROLS))[1][rows[:self.k], :2]  # the image plane's columns
         cols = np.linalg.norm(jac0.reshape(-1, N_CONTROLS), axis=0)
         l1[LINEAR_INDEX] = float(sparsity) * cols[LINEAR_INDEX] * SPAN[LINEAR_INDEX] / s.mouth_width
-        # The jaw too (toward closed), so that lips pulled down by their muscles are not read as a jaw.
-        self.jaw = INDEX["jaw_open"]
-        l1[self.jaw] = float(sparsity) * cols[self.jaw] * SPAN[self.jaw] / s.mouth_width
+        # The jaw too (toward closed and centred), so that lips pulled down or aside by their muscles are
+        # not read as a jaw,
+        # and the eyes (toward straight ahead, a third as strongly: about 2 degrees), so the irises'
+        # jitter does not make a still gaze wander. These have both signs: an L1 kink at 0 (below).
+        self.kinked = np.array([INDEX[n] for n in ("jaw_open", "jaw_slide", "eye_pitch_l", "eye_pitch_r", "eye_yaw_l",
+                                                     "eye_yaw_r")], dtype=np.int64)
+        weight = np.where(np.arange(len(self.kinked)) < 2, 1.0, 1.0 / 3.0) * float(sparsity)
+        l1[self.kinked] = weight * cols[self.kinked] * SPAN[self.kinked] / s.mouth_width
         self.l1: F64 = l1[self.free]
+        self.kinked_free = np.array([int(np.flatnonzero(self.free == c)[0]) for c in self.kinked], dtype=np.int64)
         self.span, self.lo, self.hi = SPAN, LO, HI
         self.depth = np.array([1.0, 1.0, 0.1])  # sqrt of the solver's 1 % depth weight
         self.pupil_rows = np.array([i for i, k in enumerate(self.ids) if k in _PUPILS], dtype=np.int64)
@@ -406,10 +412,17 @@ class TrackSolver:
         js = (jac[:self.k][:, :, self.free] * (self.span[self.free] * scale[:, :, None])).reshape(-1, len(self.free))
         h = js.T @ js + np.diag(self.mu2[self.free] + 1e-9)
         u0 = r0[self.free] / self.span[self.free]
-        l1 = self.l1 if r0[self.jaw] >= 0 else self.l1 * np.where(self.free == self.jaw, -1.0, 1.0)
+        l1 = self.l1.copy()
+        below = r0[self.kinked] < 0
+        l1[self.kinked_free[below]] *= -1.0
         g = -js.T @ res - l1
         lo = self.lo[self.free] / self.span[self.free] - u0
         hi = self.hi[self.free] / self.span[self.free] - u0
+        # The pulls toward 0 of the jaw and the eyes have a kink there: one step stays on one side of it
+        # (orthant-wise, as in OWL-QN), so they settle at 0 instead of jumping across it every frame.
+        j = self.kinked_free
+        lo[j[~below]] = np.maximum(lo[j[~below]], -u0[j[~below]])
+        hi[j[below]] = np.minimum(hi[j[below]], -u0[j[below]])
         # Warm active set: the controls at a bound in the last frame start held there (most muscles rest
         # at 0 for many frames, and releasing them one by one costs a solve each); one that then wants to
         # move inward is released by a second, short pass.

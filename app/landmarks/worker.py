@@ -127,8 +127,15 @@ def stream(source: str, fps: float | None = None, start: float = 0.0, end: float
     rec = np.empty(RECORD_FLOATS, dtype=np.float32)
     with mp.solutions.face_mesh.FaceMesh(static_image_mode=False, max_num_faces=1, refine_landmarks=True,
                                          min_detection_confidence=0.3, min_tracking_confidence=0.3) as fm:
+        first = True
         for k, t, rgb in frames:
             res = fm.process(rgb)
+            if first:
+                # The first frame is found by the detector, the next ones tracked from the last landmarks,
+                # and the two differ by a few pixels: the first frame is tracked once more from its own
+                # landmarks, so a still face starts still.
+                res = fm.process(rgb)
+                first = False
             rec[0], rec[1] = k, t
             faces = res.multi_face_landmarks
             if faces:

@@ -73,6 +73,7 @@ class Clip:
     path: str
     times: F64  # (n,) frame times
     states: F64  # (n, 39) the rendered states
+    frames: list[NDArray[np.uint8]]  # (h, w, 3) the rendered images
 
 
 def render_clip(face: Face, unit: Unit, path: str | os.PathLike[str], size: tuple[int, int] = (640, 480),
@@ -89,4 +90,4 @@ def render_clip(face: Face, unit: Unit, path: str | os.PathLike[str], size: tupl
     cam = Camera.framed(face, "front", aspect=size[0] / size[1], region="head", margin=1.05)
     frames = [render_image(face, r, size, camera=cam, supersample=1) for r in states]
     write_mp4(path, frames, fps)
-    return Clip(str(path), times, states)
+    return Clip(str(path), times, states, frames)

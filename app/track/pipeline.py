@@ -182,7 +182,7 @@ def solve_frames(frames: Sequence[Frame], width: int, height: int, face: Face, *
         states[i], residual[i] = step.state, step.residual
         prev = step.state
     t_end = time.perf_counter()
-    t_rel = times - times[0]
+    t_rel = np.round(times - times[0], 9)
     prov: dict[str, Any] = {
         "track": {
             "source": os.path.basename(source) or source,

@@ -97,6 +97,11 @@ class LandmarkStream:
         return float(self.header["fps"])
 
     @property
+    def source_fps(self) -> float:
+        """The source's own frame rate (frame k is at k / this)."""
+        return float(self.header.get("video_fps", self.header.get("fps", 0.0)))
+
+    @property
     def frame_count(self) -> int:
         return int(self.header.get("frames", 0))
 
@@ -111,7 +116,9 @@ class LandmarkStream:
             if rec[0] < 0:
                 return
             lm = None if rec[2] < 0.5 else rec[3:].astype(np.float64).reshape(N_LANDMARKS, 3)
-            yield Frame(int(rec[0]), float(rec[1]), lm)
+            # The time from the frame number in float64 (the record's float32 time rounds 1.15 to 1.1500001).
+            k = int(rec[0])
+            yield Frame(k, round(k / self.source_fps, 9) if self.source_fps > 0 else float(rec[1]), lm)
 
     def _stderr_tail(self) -> str:
         if self.err is None:
