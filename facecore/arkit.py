@@ -234,9 +234,10 @@ def from_controls(controls: object) -> tuple[F64, F64]:
 
     Minimises ``|D (w @ TABLE - c)|^2 + sum(PENALTY (SPARSITY w + RIDGE w^2))`` over ``0 <= w <= 1`` per
     row, D = 1 / (each control's span), by the box QP of :mod:`facecore.solve`; each row starts from the
-    previous row's answer (a take changes little from frame to frame). The residual ``w @ TABLE - c`` (in control units) is what the 52
-    shapes cannot carry: the head (no ARKit shape turns it), a one-sided inner brow, and so on. The head
-    rotation and the eye angles travel in their own Live Link columns (:mod:`app.export.livelink`).
+    previous row's answer (a take changes little from frame to frame). The residual ``w @ TABLE - c`` (in
+    control units) is what the 52 shapes cannot carry: the head (no ARKit shape turns it), a one-sided inner
+    brow, and so on. The head rotation and the eye angles travel in their own Live Link columns
+    (:mod:`app.export.livelink`).
     """
     c = np.asarray(controls, dtype=np.float64)
     single = c.ndim == 1
