@@ -108,11 +108,13 @@ def _make(args: argparse.Namespace, files: OutputSet, size: tuple[int, int], gif
     write_gif(files.path("yawn.gif"), frames, float(args.fps))
     written.append("yawn.gif")
 
-    # 4. The ARKit pack, each shape at full weight.
-    save("arkit_sheet.png", arkit_sheet(face))
+    # 4. The ARKit pack, each shape at full weight, 52 cells of 0.43 the still size (220 at the default 512).
+    cell = (max(16, round(size[0] * ARKIT_SCALE)), max(16, round(size[1] * ARKIT_SCALE)))
+    save("arkit_sheet.png", arkit_sheet(face, cell))
     return written
 
 
+ARKIT_SCALE = 0.43
 ARKIT_CELL = (220, 220)
 
 
