@@ -292,3 +292,22 @@ def test_cli_export_arkit_bad_input(tmp_path: Path, capsys: pytest.CaptureFixtur
     err = capsys.readouterr().err.strip()
     assert reason in err and len(err.splitlines()) == 1, err
     assert not list(tmp_path.iterdir())
+
+
+def test_a_rigged_mesh_keeps_its_vertex_order_and_uvs(tmp_path: Path) -> None:
+    """A face from a file with UVs and materials (as mien rig makes): every glTF vertex maps back to the
+    file's vertex (mesh.extras.sourceVertex, seam copies repeated), and its targets are the file vertex's."""
+    import pygltflib
+
+    from tests.test_export_mesh import _face
+
+    face = _face()
+    write_arkit(tmp_path / "rigged.glb", face, normals=False)
+    anim = read_gltf(tmp_path / "rigged.glb")
+    g = pygltflib.GLTF2().load(str(tmp_path / "rigged.glb"))
+    src = np.array(g.meshes[0].extras["sourceVertex"])
+    assert len(src) > face.n_vertices and set(src.tolist()) == set(range(face.n_vertices))
+    assert "TEXCOORD_0" in str(g.meshes[0].primitives[0].attributes)
+    want = (fc.deform(face, TABLE) - face.rest)[:, src]
+    assert np.abs(anim.targets - want).max() < 1e-6 * max(face.height, 1.0)
+    assert anim.names == list(ARKIT_NAMES)
