@@ -359,6 +359,10 @@ class TrackSolver:
         self.kinked_free = np.array([int(np.flatnonzero(self.free == c)[0]) for c in self.kinked], dtype=np.int64)
         self.span, self.lo, self.hi = SPAN, LO, HI
         self.depth = np.array([1.0, 1.0, 0.1])  # sqrt of the solver's 1 % depth weight
+        # The rig turns the head about the axes of its own head frame (columns pitch, yaw, roll), which
+        # may lean a little against the world's: angles are read in that frame (:meth:`head_angles`).
+        hd = s.face.rig.head
+        self.head_frame: F64 = np.eye(3) if hd is None else np.asarray(hd.frame, dtype=np.float64)
         self.pupil_rows = np.array([i for i, k in enumerate(self.ids) if k in _PUPILS], dtype=np.int64)
         # The rig's lid gap (y) as each eyelid closes from 0 to 1, every other control at rest, relative
         # to the open gap.
@@ -376,6 +380,12 @@ class TrackSolver:
                 g.append(p[pair[0], 1] - p[pair[1], 1])
             curve = np.asarray(g)
             self.gap_curve.append(np.minimum.accumulate(curve / curve[0]) if curve[0] > 0 else None)
+
+    def head_angles(self, rot: ArrayLike) -> tuple[float, float, float]:
+        """(yaw, pitch, roll) degrees of the rig's head controls that turn its head by ``rot`` (3, 3), a
+        rotation in world (camera) axes."""
+        f = self.head_frame
+        return head_angles(f.T @ np.asarray(rot, dtype=np.float64) @ f)
 
     def _forward(self, r: F64) -> F64:
         from . import kinematics

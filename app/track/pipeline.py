@@ -25,7 +25,6 @@ from facecore.track import (
     bridge,
     facing,
     fapu_of,
-    head_angles,
     image_plane_displacement,
     pick_neutral,
     ray_rotation,
@@ -47,6 +46,8 @@ NEUTRAL_WINDOW_S = 0.4
 #: Hz per eye separation per second), so a 0.1 s blink passes.
 MIN_CUTOFF_HZ = 1.5
 BETA = 4.0
+#: The same for the head angles, beta in Hz per degree per second: a turn at 50 degrees/s passes at 26 Hz.
+HEAD_BETA = 0.5
 #: The camera's vertical field of view when none is given: a webcam's or a phone's front camera.
 DEFAULT_FOV_DEG = 50.0
 
@@ -116,11 +117,9 @@ def solve_frames(frames: Sequence[Frame], width: int, height: int, face: Face, *
         raise VideoError(f"{source}: the face is too small ({es:.0f} px between the pupils; tracking needs "
                          f"at least {MIN_EYE_SEPARATION_PX:.0f} px, about a {4 * MIN_EYE_SEPARATION_PX:.0f} px "
                          f"wide face)")
-    # 1. Filter, in eye separations.
+    # 1. In eye separations. (The filter runs on what is left once the pose is out, step 4: filtering
+    #    the points themselves would drag every expression point behind a fast head turn.)
     p = pts / es
-    filt = OneEuro(MIN_CUTOFF_HZ, BETA)
-    for i in range(n):
-        p[i] = filt(p[i], times[i])
     st = lay.stable
     fdp_rows = np.arange(len(lay.fdps))
     # 2. A rough pose against the first frame with a face, for picking the neutral.
@@ -149,9 +148,7 @@ def solve_frames(frames: Sequence[Frame], width: int, height: int, face: Face, *
     # 4. Pose per frame against the neutral; the pose taken out.
     #    The rotation is the fit's, less what the face's place in the frame makes it look like
     #    (ray_rotation; needs the camera's field of view). The displacements are read in the image plane.
-    canon = np.empty_like(p)
     disp = np.empty_like(p)
-    angles = np.zeros((n, 3))
     centre = np.array([0.5 * width, -0.5 * height, 0.0]) / es
     focal = (0.5 * height / np.tan(np.radians(0.5 * fov_deg))) / es if fov_deg else None
     ray0 = np.eye(3) if focal is None else ray_rotation((neut[st].mean(axis=0) - centre)[:2], focal)
@@ -159,13 +156,19 @@ def solve_frames(frames: Sequence[Frame], width: int, height: int, face: Face, *
     # The detector's depth of the neutral, corrected where the head's turning shows it wrong.
     neut = neut.copy()
     neut[:, 2] += refine_depth(p, neut, poses)
+    rots = []
     for i, (s, rot, t) in enumerate(poses):
-        canon[i] = ((p[i] - t) @ rot) / s
         disp[i] = image_plane_displacement(p[i], neut, s, rot, t)
         ray = np.eye(3) if focal is None else ray_rotation((p[i, st].mean(axis=0) - centre)[:2], focal)
-        angles[i] = head_angles(ray.T @ rot @ ray0)
+        rots.append(ray.T @ rot @ ray0)
     # 5. Retarget and solve.
     ts = TrackSolver(face, lay.fdps)
+    angles = np.array([ts.head_angles(rot) for rot in rots])
+    # The One Euro filters: on the displacements (eye separations) and on the head angles (degrees).
+    f_disp, f_head = OneEuro(MIN_CUTOFF_HZ, BETA), OneEuro(MIN_CUTOFF_HZ, HEAD_BETA)
+    for i in range(n):
+        disp[i] = f_disp(disp[i], times[i])
+        angles[i] = f_head(angles[i], times[i])
     rows = np.array([lay.row(k) for k in ts.ids])
     perf = fapu_of({k: neut[lay.row(k)] for k in ("3.5", "3.6", "9.15", "2.2", "8.3", "8.4")})
     factor = axis_units(ts.ids, perf, ts.fapu)

@@ -1,0 +1,152 @@
+"""Tracking maths without the detector (facecore.track, app.track.pipeline on given landmarks): the pose
+fit and its signs against the rig, the filter, bridging, the neutral pick, the per-frame solve."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import facecore as fc
+from facecore.solve import solver_for
+from facecore.track import (
+    OneEuro,
+    TrackSolver,
+    bridge,
+    head_angles,
+    head_rotation,
+    image_plane_displacement,
+    pick_neutral,
+    ray_rotation,
+    refine_depth,
+    similarity_fit,
+)
+
+
+@pytest.fixture(scope="module")
+def head() -> fc.Face:
+    return fc.default_face()
+
+
+def test_similarity_fit_recovers_a_transform() -> None:
+    rng = np.random.default_rng(1)
+    src = rng.normal(size=(12, 3))
+    rot = head_rotation(20.0, -10.0, 5.0)
+    dst = 1.7 * src @ rot.T + [3.0, -1.0, 2.0]
+    s, r, t = similarity_fit(src, dst)
+    assert s == pytest.approx(1.7) and np.allclose(r, rot) and np.allclose(t, [3.0, -1.0, 2.0])
+
+
+@pytest.mark.parametrize("angles", [(25.0, 0.0, 0.0), (0.0, 12.0, 0.0), (0.0, 0.0, -8.0), (-20.0, 8.0, 4.0)])
+def test_head_angles_match_the_rig(head: fc.Face, angles: tuple[float, float, float]) -> None:
+    """Turn the rig's head by known angles, fit the rest feature points to the turned ones: the angles
+    come back with their signs (SPEC: + yaw toward the subject's left, + pitch nods down)."""
+    assert head_angles(head_rotation(*angles)) == pytest.approx(angles)
+    s = solver_for(head)
+    r = fc.from_mapping({"head_yaw": angles[0], "head_pitch": angles[1], "head_roll": angles[2]})
+    face_ids = [i for i, k in enumerate(s.ids) if k.split(".")[0] in ("3", "4", "9")]  # on the head
+    _, rot, _ = similarity_fit(s.rest[face_ids], s.points(r)[face_ids])
+    from app.track.layout import layout
+
+    assert TrackSolver(head, layout().fdps).head_angles(rot) == pytest.approx(angles, abs=0.01)
+    if angles[0] > 0:  # the nose tip moves to +x, the subject's left
+        assert s.points(r)[s.index["9.3"], 0] > s.rest[s.index["9.3"], 0]
+
+
+def test_ray_rotation_off_axis_looks_turned() -> None:
+    assert np.allclose(ray_rotation([0.0, 0.0], 500.0), np.eye(3))
+    yaw, pitch, roll = head_angles(ray_rotation([100.0, 0.0], 500.0))
+    assert yaw == pytest.approx(np.degrees(np.arctan(100 / 500))) and abs(pitch) < 1e-9 and abs(roll) < 1e-9
+
+
+def test_image_plane_displacement_and_depth_refinement() -> None:
+    rng = np.random.default_rng(2)
+    neutral = rng.normal(size=(10, 3))
+    wrong = neutral.copy()
+    wrong[:, 2] += rng.normal(scale=0.3, size=10)  # the detector's depth is off
+    obs, poses = [], []
+    for yaw in np.linspace(-25, 25, 11):
+        rot = head_rotation(yaw, 0.3 * yaw, 0.0)
+        obs.append(2.0 * neutral @ rot.T + [1.0, 2.0, 0.0])
+        poses.append((2.0, rot, np.array([1.0, 2.0, 0.0])))
+    obs_a = np.array(obs)
+    fixed = wrong.copy()
+    fixed[:, 2] += refine_depth(obs_a, wrong, poses, ridge_deg=0.1)
+    assert np.abs(fixed[:, 2] - neutral[:, 2]).max() < 0.01
+    d = np.zeros_like(neutral)
+    d[3] = [0.2, -0.1, 0.0]
+    s, rot, t = poses[2]
+    seen = s * (neutral + d) @ rot.T + t
+    assert np.allclose(image_plane_displacement(seen, neutral, s, rot, t), d)
+
+
+def test_one_euro_still_at_rest_and_quick_on_a_blink() -> None:
+    rng = np.random.default_rng(3)
+    f = OneEuro(1.5, 4.0)
+    dt = 1 / 25
+    rest = [f(0.01 * rng.normal(), k * dt) for k in range(50)]
+    assert np.std(rest[10:]) < 0.5 * 0.01  # half the raw noise's
+    f = OneEuro(1.5, 4.0)
+    ys = [f(0.0 if k < 10 else 0.3, k * dt) for k in range(14)]
+    assert ys[11] > 0.2  # two frames after a step of 0.3 (a lid closing) most of it is there
+
+
+def test_bridge_fills_gaps_and_counts() -> None:
+    p = np.arange(5 * 2 * 3, dtype=float).reshape(5, 2, 3)
+    p[[0, 2]] = np.nan
+    out, found = bridge(p)
+    assert list(found) == [False, True, False, True, True]
+    assert np.allclose(out[0], out[1]) and np.allclose(out[2], 0.5 * (out[1] + out[3]))
+    with pytest.raises(fc.MienError):
+        bridge(np.full((3, 2, 3), np.nan))
+
+
+def test_pick_neutral_finds_the_relaxed_stretch() -> None:
+    t = np.arange(40) / 20.0
+    shapes = np.zeros((40, 3, 3))
+    shapes[:15, 2, 1] = -0.5  # mouth open (row 2 the lower lip, row 1 the upper)
+    shapes[30:, 0, 0] = np.sin(np.arange(10))  # moving
+    a, b = pick_neutral(shapes, t, scale=1.0, mouth=(1, 2), window_s=0.4)
+    assert a >= 15 and b <= 30
+
+
+def test_track_solver_round_trip(head: fc.Face) -> None:
+    """Displacements the rig itself makes come back as the state that made them, frame by frame from a
+    warm start (the lids from their gap), within 10 % of each range: the pull toward rest that keeps
+    noise from waking the muscles shrinks a contraction a little."""
+    from app.track.layout import layout
+
+    ts = TrackSolver(head, layout().fdps)
+    want = fc.from_mapping({"jaw_open": 0.4, "zygomatic_major_l": 0.2, "zygomatic_major_r": 0.2,
+                            "frontalis_inner_l": 0.2, "frontalis_inner_r": 0.2, "eye_yaw_l": 10, "eye_yaw_r": 10})
+    d = ts._forward(want)[:ts.k] - ts.rest
+    r = np.zeros(39)
+    for _ in range(8):
+        r = ts.step(d, [1.0, 1.0], r, (5.0, -3.0, 1.0)).state
+    for name in ("jaw_open", "zygomatic_major_l", "eye_yaw_l"):
+        i = fc.INDEX[name]
+        assert abs(r[i] - want[i]) < 0.1 * fc.SPAN[i], name
+    # A muscle that moves few points far (the brows: frontalis 0.2 moves 4.1 by 3 mm) shrinks most.
+    brow = fc.INDEX["frontalis_inner_l"]
+    assert 0.3 * want[brow] < r[brow] <= want[brow]
+    assert r[fc.INDEX["head_yaw"]] == 5.0 and r[fc.INDEX["eyelid_l"]] == 0.0
+    shut = ts.step(d, [0.0, 1.0], r).state
+    assert shut[fc.INDEX["eyelid_l"]] > 0.9 and shut[fc.INDEX["eyelid_r"]] < 0.05
+
+
+def _frames(scale: float) -> list:  # type: ignore[type-arg]
+    """Face Mesh-like landmarks: the rig's own feature points projected, at ``scale`` of the image."""
+    from app.track.stream import Frame
+
+    lm = np.zeros((478, 3))
+    lm[:, :2] = 0.5 + scale * np.random.default_rng(4).normal(size=(478, 2))
+    return [Frame(k, k / 25.0, lm.copy()) for k in range(5)]
+
+
+def test_face_too_small_and_no_face(head: fc.Face) -> None:
+    from app.track.pipeline import solve_frames
+    from app.track.stream import Frame, VideoError
+
+    with pytest.raises(VideoError, match="too small"):
+        solve_frames(_frames(0.005), 640, 480, head, source="tiny.mp4")
+    with pytest.raises(VideoError, match="no face found in any of its 3 frame"):
+        solve_frames([Frame(k, k / 25, None) for k in range(3)], 640, 480, head, source="blank.mp4")
