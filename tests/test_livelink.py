@@ -101,6 +101,28 @@ def test_import_maps_shapes_head_and_eyes() -> None:
     assert c2[2, fc.INDEX["eye_pitch_l"]] == pytest.approx(12.0)
 
 
+def test_angles_in_radians_or_degrees(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Mien writes radians; a take whose angles go beyond pi is in degrees (no head turns 180 degrees);
+    --angles says which when the values cannot."""
+    w = np.zeros((3, 52))
+    rad = np.zeros((3, 9))
+    rad[1, 0], rad[2, 0] = np.radians(20.0), np.radians(-35.0)  # head yaw
+    deg = np.degrees(rad)
+    for a, unit in ((rad, "radians"), (deg, "degrees")):
+        take = parse_livelink(_take_text(w, a))
+        assert take.angle_unit == unit and take.angle_unit_inferred
+        np.testing.assert_allclose(take.controls()[:, fc.INDEX["head_yaw"]], [0, 20, -35], atol=1e-6)
+    small = np.zeros((2, 9))
+    small[1, 0] = 1.2  # 1.2 degrees, or 1.2 radians: the values alone cannot tell
+    src = tmp_path / "small.csv"
+    src.write_text(_take_text(np.zeros((2, 52)), small))
+    assert main(["import", str(src), "-o", str(tmp_path / "r.yaml")]) == 0
+    assert "angles read as radians (all within pi" in capsys.readouterr().out
+    assert load_unit(tmp_path / "r.yaml").values[1, fc.INDEX["head_yaw"]] == pytest.approx(np.degrees(1.2))
+    assert main(["import", str(src), "-o", str(tmp_path / "d.yaml"), "--angles", "degrees"]) == 0
+    assert load_unit(tmp_path / "d.yaml").values[1, fc.INDEX["head_yaw"]] == pytest.approx(1.2)
+
+
 @pytest.mark.parametrize("preset", PRESETS)
 def test_unit_to_take_to_unit(preset: str, tmp_path: Path) -> None:
     """Every preset through a take and back: the controls come back but for what the table cannot express,
@@ -220,7 +242,7 @@ def test_malformed_takes_fail_in_one_line(text: str, where: str, reason: str) ->
     ("bad.csv", APP_HEADER + "\n" + GOOD_ROW + "\n" + GOOD_ROW[:-2], [], "line 3: 62 fields"),
     ("frame.csv", APP_HEADER + "\n" + GOOD_ROW.replace(":00.000", ":45.000"), ["--fps", "30"],
      "frame 45 does not exist at 30 fps"),
-    ("mien.csv", "frame,time,jaw_open\n0,0,0.5\n", ["--fps", "30"], "--fps applies to Live Link"),
+    ("mien.csv", "frame,time,jaw_open\n0,0,0.5\n", ["--fps", "30"], "--fps and --angles apply to Live Link"),
 ])
 def test_cli_import_malformed_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str], name: str,
                                      content: str | None, extra: list[str], reason: str) -> None:

@@ -1,6 +1,6 @@
 """``mien import``: an MPEG-4 FAP file, a motion CSV or a Live Link Face take back into a motion unit.
 
-    mien import FILE.fap|FILE.csv -o UNIT.yaml [--face FACE.yaml] [--name NAME] [--fps N]
+    mien import FILE.fap|FILE.csv -o UNIT.yaml [--face FACE.yaml] [--name NAME] [--fps N] [--angles UNIT]
 
 A ``.fap`` file is decoded on the face (default: the built-in head): the direct FAPs (jaw, lids, eyes,
 tongue, head) by inverting their part's equation, the lip, brow, cheek and nose FAPs by solving the
@@ -8,7 +8,8 @@ muscle contractions through the feature points (docs/interop.md). A ``.csv`` fil
 (one row per frame, one column per control, as ``mien export`` writes it) or a Live Link Face take (its
 header starts ``Timecode,BlendShapeCount``): the 52 ARKit values go through the ARKit table
 (facecore/arkit.py, docs/arkit.md), the head and eye angles to the head and eye controls; ``--fps`` is the
-take's frame rate when its timecodes cannot tell. The unit has one linear key per frame.
+take's frame rate when its timecodes cannot tell, ``--angles`` the unit of its angles (radians unless one
+is beyond pi). The unit has one linear key per frame.
 """
 
 from __future__ import annotations
@@ -29,6 +30,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--fps", type=fps(1000.0),
                    help="Live Link Face CSV: the take's frame rate (default: read from its timecodes; 60 when "
                         "a take shorter than a second cannot tell)")
+    p.add_argument("--angles", choices=["auto", "radians", "degrees"], default=None,
+                   help="Live Link Face CSV: the unit of its head and eye angles (default auto: degrees when one "
+                        "is beyond pi, else radians)")
     p.set_defaults(func=run)
 
 
@@ -49,8 +53,8 @@ def run(args: argparse.Namespace) -> int:
     from app.commands.compose import check_name
 
     check_name(args.name)
-    if args.fps is not None and fmt != ".csv":
-        raise MienError("--fps applies to Live Link Face CSV import only")
+    if (args.fps is not None or args.angles is not None) and fmt != ".csv":
+        raise MienError("--fps and --angles apply to Live Link Face CSV import only")
     if fmt == ".fap":
         from app.render.output import resolve_face
         from facecore.fap import FAPS, fap_to_unit, read_fap
@@ -76,9 +80,9 @@ def run(args: argparse.Namespace) -> int:
         data = read_file_bytes(src)
         if looks_like_livelink(data):
             return _import_livelink(src, data, args)
-        if args.fps is not None:
-            raise MienError(f"{src}: --fps applies to Live Link Face CSV import only (this is a control CSV, "
-                            "its rows carry their own times)")
+        if args.fps is not None or args.angles is not None:
+            raise MienError(f"{src}: --fps and --angles apply to Live Link Face CSV import only (this is a control "
+                            "CSV: its rows carry their own times and values)")
         times, values = parse_csv(data, src)
         out = (values < LO) | (values > HI)
         if out.any():
@@ -97,7 +101,7 @@ def _import_livelink(src: Path, data: bytes, args: argparse.Namespace) -> int:
     from app.export.livelink import parse_livelink
     from facecore.units import Unit, save_unit
 
-    take = parse_livelink(data, src, args.fps)
+    take = parse_livelink(data, src, args.fps, args.angles or "auto")
     unit = Unit(take.times, take.controls(), "linear", name=args.name or src.stem,
                 description=f"imported from {src.name} (Live Link Face, {take.fps:g} fps)")
     warns = []
@@ -114,6 +118,8 @@ def _import_livelink(src: Path, data: bytes, args: argparse.Namespace) -> int:
     how = "from its timecodes" if take.fps_inferred and not take.fps_guessed else "as given" if not \
         take.fps_inferred else "guessed"
     eyes = "eye angles from their columns" if take.has_eye_angles else "eyes from the eyeLook shapes"
+    unit_how = " (all within pi; --angles degrees if the take has degrees)" if take.angle_unit_inferred and \
+        take.angle_unit == "radians" else " (one is beyond pi)" if take.angle_unit_inferred else ""
     print(f"wrote {args.output} ({len(take.times)} keys, Live Link Face take at {take.fps:g} fps ({how}), "
-          f"{eyes})")
+          f"angles read as {take.angle_unit}{unit_how}, {eyes})")
     return 0

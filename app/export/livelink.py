@@ -16,8 +16,11 @@ One header line, then one line per captured frame::
 * The 52 ARKit shapes, each in [0, 1], named as ARKit names them with the first letter capitalised, in
   the app's order, which is Apple's except that ``JawRight`` comes before ``JawLeft`` and ``MouthRight``
   before ``MouthLeft``. Columns are matched by name (any case), never by position.
-* The head and the eyes as angles in radians (yaw, pitch, roll), the sign conventions taken to be Mien's
-  (SPEC.md section 1: yaw + to the subject's left, pitch + nodding down / eyes up as the controls say).
+* The head and the eyes as angles (yaw, pitch, roll), the sign conventions taken to be Mien's (SPEC.md
+  section 1: yaw + to the subject's left, pitch + nodding down / eyes up as the controls say). Radians, as
+  Mien writes them; importers disagree on whether some versions of the app wrote degrees, so reading takes
+  the unit given (``angle_unit``), or by default degrees when some angle is beyond pi (no head turns more
+  than 180 degrees) and radians otherwise.
 
 Reading maps the shapes through the ARKit table (:func:`facecore.arkit.to_controls`), the head angles to
 ``head_yaw/pitch/roll`` and, when the take has eye angles (any not 0), those to ``eye_yaw/pitch`` in place
@@ -89,7 +92,9 @@ class LiveLinkTake:
     """A take read from a Live Link Face CSV.
 
     times : (K,) seconds from the first frame; weights : (K, 52) ARKit order; angles : (K, 9) radians in
-    :data:`ROTATION_COLUMNS` order; fps : the frame rate the timecodes were read at; fps_inferred : whether
+    :data:`ROTATION_COLUMNS` order (converted when the file had degrees); angle_unit : what the file's
+    angles were read as, "radians" or "degrees"; angle_unit_inferred : whether that was decided from the
+    values; fps : the frame rate the timecodes were read at; fps_inferred : whether
     it came from the frame numbers; fps_guessed : whether those could not tell (a take within one second,
     read at the app's default 60); clamped : how many shape values were outside [0, 1] and clamped;
     columns : the shape and rotation columns the file has.
@@ -103,6 +108,8 @@ class LiveLinkTake:
     fps_guessed: bool
     clamped: int
     columns: list[str]
+    angle_unit: str = "radians"
+    angle_unit_inferred: bool = False
 
     @property
     def n_shapes(self) -> int:
@@ -138,9 +145,16 @@ def _timecode(cell: str) -> tuple[int, float] | None:
     return h * 3600 + mi * 60 + s, ff + frac
 
 
-def parse_livelink(text: str | bytes, path: object = "<csv>", fps: float | None = None) -> LiveLinkTake:
+ANGLE_UNITS = ("auto", "radians", "degrees")
+
+
+def parse_livelink(text: str | bytes, path: object = "<csv>", fps: float | None = None,
+                   angle_unit: str = "auto") -> LiveLinkTake:
     """A :class:`LiveLinkTake` from Live Link Face CSV text; anything wrong is one :class:`FileFormatError`
-    line naming the file, the line (and column) and the reason."""
+    line naming the file, the line (and column) and the reason. ``fps``: the take's frame rate (None: from
+    its timecodes); ``angle_unit``: "radians", "degrees" or "auto" (degrees when an angle is beyond pi)."""
+    if angle_unit not in ANGLE_UNITS:
+        raise MienError(f"angle unit {angle_unit!r}: expected one of {', '.join(ANGLE_UNITS)}")
     text = decode_text(text, path, "CSV text")
     try:
         rows = list(csv.reader(io.StringIO(text)))
@@ -221,12 +235,18 @@ def parse_livelink(text: str | bytes, path: object = "<csv>", fps: float | None 
             raise FileFormatError(path, f"line {body[k][0]}, column 1 (Timecode)",
                                   f"{body[k][1][0].strip()!r} does not come after {body[k - 1][1][0].strip()!r} "
                                   f"at {fps:g} fps")
-    return LiveLinkTake(times, weights, angles, fps, inferred, guessed, clamped, [c for c in cols[2:]])
+    unit = angle_unit
+    if unit == "auto":
+        unit = "degrees" if angles.size and float(np.abs(angles).max()) > math.pi else "radians"
+    if unit == "degrees":
+        angles = np.radians(angles)
+    return LiveLinkTake(times, weights, angles, fps, inferred, guessed, clamped, [c for c in cols[2:]], unit,
+                        angle_unit == "auto")
 
 
-def read_livelink(path: str | os.PathLike[str], fps: float | None = None) -> LiveLinkTake:
+def read_livelink(path: str | os.PathLike[str], fps: float | None = None, angle_unit: str = "auto") -> LiveLinkTake:
     """Read a Live Link Face CSV file (:func:`parse_livelink`)."""
-    return parse_livelink(read_file_bytes(path), path, fps)
+    return parse_livelink(read_file_bytes(path), path, fps, angle_unit)
 
 
 def format_timecode(seconds: float, fps: int) -> str:
