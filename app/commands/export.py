@@ -209,7 +209,8 @@ def _export_arkit(args: argparse.Namespace, out: Path, fmt: str) -> int:
     if fmt not in (".glb", ".gltf"):
         raise MienError(f"{out}: --arkit writes glTF: name the output .glb or .gltf")
     given = [o for o, v in (("--time", args.time), ("--fps", args.fps), ("--tol", args.tol),
-                            ("--format", args.format)) if v is not None]
+                            ("--format", args.format), ("--baked", getattr(args, "baked", None) or None))
+             if v is not None]
     if given:
         raise MienError(f"{', '.join(given)} do(es) not apply to --arkit (52 still shapes, no unit to sample)")
     check_output_path(out)
