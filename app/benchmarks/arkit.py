@@ -21,7 +21,8 @@ def rows(ctx: BenchContext) -> list[Row]:
     face = default_face()
     out: list[Row] = []
     with tempfile.TemporaryDirectory() as tmp:
-        for normals, tag in ((True, ""), (False, ", no normals")):
+        # --quick: the file without normals only (2 s; with normals 5-10 s on 2 cores).
+        for normals, tag in ((False, ", no normals"),) if ctx.quick else ((True, ""), (False, ", no normals")):
             path = os.path.join(tmp, f"arkit{int(normals)}.glb")
             t0 = time.perf_counter()
             write_arkit(path, face, normals=normals)
