@@ -31,6 +31,8 @@ uniform int u_mat_tex[MAX_MATERIALS];
 uniform sampler2DArray u_textures;
 uniform int u_prim_offset;          // first triangle of this draw call (the opaque and transparent passes)
 uniform vec4 u_wire_color;
+uniform vec3 u_key_dir;             // the key light's direction in view space (FaceRenderer.key_light)
+uniform float u_key_gain;           // and its strength (1: the studio's look)
 
 in vec3 v_world;
 in vec3 v_normal_view;
@@ -107,10 +109,10 @@ void main() {
         albedo = eye_albedo(normalize(v_rest - u_eye_centre_rest[v_eye]), normalize(u_eye_forward[v_eye]));
     }
 
-    vec3 key_dir = normalize(vec3(-0.62, 0.50, 0.60));
+    vec3 key_dir = normalize(u_key_dir);
     vec3 fill_dir = normalize(vec3(0.75, -0.05, 0.45));
     vec3 rim_dir = normalize(vec3(0.30, 0.40, -0.85));
-    vec3 key_col = vec3(1.00, 0.95, 0.88) * 1.55;
+    vec3 key_col = vec3(1.00, 0.95, 0.88) * 1.55 * u_key_gain;
     vec3 fill_col = vec3(0.55, 0.62, 0.75) * 0.35;
     vec3 rim_col = vec3(0.9, 0.9, 1.0) * 0.5;
 

@@ -14,8 +14,16 @@ import pytest
 import facecore as fc
 from app.cli import main
 from app.export.gltf import tools_dir, validate
-from app.export.skinned import MAX_ERROR, SkinAnimation, animate, quaternions, read_skinned, rotation_of, \
-    skeleton_for, write_skinned
+from app.export.skinned import (
+    MAX_ERROR,
+    SkinAnimation,
+    animate,
+    quaternions,
+    read_skinned,
+    rotation_of,
+    skeleton_for,
+    write_skinned,
+)
 from facecore.deform import LINEAR_NAMES
 from facecore.skinning import MAX_INFLUENCES, build_skeleton, joint_maps, skin
 

@@ -46,7 +46,7 @@ for f in frames:
     co = numpy.empty(len(m.vertices) * 3, dtype=numpy.float64)
     m.vertices.foreach_get("co", co)
     mw = numpy.array(mesh.matrix_world)
-    res["frame_%g" % f] = co.reshape(-1, 3) @ mw[:3, :3].T + mw[:3, 3]
+    res[f"frame_{f:g}"] = co.reshape(-1, 3) @ mw[:3, :3].T + mw[:3, 3]
     ev.to_mesh_clear()
 rest = numpy.empty(len(mesh.data.vertices) * 3)
 mesh.data.vertices.foreach_get("co", rest)

@@ -164,9 +164,13 @@ def even_size(size: tuple[int, int]) -> tuple[int, int]:
 class Progress:
     """A one-line text progress bar on stderr (redrawn in place on a terminal, a few lines otherwise)."""
 
-    def __init__(self, total: int, label: str, stream: TextIO | None = None, width: int = 30) -> None:
+    def __init__(self, total: int, label: str, stream: TextIO | None = None, width: int = 30,
+                 unit: str = "frames", rate: bool = False, start: int = 0) -> None:
         self.total = max(total, 1)
         self.label = label
+        self.unit = unit
+        self.rate = rate  # also the rate and the time left
+        self.start = start  # items already done before this run (a resumed dataset): not in the rate
         self.stream = stream if stream is not None else sys.stderr
         self.width = width
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
@@ -178,7 +182,10 @@ class Progress:
         filled = int(round(frac * self.width))
         bar = "#" * filled + "." * (self.width - filled)
         elapsed = time.perf_counter() - self.t0
-        line = f"{self.label} [{bar}] {done}/{self.total} frames, {elapsed:.1f} s"
+        line = f"{self.label} [{bar}] {done}/{self.total} {self.unit}, {elapsed:.1f} s"
+        if self.rate and done > self.start and elapsed > 0:
+            per_s = (done - self.start) / elapsed
+            line += f", {per_s:.2f} {self.unit}/s, {max(self.total - done, 0) / per_s:.0f} s left"
         if self.tty:
             self.stream.write("\r" + line + ("\n" if done >= self.total else ""))
             self.stream.flush()

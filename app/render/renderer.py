@@ -48,6 +48,20 @@ from .topology import texture_rows as _texture_rows
 F64 = NDArray[np.float64]
 F32 = NDArray[np.float32]
 
+#: The studio's key light in view space: above and to the camera's left (shaders/shade.frag).
+KEY_LIGHT = np.array([-0.62, 0.50, 0.60])
+
+
+def key_light_direction(yaw_deg: float = 0.0, pitch_deg: float = 0.0) -> F64:
+    """The key light's view-space direction turned by ``yaw_deg`` about the view's up axis and then
+    ``pitch_deg`` about its right axis (positive: from further right / from higher)."""
+    d = KEY_LIGHT / np.linalg.norm(KEY_LIGHT)
+    y, p = np.radians(yaw_deg), np.radians(pitch_deg)
+    ry = np.array([[np.cos(y), 0.0, np.sin(y)], [0.0, 1.0, 0.0], [-np.sin(y), 0.0, np.cos(y)]])
+    rx = np.array([[1.0, 0.0, 0.0], [0.0, np.cos(p), -np.sin(p)], [0.0, np.sin(p), np.cos(p)]])
+    out: F64 = rx @ ry @ d
+    return out
+
 
 @dataclass
 class Pick:
@@ -115,6 +129,9 @@ class FaceRenderer:
         self._program_rev: dict[int, int] = {}
         #: Cull back faces in the mesh pass: half the rasterisation on a closed, outward-wound head.
         self.cull = True
+        #: The key light: (yaw, pitch) degrees turned from the studio's key (above, to the camera's left)
+        #: and its strength; datasets vary it, the studio and `mien render` keep (0, 0, 1).
+        self.key_light: tuple[float, float, float] = (0.0, 0.0, 1.0)
 
         # 1. Programs: deformation and normal passes (transform feedback), drawing, overlays, backdrop.
         d = self.defines
@@ -446,6 +463,8 @@ class FaceRenderer:
         uniform(prog, "u_mvp").write(Camera.gl_bytes(mvp))
         uniform(prog, "u_view").write(Camera.gl_bytes(camera.view()))
         uniform(prog, "u_mode").value = 0
+        uniform(prog, "u_key_dir").value = tuple(key_light_direction(*self.key_light[:2]))
+        uniform(prog, "u_key_gain").value = float(self.key_light[2])
         if wireframe:
             ctx.polygon_offset = (1.0, 1.0)
         self._render_mesh(prog, blend_clear=True)
