@@ -268,6 +268,34 @@ def _v(value: float, text: str, source: str) -> dict[str, object]:
     return {"value": value, "text": text, "source": source}
 
 
+def measure_exports(values: dict[str, dict[str, object]]) -> None:
+    """The glTF sizes and errors the docs quote: baked (``--baked``) and skinned (the default)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        for preset, extra, key in (("yawn", [], "yawn"), ("yawn", ["--no-normals"], "yawn_no_normals"),
+                                   ("happy", [], "happy")):
+            out = _mien("export", preset, "-o", f"{key}.glb", "--baked", *extra, cwd=tmp)
+            m = re.search(r"\(([\d.]+) MB: (\d+) keys, \d+ muscle \+ (\d+) rotation targets.*?"
+                          r"baking error ([\d.e+-]+)", out)
+            assert m, out
+            cmd = f"mien export {preset} -o {key}.glb --baked {' '.join(extra)}".strip()
+            values[f"glb.{key}.mb"] = _v(float(m.group(1)), f"{m.group(1)} MB", cmd)
+            values[f"glb.{key}.keys"] = _v(int(m.group(2)), m.group(2), cmd)
+            values[f"glb.{key}.rotation_targets"] = _v(int(m.group(3)), m.group(3), cmd)
+            values[f"glb.{key}.baking_error"] = _v(float(m.group(4)), m.group(4), cmd)
+        for preset, key in ((None, "face"), ("yawn", "yawn"), ("happy", "happy")):
+            args = ["export", *([preset] if preset else []), "-o", f"skinned_{key}.glb"]
+            out = _mien(*args, cwd=tmp)
+            m = re.search(r"\(([\d.]+) MB: (\d+) frames?, 26 muscle targets, (\d+) joints \((\d+) animated "
+                          r"channels\).*?skinning error ([\d.]+) mm", out)
+            assert m, out
+            cmd = "mien " + " ".join(args)
+            values[f"skinned.{key}.mb"] = _v(float(m.group(1)), f"{m.group(1)} MB", cmd)
+            values[f"skinned.{key}.frames"] = _v(int(m.group(2)), m.group(2), cmd)
+            values[f"skinned.{key}.joints"] = _v(int(m.group(3)), m.group(3), cmd)
+            values[f"skinned.{key}.channels"] = _v(int(m.group(4)), m.group(4), cmd)
+            values[f"skinned.{key}.error_mm"] = _v(float(m.group(5)), f"{m.group(5)} mm", cmd)
+
+
 def measure() -> None:
     """Run the measurements (minutes) and write docs/_generated/measured.json and bench.json."""
     import facecore as fc
@@ -304,18 +332,8 @@ def measure() -> None:
                                     "len(DEFORM_UNIFORMS)")
     values["packing.attributes"] = _v(len(packing.DEFORM_ATTRIBUTES), str(len(packing.DEFORM_ATTRIBUTES)),
                                       "len(DEFORM_ATTRIBUTES)")
+    measure_exports(values)
     with tempfile.TemporaryDirectory() as tmp:
-        for preset, extra, key in (("yawn", [], "yawn"), ("yawn", ["--no-normals"], "yawn_no_normals"),
-                                   ("happy", [], "happy")):
-            out = _mien("export", preset, "-o", f"{key}.glb", *extra, cwd=tmp)
-            m = re.search(r"\(([\d.]+) MB: (\d+) keys, \d+ muscle \+ (\d+) rotation targets.*?"
-                          r"baking error ([\d.e+-]+)", out)
-            assert m, out
-            cmd = f"mien export {preset} -o {key}.glb {' '.join(extra)}".strip()
-            values[f"glb.{key}.mb"] = _v(float(m.group(1)), f"{m.group(1)} MB", cmd)
-            values[f"glb.{key}.keys"] = _v(int(m.group(2)), m.group(2), cmd)
-            values[f"glb.{key}.rotation_targets"] = _v(int(m.group(3)), m.group(3), cmd)
-            values[f"glb.{key}.baking_error"] = _v(float(m.group(4)), m.group(4), cmd)
         bench_cmd = ["bench", "--quick", "--json", str(Path(tmp) / "bench.json")]
         env_cmd = ["xvfb-run", "-a", "-s", "-screen 0 1600x1000x24"] if not os.environ.get("DISPLAY") else []
         exe = Path(sys.executable).with_name("mien")
@@ -443,9 +461,16 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--check", action="store_true", help="write nothing; exit 1 naming each stale file")
     ap.add_argument("--measure", action="store_true", help="measure first (mien bench --quick, exports)")
+    ap.add_argument("--measure-exports", action="store_true",
+                    help="measure the glTF exports again only (a minute), keeping the other numbers")
     args = ap.parse_args(argv)
     if args.measure:
         measure()
+    elif args.measure_exports:
+        doc = json.loads(MEASURED_JSON.read_text())
+        measure_exports(doc["values"])
+        doc["machine"] = machine()
+        MEASURED_JSON.write_text(json.dumps(doc, indent=2, sort_keys=True) + "\n")
     if args.check:
         bad = stale()
         for p in bad:

@@ -2,10 +2,13 @@
 
     mien export UNIT.yaml -o OUT.glb|.gltf|.fap|.csv [--face FACE.yaml] [--fps N] [--tol T] [--no-normals]
 
-* ``.glb`` / ``.gltf``: the face with one morph target per muscle and sphincter plus baked rotation
-  targets, and the unit sampled at ``--fps`` (default 30; the unit's own keys are always among the
-  samples). ``--tol`` is the baking tolerance as a fraction of the head height (default 1e-5, 0 keeps a
-  rotation target for every sample). ``--no-normals`` halves the file. See docs/interop.md.
+* ``.glb`` / ``.gltf``: a skinned character: the jaw, lids, eyes, tongue and head as joints of a skin,
+  one morph target per muscle and sphincter, and the unit sampled at ``--fps`` (default 30; the unit's own
+  keys are always among the samples) as joint rotations plus morph weights; the skinning error against
+  Mien's own deformation is measured at every frame and printed. Without UNIT, the face alone (rest pose).
+  ``--baked``: the exact bake instead (rotations baked into morph targets; the file grows with the clip);
+  ``--tol`` is its tolerance as a fraction of the head height (default 1e-5, 0 keeps a rotation target for
+  every sample). ``--no-normals`` halves the file. See docs/interop.md.
 * ``.fap``: MPEG-4 FAPs at ``--fps`` (default 25) in the face's FAP units.
 * ``.csv``: one row per frame at ``--fps`` (default 30), one column per control.
 * ``.obj`` / ``.ply``: the deformed mesh, with exactly the source mesh's vertex count and order, in its
@@ -54,6 +57,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                    help="glTF: rotation baking tolerance, fraction of head height (default 1e-5)")
     p.add_argument("--no-normals", action="store_true",
                    help="glTF: leave out the normals and their morph deltas (about half the file)")
+    p.add_argument("--baked", action="store_true",
+                   help="glTF: bake the rotations into morph targets (exact at every key, no skeleton; the "
+                        "file grows with the clip) instead of the skinned character")
     p.add_argument("--arkit", action="store_true",
                    help="write the face's 52 ARKit blendshapes as named morph targets (.glb/.gltf; no UNIT)")
     p.add_argument("--format", choices=["controls", "livelink"], default=None,
@@ -93,7 +99,7 @@ def run(args: argparse.Namespace) -> int:
     fmt = out.suffix.lower()
     if args.arkit:
         return _export_arkit(args, out, fmt)
-    if args.unit is None:
+    if args.unit is None and fmt not in (".glb", ".gltf"):
         raise MienError("mien export: a UNIT is needed (a unit file or a preset name), or --arkit for the ARKit "
                         "blendshape pack")
     if args.format == "livelink" and fmt != ".csv":
@@ -107,13 +113,17 @@ def run(args: argparse.Namespace) -> int:
         raise MienError(f"--fps {args.fps!r}: expected frames per second in (0, 1000]")
     if args.tol is not None and not (math.isfinite(args.tol) and args.tol >= 0):
         raise MienError(f"--tol {args.tol!r}: expected a fraction of the head height >= 0")
-    if (args.tol is not None or args.no_normals) and fmt not in (".glb", ".gltf"):
-        raise MienError("--tol and --no-normals apply to glTF export only")
+    if (args.tol is not None or args.no_normals or args.baked) and fmt not in (".glb", ".gltf"):
+        raise MienError("--tol, --no-normals and --baked apply to glTF export only")
+    if args.tol is not None and not args.baked:
+        raise MienError("--tol is the tolerance of the baked export: give --baked with it")
     if args.time is not None and fmt not in (".obj", ".ply"):
         raise MienError("--time applies to .obj and .ply export only (one frame)")
     from facecore.yamlio import check_output_path
 
     check_output_path(out)
+    if args.unit is None:  # .glb / .gltf: the character alone
+        return _export_face(args, out)
     unit = read_unit_arg(args.unit)
     name = getattr(unit, "name", "unit")
     if args.format == "livelink":
@@ -154,18 +164,49 @@ def run(args: argparse.Namespace) -> int:
         print(f"wrote {out} ({stream.n_frames} frames at {fps:g} fps, {n_faps} FAPs, face {face.name!r})")
         return 0
 
-    from app.export.gltf import DEFAULT_TOL, write_gltf
-
     with about(args.unit):
         t = sample_times(unit.start, unit.end, fps, unit.times)
     values = unit.sample(t).reshape(len(t), -1)
     t = t - min(float(t[0]), 0.0)  # glTF animation times start at 0 or later
+    if not args.baked:
+        return _write_skinned(out, face, t, values, name, normals=not args.no_normals)
+    from app.export.gltf import DEFAULT_TOL, write_gltf
+
     tol = DEFAULT_TOL if args.tol is None else float(args.tol)
     baked = write_gltf(out, face, t, values, name=name, tol=tol, normals=not args.no_normals)
     n_rigid = len(baked.names) - 26
     mb = out.stat().st_size / 1e6
     print(f"wrote {out} ({mb:.1f} MB: {len(t)} keys, 26 muscle + {n_rigid} rotation targets, {face.n_vertices} "
           f"vertices, baking error {baked.max_error / face.height:.1e} of head height)")
+    return 0
+
+
+def _export_face(args: argparse.Namespace, out: Path) -> int:
+    """No UNIT, .glb / .gltf: the skinned character at rest (what a clip's file adds to is this)."""
+    from app.render.output import resolve_face
+
+    if args.baked or args.fps is not None:
+        raise MienError("--baked and --fps need a UNIT to export (without one the character is written at rest)")
+    face = resolve_face(args.face)
+    return _write_skinned(out, face, np.zeros(1), np.zeros((1, 39)), face.name, normals=not args.no_normals)
+
+
+def _write_skinned(out: Path, face, t: np.ndarray, values: np.ndarray, name: str,  # type: ignore[no-untyped-def]
+                   normals: bool) -> int:
+    from app.commands.compose import print_warnings
+    from app.export.skinned import MAX_ERROR, write_skinned
+
+    res = write_skinned(out, face, t, values, name=name, normals=normals)
+    mb = out.stat().st_size / 1e6
+    limit = MAX_ERROR * face.height
+    frames = f"{len(t)} frame" + ("s" if len(t) != 1 else "")
+    print(f"wrote {out} ({mb:.1f} MB: {frames}, 26 muscle targets, {res.skeleton.n_joints} joints "
+          f"({res.n_channels} animated channels), {face.n_vertices} vertices, skinning error "
+          f"{res.max_error * 1e3:.2f} mm at {t[res.error_frame]:.2f} s; limit {limit * 1e3:.2f} mm)")
+    if res.max_error > limit:
+        print_warnings([f"{out}: the skin misses Mien's deformation by {res.max_error * 1e3:.2f} mm at "
+                        f"{t[res.error_frame]:.2f} s (over the {limit * 1e3:.2f} mm limit): use --baked for an "
+                        f"exact file"])
     return 0
 
 
