@@ -183,7 +183,7 @@ def test_cli_exports_a_preset_on_a_face_file(synth: fc.Face, tmp_path: Path, cap
     face_file = tmp_path / "face.yaml"
     fc.save_face(synth, face_file)
     out = tmp_path / "yawn.glb"
-    assert main(["export", "yawn", "-o", str(out), "--face", str(face_file), "--fps", "10"]) == 0
+    assert main(["export", "yawn", "-o", str(out), "--face", str(face_file), "--fps", "10", "--baked"]) == 0
     assert "rotation targets" in capsys.readouterr().out
     anim: MorphAnimation = read_gltf(out)
     unit = load_unit(Path(__file__).parents[1] / "presets" / "yawn.yaml")

@@ -1,8 +1,8 @@
 """``mien dataset``: labelled synthetic face images, on local worker processes or a Ray cluster.
 
-    mien dataset SPEC.yaml -o OUT/ [--workers N] [--ray ADDRESS] [--resume]
+    mien dataset DATASET.yaml -o OUT/ [--workers N] [--ray ADDRESS] [--resume]
 
-SPEC is a ``mien/dataset@1`` file (facecore/dataset.py, docs/dataset.md): which faces, how face states are
+DATASET.yaml is a ``mien/dataset@1`` spec (facecore/dataset.py, docs/dataset.md): which faces, how face states are
 drawn, head pose, camera and lighting ranges, image size, count, seed. OUT/ gets the PNGs by shard, one
 ``labels.parquet`` (a row per image: its file, face, 39 controls, AU intensities, FAPs, 2D and 3D feature
 points, head pose, camera and light) and ``dataset.yaml`` (the spec, Mien's version, the table's sha256).
@@ -29,7 +29,7 @@ from facecore.errors import MienError
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser("dataset", help="render a labelled synthetic dataset (PNGs + a Parquet table), locally "
                        "or on Ray")
-    p.add_argument("spec", metavar="SPEC.yaml", help="a mien/dataset@1 file")
+    p.add_argument("spec", metavar="DATASET.yaml", help="a mien/dataset@1 spec")
     p.add_argument("-o", "--output", required=True, metavar="OUT/", help="the dataset's folder (new or empty)")
     p.add_argument("--workers", type=count(1, 1024), default=None,
                    help="local worker processes (default: the number of CPUs)")
