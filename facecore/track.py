@@ -285,6 +285,7 @@ def axis_units(ids: Sequence[str], performer: Mapping[str, float], rig: Mapping[
 #: The upper and lower lid midpoints per eye (left, right): the lids are solved from their gap, not as
 #: targets (a lid point dragged down by a squint must not read as a blink).
 LID_FDPS: tuple[tuple[str, str], tuple[str, str]] = (("3.1", "3.3"), ("3.2", "3.4"))
+LID_DEADBAND = 0.02
 _LID_TARGETS = {"3.1", "3.2", "3.3", "3.4", "3.13", "3.14"}
 _LOCKED = ("head_pitch", "head_yaw", "head_roll", "tongue_raise", "eyelid_l", "eyelid_r", "jaw_thrust")
 _PUPILS = ("3.5", "3.6")
@@ -452,7 +453,10 @@ class TrackSolver:
                 continue
             rest_gap = self.rest_all[pair[0], 1] - self.rest_all[pair[1], 1]
             other = (pts[pair[0], 1] - pts[pair[1], 1]) / max(rest_gap, 1e-9)
-            want = float(frac) / max(float(other), 1e-3)
+            # A dead band: a lid gap within LID_DEADBAND of the neutral's is the neutral's (the
+            # detector's lid points jitter by about that much on an open eye).
+            frac = 1.0 - max(0.0, (1.0 - float(frac)) - LID_DEADBAND)
+            want = frac / max(float(other), 1e-3)
             # the curve falls from 1 (open) toward 0 (shut): the closure at the wanted fraction.
             r[INDEX[f"eyelid_{side}"]] = float(np.interp(want, curve[::-1], self.closure[::-1]))
         r[INDEX["head_yaw"]], r[INDEX["head_pitch"]], r[INDEX["head_roll"]] = head

@@ -78,20 +78,20 @@ def _pair(loops, key: str, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarra
 
 # Measured on this machine (built-in head, 640x480, 20 fps; docs/track.md): where a target is missed.
 CORR_MISSED = {
-    ("facs", "frontalis_inner_l"): 0.78, ("facs", "frontalis_inner_r"): 0.00, ("facs", "procerus"): 0.89,
-    ("facs", "nasalis_l"): 0.00, ("facs", "nasalis_r"): 0.00, ("facs", "levator_labii_nasi_l"): 0.66,
-    ("facs", "levator_labii_nasi_r"): 0.01, ("facs", "levator_labii_l"): 0.88, ("facs", "levator_labii_r"): 0.86,
+    ("facs", "frontalis_inner_l"): 0.79, ("facs", "frontalis_inner_r"): 0.00, ("facs", "procerus"): 0.89,
+    ("facs", "nasalis_l"): 0.00, ("facs", "nasalis_r"): 0.00, ("facs", "levator_labii_nasi_l"): 0.70,
+    ("facs", "levator_labii_nasi_r"): 0.01, ("facs", "levator_labii_l"): 0.87, ("facs", "levator_labii_r"): 0.85,
     ("facs", "zygomatic_major_r"): 0.83, ("facs", "depressor_anguli_l"): 0.29,
-    ("facs", "depressor_anguli_r"): 0.34, ("facs", "eyelid_l"): 0.62, ("facs", "eyelid_r"): 0.80,
-    ("facs", "orbicularis_oculi_l"): 0.60, ("facs", "orbicularis_oculi_r"): 0.00,
-    ("facs", "orbicularis_oris"): 0.87,
-    ("speech", "eyelid_l"): 0.71, ("speech", "eyelid_r"): 0.78, ("speech", "orbicularis_oris"): 0.73,
-    ("speech", "jaw_open"): 0.67,
+    ("facs", "depressor_anguli_r"): 0.33, ("facs", "eyelid_l"): 0.58, ("facs", "eyelid_r"): 0.85,
+    ("facs", "orbicularis_oculi_l"): 0.59, ("facs", "orbicularis_oculi_r"): 0.00,
+    ("facs", "orbicularis_oris"): 0.88,
+    ("speech", "eyelid_l"): 0.80, ("speech", "eyelid_r"): 0.86, ("speech", "orbicularis_oris"): 0.76,
+    ("speech", "jaw_open"): 0.70,
 }
 KEY_MISSED = {  # worst error at a key, % of the range
-    ("facs", "zygomatic_major_l"): 56.5, ("facs", "zygomatic_major_r"): 51.2, ("facs", "eyelid_l"): 87.6,
-    ("facs", "eyelid_r"): 75.0, ("speech", "jaw_open"): 19.9, ("speech", "eyelid_l"): 35.6,
-    ("speech", "eyelid_r"): 37.0,
+    ("facs", "zygomatic_major_l"): 64.4, ("facs", "zygomatic_major_r"): 51.0, ("facs", "eyelid_l"): 91.2,
+    ("facs", "eyelid_r"): 74.8, ("speech", "jaw_open"): 19.9, ("speech", "eyelid_l"): 25.3,
+    ("speech", "eyelid_r"): 27.4,
 }
 
 

@@ -91,3 +91,27 @@ def render_clip(face: Face, unit: Unit, path: str | os.PathLike[str], size: tupl
     frames = [render_image(face, r, size, camera=cam, supersample=1) for r in states]
     write_mp4(path, frames, fps)
     return Clip(str(path), times, states, frames)
+
+
+def side_by_side(clip: Clip, face: Face, states: F64, points_px: F64 | None = None,
+                 size: tuple[int, int] = (320, 240)) -> list[NDArray[np.uint8]]:
+    """Frames of the rendered clip (left, with the tracked feature points drawn on it when given) beside
+    the tracked unit rendered again (right), each scaled to ``size``."""
+    from PIL import Image, ImageDraw
+
+    from app.render.camera import Camera
+    from app.render.image import render_image
+
+    cam = Camera.framed(face, "front", aspect=size[0] / size[1], region="head", margin=1.05)
+    out = []
+    for k, src in enumerate(clip.frames[:len(states)]):
+        h, w = src.shape[:2]
+        left = Image.fromarray(src).resize(size, Image.Resampling.LANCZOS)
+        if points_px is not None:
+            draw = ImageDraw.Draw(left)
+            for x, y in points_px[k]:
+                u, v = x * size[0] / w, y * size[1] / h
+                draw.ellipse((u - 1.5, v - 1.5, u + 1.5, v + 1.5), fill=(80, 230, 120))
+        right = render_image(face, states[k], size, camera=cam, supersample=1)
+        out.append(np.concatenate([np.asarray(left), right], axis=1))
+    return out

@@ -46,6 +46,9 @@ NEUTRAL_WINDOW_S = 0.4
 #: Hz per eye separation per second), so a 0.1 s blink passes.
 MIN_CUTOFF_HZ = 1.5
 BETA = 4.0
+#: The cutoff of the filter's own speed estimate. One Euro's usual 1 Hz lets the speed of a 0.1 s blink
+#: rise too late to open the filter (the lid then reads half shut at most).
+SPEED_CUTOFF_HZ = 5.0
 #: The same for the head angles, beta in Hz per degree per second: a turn at 50 degrees/s passes at 26 Hz.
 HEAD_BETA = 0.5
 #: The camera's vertical field of view when none is given: a webcam's or a phone's front camera.
@@ -63,6 +66,8 @@ class Tracked:
     neutral: tuple[float, float]  # seconds in the source
     eye_separation_px: float
     residual: F64  # (n,) worst solve residual per frame, mouth widths
+    points_px: F64  # (n, k, 2) the feature points seen, image pixels (x right, y down; bridged frames too)
+    fdps: tuple[str, ...]  # their names
     timings: dict[str, float] = field(default_factory=dict)  # seconds per stage (reported, never asserted)
 
     @property
@@ -165,7 +170,8 @@ def solve_frames(frames: Sequence[Frame], width: int, height: int, face: Face, *
     ts = TrackSolver(face, lay.fdps)
     angles = np.array([ts.head_angles(rot) for rot in rots])
     # The One Euro filters: on the displacements (eye separations) and on the head angles (degrees).
-    f_disp, f_head = OneEuro(MIN_CUTOFF_HZ, BETA), OneEuro(MIN_CUTOFF_HZ, HEAD_BETA)
+    f_disp = OneEuro(MIN_CUTOFF_HZ, BETA, SPEED_CUTOFF_HZ)
+    f_head = OneEuro(MIN_CUTOFF_HZ, HEAD_BETA, SPEED_CUTOFF_HZ)
     for i in range(n):
         disp[i] = f_disp(disp[i], times[i])
         angles[i] = f_head(angles[i], times[i])
@@ -200,5 +206,6 @@ def solve_frames(frames: Sequence[Frame], width: int, height: int, face: Face, *
     }
     unit = Unit(t_rel if n > 1 else np.array([0.0]), states, "linear", name=name,
                 description=f"tracked from {os.path.basename(source) or source}", provenance=prov)
-    return Tracked(unit, times, states, found, (float(times[a]), float(times[b - 1])), es, residual,
+    seen = pts[:, :len(lay.fdps), :2] * np.array([1.0, -1.0])
+    return Tracked(unit, times, states, found, (float(times[a]), float(times[b - 1])), es, residual, seen, lay.fdps,
                    {"prepare_s": t_solve - t0, "solve_s": t_end - t_solve, "frames": float(n)})
