@@ -48,12 +48,13 @@ bench: $(STAMP)
 	$(VENV)/bin/mien bench --quick
 
 # Every picture in docs/: renders (headless EGL) and the guide's studio screenshots (a real window, Xvfb);
-# then the model's figures and the generated parts (docs/cli.md, the controls table, the measured numbers
+# then the model's figures, the dataset's contact sheet and the generated parts (docs/cli.md, the controls table, the measured numbers
 # from docs/_generated/; `$(PY) scripts/make_doc_reference.py --measure` measures those again).
 docs: $(STAMP)
 	$(VENV)/bin/mien docs-images docs
 	xvfb-run -a -s "-screen 0 1600x1000x24" $(PY) -m app.studio.guide docs
 	$(PY) scripts/make_model_figures.py docs
+	$(PY) scripts/make_dataset_sheet.py docs
 	$(PY) scripts/make_doc_reference.py
 
 clean-venv:

@@ -93,7 +93,7 @@ class Spec:
 class Item:
     """Image ``index``: face ``face`` (index into ``Spec.faces``), ``state`` (39,) clamped, the AU
     intensities that made it (``au`` (len(AU_NUMBERS),), NaN where the state came from a preset or unit:
-    no AU is known there), its source, whether it is mirrored, the time sampled (units), the camera
+    no AU is known there), its source (``facs:happiness+fear+AU9``, ``preset:yawn``, ``unit:FILE``), whether it is mirrored, the time sampled (units), the camera
     (yaw, pitch, fov degrees, distance scale, region) and the key light (yaw, pitch degrees, intensity)."""
 
     index: int
@@ -266,8 +266,10 @@ def _uniform(rng: np.random.Generator, lohi: tuple[float, float]) -> float:
     return lo if lo == hi else float(rng.uniform(lo, hi))
 
 
-def _facs(rng: np.random.Generator, s: Source) -> tuple[F64, F64]:
-    """A random blend of prototypes plus single AUs: (state (39,) unclamped, AU intensities)."""
+def _facs(rng: np.random.Generator, s: Source) -> tuple[F64, F64, list[str]]:
+    """A random blend of prototypes plus single AUs: (state (39,) unclamped, AU intensities, what was
+    drawn: the prototypes' names and ``AU<n>`` for each extra)."""
+    what: list[str] = []
     au = np.zeros(len(AU_NUMBERS))
     total = np.zeros(N_CONTROLS)
     k = int(rng.integers(s.mix[0], s.mix[1] + 1))
@@ -275,6 +277,7 @@ def _facs(rng: np.random.Generator, s: Source) -> tuple[F64, F64]:
     for c in sorted(int(x) for x in chosen):
         code = EMOTIONS[s.prototypes[c]][0] if s.prototypes[c] in EMOTIONS else s.prototypes[c]
         scale = _uniform(rng, s.intensity)
+        what.append(s.prototypes[c])
         for num, inten, side in parse_facs(code):
             total += au_state(num, inten * scale, side)
             au[AU_NUMBERS.index(num)] += inten * scale
@@ -285,7 +288,8 @@ def _facs(rng: np.random.Generator, s: Source) -> tuple[F64, F64]:
         inten = _uniform(rng, s.intensity)
         total += au_state(num, inten)
         au[AU_NUMBERS.index(num)] += inten
-    return total, np.minimum(au, 1.0)
+        what.append(f"AU{num}")
+    return total, np.minimum(au, 1.0), what
 
 
 def draw(spec: Spec, index: int, sample_unit: Any = None) -> Item:
@@ -302,8 +306,8 @@ def draw(spec: Spec, index: int, sample_unit: Any = None) -> Item:
     src = spec.sources[int(rng.choice(len(w), p=w / w.sum()))]
     t = float("nan")
     if src.kind == "facs":
-        state, au = _facs(rng, src)
-        label = "facs"
+        state, au, what = _facs(rng, src)
+        label = "facs:" + "+".join(what)
     else:
         name = src.names[int(rng.integers(len(src.names)))]
         u = float(rng.random())

@@ -90,7 +90,7 @@ def test_labels_describe_the_images(reference) -> None:
             assert 0 <= t[f"fp2d_{k}_x"][i] < 64 and 0 <= t[f"fp2d_{k}_y"][i] < 64
         assert t["fp2d_2.1_y"][i] > t["fp2d_9.3_y"][i]
         aus = [t[f"au_{n:02d}"][i] for n in AU_NUMBERS]
-        if t["source"][i] == "facs":
+        if t["source"][i].startswith("facs:"):
             assert all(np.isfinite(aus)) and max(aus) > 0
         else:  # a preset: no AU is known
             assert all(np.isnan(aus))
