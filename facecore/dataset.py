@@ -93,8 +93,9 @@ class Spec:
 class Item:
     """Image ``index``: face ``face`` (index into ``Spec.faces``), ``state`` (39,) clamped, the AU
     intensities that made it (``au`` (len(AU_NUMBERS),), NaN where the state came from a preset or unit:
-    no AU is known there), its source (``facs:happiness+fear+AU9``, ``preset:yawn``, ``unit:FILE``), whether it is mirrored, the time sampled (units), the camera
-    (yaw, pitch, fov degrees, distance scale, region) and the key light (yaw, pitch degrees, intensity)."""
+    no AU is known there), its source (``facs:happiness+fear+AU9``, ``preset:yawn``, ``unit:FILE``),
+    whether it is mirrored, the time sampled (units), the camera (yaw, pitch, fov degrees, distance
+    scale, region) and the key light (yaw, pitch degrees, intensity)."""
 
     index: int
     face: int
