@@ -115,3 +115,20 @@ def side_by_side(clip: Clip, face: Face, states: F64, points_px: F64 | None = No
         right = render_image(face, states[k], size, camera=cam, supersample=1)
         out.append(np.concatenate([np.asarray(left), right], axis=1))
     return out
+
+
+def docs_gif(path: str | os.PathLike[str] = "docs/track.gif") -> None:
+    """docs/track.gif: the head turn during speech rendered (left, the feature points the tracker saw drawn
+    on it), tracked back and rendered again (right); 10 fps. Needs the detector and EGL."""
+    import tempfile
+
+    from app.render.output import write_gif
+    from app.track.pipeline import track
+    from facecore.head import default_face
+
+    face = default_face()
+    with tempfile.TemporaryDirectory(prefix="mien-track-gif-") as tmp:
+        clip = render_clip(face, speech_turn_clip(), os.path.join(tmp, "clip.mp4"))
+        got = track(clip.path, face, fov_deg=25.0)
+    frames = side_by_side(clip, face, got.states, got.points_px, size=(256, 192))
+    write_gif(path, frames[::2], 10.0)
