@@ -333,7 +333,10 @@ class TrackSolver:
         self.chain = Chain(full.n, tuple(st for st in full.stages if st.name in ("jaw", "eye_l", "eye_r")))
         self.linear = LINEAR_INDEX
         self.mw = s.mouth_width
-        self.fapu = fapu_of({k: s.rest[i] for k, i in s.index.items()})
+        rig_points = {k: s.rest[i] for k, i in s.index.items()}
+        if "9.15" not in rig_points and "9.3" in rig_points:  # a face rigged without the nose base
+            rig_points["9.15"] = rig_points["9.3"]
+        self.fapu = fapu_of(rig_points)
         self.locked = np.zeros(N_CONTROLS, dtype=bool)
         self.locked[[INDEX[n] for n in _LOCKED]] = True
         self.free = np.flatnonzero(~self.locked)

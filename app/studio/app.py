@@ -41,7 +41,7 @@ from .actions import (
     save_face_files,
 )
 from .document import Document
-from .panels import controls, curves, library, rig, teach, timeline, viewport
+from .panels import controls, curves, library, rig, teach, timeline, track, viewport
 from .state import Popup, StudioState, load_face
 
 TITLE = "Mien studio"
@@ -347,6 +347,7 @@ def make_runner_params(st: StudioState, *, size: tuple[int, int] = (1600, 1000),
         win("Library", "RightSpace", library.library_panel),
         win("Teach", "RightSpace", teach.teach_panel),
         win("Rig", "RightSpace", rig.rig_panel),
+        win("Track", "RightSpace", track.track_panel),
     ]
 
     # 2. Callbacks.
@@ -364,6 +365,7 @@ def make_runner_params(st: StudioState, *, size: tuple[int, int] = (1600, 1000),
             remove_autosave()
         else:
             autosave(st, force=True)
+        track.release(st)
         scene.release_gl(st)
 
     def pre_new_frame() -> None:

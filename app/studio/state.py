@@ -146,6 +146,7 @@ class StudioState:
         self.view = ViewSettings()
         self.teach = TeachState()
         self.rig = RigState()
+        self.track: Any = None  # the Track panel's session (app.studio.panels.track.TrackSession), on first use
         self.mirror = False
         self.hover_control: str | None = None  # the slider under the mouse: its muscle is highlighted
         self.filter_text = ""
