@@ -23,6 +23,8 @@ if [ "$mode" = test ]; then
   # optional: the exported GLB is checked in headless Blender when it is there (tests/test_blender.py)
   command -v blender >/dev/null 2>&1 || echo "mien: note: no blender, so tests/test_blender.py will be skipped" \
     "(sudo apt-get install -y blender python3-numpy)" >&2
+  command -v chromium >/dev/null 2>&1 || echo "mien: note: no chromium, so tests/test_threejs.py will be skipped" \
+    "(sudo apt-get install -y chromium)" >&2
 fi
 python3 -c 'import venv, ensurepip' >/dev/null 2>&1 || missing+=(python3 python3-venv)
 if [ ${#missing[@]} -gt 0 ]; then
