@@ -219,7 +219,8 @@ def pick_neutral(shapes: ArrayLike, times: ArrayLike, *, scale: float, mouth: tu
     if n == 0:
         raise MienError("no frames to pick a neutral from")
     step = float(np.median(np.diff(ts))) if n > 1 else 1.0
-    w = int(max(1, min(n, round(window_s / max(step, 1e-6)))))
+    # A short clip gets a shorter window: the neutral must not take in the whole clip (and its blink).
+    w = int(max(1, min(n // 3 or 1, round(window_s / max(step, 1e-6)))))
     med = np.median(c, axis=0)
     far = np.sqrt(np.mean(np.sum((c - med) ** 2, axis=2), axis=1))  # (n,)
     gap = np.zeros(n) if mouth is None else np.abs(c[:, mouth[0], 1] - c[:, mouth[1], 1])
