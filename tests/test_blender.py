@@ -81,3 +81,27 @@ def test_blender_imports_the_skinned_glb_and_plays_it_as_mien_deforms(tmp_path: 
         # at a sample the skin's own error; between samples both sides interpolate (linear controls in
         # Mien, slerp of the joints in Blender), a few tenths of a millimetre apart at 30 fps
         assert err <= MAX_ERROR * face.height + 0.05e-3, (f, err)
+
+
+def test_blender_imports_the_arkit_pack_with_apples_names(tmp_path: Path) -> None:
+    """The 52 shapes as shape keys named as ARKit names them; at a shape's peak in the preview the
+    evaluated mesh is that shape as Mien makes it (the jaw really opens, the lid really closes)."""
+    from app.export.arkit import PREVIEW_STEP, write_arkit
+    from facecore.arkit import ARKIT_NAMES, arkit_states
+
+    face = fc.default_face()
+    glb = tmp_path / "arkit.glb"
+    write_arkit(glb, face, normals=False)
+    shapes = [ARKIT_NAMES.index(n) for n in ("jawOpen", "eyeBlinkLeft", "mouthSmileRight")]
+    frames = [(2 * k + 1) * PREVIEW_STEP / 2 for k in shapes]  # seconds
+    fps = 24  # a factory-settings scene's rate, which the importer maps seconds onto
+    info, data = _probe(glb, tmp_path / "probe.npz", [t * fps for t in frames])
+    assert info["fps"] == fps
+    order = _blender_order(glb)
+    assert info["n_meshes"] == 1 and info["n_vertices"] == len(order) and not info["bones"]
+    assert info["shape_keys"] == ["Basis", *ARKIT_NAMES]
+    states = arkit_states()
+    for k, t in zip(shapes, frames, strict=True):
+        got = _to_gltf(data[f"frame_{t * fps:g}"])
+        err = np.linalg.norm(got - fc.deform(face, states[k])[order], axis=1).max()
+        assert err < 1e-5, (ARKIT_NAMES[k], err)  # float32 storage only
