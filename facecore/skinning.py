@@ -234,7 +234,8 @@ def build_skeleton(chain: Chain, rest: F64, tol: float) -> Skeleton:
     none = total <= 0  # a vertex no stage moves: all on the root
     weights[none, 0], total[none] = 1.0, 1.0
     weights /= total[:, None]
-    return Skeleton(tuple(st.name for st in stages), splits, np.array(joint_list, dtype=np.int64).reshape(-1, s_n),
+    nodes = np.array(joint_list, dtype=np.int64).reshape(len(joint_list), s_n)
+    return Skeleton(tuple(st.name for st in stages), splits, nodes,
                     tuple(names), parents, pivots, joints, weights, clipped)
 
 

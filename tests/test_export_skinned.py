@@ -206,3 +206,19 @@ def test_cli_export_prints_the_skinning_error_and_keeps_the_bake(tmp_path: Path,
     assert "--baked" in capsys.readouterr().err
     assert main(["export", "-o", str(tmp_path / "x.csv")]) == 2  # no unit: only glTF has a face alone
     assert not (tmp_path / "x.csv").exists()
+
+
+def test_a_face_without_rigid_parts_gets_a_root_joint_only(synth: fc.Face, tmp_path: Path) -> None:
+    """A mesh rigged with muscles only (no jaw, lids, eyes, tongue or head found): one joint, every vertex
+    on it, and the muscles still animate."""
+    import dataclasses
+
+    rig = dataclasses.replace(synth.rig, jaw=None, eyelids={}, eyes={}, tongue=None, head=None)
+    face = fc.Face(synth.rest, synth.faces, rig, dict(synth.landmarks), synth.labels, "muscles only")
+    t = np.array([0.0, 1.0])
+    v = np.zeros((2, fc.N_CONTROLS))
+    v[1, [fc.INDEX["zygomatic_major_l"], fc.INDEX["jaw_open"]]] = (0.3, 1.0)  # the jaw moves nothing here
+    res = write_skinned(tmp_path / "m.glb", face, t, v)
+    assert res.skeleton.names == ("root",) and res.n_channels == 0 and res.max_error < 1e-9
+    player = read_skinned(tmp_path / "m.glb")
+    assert np.abs(player.positions(1.0) - fc.deform(face, v[1])[player.source]).max() < 2e-5 * face.height
