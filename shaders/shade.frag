@@ -22,6 +22,13 @@ uniform vec3 u_mouth_front;         // a rest point between the lips: how deep i
 uniform float u_mouth_depth;        // metres behind the lips over which the mouth falls into shadow
 uniform vec2 u_crease_gain;         // (how much the deepest creases darken, crease value for full effect)
 uniform int u_mode;                 // 0 shaded, 1 flat wire colour
+// Wrinkles (facecore/wrinkles.py): a height field per slot, h(s, t) <= 0 times the slot's amplitude,
+// bends the normal (bump mapping without tangents: the surface gradient from screen-space derivatives,
+// Mikkelsen 2010, "Bump Mapping Unparametrized Surfaces on the GPU") and darkens the grooves a little.
+const int N_WRINKLE_SLOTS = 4;
+uniform float u_wrinkles;                          // 1 on, 0 off (FaceRenderer.wrinkles)
+uniform vec4 u_wrinkle_shape[N_WRINKLE_SLOTS];     // (depth at amplitude 1 [m], groove half-width in s,
+                                                   //  variation along a line, 1: dimples instead of lines)
 // A face's own materials (from its MTL / glTF): linear base colour and opacity, and the layer of its
 // base-colour texture in u_textures (-1: none). Used where v_mat >= 0 (the draw vertices of a face with a
 // surface); everything else keeps the part's look.
@@ -40,6 +47,9 @@ in vec3 v_pos_view;
 in vec3 v_rest;
 in vec3 v_albedo;
 in float v_crease;
+in vec4 v_wrinkle;   // amplitude per slot, from the wrinkle pass
+in vec4 v_wphase_a;  // (s, t) of slots 0 and 1
+in vec4 v_wphase_b;  // (s, t) of slots 2 and 3
 in vec2 v_uv;
 flat in int v_label;
 flat in int v_eye;
@@ -79,6 +89,23 @@ vec3 eye_albedo(vec3 dir, vec3 fwd) {
     return col;
 }
 
+// A slot's height at pattern coordinates st, in [-1, 0]: grooves where s is an integer (their depth
+// wandering along t, with a different wander per line so they break up instead of reading as stripes),
+// or dimples over (s, t).
+float wrinkle_height(vec4 shape, vec2 st) {
+    const float TAU = 6.2831853;
+    if (shape.w > 0.5) {
+        // Two skewed grids of soft bumps: irregular enough to read as dimpled skin, smooth to the touch.
+        float n = sin(TAU * st.x) * sin(TAU * st.y)
+                + 0.7 * sin(TAU * (0.62 * st.x + 0.79 * st.y) + 1.1) * sin(TAU * (0.79 * st.x - 0.62 * st.y) + 0.4);
+        return -0.25 * (n + 1.7) / 1.7;
+    }
+    float k = floor(st.x + 0.5);
+    float d = (st.x - k) / max(shape.y, 1e-3);
+    float along = 0.5 + 0.5 * sin(TAU * 0.23 * st.y + 2.4 * k) * cos(TAU * 0.11 * st.y + 1.7 * k);
+    return -exp(-d * d) * (1.0 - shape.z + shape.z * along);
+}
+
 void main() {
     f_id = gl_PrimitiveID + u_prim_offset + 1;
     f_world = vec4(v_world, 1.0);
@@ -94,6 +121,43 @@ void main() {
         n = -n;  // inner walls of the mouth and lids seen from inside
     }
     vec3 v = normalize(-v_pos_view);
+
+    // Derivatives outside any branch (they are undefined in non-uniform control flow).
+    vec3 dpdx = dFdx(v_pos_view);
+    vec3 dpdy = dFdy(v_pos_view);
+    vec4 dax = dFdx(v_wphase_a), day = dFdy(v_wphase_a);
+    vec4 dbx = dFdx(v_wphase_b), dby = dFdy(v_wphase_b);
+    float wrinkle_shadow = 1.0;
+    if (u_wrinkles > 0.0 && any(greaterThan(v_wrinkle, vec4(0.0)))) {
+        vec3 r1 = cross(dpdy, n);
+        vec3 r2 = cross(n, dpdx);
+        float det = dot(dpdx, r1);
+        if (abs(det) > 0.0) {
+            vec3 grad = vec3(0.0);
+            float depth_sum = 0.0;
+            for (int k = 0; k < N_WRINKLE_SLOTS; ++k) {
+                float amp = v_wrinkle[k];
+                if (amp <= 0.0) {
+                    continue;
+                }
+                vec2 st = k == 0 ? v_wphase_a.xy : k == 1 ? v_wphase_a.zw : k == 2 ? v_wphase_b.xy : v_wphase_b.zw;
+                vec2 sx = k == 0 ? dax.xy : k == 1 ? dax.zw : k == 2 ? dbx.xy : dbx.zw;
+                vec2 sy = k == 0 ? day.xy : k == 1 ? day.zw : k == 2 ? dby.xy : dby.zw;
+                vec4 shape = u_wrinkle_shape[k];
+                const float E = 0.02;
+                float h = wrinkle_height(shape, st);
+                float hs = (wrinkle_height(shape, st + vec2(E, 0.0)) - wrinkle_height(shape, st - vec2(E, 0.0))) / (2.0 * E);
+                float ht = (wrinkle_height(shape, st + vec2(0.0, E)) - wrinkle_height(shape, st - vec2(0.0, E))) / (2.0 * E);
+                // Surface gradients of s and t (per metre), then the chain rule through h.
+                vec3 gs = (sx.x * r1 + sy.x * r2) / det;
+                vec3 gt = (sx.y * r1 + sy.y * r2) / det;
+                grad += shape.x * amp * (hs * gs + ht * gt);
+                depth_sum += amp * -h;
+            }
+            n = normalize(n - grad);
+            wrinkle_shadow = 1.0 - 0.3 * clamp(depth_sum, 0.0, 1.0);
+        }
+    }
 
     float alpha = 1.0;
     if (v_mat >= 0) {
@@ -126,7 +190,7 @@ void main() {
 
     // Creases (nasolabial fold, brow furrows, lid folds) darken: a cheap occlusion that follows the
     // deformation, so a contracting muscle's folds show.
-    float cavity = 1.0 - u_crease_gain.x * smoothstep(0.0, u_crease_gain.y, v_crease);
+    float cavity = (1.0 - u_crease_gain.x * smoothstep(0.0, u_crease_gain.y, v_crease)) * wrinkle_shadow;
     // Ambient occlusion of the mouth interior, from depth behind the lips.
     if (kind == KIND_CAVITY || kind == KIND_TEETH || kind == KIND_WET) {
         float depth = max(u_mouth_front.z - v_rest.z, 0.0);

@@ -14,6 +14,8 @@ from numpy.typing import NDArray
 
 from facecore.face import PARTS, Face
 
+from .wrinkles import shape_uniforms
+
 F64 = NDArray[np.float64]
 
 #: Parts the shader distinguishes (the size of its ``u_part_kind`` / ``u_part_color`` arrays).
@@ -156,6 +158,7 @@ def material_uniforms(face: Face, materials: NDArray[np.int32] | None = None) ->
         "u_iris_pupil": np.array([iris, pupil], dtype=np.float32).tobytes(),
         "u_mouth_front": front.astype(np.float32).tobytes(), "u_mouth_depth": np.float32(depth).tobytes(),
         "u_crease_gain": np.array(CREASE_GAIN, dtype=np.float32).tobytes(),
+        **shape_uniforms(face),
     }
 
 

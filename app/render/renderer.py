@@ -44,6 +44,7 @@ from .overlays import OVERLAYS, OverlayPass, overlay_geometry
 from .packing import DEFORM_ATTRIBUTES, DEFORM_UNIFORMS, PackedRig, controls_uniform, pack_rig
 from .topology import TEXTURE_WIDTH, fan_lists
 from .topology import texture_rows as _texture_rows
+from .wrinkles import WRINKLE_ATTRIBUTES, WRINKLE_UNIFORMS, pack_wrinkles, wrinkle_controls
 
 F64 = NDArray[np.float64]
 F32 = NDArray[np.float32]
@@ -132,6 +133,10 @@ class FaceRenderer:
         #: The key light: (yaw, pitch) degrees turned from the studio's key (above, to the camera's left)
         #: and its strength; datasets vary it, the studio and `mien render` keep (0, 0, 1).
         self.key_light: tuple[float, float, float] = (0.0, 0.0, 1.0)
+        #: Draw the wrinkle shading (forehead lines, crow's feet, folds: facecore.wrinkles). It is 0 at
+        #: rest, so a neutral face looks the same either way; the studio's viewport and `mien render
+        #: --no-wrinkles` turn it off.
+        self.wrinkles = True
 
         # 1. Programs: deformation and normal passes (transform feedback), drawing, overlays, backdrop.
         d = self.defines
@@ -144,6 +149,7 @@ class FaceRenderer:
         #: that fetch their deformed position and normal by face-vertex index.
         self.gather = face.surface is not None
         gd = {"MIEN_GATHER": 1} if self.gather else {}
+        self.wrinkle_program = ctx.program(vertex_shader=load_source("wrinkles.vert"), varyings=("v_wrinkle",))
         self.shade_program = ctx.program(vertex_shader=load_source("shade.vert", gd),
                                          fragment_shader=load_source("shade.frag"))
         self.overlay_program = ctx.program(vertex_shader=load_source("overlay.vert", d),
@@ -151,6 +157,10 @@ class FaceRenderer:
         self.background_program = ctx.program(vertex_shader=load_source("background.vert"),
                                               fragment_shader=load_source("background.frag"))
         self.write_rig(self.deform_program)
+        self.wrinkle_pack = pack_wrinkles(face)
+        for name in WRINKLE_UNIFORMS:
+            if name in self.wrinkle_program:
+                uniform(self.wrinkle_program, name).write(self.wrinkle_pack.uniforms[name].tobytes())
 
         # 2. Buffers. The position buffer holds (hi, lo) float triples per vertex (24 bytes), padded to
         # whole texture rows so it can be copied into the position texture the normal pass reads.
@@ -160,6 +170,11 @@ class FaceRenderer:
         # normal (3) + crease (1) per vertex; whole texture rows when the draw pass reads it as a texture
         self._n_rows = _texture_rows(n)
         self.normal_buffer = ctx.buffer(reserve=(self._n_rows * TEXTURE_WIDTH if self.gather else max(n, 1)) * 16)
+        # Wrinkle amplitudes (4 floats per vertex), whole texture rows when the draw pass reads a texture.
+        self.wrinkle_mask_buffer = ctx.buffer(self.wrinkle_pack.masks.tobytes())
+        self.wrinkle_buffer = ctx.buffer(reserve=(self._n_rows * TEXTURE_WIDTH if self.gather else max(n, 1)) * 16)
+        self.wrinkle_phase_buffer = ctx.buffer(self.wrinkle_pack.phase.tobytes() if n else b"\0" * 32)
+        self.wrinkle_texture: moderngl.Texture | None = None
         assert face.labels is not None
         materials = vertex_materials(face)
         self.material_buffer = ctx.buffer(materials.tobytes())
@@ -173,7 +188,8 @@ class FaceRenderer:
         if self.gather:
             self.position_texture = ctx.texture((TEXTURE_WIDTH, self._rows), 3, dtype="f4")
             self.normal_texture = ctx.texture((TEXTURE_WIDTH, self._n_rows), 4, dtype="f4")
-            for tex in (self.position_texture, self.normal_texture):
+            self.wrinkle_texture = ctx.texture((TEXTURE_WIDTH, self._n_rows), 4, dtype="f4")
+            for tex in (self.position_texture, self.normal_texture, self.wrinkle_texture):
                 tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
         if not self.ssbo:
             # Without storage buffers: the ring two entries per RG32I texel, positions copied into a texture.
@@ -192,6 +208,8 @@ class FaceRenderer:
         self.normals_vao = ctx.vertex_array(self.normals_program, [
             (self.adjacency_buffer, "2i", "in_adjacency"),
             (self.position_buffer, "3f 3f", "in_hi", "in_lo")])
+        self.wrinkle_vao = ctx.vertex_array(self.wrinkle_program, [
+            (self.wrinkle_mask_buffer, " ".join(WRINKLE_ATTRIBUTES.values()), *WRINKLE_ATTRIBUTES)])
         stride_rest = 4 * (sum(int(f[0]) for f in DEFORM_ATTRIBUTES.values()) - 3)  # after in_rest
         self.draw_buffers: list[moderngl.Buffer] = []
         self.texture_array: moderngl.TextureArray | None = None
@@ -209,7 +227,9 @@ class FaceRenderer:
                 self.shade_program,
                 [(self.position_buffer, "3f 12x", "in_position"),
                  (self.normal_buffer, "3f 1f", "in_normal", "in_crease"),
-                 (self.rig_buffer, f"3f {stride_rest}x", "in_rest"), (self.material_buffer, "2i", "in_material")],
+                 (self.rig_buffer, f"3f {stride_rest}x", "in_rest"), (self.material_buffer, "2i", "in_material"),
+                 (self.wrinkle_buffer, "4f", "in_wrinkle"),
+                 (self.wrinkle_phase_buffer, "4f 4f", "in_wphase_a", "in_wphase_b")],
                 index_buffer=self.index_buffer, index_element_size=4)
         self._tiny = ctx.simple_framebuffer((1, 1))
         self._background_vao = ctx.vertex_array(self.background_program, [])
@@ -248,12 +268,13 @@ class FaceRenderer:
         rest = np.ascontiguousarray(face.rest[source], dtype=np.float32)
         per = [ctx.buffer(source.astype(np.int32).tobytes()), ctx.buffer(uv.astype(np.float32).tobytes()),
                ctx.buffer(mat.astype(np.int32).tobytes()), ctx.buffer(rest.tobytes()),
-               ctx.buffer(np.ascontiguousarray(materials[source]).tobytes())]
+               ctx.buffer(np.ascontiguousarray(materials[source]).tobytes()),
+               ctx.buffer(np.ascontiguousarray(self.wrinkle_pack.phase[source]).tobytes())]
         self.draw_buffers = per
         self.draw_vao = ctx.vertex_array(
             self.shade_program,
             [(per[0], "i", "in_source"), (per[1], "2f", "in_uv"), (per[2], "i", "in_mat"), (per[3], "3f", "in_rest"),
-             (per[4], "2i", "in_material")],
+             (per[4], "2i", "in_material"), (per[5], "4f 4f", "in_wphase_a", "in_wphase_b")],
             index_buffer=self.index_buffer, index_element_size=4)
         self.n_draw_vertices = len(source)
         prog = self.shade_program
@@ -317,10 +338,13 @@ class FaceRenderer:
         self.revision += 1
         self.deform_pass()
         self.normal_pass()
+        self.wrinkle_pass()
         if self.gather:
             assert self.position_texture is not None and self.normal_texture is not None
+            assert self.wrinkle_texture is not None
             self.position_texture.write(self.position_buffer)  # GPU-side copies (pixel unpack buffer)
             self.normal_texture.write(self.normal_buffer)
+            self.wrinkle_texture.write(self.wrinkle_buffer)
         self._dirty = False
         return True
 
@@ -351,6 +375,23 @@ class FaceRenderer:
             uniform(self.normals_program, "u_corners").value = 1
         self.normals_vao.transform(self.normal_buffer, mode=moderngl.POINTS, vertices=self.n_vertices)
         _restore(prev)
+
+    def wrinkle_pass(self) -> None:
+        """Transform feedback of ``wrinkles.vert``: each vertex's wrinkle amplitude per slot for the current
+        state into the wrinkle buffer (facecore.wrinkles.vertex_weights is its reference)."""
+        assert self._controls is not None
+        uniform(self.wrinkle_program, "u_wcontrols").write(wrinkle_controls(self._controls).tobytes())
+        prev = self.ctx.fbo
+        self._tiny.use()
+        self.wrinkle_vao.transform(self.wrinkle_buffer, mode=moderngl.POINTS, vertices=self.n_vertices)
+        _restore(prev)
+
+    def wrinkle_amplitudes(self) -> F64:
+        """(V, 4) the wrinkle amplitude per slot, read back from the wrinkle buffer."""
+        self.ensure_deformed()
+        raw = self.wrinkle_buffer.read(size=self.n_vertices * 16)
+        out: F64 = np.frombuffer(raw, dtype=np.float32).reshape(-1, 4).astype(np.float64)
+        return out
 
     def positions(self) -> F64:
         """Deformed positions (V, 3) float64, read back from the position buffer (hi + lo: with fp64 they
@@ -465,6 +506,8 @@ class FaceRenderer:
         uniform(prog, "u_mode").value = 0
         uniform(prog, "u_key_dir").value = tuple(key_light_direction(*self.key_light[:2]))
         uniform(prog, "u_key_gain").value = float(self.key_light[2])
+        if "u_wrinkles" in prog:
+            uniform(prog, "u_wrinkles").value = 1.0 if self.wrinkles and self.wrinkle_pack.active else 0.0
         if wireframe:
             ctx.polygon_offset = (1.0, 1.0)
         self._render_mesh(prog, blend_clear=True)
@@ -502,6 +545,9 @@ class FaceRenderer:
             self.normal_texture.use(3)
             uniform(prog, "u_positions").value = 2
             uniform(prog, "u_normals").value = 3
+            if self.wrinkle_texture is not None and "u_wrinkle_amp" in prog:
+                self.wrinkle_texture.use(5)
+                uniform(prog, "u_wrinkle_amp").value = 5
             if self.texture_array is not None:
                 self.texture_array.use(4)
             if "u_textures" in prog:
@@ -568,8 +614,10 @@ class FaceRenderer:
                            self.rig_buffer, self.position_buffer, self.normal_buffer, self.material_buffer,
                            self.index_buffer, self.adjacency_buffer, self.ring_buffer, self._tiny,
                            self.deform_program, self.normals_program, self.shade_program, self.overlay_program,
-                           self.background_program]
-        objs += [t for t in (self.corner_texture, self.position_texture, self.normal_texture, self.texture_array)
+                           self.background_program, self.wrinkle_vao, self.wrinkle_program, self.wrinkle_mask_buffer,
+                           self.wrinkle_buffer, self.wrinkle_phase_buffer]
+        objs += [t for t in (self.corner_texture, self.position_texture, self.normal_texture, self.texture_array,
+                             self.wrinkle_texture)
                  if t is not None]
         objs += self.draw_buffers
         for o in objs:
