@@ -205,3 +205,21 @@ def test_wrinkles_change_the_picture_only_where_and_when_they_should(builtin: fc
     rows = np.flatnonzero(diff.max(axis=1) > 12)
     assert len(rows) > 5, "forehead lines show"
     assert rows.max() < size[1] * 0.45, "and only on the forehead (the upper part of the face frame)"
+
+
+@pytest.mark.gl
+def test_mien_render_and_sheet_take_no_wrinkles(tmp_path: Path, builtin: fc.Face):
+    from PIL import Image
+
+    from app.cli import main
+
+    out = {}
+    for flag in ([], ["--no-wrinkles"]):
+        path = tmp_path / f"surprise{len(flag)}.png"
+        assert main(["render", "surprise", "-o", str(path), "--size", "128x128", *flag]) == 0
+        out[len(flag)] = np.asarray(Image.open(path)).astype(int)
+        sheet = tmp_path / f"sheet{len(flag)}.png"
+        assert main(["sheet", "surprise", "-o", str(sheet), "--size", "96x96", *flag]) == 0
+        out[10 + len(flag)] = np.asarray(Image.open(sheet)).astype(int)
+    assert np.abs(out[0] - out[1]).max() > 12, "surprise raises the brows: forehead lines unless told not to"
+    assert np.abs(out[10] - out[11]).max() > 12

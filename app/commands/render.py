@@ -2,7 +2,7 @@
 
     mien render UNIT.yaml -o OUT.png|.gif|.mp4 [--size WxH] [--fps N] [--time T]
                 [--view front|three_quarter|side] [--face FACE.yaml] [--frame face|head]
-                [--overlay muscles ...] [--wireframe]
+                [--overlay muscles ...] [--wireframe] [--no-wrinkles]
 
 A PNG shows one instant: the unit's end state, or the state at ``--time`` seconds. A GIF or MP4 shows
 the whole unit sampled at ``--fps`` frames per second, with a progress bar on stderr. UNIT may also be a
@@ -39,6 +39,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--overlay", nargs="+", choices=list(OVERLAYS), default=[], metavar="LAYER",
                    help=f"draw rig overlays: {', '.join(OVERLAYS)}")
     p.add_argument("--wireframe", action="store_true", help="draw the mesh edges")
+    p.add_argument("--no-wrinkles", dest="wrinkles", action="store_false",
+                   help="leave out the wrinkle shading (forehead lines, crow's feet, folds)")
     p.set_defaults(func=run)
 
 
@@ -75,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
         size = even_size(size)
     camera = Camera.framed(face, args.view, aspect=size[0] / size[1], region=args.frame)
     options = {"camera": camera, "overlays": tuple(args.overlay), "wireframe": args.wireframe,
-               "supersample": supersample_for(size)}
+               "supersample": supersample_for(size), "wrinkles": getattr(args, "wrinkles", True)}
 
     if fmt == ".png":
         if args.time is not None and not unit.start <= args.time <= unit.end:

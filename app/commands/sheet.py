@@ -1,6 +1,7 @@
 """``mien sheet``: a labelled grid of the end states of several units, to compare presets at a glance.
 
     mien sheet UNIT.yaml [UNIT.yaml ...] -o SHEET.png [--size WxH] [--columns N] [--view VIEW] [--face F]
+               [--no-wrinkles]
 
 Each cell is one unit's end state rendered at ``--size`` (default 320x320) with the unit's name under it.
 """
@@ -33,6 +34,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--face", metavar="FACE.yaml", help="a face file from mien rig (default: the built-in head)")
     p.add_argument("--frame", choices=["face", "head"], default="face",
                    help="what the view frames: the face, brows to chin (default), or the whole head")
+    p.add_argument("--no-wrinkles", dest="wrinkles", action="store_false",
+                   help="leave out the wrinkle shading (forehead lines, crow's feet, folds)")
     p.set_defaults(func=run)
 
 
@@ -99,7 +102,8 @@ def run(args: argparse.Namespace) -> int:
     cells = []
     bar = Progress(len(units), "sheet") if len(units) > 1 else None
     for k, unit in enumerate(units):
-        cells.append(render_image(face, unit.end_state, size, camera=camera, supersample=supersample_for(size)))
+        cells.append(render_image(face, unit.end_state, size, camera=camera, supersample=supersample_for(size),
+                                  wrinkles=getattr(args, "wrinkles", True)))
         if bar is not None:
             bar.step(k + 1)
     labels = [getattr(u, "name", None) or str(a) for u, a in zip(units, args.units, strict=True)]

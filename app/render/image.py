@@ -30,18 +30,20 @@ def renderer_for(face: Face) -> FaceRenderer:
 
 def render_image(face: Face, r: object, size: tuple[int, int] = (640, 640), view: str = "front", *,
                  camera: Camera | None = None, overlays: Iterable[str] = (), wireframe: bool = False,
-                 supersample: int = 2, region: str = "head") -> NDArray[np.uint8]:
+                 supersample: int = 2, region: str = "head", wrinkles: bool = True) -> NDArray[np.uint8]:
     """The face in state ``r`` (39,) as an (H, W, 3) uint8 image, top row first.
 
     ``view``: front / three_quarter / side, framed on the rest ``region`` ("head" or "face"; a turning
     head moves in a still frame); ``camera`` overrides both. ``supersample``: render at that many times
-    the size and average down (anti-aliasing that works on every GL, llvmpipe included).
+    the size and average down (anti-aliasing that works on every GL, llvmpipe included). ``wrinkles``:
+    draw the wrinkle shading (:attr:`FaceRenderer.wrinkles`; no difference on a neutral face).
     """
     w, h = int(size[0]), int(size[1])
     if w <= 0 or h <= 0:
         raise ValueError(f"image size must be positive, got {size}")
     fr = renderer_for(face)
     fr.update(r)
+    fr.wrinkles = bool(wrinkles)
     cam = camera or Camera.framed(face, view, aspect=w / h, region=region)
     s = max(1, int(supersample))
     fr.draw(cam, (w * s, h * s), overlays=overlays, wireframe=wireframe)
