@@ -46,9 +46,9 @@ def facs_clip(seed: int = 0, poses: int = 3, rest: float = 0.5, ramp: float = 0.
                 description="random FACS combinations: " + ", ".join(codes), provenance={"facs_mix": codes})
 
 
-def speech_turn_clip(rest: float = 0.5, duration: float = 2.5) -> Unit:
-    """Rest, then a head turn (yaw to +25 and -25 degrees, a nod, a little roll) while the jaw and lips
-    move as in speech, with a blink; back to rest."""
+def speech_turn_clip(rest: float = 0.5, duration: float = 2.5, yaw: float = 30.0) -> Unit:
+    """Rest, then a head turn (yaw to +``yaw`` and -``yaw`` degrees, a nod, a little roll) while the jaw
+    and lips move as in speech, with a blink; back to rest."""
     key_t = rest + np.arange(0.0, duration + 1e-9, 0.125)
     u = (key_t - rest) / duration
     vals = np.zeros((len(key_t), N_CONTROLS))
@@ -56,7 +56,7 @@ def speech_turn_clip(rest: float = 0.5, duration: float = 2.5) -> Unit:
                     0.1, 0.3, 0.05, 0.2, 0.0])
     vals[:, INDEX["jaw_open"]] = np.resize(jaw, len(key_t)) * np.sin(np.pi * u) ** 0.5
     vals[:, INDEX["orbicularis_oris"]] = 0.3 * np.clip(np.sin(2 * np.pi * 2 * u), 0, None)
-    vals[:, INDEX["head_yaw"]] = 25.0 * np.sin(2 * np.pi * u)
+    vals[:, INDEX["head_yaw"]] = yaw * np.sin(2 * np.pi * u)
     vals[:, INDEX["head_pitch"]] = 10.0 * np.sin(np.pi * u) ** 2 * np.cos(2 * np.pi * u)
     vals[:, INDEX["head_roll"]] = 5.0 * np.sin(np.pi * u)
     blink = np.argmin(np.abs(u - 0.55))
