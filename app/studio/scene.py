@@ -235,6 +235,7 @@ def draw_viewport(st: StudioState, size: tuple[int, int], live: bool) -> None:
             st.deforms += 1
         st.render_scale = scale
         draw_size = (max(16, int(size[0] * scale)), max(16, int(size[1] * scale)))
+        fr.wrinkles = st.view.wrinkles
         st.tex = fr.draw(st.camera, draw_size, overlays=overlays(st), wireframe=st.view.wireframe,
                          # teach: no picking mid-drag; rig: the drag itself picks (the picture is still)
                          pick=(st.teach.active and st.teach.dragging is None) or st.rig.active,
@@ -258,6 +259,7 @@ def viewport_image(st: StudioState) -> NDArray[np.uint8]:
     if st.renderer is None or st.camera is None or st.gl is None or st.fb_size[1] <= 0:
         raise MienError("nothing drawn yet")
     st.renderer.update(st.current_state())
+    st.renderer.wrinkles = st.view.wrinkles
     st.renderer.draw(st.camera, st.fb_size, overlays=overlays(st), wireframe=st.view.wireframe,
                      background=BACKGROUND)
     st.gl.screen.use()

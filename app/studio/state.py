@@ -59,6 +59,7 @@ class ViewSettings:
     wireframe: bool = False
     show_muscles: bool = False
     show_points: bool = False
+    wrinkles: bool = True  # the wrinkle shading (FaceRenderer.wrinkles)
     # Resolution factor of the viewport while a widget is dragged or playback runs (1 = always full). Half
     # resolution blurs the face as it moves for a few milliseconds (`mien bench`): full by default.
     interactive_scale: float = 1.0

@@ -57,6 +57,9 @@ def toolbar(st: StudioState) -> None:
     c, st.view.show_points = imgui.checkbox("Points", st.view.show_points)
     changed |= c
     imgui.same_line()
+    c, st.view.wrinkles = imgui.checkbox("Wrinkles", st.view.wrinkles)
+    changed |= c
+    imgui.same_line()
     c, st.teach.active = imgui.checkbox("Teach", st.teach.active)
     changed |= c
     if changed:
