@@ -7,9 +7,10 @@ the bunched lower lid with AU6/12) are drawn as a normal perturbation in ``shade
 that decides WHERE and HOW MUCH lives here, in numpy, and the GPU repeats only the cheap per-state part:
 
 1. :func:`wrinkle_rig` (once per face, from the rest mesh and its feature points, never vertex ids):
-   ``masks`` (V, R) in [0, 1], one column per :data:`REGIONS` entry, and ``phase`` (V, N_SLOTS, 2), the
-   coordinates ``(s, t)`` of each slot's line pattern: a line lies where ``s`` is an integer, ``t`` runs
-   along it (the shader varies the depth along a line with it, so lines break up as real ones do).
+   ``masks`` (V, R) in [0, 1] (times the region's strength), one column per :data:`REGIONS` entry, and
+   ``phase`` (V, N_SLOTS, 2), the coordinates ``(s, t)`` of each slot's line pattern: a line lies where
+   ``s`` is an integer, ``t`` runs along it (the shader varies the depth along a line with it, so lines
+   break up as real ones do).
 2. :func:`region_weights` (per face state): w_r = clamp(sum_k gain_k * clamp(c_k), 0, 1), a few controls
    per region; 0 at rest, so a neutral face is drawn exactly as without wrinkles.
 3. :func:`vertex_weights`: amplitude of slot j at vertex v = sum over the slot's regions of
@@ -69,20 +70,22 @@ class Slot:
 #: The slots, in shader order. Depths: a forehead line is ~0.5 mm deep at a 64 mm eye separation.
 SLOTS: tuple[Slot, ...] = (
     Slot("forehead", 0.010, 0.16, 0.55),
-    Slot("lines", 0.009, 0.18, 0.45),     # glabellar vertical lines, crow's feet
-    Slot("folds", 0.012, 0.22, 0.25),     # procerus line, nasolabial fold, lower-lid folds
-    Slot("chin", 0.012, 0.0, 0.0, dimples=True),
+    Slot("lines", 0.009, 0.18, 0.45),     # crow's feet, the procerus line
+    Slot("folds", 0.012, 0.22, 0.25),     # glabellar furrows, nasolabial fold, lower-lid folds
+    Slot("chin", 0.010, 0.0, 0.0, dimples=True),
 )
 
 
 @dataclass(frozen=True)
 class Region:
     """A masked patch of skin that wrinkles when its muscles contract: its slot and its drivers, (control
-    name, gain per unit of the control) pairs; the weight saturates at 1."""
+    name, gain per unit of the control) pairs; the weight saturates at 1. ``strength``: the mask's peak
+    (a region deeper than its slot's other regions, e.g. the glabellar furrows beside the nasolabial fold)."""
 
     name: str
     slot: int
     drive: tuple[tuple[str, float], ...]
+    strength: float = 1.0
 
 
 _M = 1.0 / 0.3  # a linear muscle at its maximum contraction (0.3) drives its region fully
@@ -93,13 +96,13 @@ REGIONS: tuple[Region, ...] = (
     Region("forehead_inner_r", 0, (("frontalis_inner_r", _M), ("frontalis_outer_r", 0.35 * _M))),
     Region("forehead_outer_l", 0, (("frontalis_outer_l", _M), ("frontalis_inner_l", 0.35 * _M))),
     Region("forehead_outer_r", 0, (("frontalis_outer_r", _M), ("frontalis_inner_r", 0.35 * _M))),
-    Region("glabella_l", 1, (("corrugator_l", _M),)),
-    Region("glabella_r", 1, (("corrugator_r", _M),)),
+    Region("glabella_l", 2, (("corrugator_l", _M),), 1.8),
+    Region("glabella_r", 2, (("corrugator_r", _M),), 1.8),
     Region("crows_feet_l", 1, (("orbicularis_oculi_l", 1.0), ("zygomatic_major_l", 0.4 * _M))),
     Region("crows_feet_r", 1, (("orbicularis_oculi_r", 1.0), ("zygomatic_major_r", 0.4 * _M))),
     # AU4's horizontal line at the root of the nose; AU9 (the nose wrinkler) creases it too.
-    Region("procerus", 2, (("procerus", _M), ("levator_labii_nasi_l", 0.4 * _M),
-                           ("levator_labii_nasi_r", 0.4 * _M))),
+    Region("procerus", 1, (("procerus", _M), ("levator_labii_nasi_l", 0.4 * _M),
+                           ("levator_labii_nasi_r", 0.4 * _M)), 1.3),
     Region("nasolabial_l", 2, (("zygomatic_major_l", _M), ("levator_labii_l", 0.8 * _M),
                                ("levator_labii_nasi_l", 0.8 * _M))),
     Region("nasolabial_r", 2, (("zygomatic_major_r", _M), ("levator_labii_r", 0.8 * _M),
@@ -145,7 +148,7 @@ def region_weights(r: object) -> F64:
 class WrinkleRig:
     """What :func:`wrinkle_rig` measures on a rest face.
 
-    masks : (V, R) float64 in [0, 1], column r the region ``REGIONS[r]``
+    masks : (V, R) float64 in [0, strength], column r the region ``REGIONS[r]``
     phase : (V, N_SLOTS, 2) float64, the pattern coordinates (s, t) of each slot
     """
 
@@ -248,18 +251,24 @@ def build_wrinkle_rig(rest: F64, faces: NDArray[np.integer], labels: NDArray[np.
         return q
 
     held = np.zeros((n, N_SLOTS), dtype=bool)  # a region of the slot already wrinkles the vertex
+    claimed = np.zeros((n, N_SLOTS), dtype=bool)  # or lies around one
 
-    def put(name: str, m: F64, s_: F64, t_: F64, near: NDArray[np.bool_] | None = None) -> None:
-        """Region ``name``'s mask, and its slot's phase where the mask is non-zero or (``near``: around it)
-        where no other region of the slot holds the vertex, so a triangle at a region's edge never
-        interpolates between two regions' phases while it still has some amplitude."""
+    tris = np.asarray(faces, dtype=np.int64)
+
+    def put(name: str, m: F64, s_: F64, t_: F64) -> None:
+        """Region ``name``'s mask, and its slot's phase on the mask's support and the ring of vertices
+        around it (where no other region of the slot claimed them first): every triangle with some
+        amplitude then interpolates one region's phase, never between two regions' phases."""
         reg = REGIONS[col[name]]
-        m = np.clip(m, 0.0, 1.0)
+        m = np.clip(m, 0.0, 1.0) * reg.strength
         sel = m > 0.0
-        write = sel | ((near if near is not None else sel) & ~held[:, reg.slot])
+        ring = np.zeros(n, dtype=bool)
+        ring[tris[sel[tris].any(axis=1)].ravel()] = True
+        write = sel | (ring & ~held[:, reg.slot] & ~claimed[:, reg.slot])
         phase[write, reg.slot, 0] = s_[write]
         phase[write, reg.slot, 1] = t_[write]
         held[:, reg.slot] |= sel
+        claimed[:, reg.slot] |= write
         masks[:, col[name]] = m
 
     # 0. Where wrinkles may go: outer skin and lids (not lips, eyes, teeth or the mouth), facing forward.
@@ -268,7 +277,6 @@ def build_wrinkle_rig(rest: F64, faces: NDArray[np.integer], labels: NDArray[np.
     skin = np.ones(n) if labels is None else np.isin(np.asarray(labels), skin_ids).astype(np.float64)
     nrm = vertex_normals(rest, np.asarray(faces, dtype=np.int64)) @ fr.rot.T  # in frame axes
     front = smoothstep(0.05, 0.45, nrm[:, 2]) * skin
-    everywhere = np.ones(n, dtype=bool)  # a slot with one phase field for all of its regions
 
     # 1. Forehead lines (frontalis): parallel to the brows near them, flatter higher up; from just above
     # the brows to short of the hairline (11.1 where given, else a typical forehead height).
@@ -291,8 +299,8 @@ def build_wrinkle_rig(rest: F64, faces: NDArray[np.integer], labels: NDArray[np.
         xs = sgn * inner_x
         inner = smoothstep(-0.25, 0.25, xs) * (1.0 - smoothstep(0.3, 0.65, xs))
         outer = smoothstep(0.3, 0.65, xs) * (1.0 - smoothstep(1.0, 1.25, xs))
-        put(f"forehead_inner_{side}", inner * band, s0, t0, everywhere)
-        put(f"forehead_outer_{side}", outer * band, s0, t0, everywhere)
+        put(f"forehead_inner_{side}", inner * band, s0, t0)
+        put(f"forehead_outer_{side}", outer * band, s0, t0)
 
     # 2. Glabellar lines (corrugator): one or two near-vertical furrows each side of the midline, between
     # the inner brow heads, from the root of the nose to a little above the brows.
@@ -308,9 +316,8 @@ def build_wrinkle_rig(rest: F64, faces: NDArray[np.integer], labels: NDArray[np.
     t1 = y * eh / (x_gap * es)
     vert = _win(y, g0 - 0.04, g0 + 0.04, g1 - 0.08, g1) * front
     across = _win(ax, 0.15 * x_brow_in, 0.25 * x_brow_in, 0.75 * x_brow_in, x_brow_in)
-    near = (ax < 1.3 * x_brow_in) & (y > g0 - 0.15) & (y < g1 + 0.15)
-    put("glabella_l", across * vert * (x > 0), s1, t1, near & (x >= 0))
-    put("glabella_r", across * vert * (x < 0), s1, t1, near & (x < 0))
+    put("glabella_l", across * vert * (x > 0), s1, t1)
+    put("glabella_r", across * vert * (x < 0), s1, t1)
 
     # 3. Crow's feet (orbicularis oculi): lines fanning out from each outer eye corner (whichever of the
     # corner points lies further out), a little more upward further from the corner.
@@ -326,14 +333,14 @@ def build_wrinkle_rig(rest: F64, faces: NDArray[np.integer], labels: NDArray[np.
         side_front = smoothstep(-0.3, 0.1, nrm[:, 2]) * skin * (sgn * nrm[:, 0] > -0.2)
         m = (_win(rad, 0.06, 0.14, 0.32, 0.45) * _win(np.degrees(ang), -55.0, -35.0, 30.0, 50.0)
              * smoothstep(0.0, 0.5, lat / np.maximum(rad * es, 1e-9)) * side_front)
-        put(f"crows_feet_{side}", m * take, (ang + 0.25 * rad) / np.radians(11.0), rad * 4.0, take)
+        put(f"crows_feet_{side}", m * take, (ang + 0.25 * rad) / np.radians(11.0), rad * 4.0)
 
     # 4. Procerus line: across the root of the nose, a little above the inner eye corners.
     y_p = y_canthus + 0.3 * rise
     sp = 0.07 * es / eh  # in eh units
     proc = (_win(ax, -1.0, 0.0, 0.45 * x_brow_in, 0.8 * x_brow_in)
             * _win(y, y_p - 2.0 * sp, y_p - 0.8 * sp, y_p + 0.8 * sp, y_p + 2.0 * sp) * front)
-    put("procerus", proc, (y - y_p) / (2.2 * sp), x / 0.3, (ax < x_brow_in) & (np.abs(y - y_p) < 4.0 * sp))
+    put("procerus", proc, (y - y_p) / (2.2 * sp), x / 0.3)
 
     # 5. Nasolabial fold: from above the nose wing down and out, past the mouth corner at a finger's
     # width, to below it; one broad groove (s = 0 on the fold; |s| < 1/2 is kept).
@@ -353,7 +360,7 @@ def build_wrinkle_rig(rest: F64, faces: NDArray[np.integer], labels: NDArray[np.
         s = signed / width
         along = _win(arc / total, -0.01, 0.12, 0.75, 1.0)
         m = (1.0 - smoothstep(0.3, 0.5, np.abs(s))) * along * front
-        put(f"nasolabial_{side}", np.where(take, m, 0.0), s, arc / (0.3 * es), take)
+        put(f"nasolabial_{side}", np.where(take, m, 0.0), s, arc / (0.3 * es))
 
     # 6. Lower lid folds: arcs under each lower lid (the curve through the eye corners and 3.3 / 3.4),
     # from a few millimetres below the lid margin into the upper cheek.
@@ -369,7 +376,7 @@ def build_wrinkle_rig(rest: F64, faces: NDArray[np.integer], labels: NDArray[np.
         span = x_outr - x_in
         m = (_win(xx, x_in - 0.05 * span, x_in + 0.25 * span, x_outr - 0.05 * span, x_outr + 0.2 * span)
              * _win(below, 0.03, 0.06, 0.15, 0.21) * front) * 0.75
-        put(f"lower_lid_{side}", m * take, (below - 0.09) / 0.07, xx / 0.25, take)
+        put(f"lower_lid_{side}", m * take, (below - 0.09) / 0.07, xx / 0.25)
 
     # 7. Chin boss (mentalis): dimpled skin over the chin, around 2.10, split at the midline.
     c2 = P("2.10")
@@ -379,7 +386,7 @@ def build_wrinkle_rig(rest: F64, faces: NDArray[np.integer], labels: NDArray[np.
     cell = 0.12 * es
     chin = (1.0 - smoothstep(0.6, 1.0, ell)) * front
     s3, t3 = x * es / cell, y * eh / cell
-    put("chin_l", chin * smoothstep(-0.08, 0.08, x), s3, t3, everywhere)
-    put("chin_r", chin * (1.0 - smoothstep(-0.08, 0.08, x)), s3, t3, everywhere)
+    put("chin_l", chin * smoothstep(-0.08, 0.08, x), s3, t3)
+    put("chin_r", chin * (1.0 - smoothstep(-0.08, 0.08, x)), s3, t3)
     return WrinkleRig(masks, phase)
 

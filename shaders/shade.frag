@@ -95,10 +95,12 @@ vec3 eye_albedo(vec3 dir, vec3 fwd) {
 float wrinkle_height(vec4 shape, vec2 st) {
     const float TAU = 6.2831853;
     if (shape.w > 0.5) {
-        // Two skewed grids of soft bumps: irregular enough to read as dimpled skin, smooth to the touch.
-        float n = sin(TAU * st.x) * sin(TAU * st.y)
-                + 0.7 * sin(TAU * (0.62 * st.x + 0.79 * st.y) + 1.1) * sin(TAU * (0.79 * st.x - 0.62 * st.y) + 0.4);
-        return -0.25 * (n + 1.7) / 1.7;
+        // Two skewed, warped grids of soft bumps: irregular enough to read as dimpled skin (no visible
+        // rows), smooth enough to stay bumps rather than pits.
+        vec2 w = st + 0.12 * vec2(sin(TAU * 0.43 * st.y + 0.7), sin(TAU * 0.37 * st.x + 1.9));
+        float n = sin(TAU * w.x) * sin(TAU * w.y)
+                + 0.7 * sin(TAU * (0.62 * w.x + 0.79 * w.y) + 1.1) * sin(TAU * (0.79 * w.x - 0.62 * w.y) + 0.4);
+        return -0.4 * smoothstep(-0.9, 1.5, n);
     }
     float k = floor(st.x + 0.5);
     float d = (st.x - k) / max(shape.y, 1e-3);

@@ -112,7 +112,8 @@ def test_masks_stay_off_eyes_lips_teeth_and_the_back_of_the_head(face: fc.Face):
     fr = face_frame({k: face.rest[v] for k, v in face.landmarks.items()})
     behind = fr.local(face.rest)[:, 2] < -1.5  # well behind the ears' front
     assert (any_mask[behind] == 0).all()
-    assert wr.masks.min() >= 0.0 and wr.masks.max() <= 1.0
+    assert wr.masks.min() >= 0.0
+    assert (wr.masks.max(axis=0) <= [r.strength for r in REGIONS]).all()
 
 
 def test_masks_mirror_on_the_symmetric_built_in_head(builtin: fc.Face):
@@ -188,18 +189,14 @@ def test_gpu_wrinkle_amplitudes_equal_the_cpu_reference(face: fc.Face, ctx):
 def test_wrinkles_change_the_picture_only_where_and_when_they_should(builtin: fc.Face):
     from app.render.image import render_image, renderer_for
 
-    fr = renderer_for(builtin)
     size = (160, 160)
-    try:
-        fr.wrinkles = False
-        rest_off = render_image(builtin, fc.zeros(), size, region="face")
-        r = at_max("frontalis_inner_l", "frontalis_inner_r", "frontalis_outer_l", "frontalis_outer_r")
-        brows_off = render_image(builtin, r, size, region="face")
-        fr.wrinkles = True
-        rest_on = render_image(builtin, fc.zeros(), size, region="face")
-        brows_on = render_image(builtin, r, size, region="face")
-    finally:
-        fr.wrinkles = True
+    r = at_max("frontalis_inner_l", "frontalis_inner_r", "frontalis_outer_l", "frontalis_outer_r")
+    rest_off = render_image(builtin, fc.zeros(), size, region="face", wrinkles=False)
+    brows_off = render_image(builtin, r, size, region="face", wrinkles=False)
+    assert renderer_for(builtin).wrinkles is False
+    rest_on = render_image(builtin, fc.zeros(), size, region="face")
+    brows_on = render_image(builtin, r, size, region="face")
+    assert renderer_for(builtin).wrinkles is True
     assert np.array_equal(rest_on, rest_off), "a neutral face is drawn exactly as without wrinkles"
     diff = np.abs(brows_on.astype(int) - brows_off.astype(int)).max(axis=2)
     rows = np.flatnonzero(diff.max(axis=1) > 12)
