@@ -7,7 +7,8 @@ Writes, into DIR: the head at rest from three views (``head_front.png``, ``head_
 ``happy_o.png``, ``sad_o.png``, ``bittersweet.png``, like its figures 4 to 10) and all six in one sheet
 (``experiments.png``), the yawn as ``yawn.gif``, and the rig overlays and wireframe (``rig_overlay.png``,
 ``head_wireframe.png``) for docs/rendering.md, and the 52 ARKit blendshapes of ``mien export --arkit`` in
-one labelled sheet (``arkit_sheet.png``) for docs/arkit.md. Every file is rewritten atomically.
+one labelled sheet (``arkit_sheet.png``) for docs/arkit.md, and the wrinkle shading off and on for the
+muscles that fold the skin (``wrinkles.png``, docs/rendering.md). Every file is rewritten atomically.
 """
 
 from __future__ import annotations
@@ -45,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
         raise MienError(f"--fps {args.fps!r}: expected a number of frames per second in (0, 120]")
     out = check_output_folder(args.dir)
     names = [*VIEW_FILES.values(), "head_wireframe.png", "rig_overlay.png", *(f"{u}.png" for u in EXPERIMENTS),
-             "experiments.png", "yawn.gif", "arkit_sheet.png"]
+             "experiments.png", "yawn.gif", "arkit_sheet.png", "wrinkles.png"]
     # Every target is checked first; the pictures are written into a temporary folder and moved into place
     # together at the end, so a failure halfway leaves DIR as it was.
     with OutputSet(out, names) as files:
@@ -111,11 +112,42 @@ def _make(args: argparse.Namespace, files: OutputSet, size: tuple[int, int], gif
     # 4. The ARKit pack, each shape at full weight, 52 cells of 0.43 the still size (220 at the default 512).
     cell = (max(16, round(size[0] * ARKIT_SCALE)), max(16, round(size[1] * ARKIT_SCALE)))
     save("arkit_sheet.png", arkit_sheet(face, cell))
+
+    # 5. Wrinkles: each folding muscle group at its maximum, without and with the wrinkle shading.
+    cell = (max(16, round(size[0] * WRINKLE_SCALE)), max(16, round(size[1] * WRINKLE_SCALE)))
+    save("wrinkles.png", wrinkle_sheet(face, cell))
     return written
 
 
 ARKIT_SCALE = 0.43
 ARKIT_CELL = (220, 220)
+WRINKLE_SCALE = 0.6
+#: The muscle groups of ``wrinkles.png``, each at its maximum: label -> controls.
+WRINKLE_POSES: dict[str, tuple[str, ...]] = {
+    "frontalis": ("frontalis_inner_l", "frontalis_inner_r", "frontalis_outer_l", "frontalis_outer_r"),
+    "corrugator + procerus": ("corrugator_l", "corrugator_r", "procerus"),
+    "orbicularis oculi": ("orbicularis_oculi_l", "orbicularis_oculi_r"),
+    "zygomatic major": ("zygomatic_major_l", "zygomatic_major_r"),
+    "mentalis": ("mentalis_l", "mentalis_r"),
+}
+
+
+def wrinkle_sheet(face, cell: tuple[int, int] = (307, 307)):  # type: ignore[no-untyped-def]
+    """:data:`WRINKLE_POSES` on ``face``, front view of the face: a row without the wrinkle shading over a
+    row with it, labelled: (H, W, 3)."""
+    from app.commands.sheet import contact_sheet
+    from app.render.camera import Camera
+    from app.render.image import render_image
+    from facecore.controls import HI, INDEX, from_mapping
+
+    camera = Camera.framed(face, "front", aspect=cell[0] / cell[1], region="face")
+    cells, labels = [], []
+    for on in (False, True):
+        for label, names in WRINKLE_POSES.items():
+            r = from_mapping({n: HI[INDEX[n]] for n in names})
+            cells.append(render_image(face, r, cell, camera=camera, wrinkles=on))
+            labels.append(f"{label}{', wrinkles' if on else ''}")
+    return contact_sheet(cells, labels, columns=len(WRINKLE_POSES))
 
 
 def arkit_sheet(face, cell: tuple[int, int] = ARKIT_CELL, columns: int = 8):  # type: ignore[no-untyped-def]
