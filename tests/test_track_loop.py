@@ -78,20 +78,20 @@ def _pair(loops, key: str, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarra
 
 # Measured on this machine (built-in head, 640x480, 20 fps; docs/track.md): where a target is missed.
 CORR_MISSED = {
-    ("facs", "frontalis_inner_l"): 0.79, ("facs", "frontalis_inner_r"): 0.00, ("facs", "procerus"): 0.89,
-    ("facs", "nasalis_l"): 0.00, ("facs", "nasalis_r"): 0.00, ("facs", "levator_labii_nasi_l"): 0.70,
-    ("facs", "levator_labii_nasi_r"): 0.01, ("facs", "levator_labii_l"): 0.87, ("facs", "levator_labii_r"): 0.85,
-    ("facs", "zygomatic_major_r"): 0.83, ("facs", "depressor_anguli_l"): 0.29,
-    ("facs", "depressor_anguli_r"): 0.33, ("facs", "eyelid_l"): 0.58, ("facs", "eyelid_r"): 0.85,
+    ("facs", "frontalis_inner_l"): 0.84, ("facs", "frontalis_inner_r"): 0.00, ("facs", "procerus"): 0.84,
+    ("facs", "nasalis_l"): 0.00, ("facs", "nasalis_r"): 0.00, ("facs", "levator_labii_nasi_l"): 0.58,
+    ("facs", "levator_labii_nasi_r"): -0.10, ("facs", "levator_labii_l"): 0.00, ("facs", "levator_labii_r"): 0.84,
+    ("facs", "zygomatic_major_r"): 0.82, ("facs", "depressor_anguli_l"): 0.29,
+    ("facs", "depressor_anguli_r"): 0.30, ("facs", "eyelid_l"): 0.69, ("facs", "eyelid_r"): 0.86,
     ("facs", "orbicularis_oculi_l"): 0.59, ("facs", "orbicularis_oculi_r"): 0.00,
     ("facs", "orbicularis_oris"): 0.88,
-    ("speech", "eyelid_l"): 0.79, ("speech", "eyelid_r"): 0.83, ("speech", "orbicularis_oris"): 0.64,
-    ("speech", "jaw_open"): 0.64,
+    ("speech", "eyelid_l"): 0.80, ("speech", "eyelid_r"): 0.82, ("speech", "orbicularis_oris"): 0.65,
+    ("speech", "jaw_open"): 0.63,
 }
 KEY_MISSED = {  # worst error at a key, % of the range
-    ("facs", "zygomatic_major_l"): 64.4, ("facs", "zygomatic_major_r"): 51.0, ("facs", "eyelid_l"): 91.2,
-    ("facs", "eyelid_r"): 74.8, ("speech", "jaw_open"): 21.5, ("speech", "eyelid_l"): 26.3,
-    ("speech", "eyelid_r"): 27.7,
+    ("facs", "zygomatic_major_l"): 58.9, ("facs", "zygomatic_major_r"): 52.0, ("facs", "eyelid_l"): 87.5,
+    ("facs", "eyelid_r"): 80.8, ("speech", "jaw_open"): 22.6, ("speech", "eyelid_l"): 30.0,
+    ("speech", "eyelid_r"): 28.3,
 }
 
 
@@ -122,7 +122,7 @@ def test_keys_within_15_percent(loops, key: str, name: str) -> None:  # type: ig
     assert err <= KEY_TOL, f"{key}: {name} misses a key by {100 * err:.1f} % of its range"
 
 
-HEAD_MISSED = {"head_pitch": 3.25}  # worst error over the frames, degrees
+HEAD_MISSED: dict[str, float] = {}  # worst error over the frames, degrees, where above 3
 
 
 @pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.xfail(

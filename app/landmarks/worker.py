@@ -47,6 +47,9 @@ def face_mesh(images: list[Any]) -> list[Any]:
 #: One streamed record: frame index, time (s), 1 if a face was found else 0, then 478 x (x, y, z) (NaN
 #: without a face); float32. The header before the records is one JSON line; a record with index -1 ends.
 RECORD_FLOATS = 3 + 3 * N_LANDMARKS
+#: Extra passes over the first frame (measured on a still render: the landmarks move 0.9 px on the second
+#: pass, 0.2 px on the fifth, then about 0.1 px a pass, the tracker's own jitter).
+PRIME_PASSES = 5
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")
 
 
@@ -132,9 +135,10 @@ def stream(source: str, fps: float | None = None, start: float = 0.0, end: float
             res = fm.process(rgb)
             if first:
                 # The first frame is found by the detector, the next ones tracked from the last landmarks,
-                # and the two differ by a few pixels: the first frame is tracked once more from its own
-                # landmarks, so a still face starts still.
-                res = fm.process(rgb)
+                # and the two differ by a few pixels, settling over several frames: the first frame is
+                # tracked a few more times from its own landmarks, so a still face starts still.
+                for _ in range(PRIME_PASSES):
+                    res = fm.process(rgb)
                 first = False
             rec[0], rec[1] = k, t
             faces = res.multi_face_landmarks

@@ -51,6 +51,8 @@ BETA = 4.0
 SPEED_CUTOFF_HZ = 5.0
 #: The same for the head angles, beta in Hz per degree per second: a turn at 50 degrees/s passes at 26 Hz.
 HEAD_BETA = 0.5
+#: Gauss-Newton steps on the first frame (every later frame takes one, warm started).
+FIRST_FRAME_STEPS = 8
 #: The camera's vertical field of view when none is given: a webcam's or a phone's front camera.
 DEFAULT_FOV_DEG = 50.0
 
@@ -187,9 +189,12 @@ def solve_frames(frames: Sequence[Frame], width: int, height: int, face: Face, *
     prev = np.zeros(39)
     t_solve = time.perf_counter()
     for i in range(n):
-        step = ts.step(disp[i, rows] * factor, lid[i], prev, tuple(angles[i]))  # type: ignore[arg-type]
+        # One Gauss-Newton step a frame from the last frame's state; the first frame, which has no last
+        # frame, gets the steps it needs to settle (else the clip would start with a transient).
+        for _ in range(FIRST_FRAME_STEPS if i == 0 else 1):
+            step = ts.step(disp[i, rows] * factor, lid[i], prev, tuple(angles[i]))  # type: ignore[arg-type]
+            prev = step.state
         states[i], residual[i] = step.state, step.residual
-        prev = step.state
     t_end = time.perf_counter()
     t_rel = np.round(times - times[0], 9)
     prov: dict[str, Any] = {
