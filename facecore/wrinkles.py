@@ -241,7 +241,18 @@ def build_wrinkle_rig(rest: F64, faces: NDArray[np.integer], labels: NDArray[np.
     p = estimate_optional({k: np.asarray(v, dtype=np.float64) for k, v in points.items()})
     fr: FaceFrame = face_frame(p)
     es, eh = fr.es, fr.eh
-    loc = fr.local(rest)
+    tris = np.asarray(faces, dtype=np.int64)
+    # Only the front of the face wrinkles: everything below is measured on the vertices in a generous box
+    # around it (a third of the built-in head) and scattered back; the regions lie well inside the box.
+    full_loc = fr.local(rest)
+    inside = ((np.abs(full_loc[:, 0]) < 1.5) & (full_loc[:, 1] > -1.4) & (full_loc[:, 1] < 1.6)
+              & (full_loc[:, 2] > -1.0))
+    idx = np.flatnonzero(inside)
+    # The normals of the box's vertices: every triangle around one of them touches the box.
+    nrm_all = vertex_normals(rest, tris[inside[tris].any(axis=1)])
+    rest = rest[idx]
+    loc = full_loc[idx]
+    labels = None if labels is None else np.asarray(labels)[idx]
     x, y = loc[:, 0], loc[:, 1]
     ax = np.abs(x)
     col = {reg.name: i for i, reg in enumerate(REGIONS)}
@@ -253,29 +264,29 @@ def build_wrinkle_rig(rest: F64, faces: NDArray[np.integer], labels: NDArray[np.
     held = np.zeros((n, N_SLOTS), dtype=bool)  # a region of the slot already wrinkles the vertex
     claimed = np.zeros((n, N_SLOTS), dtype=bool)  # or lies around one
 
-    tris = np.asarray(faces, dtype=np.int64)
-
     def put(name: str, m: F64, s_: F64, t_: F64) -> None:
-        """Region ``name``'s mask, and its slot's phase on the mask's support and the ring of vertices
-        around it (where no other region of the slot claimed them first): every triangle with some
-        amplitude then interpolates one region's phase, never between two regions' phases."""
+        """Region ``name``'s mask (on the box's vertices), and its slot's phase on the mask's support and
+        the ring of vertices around it (where no other region of the slot claimed them first): every
+        triangle with some amplitude then interpolates one region's phase, never two regions' phases."""
         reg = REGIONS[col[name]]
         m = np.clip(m, 0.0, 1.0) * reg.strength
-        sel = m > 0.0
+        sel = np.zeros(n, dtype=bool)
+        sel[idx] = m > 0.0
         ring = np.zeros(n, dtype=bool)
         ring[tris[sel[tris].any(axis=1)].ravel()] = True
-        write = sel | (ring & ~held[:, reg.slot] & ~claimed[:, reg.slot])
-        phase[write, reg.slot, 0] = s_[write]
-        phase[write, reg.slot, 1] = t_[write]
+        write = (sel | (ring & ~held[:, reg.slot] & ~claimed[:, reg.slot])) & inside
+        w = write[idx]
+        phase[idx[w], reg.slot, 0] = s_[w]
+        phase[idx[w], reg.slot, 1] = t_[w]
         held[:, reg.slot] |= sel
         claimed[:, reg.slot] |= write
-        masks[:, col[name]] = m
+        masks[idx, col[name]] = m
 
     # 0. Where wrinkles may go: outer skin and lids (not lips, eyes, teeth or the mouth), facing forward.
     # The frame's front is +z; the back of the head lies at the same (x, y) as the forehead.
     skin_ids = [PARTS.index(k) for k in ("skin", "lids") if k in PARTS]
-    skin = np.ones(n) if labels is None else np.isin(np.asarray(labels), skin_ids).astype(np.float64)
-    nrm = vertex_normals(rest, np.asarray(faces, dtype=np.int64)) @ fr.rot.T  # in frame axes
+    skin = np.ones(len(idx)) if labels is None else np.isin(labels, skin_ids).astype(np.float64)
+    nrm = nrm_all[idx] @ fr.rot.T  # in frame axes
     front = smoothstep(0.05, 0.45, nrm[:, 2]) * skin
 
     # 1. Forehead lines (frontalis): parallel to the brows near them, flatter higher up; from just above

@@ -107,6 +107,9 @@ def _build_proxy(st: StudioState, face: Face, target: int) -> None:
         from facecore.lod import proxy_for
 
         proxy = proxy_for(face, target)
+        from facecore.wrinkles import wrinkle_rig
+
+        wrinkle_rig(proxy.face)  # cached: its renderer, made on the GUI thread, then does not measure it
     except Exception as e:  # a face the proxy cannot be made for: gestures draw the full mesh
         st.say(f"no interactive proxy for this face ({e.__class__.__name__}: {e})")
         return
