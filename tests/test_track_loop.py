@@ -195,10 +195,12 @@ def test_cli_end_to_end(loops, tmp_path: Path) -> None:  # type: ignore[no-untyp
     clip, _ = loops["speech"]
     out, seg = tmp_path / "t.yaml", tmp_path / "parts"
     code, so, se = _mien("track", clip.path, "-o", str(out), "--fov", "25", "--segment", str(seg),
-                         "--start", "0.2", "--end", "2.0", "--name", "take1")
+                         "--start", "0.2", "--end", "2.0", "--name", "take1", "--neutral", "0.25")
     assert code == 0, se
     unit = fc.load_unit(out)
     assert unit.name == "take1" and unit.provenance["track"]["start"] == pytest.approx(0.2)
+    assert unit.provenance["track"]["neutral"]["picked"] == "given"
+    assert unit.provenance["track"]["neutral"]["start"] == pytest.approx(0.25)
     assert unit.end == pytest.approx(1.8)
     assert list(seg.glob("*.yaml")) and "frames/s end to end" in so
 
