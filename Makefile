@@ -42,7 +42,7 @@ tools/node_modules/.installed: tools/package.json tools/package-lock.json
 	touch $@
 
 test: syscheck $(STAMP) $(LM_STAMP) tools/node_modules/.installed lint
-	MIEN_LANDMARK_PYTHON=$(abspath $(LM_VENV))/bin/python xvfb-run -a -s "-screen 0 1600x1000x24" $(PY) -m pytest -q
+	MIEN_LANDMARK_PYTHON=$(abspath $(LM_VENV))/bin/python xvfb-run -a -s "-screen 0 1600x1000x24" $(PY) -m pytest -q --durations=25
 
 bench: $(STAMP)
 	$(VENV)/bin/mien bench --quick
