@@ -22,11 +22,12 @@ uniform vec3 u_mouth_front;         // a rest point between the lips: how deep i
 uniform float u_mouth_depth;        // metres behind the lips over which the mouth falls into shadow
 uniform vec2 u_crease_gain;         // (how much the deepest creases darken, crease value for full effect)
 uniform int u_mode;                 // 0 shaded, 1 flat wire colour
-// Wrinkles (facecore/wrinkles.py): a height field per slot, h(s, t) <= 0 times the slot's amplitude,
-// bends the normal (bump mapping without tangents: the surface gradient from screen-space derivatives,
-// Mikkelsen 2010, "Bump Mapping Unparametrized Surfaces on the GPU") and darkens the grooves a little.
+// Wrinkles (facecore/wrinkles.py), in the MIEN_WRINKLES variant, which the renderer draws only while a
+// wrinkle region is active (the code costs llvmpipe ~40 % of a frame even where no pixel is wrinkled): a
+// height field per slot, h(s, t) <= 0 times the slot's amplitude, bends the normal (bump mapping without
+// tangents: the surface gradient from screen-space derivatives, Mikkelsen 2010, "Bump Mapping
+// Unparametrized Surfaces on the GPU") and darkens the grooves a little.
 const int N_WRINKLE_SLOTS = 4;
-uniform float u_wrinkles;                          // 1 on, 0 off (FaceRenderer.wrinkles)
 uniform vec4 u_wrinkle_shape[N_WRINKLE_SLOTS];     // (depth at amplitude 1 [m], groove half-width in s,
                                                    //  variation along a line, 1: dimples instead of lines)
 // A face's own materials (from its MTL / glTF): linear base colour and opacity, and the layer of its
@@ -47,9 +48,11 @@ in vec3 v_pos_view;
 in vec3 v_rest;
 in vec3 v_albedo;
 in float v_crease;
+#ifdef MIEN_WRINKLES
 in vec4 v_wrinkle;   // amplitude per slot, from the wrinkle pass
 in vec4 v_wphase_a;  // (s, t) of slots 0 and 1
 in vec4 v_wphase_b;  // (s, t) of slots 2 and 3
+#endif
 in vec2 v_uv;
 flat in int v_label;
 flat in int v_eye;
@@ -89,23 +92,39 @@ vec3 eye_albedo(vec3 dir, vec3 fwd) {
     return col;
 }
 
-// A slot's height at pattern coordinates st, in [-1, 0]: grooves where s is an integer (their depth
-// wandering along t, with a different wander per line so they break up instead of reading as stripes),
-// or dimples over (s, t).
-float wrinkle_height(vec4 shape, vec2 st) {
-    const float TAU = 6.2831853;
+const float TAU = 6.2831853;
+
+// The chin's dimples: two skewed, warped grids of soft bumps, irregular enough to read as dimpled skin
+// (no visible rows), smooth enough to stay bumps rather than pits. In [-0.4, 0].
+float dimple_height(vec2 st) {
+    vec2 w = st + 0.12 * vec2(sin(TAU * 0.43 * st.y + 0.7), sin(TAU * 0.37 * st.x + 1.9));
+    float n = sin(TAU * w.x) * sin(TAU * w.y)
+            + 0.7 * sin(TAU * (0.62 * w.x + 0.79 * w.y) + 1.1) * sin(TAU * (0.79 * w.x - 0.62 * w.y) + 0.4);
+    return -0.4 * smoothstep(-0.9, 1.5, n);
+}
+
+// A slot's height field at pattern coordinates st and its partial derivatives: (h, dh/ds, dh/dt), h in
+// [-1, 0]. Lines: a Gaussian groove where s is an integer, its depth wandering along t with a different
+// wander per line, so lines break up instead of reading as stripes; derivatives in closed form (one exp
+// and four sines per slot: llvmpipe runs this for every wrinkled pixel). Dimples: forward differences.
+vec3 wrinkle_field(vec4 shape, vec2 st) {
     if (shape.w > 0.5) {
-        // Two skewed, warped grids of soft bumps: irregular enough to read as dimpled skin (no visible
-        // rows), smooth enough to stay bumps rather than pits.
-        vec2 w = st + 0.12 * vec2(sin(TAU * 0.43 * st.y + 0.7), sin(TAU * 0.37 * st.x + 1.9));
-        float n = sin(TAU * w.x) * sin(TAU * w.y)
-                + 0.7 * sin(TAU * (0.62 * w.x + 0.79 * w.y) + 1.1) * sin(TAU * (0.79 * w.x - 0.62 * w.y) + 0.4);
-        return -0.4 * smoothstep(-0.9, 1.5, n);
+        const float E = 0.02;
+        float h = dimple_height(st);
+        return vec3(h, (dimple_height(st + vec2(E, 0.0)) - h) / E, (dimple_height(st + vec2(0.0, E)) - h) / E);
     }
+    const float A1 = TAU * 0.23;
+    const float A2 = TAU * 0.11;
+    float sigma = max(shape.y, 1e-3);
     float k = floor(st.x + 0.5);
-    float d = (st.x - k) / max(shape.y, 1e-3);
-    float along = 0.5 + 0.5 * sin(TAU * 0.23 * st.y + 2.4 * k) * cos(TAU * 0.11 * st.y + 1.7 * k);
-    return -exp(-d * d) * (1.0 - shape.z + shape.z * along);
+    float d = (st.x - k) / sigma;
+    float g = exp(-d * d);
+    float p1 = A1 * st.y + 2.4 * k;
+    float p2 = A2 * st.y + 1.7 * k;
+    float along = 0.5 + 0.5 * sin(p1) * cos(p2);
+    float d_along = 0.5 * (A1 * cos(p1) * cos(p2) - A2 * sin(p1) * sin(p2));
+    float depth = 1.0 - shape.z + shape.z * along;
+    return vec3(-g * depth, 2.0 * g * depth * d / sigma, -g * shape.z * d_along);
 }
 
 void main() {
@@ -124,13 +143,14 @@ void main() {
     }
     vec3 v = normalize(-v_pos_view);
 
+    float wrinkle_shadow = 1.0;
+#ifdef MIEN_WRINKLES
     // Derivatives outside any branch (they are undefined in non-uniform control flow).
     vec3 dpdx = dFdx(v_pos_view);
     vec3 dpdy = dFdy(v_pos_view);
     vec4 dax = dFdx(v_wphase_a), day = dFdy(v_wphase_a);
     vec4 dbx = dFdx(v_wphase_b), dby = dFdy(v_wphase_b);
-    float wrinkle_shadow = 1.0;
-    if (u_wrinkles > 0.0 && any(greaterThan(v_wrinkle, vec4(0.0)))) {
+    if (any(greaterThan(v_wrinkle, vec4(0.0)))) {
         vec3 r1 = cross(dpdy, n);
         vec3 r2 = cross(n, dpdx);
         float det = dot(dpdx, r1);
@@ -146,20 +166,18 @@ void main() {
                 vec2 sx = k == 0 ? dax.xy : k == 1 ? dax.zw : k == 2 ? dbx.xy : dbx.zw;
                 vec2 sy = k == 0 ? day.xy : k == 1 ? day.zw : k == 2 ? dby.xy : dby.zw;
                 vec4 shape = u_wrinkle_shape[k];
-                const float E = 0.02;
-                float h = wrinkle_height(shape, st);
-                float hs = (wrinkle_height(shape, st + vec2(E, 0.0)) - wrinkle_height(shape, st - vec2(E, 0.0))) / (2.0 * E);
-                float ht = (wrinkle_height(shape, st + vec2(0.0, E)) - wrinkle_height(shape, st - vec2(0.0, E))) / (2.0 * E);
+                vec3 f = wrinkle_field(shape, st);
                 // Surface gradients of s and t (per metre), then the chain rule through h.
                 vec3 gs = (sx.x * r1 + sy.x * r2) / det;
                 vec3 gt = (sx.y * r1 + sy.y * r2) / det;
-                grad += shape.x * amp * (hs * gs + ht * gt);
-                depth_sum += amp * -h;
+                grad += shape.x * amp * (f.y * gs + f.z * gt);
+                depth_sum += amp * -f.x;
             }
             n = normalize(n - grad);
             wrinkle_shadow = 1.0 - 0.3 * clamp(depth_sum, 0.0, 1.0);
         }
     }
+#endif
 
     float alpha = 1.0;
     if (v_mat >= 0) {

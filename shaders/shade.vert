@@ -34,20 +34,21 @@ in float in_crease;  // concavity of the deformed surface, from the normal pass
 #ifdef MIEN_GATHER
 in vec2 in_uv;
 in int in_mat;       // index into the face's source materials (u_mat_color), -1 for none
-uniform sampler2D u_wrinkle_amp;  // the wrinkle pass's amplitudes, one texel per face vertex
 #endif
-// Wrinkle shading (facecore/wrinkles.py): the wrinkle pass's amplitude per slot, and each slot's pattern
-// coordinates (s, t), slots 0-1 in _a and 2-3 in _b; fixed on the rest mesh, so the lines ride the skin.
-#ifdef DEFORM_IN_DRAW
-const vec4 in_wrinkle = vec4(0.0);
-const vec4 in_wphase_a = vec4(0.0);
-const vec4 in_wphase_b = vec4(0.0);
+// MIEN_WRINKLES, the variant drawn while some wrinkle region is active (facecore/wrinkles.py): the
+// wrinkle pass's amplitude per slot, and each slot's pattern coordinates (s, t), slots 0-1 in _a and 2-3
+// in _b, fixed on the rest mesh so the lines ride the skin. Never with DEFORM_IN_DRAW.
+#ifdef MIEN_WRINKLES
+#ifdef MIEN_GATHER
+uniform sampler2D u_wrinkle_amp;  // the wrinkle pass's amplitudes, one texel per face vertex
 #else
-#ifndef MIEN_GATHER
 in vec4 in_wrinkle;
 #endif
 in vec4 in_wphase_a;
 in vec4 in_wphase_b;
+out vec4 v_wrinkle;
+out vec4 v_wphase_a;
+out vec4 v_wphase_b;
 #endif
 in vec3 in_rest;
 in ivec2 in_material;  // (part label into facecore.face.PARTS, eye slot 0/1 or -1)
@@ -65,9 +66,6 @@ out vec3 v_rest;
 out vec3 v_albedo;
 out float v_crease;  // interpolated, so the colour changes softly across a label border (lips, lids)
 out vec2 v_uv;
-out vec4 v_wrinkle;
-out vec4 v_wphase_a;
-out vec4 v_wphase_b;
 flat out int v_label;
 flat out int v_eye;
 flat out int v_mat;
@@ -79,7 +77,6 @@ void main() {
                    in_rigid_w, in_rigid_w_lo));
     vec3 nrm = in_normal;
     float crease = in_crease;
-    vec4 wrinkle = in_wrinkle;
 #elif defined MIEN_GATHER
     int k = 2 * in_source;
     vec3 p = texelFetch(u_positions, ivec2(k % GATHER_WIDTH, k / GATHER_WIDTH), 0).xyz
@@ -87,12 +84,10 @@ void main() {
     vec4 nc = texelFetch(u_normals, ivec2(in_source % GATHER_WIDTH, in_source / GATHER_WIDTH), 0);
     vec3 nrm = nc.xyz;
     float crease = nc.w;
-    vec4 wrinkle = texelFetch(u_wrinkle_amp, ivec2(in_source % GATHER_WIDTH, in_source / GATHER_WIDTH), 0);
 #else
     vec3 p = in_position;
     vec3 nrm = in_normal;
     float crease = in_crease;
-    vec4 wrinkle = in_wrinkle;
 #endif
 #ifdef MIEN_GATHER
     v_uv = in_uv;
@@ -104,9 +99,15 @@ void main() {
     v_world = p;
     v_rest = in_rest;
     v_crease = crease;
-    v_wrinkle = wrinkle;
+#ifdef MIEN_WRINKLES
+#ifdef MIEN_GATHER
+    v_wrinkle = texelFetch(u_wrinkle_amp, ivec2(in_source % GATHER_WIDTH, in_source / GATHER_WIDTH), 0);
+#else
+    v_wrinkle = in_wrinkle;
+#endif
     v_wphase_a = in_wphase_a;
     v_wphase_b = in_wphase_b;
+#endif
     v_label = clamp(in_material.x, 0, MAX_PARTS - 1);
     v_eye = in_material.y;
     v_albedo = pow(u_part_color[v_label], vec3(2.2));  // sRGB albedo to linear

@@ -142,7 +142,7 @@ def test_the_wrinkle_pass_declares_what_the_packing_writes(builtin: fc.Face):
     assert pack.phase.shape == (builtin.n_vertices, 2 * N_SLOTS)
     shade_in = declared("shade.vert", "in")
     assert {"in_wphase_a", "in_wphase_b", "in_wrinkle"} <= set(shade_in)
-    assert {"u_wrinkles", "u_wrinkle_shape"} <= set(declared("shade.frag", "uniform"))
+    assert "u_wrinkle_shape" in declared("shade.frag", "uniform")
 
 
 def _states() -> list[tuple[str, np.ndarray]]:
@@ -181,6 +181,17 @@ def test_gpu_wrinkle_amplitudes_equal_the_cpu_reference(face: fc.Face, ctx):
         fr.update(fc.HI)
         amp = fr.wrinkle_amplitudes()
         assert (amp.max(axis=0) > 0.9).all()
+        # And the wrinkle program draws (the ICT head through its UV-split draw vertices).
+        from app.render.camera import Camera
+
+        cam = Camera.framed(face, "front", aspect=1.0, region="face")
+        pictures = []
+        fr.update(at_max(*(n for reg in REGIONS for n, _ in reg.drive)))  # the head still, facing the camera
+        for on in (False, True):
+            fr.wrinkles = on
+            fr.draw(cam, (128, 128))
+            pictures.append(fr.read_image().astype(int))
+        assert np.abs(pictures[1] - pictures[0]).max() > 12, f"{face.name}: wrinkles show"
     finally:
         fr.release()
 
@@ -196,7 +207,10 @@ def test_wrinkles_change_the_picture_only_where_and_when_they_should(builtin: fc
     assert renderer_for(builtin).wrinkles is False
     rest_on = render_image(builtin, fc.zeros(), size, region="face")
     brows_on = render_image(builtin, r, size, region="face")
-    assert renderer_for(builtin).wrinkles is True
+    fr = renderer_for(builtin)
+    assert fr.wrinkles is True and fr.wrinkled(), "raised brows draw with the wrinkle program"
+    fr.update(fc.zeros())
+    assert not fr.wrinkled(), "a neutral face draws with the plain program, as it always did"
     assert np.array_equal(rest_on, rest_off), "a neutral face is drawn exactly as without wrinkles"
     diff = np.abs(brows_on.astype(int) - brows_off.astype(int)).max(axis=2)
     rows = np.flatnonzero(diff.max(axis=1) > 12)

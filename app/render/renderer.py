@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from facecore.face import PARTS, Face
+from facecore.wrinkles import region_weights
 
 from .camera import Camera
 from .glsl import load_source
@@ -152,6 +153,12 @@ class FaceRenderer:
         self.wrinkle_program = ctx.program(vertex_shader=load_source("wrinkles.vert"), varyings=("v_wrinkle",))
         self.shade_program = ctx.program(vertex_shader=load_source("shade.vert", gd),
                                          fragment_shader=load_source("shade.frag"))
+        #: The same shading with the wrinkles (MIEN_WRINKLES), drawn only while a wrinkle region is active:
+        #: its code costs llvmpipe ~40 % of a frame even where no pixel is wrinkled, and a neutral face
+        #: drawn with the plain program is the face as it always was.
+        wd = {**gd, "MIEN_WRINKLES": 1}
+        self.wrinkle_shade_program = ctx.program(vertex_shader=load_source("shade.vert", wd),
+                                                 fragment_shader=load_source("shade.frag", wd))
         self.overlay_program = ctx.program(vertex_shader=load_source("overlay.vert", d),
                                            fragment_shader=load_source("overlay.frag"))
         self.background_program = ctx.program(vertex_shader=load_source("background.vert"),
@@ -223,12 +230,15 @@ class FaceRenderer:
             if not keep.all():
                 self.index_buffer.release()
                 self.index_buffer = ctx.buffer(np.ascontiguousarray(face.faces[keep], dtype=np.int32).tobytes())
-            self.draw_vao = ctx.vertex_array(
-                self.shade_program,
-                [(self.position_buffer, "3f 12x", "in_position"),
-                 (self.normal_buffer, "3f 1f", "in_normal", "in_crease"),
-                 (self.rig_buffer, f"3f {stride_rest}x", "in_rest"), (self.material_buffer, "2i", "in_material"),
-                 (self.wrinkle_buffer, "4f", "in_wrinkle"),
+            common = [(self.position_buffer, "3f 12x", "in_position"),
+                      (self.normal_buffer, "3f 1f", "in_normal", "in_crease"),
+                      (self.rig_buffer, f"3f {stride_rest}x", "in_rest"),
+                      (self.material_buffer, "2i", "in_material")]
+            self.draw_vao = ctx.vertex_array(self.shade_program, common, index_buffer=self.index_buffer,
+                                             index_element_size=4)
+            self.wrinkle_draw_vao = ctx.vertex_array(
+                self.wrinkle_shade_program,
+                [*common, (self.wrinkle_buffer, "4f", "in_wrinkle"),
                  (self.wrinkle_phase_buffer, "4f 4f", "in_wphase_a", "in_wphase_b")],
                 index_buffer=self.index_buffer, index_element_size=4)
         self._tiny = ctx.simple_framebuffer((1, 1))
@@ -236,7 +246,8 @@ class FaceRenderer:
 
         # 4. Materials and overlay geometry (rest data; they deform in the overlay shader).
         self._material_uniforms = material_uniforms(face, materials)
-        self.write_materials(self.shade_program)
+        for prog in self.shade_programs:
+            self.write_materials(prog)
         geometry = overlay_geometry(face, self.packed)
         if len(geometry.data):
             self.write_rig(self.overlay_program)
@@ -271,15 +282,17 @@ class FaceRenderer:
                ctx.buffer(np.ascontiguousarray(materials[source]).tobytes()),
                ctx.buffer(np.ascontiguousarray(self.wrinkle_pack.phase[source]).tobytes())]
         self.draw_buffers = per
-        self.draw_vao = ctx.vertex_array(
-            self.shade_program,
-            [(per[0], "i", "in_source"), (per[1], "2f", "in_uv"), (per[2], "i", "in_mat"), (per[3], "3f", "in_rest"),
-             (per[4], "2i", "in_material"), (per[5], "4f 4f", "in_wphase_a", "in_wphase_b")],
+        common = [(per[0], "i", "in_source"), (per[1], "2f", "in_uv"), (per[2], "i", "in_mat"),
+                  (per[3], "3f", "in_rest"), (per[4], "2i", "in_material")]
+        self.draw_vao = ctx.vertex_array(self.shade_program, common, index_buffer=self.index_buffer,
+                                         index_element_size=4)
+        self.wrinkle_draw_vao = ctx.vertex_array(
+            self.wrinkle_shade_program, [*common, (per[5], "4f 4f", "in_wphase_a", "in_wphase_b")],
             index_buffer=self.index_buffer, index_element_size=4)
         self.n_draw_vertices = len(source)
-        prog = self.shade_program
-        uniform(prog, "u_mat_color").write(colors.astype(np.float32).tobytes())
-        uniform(prog, "u_mat_tex").write(tex_layer.astype(np.int32).tobytes())
+        for prog in self.shade_programs:
+            uniform(prog, "u_mat_color").write(colors.astype(np.float32).tobytes())
+            uniform(prog, "u_mat_tex").write(tex_layer.astype(np.int32).tobytes())
         if files:
             layers = load_textures(files, TEXTURE_SIZE)
             self.texture_array = ctx.texture_array((TEXTURE_SIZE, TEXTURE_SIZE, len(layers)), 4, layers.tobytes())
@@ -303,6 +316,17 @@ class FaceRenderer:
             if "u_controls" in prog:
                 uniform(prog, "u_controls").write(self._controls.tobytes())
             self._program_rev[id(prog)] = self.revision
+
+    @property
+    def shade_programs(self) -> tuple[moderngl.Program, moderngl.Program]:
+        """The shading programs: plain, and with the wrinkles (each face draw uses one of them)."""
+        return self.shade_program, self.wrinkle_shade_program
+
+    def wrinkled(self) -> bool:
+        """Whether the next draw shades wrinkles: :attr:`wrinkles` is on, the face has wrinkle regions and
+        the current state drives one of them (facecore.wrinkles.region_weights, on the CPU: 15 sums)."""
+        return (self.wrinkles and self.wrinkle_pack.active and self._controls is not None
+                and bool(region_weights(self._controls).any()))
 
     def write_materials(self, prog: moderngl.Program) -> None:
         """Write the face's material uniforms (:func:`app.render.materials.material_uniforms`) into a
@@ -500,17 +524,17 @@ class FaceRenderer:
             ctx.cull_face = "back"
         else:
             ctx.disable(moderngl.CULL_FACE)
-        prog = self.shade_program
+        wrinkled = self.wrinkled()
+        prog = self.wrinkle_shade_program if wrinkled else self.shade_program
+        vao = self.wrinkle_draw_vao if wrinkled else self.draw_vao
         uniform(prog, "u_mvp").write(Camera.gl_bytes(mvp))
         uniform(prog, "u_view").write(Camera.gl_bytes(camera.view()))
         uniform(prog, "u_mode").value = 0
         uniform(prog, "u_key_dir").value = tuple(key_light_direction(*self.key_light[:2]))
         uniform(prog, "u_key_gain").value = float(self.key_light[2])
-        if "u_wrinkles" in prog:
-            uniform(prog, "u_wrinkles").value = 1.0 if self.wrinkles and self.wrinkle_pack.active else 0.0
         if wireframe:
             ctx.polygon_offset = (1.0, 1.0)
-        self._render_mesh(prog, blend_clear=True)
+        self._render_mesh(prog, vao, blend_clear=True)
         ctx.polygon_offset = (0.0, 0.0)
 
         # 3. Wireframe on top of the surface it belongs to.
@@ -521,7 +545,7 @@ class FaceRenderer:
             ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA
             uniform(prog, "u_mode").value = 1
             uniform(prog, "u_wire_color").value = (0.05, 0.08, 0.12, 0.45)
-            self._render_mesh(prog, blend_clear=False)
+            self._render_mesh(prog, vao, blend_clear=False)
             ctx.wireframe = False
             uniform(prog, "u_mode").value = 0
 
@@ -537,7 +561,7 @@ class FaceRenderer:
         _restore(prev)
         return None if target is None else target.color
 
-    def _render_mesh(self, prog: moderngl.Program, *, blend_clear: bool) -> None:
+    def _render_mesh(self, prog: moderngl.Program, vao: moderngl.VertexArray, *, blend_clear: bool) -> None:
         """The drawn triangles: the opaque ones, then (blended, without depth writes) the transparent ones."""
         if self.gather:
             assert self.position_texture is not None and self.normal_texture is not None
@@ -554,7 +578,7 @@ class FaceRenderer:
                 uniform(prog, "u_textures").value = 4
         if "u_prim_offset" in prog:
             uniform(prog, "u_prim_offset").value = 0
-        self.draw_vao.render(moderngl.TRIANGLES, vertices=3 * self._n_opaque)
+        vao.render(moderngl.TRIANGLES, vertices=3 * self._n_opaque)
         n_clear = len(self._draw_triangles) - self._n_opaque
         if n_clear:
             ctx = self.ctx
@@ -564,7 +588,7 @@ class FaceRenderer:
                 ctx.depth_mask = False
             if "u_prim_offset" in prog:
                 uniform(prog, "u_prim_offset").value = self._n_opaque
-            self.draw_vao.render(moderngl.TRIANGLES, vertices=3 * n_clear, first=3 * self._n_opaque)
+            vao.render(moderngl.TRIANGLES, vertices=3 * n_clear, first=3 * self._n_opaque)
             if blend_clear:
                 ctx.depth_mask = True
                 ctx.disable(moderngl.BLEND)
@@ -614,7 +638,8 @@ class FaceRenderer:
                            self.rig_buffer, self.position_buffer, self.normal_buffer, self.material_buffer,
                            self.index_buffer, self.adjacency_buffer, self.ring_buffer, self._tiny,
                            self.deform_program, self.normals_program, self.shade_program, self.overlay_program,
-                           self.background_program, self.wrinkle_vao, self.wrinkle_program, self.wrinkle_mask_buffer,
+                           self.background_program, self.wrinkle_vao, self.wrinkle_program,
+                           self.wrinkle_draw_vao, self.wrinkle_shade_program, self.wrinkle_mask_buffer,
                            self.wrinkle_buffer, self.wrinkle_phase_buffer]
         objs += [t for t in (self.corner_texture, self.position_texture, self.normal_texture, self.texture_array,
                              self.wrinkle_texture)

@@ -154,12 +154,12 @@ def ensure_proxy_renderer(st: StudioState) -> FaceRenderer | None:
         st.say(f"no interactive proxy ({e})")
         st.proxy = None
         return None
-    full, mine = st.renderer.shade_program, fr.shade_program
-    for name in ("u_iris_pupil", "u_eye_centre_rest", "u_eye_forward", "u_mouth_front", "u_mouth_depth"):
-        if name in full and name in mine:
-            uniform(mine, name).write(uniform(full, name).read())
-    if "u_crease_gain" in mine:
-        uniform(mine, "u_crease_gain").value = (CREASE_GAIN[0], CREASE_GAIN[1] * float(proxy.edge_scale))
+    for full, mine in zip(st.renderer.shade_programs, fr.shade_programs, strict=True):  # plain, wrinkled
+        for name in ("u_iris_pupil", "u_eye_centre_rest", "u_eye_forward", "u_mouth_front", "u_mouth_depth"):
+            if name in full and name in mine:
+                uniform(mine, name).write(uniform(full, name).read())
+        if "u_crease_gain" in mine:
+            uniform(mine, "u_crease_gain").value = (CREASE_GAIN[0], CREASE_GAIN[1] * float(proxy.edge_scale))
     st.proxy_renderer = fr
     st.gl.screen.use()
     return fr
