@@ -353,9 +353,9 @@ class TrackSolver:
         cols = np.linalg.norm(jac0.reshape(-1, N_CONTROLS), axis=0)
         l1[LINEAR_INDEX] = float(sparsity) * cols[LINEAR_INDEX] * SPAN[LINEAR_INDEX] / s.mouth_width
         # The jaw too (toward closed and centred), so that lips pulled down or aside by their muscles are
-        # not read as a jaw,
-        # and the eyes (toward straight ahead, a third as strongly: about 2 degrees), so the irises'
-        # jitter does not make a still gaze wander. These have both signs: an L1 kink at 0 (below).
+        # not read as a jaw, and the eyes (toward straight ahead, a third as strongly: about 2 degrees),
+        # so the irises' jitter does not make a still gaze wander. These have both signs: an L1 kink at 0,
+        # handled in :meth:`step`.
         self.kinked = np.array([INDEX[n] for n in ("jaw_open", "jaw_slide", "eye_pitch_l", "eye_pitch_r", "eye_yaw_l",
                                                      "eye_yaw_r")], dtype=np.int64)
         weight = np.where(np.arange(len(self.kinked)) < 2, 1.0, 1.0 / 3.0) * float(sparsity)
