@@ -76,21 +76,22 @@ def _pair(loops, key: str, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarra
 
 
 
-# Measured on this machine (built-in head, 640x480, 20 fps; docs/track.md): where a target is missed.
+# Measured on this machine (built-in head, 640x480, 20 fps; docs/track.md): where a target is missed. The
+# renderer's look (shading, wrinkles) moves these by a few hundredths.
 CORR_MISSED = {
-    ("facs", "frontalis_inner_l"): 0.84, ("facs", "frontalis_inner_r"): 0.00, ("facs", "procerus"): 0.84,
-    ("facs", "nasalis_l"): 0.00, ("facs", "nasalis_r"): 0.00, ("facs", "levator_labii_nasi_l"): 0.58,
-    ("facs", "levator_labii_nasi_r"): -0.10, ("facs", "levator_labii_l"): 0.00, ("facs", "levator_labii_r"): 0.84,
-    ("facs", "zygomatic_major_r"): 0.82, ("facs", "depressor_anguli_l"): 0.29,
-    ("facs", "depressor_anguli_r"): 0.30, ("facs", "eyelid_l"): 0.69, ("facs", "eyelid_r"): 0.86,
-    ("facs", "orbicularis_oculi_l"): 0.59, ("facs", "orbicularis_oculi_r"): 0.00,
-    ("facs", "orbicularis_oris"): 0.88,
+    ("facs", "frontalis_inner_l"): 0.84, ("facs", "frontalis_inner_r"): 0.00, ("facs", "procerus"): 0.85,
+    ("facs", "nasalis_l"): 0.00, ("facs", "nasalis_r"): 0.00, ("facs", "levator_labii_nasi_l"): 0.60,
+    ("facs", "levator_labii_nasi_r"): -0.10, ("facs", "levator_labii_l"): 0.00, ("facs", "levator_labii_r"): 0.83,
+    ("facs", "zygomatic_major_r"): 0.81, ("facs", "depressor_anguli_l"): 0.29,
+    ("facs", "depressor_anguli_r"): 0.31, ("facs", "eyelid_l"): 0.68, ("facs", "eyelid_r"): 0.89,
+    ("facs", "orbicularis_oculi_l"): 0.61, ("facs", "orbicularis_oculi_r"): 0.00,
+    ("facs", "orbicularis_oris"): 0.89,
     ("speech", "eyelid_l"): 0.80, ("speech", "eyelid_r"): 0.82, ("speech", "orbicularis_oris"): 0.65,
     ("speech", "jaw_open"): 0.63,
 }
 KEY_MISSED = {  # worst error at a key, % of the range
-    ("facs", "zygomatic_major_l"): 58.9, ("facs", "zygomatic_major_r"): 52.0, ("facs", "eyelid_l"): 87.5,
-    ("facs", "eyelid_r"): 80.8, ("speech", "jaw_open"): 22.6, ("speech", "eyelid_l"): 30.0,
+    ("facs", "zygomatic_major_l"): 61.5, ("facs", "zygomatic_major_r"): 53.6, ("facs", "eyelid_l"): 87.5,
+    ("facs", "eyelid_r"): 80.4, ("speech", "jaw_open"): 22.6, ("speech", "eyelid_l"): 30.0,
     ("speech", "eyelid_r"): 28.3,
 }
 
