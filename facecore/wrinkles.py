@@ -293,10 +293,12 @@ def build_wrinkle_rig(rest: F64, faces: NDArray[np.integer], labels: NDArray[np.
     # the brows to short of the hairline (11.1 where given, else a typical forehead height).
     brow_x = np.array([abs(P(k)[0]) for k in ("4.1", "4.3", "4.5", "4.2", "4.4", "4.6")])
     brow_y = np.array([P(k)[1] for k in ("4.1", "4.3", "4.5", "4.2", "4.4", "4.6")])
-    bc = _quadratic(brow_x, brow_y)
+    # An even curve in x (through the brow points at |x|): smooth across the midline, no kink in the lines.
+    bc = _quadratic(brow_x * brow_x, brow_y)
     x_out = float(brow_x.max())
-    yb = _poly(bc, np.minimum(ax, x_out))
-    yb0 = float(_poly(bc, np.zeros(1))[0])
+    xb = np.minimum(ax, x_out)
+    yb = _poly(bc, xb * xb)
+    yb0 = float(bc[0])
     top = float(P("11.1")[1]) if "11.1" in p else yb0 + 0.45
     height = max(top - yb0, 0.2)
     e = (y - yb) / height  # 0 at the brow, 1 at the hairline
@@ -304,7 +306,7 @@ def build_wrinkle_rig(rest: F64, faces: NDArray[np.integer], labels: NDArray[np.
     spacing = height / 5.0
     s0 = (y - yb0 - (yb - yb0) * follow) / spacing
     t0 = x * es / (spacing * eh)
-    band = _win(e, 0.05, 0.2, 0.78, 0.95) * front
+    band = _win(e, 0.05, 0.2, 0.7, 0.9) * front
     inner_x = x / x_out  # 1 at the brows' outer ends
     for side, sgn in (("l", 1.0), ("r", -1.0)):
         xs = sgn * inner_x
