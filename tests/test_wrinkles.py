@@ -46,6 +46,26 @@ def face(request: pytest.FixtureRequest) -> fc.Face:
     return f
 
 
+@pytest.fixture(scope="module", params=["wide", "tall"])
+def variant(request: pytest.FixtureRequest, builtin: fc.Face) -> fc.Face:
+    """The built-in head's skin on another grid, scaled anisotropically and rigged from its feature points
+    (tests/test_au_magnitudes.py's variants): the regions must transfer to other proportions and meshes."""
+    from facecore.head import design as D
+    from facecore.head.generate import build_skin
+    from facecore.head.parts import eyeball, mirror_part
+    from facecore.meshio import rig_arrays
+
+    grid, scale = {"wide": (1.8, (1.10, 0.92, 1.05)), "tall": (1.4, (0.94, 1.06, 0.97))}[request.param]
+    s = np.array(scale)
+    skin, f, _ = build_skin(grid)
+    ev, ef, _ = eyeball(D.EYE_CENTRE)
+    rv, rf = mirror_part(ev, ef)
+    verts = np.vstack([skin, ev, rv]) * s * 1000.0
+    faces = np.vstack([f, ef + len(skin), rf + len(skin) + len(ev)])
+    points = {k: (builtin.rest[v] * s * 1000.0).tolist() for k, v in builtin.landmarks.items()}
+    return rig_arrays(verts, faces, points)
+
+
 def at_max(*names: str) -> np.ndarray:
     return from_mapping({n: HI[INDEX[n]] for n in names})
 
@@ -68,6 +88,14 @@ def test_weights_are_zero_at_rest_full_at_the_drivers_maximum_and_clamped():
 
 
 def test_every_region_lies_where_its_lines_belong(face: fc.Face):
+    assert_regions_in_place(face)
+
+
+def test_every_region_lies_where_its_lines_belong_on_a_variant(variant: fc.Face):
+    assert_regions_in_place(variant)
+
+
+def assert_regions_in_place(face: fc.Face) -> None:
     """Mask-weighted centres in the face frame (x in eye separations, + the subject's left; y in eye-chin
     heights) against the feature points they are placed from."""
     wr = wrinkle_rig(face)
