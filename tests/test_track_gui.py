@@ -52,8 +52,7 @@ def test_track_panel_open_scrub_record_undo(tmp_path: Path) -> None:
     except DetectorMissing as e:
         pytest.skip(f"no landmark detector: {e}")
     video = tmp_path / "jaw.mp4"
-    with studio.window_gl():
-        _clip(video)
+    _clip(video)  # headless EGL, before the window exists (app.studio.app.window_gl says why)
     st = StudioState(Document(fc.default_face(), None), screenshot_mode=True)
     out: dict[str, Any] = {}
 
