@@ -529,11 +529,9 @@ def read_accessor(gltf: pygltflib.GLTF2, blob: bytes, index: int) -> F64:
     return out
 
 
-def read_gltf(path: str | os.PathLike[str]) -> MorphAnimation:
-    """Read back a ``.glb``/``.gltf`` written by :func:`write_gltf` (mesh 0, primitive 0, animation 0).
-
-    Any problem is one :class:`FileFormatError` line naming the file, the place and the reason.
-    """
+def load_gltf(path: str | os.PathLike[str]) -> tuple[pygltflib.GLTF2, bytes]:
+    """A ``.glb`` / ``.gltf`` file's document and its buffer 0 (the GLB blob or the embedded data URI);
+    an unreadable file is one :class:`FileFormatError` line."""
     p = Path(path)
     try:
         gltf = pygltflib.GLTF2().load(str(p))
@@ -548,6 +546,19 @@ def read_gltf(path: str | os.PathLike[str]) -> MorphAnimation:
             blob = gltf.decode_data_uri(gltf.buffers[0].uri)
         else:
             blob = gltf.binary_blob() or b""
+    except (IndexError, TypeError, ValueError, KeyError, AttributeError) as e:
+        raise FileFormatError(p, "buffers[0]", f"{e.__class__.__name__}: {e}") from None
+    return gltf, blob
+
+
+def read_gltf(path: str | os.PathLike[str]) -> MorphAnimation:
+    """Read back a ``.glb``/``.gltf`` written by :func:`write_gltf` (mesh 0, primitive 0, animation 0).
+
+    Any problem is one :class:`FileFormatError` line naming the file, the place and the reason.
+    """
+    p = Path(path)
+    gltf, blob = load_gltf(p)
+    try:
         where = "meshes[0].primitives[0]"
         prim = gltf.meshes[0].primitives[0]
         rest = read_accessor(gltf, blob, prim.attributes.POSITION)

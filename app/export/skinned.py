@@ -342,21 +342,12 @@ class SkinnedPlayer:
 def read_skinned(path: str | os.PathLike[str]) -> SkinnedPlayer:
     """Read a skinned ``.glb`` / ``.gltf`` (mesh 0's first primitive, skin 0, animation 0); any problem is
     one :class:`FileFormatError` naming the file and the place."""
-    from app.export.gltf import read_accessor
+    from app.export.gltf import load_gltf, read_accessor
 
     p = Path(path)
-    try:
-        gltf = pygltflib.GLTF2().load(str(p))
-    except FileNotFoundError:
-        raise FileFormatError(p, "", "no such file") from None
-    except Exception as e:  # pygltflib raises many kinds for a broken file
-        raise FileFormatError(p, "", f"not a readable glTF file ({e.__class__.__name__}: {e})") from None
+    gltf, blob = load_gltf(p)
     where = "skins[0]"
     try:
-        if gltf.buffers and gltf.buffers[0].uri and gltf.buffers[0].uri.startswith("data:"):
-            blob = gltf.decode_data_uri(gltf.buffers[0].uri)
-        else:
-            blob = gltf.binary_blob() or b""
         sk = gltf.skins[0]
         mesh_node = next(i for i, nd in enumerate(gltf.nodes) if nd.mesh == 0)
         prim = gltf.meshes[0].primitives[0]
