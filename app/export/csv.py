@@ -49,11 +49,9 @@ def write_csv(path: str | os.PathLike[str], times: object, values: object) -> No
     atomic_write_text(path, format_csv(times, values))
 
 
-def parse_csv(text: str | bytes, path: object = "<csv>") -> tuple[F64, F64]:
-    """(times (n,), values (n, 39)) from CSV text; one :class:`FileFormatError` line for anything wrong.
-
-    Values are not clamped here: the unit they become clamps (and warns) like any unit file.
-    """
+def numbered_rows(text: str | bytes, path: object, header: str) -> list[tuple[int, list[str]]]:
+    """The CSV's non-blank rows with their 1-based line numbers; an undecodable, malformed or empty file is
+    one :class:`FileFormatError` line (``header`` says what the first row should be)."""
     text = decode_text(text, path, "CSV text")
     try:
         rows = list(csv.reader(io.StringIO(text)))
@@ -61,7 +59,16 @@ def parse_csv(text: str | bytes, path: object = "<csv>") -> tuple[F64, F64]:
         raise FileFormatError(path, "", f"not valid CSV ({e})") from None
     numbered = [(i + 1, r) for i, r in enumerate(rows) if any(c.strip() for c in r)]
     if not numbered:
-        raise FileFormatError(path, "line 1", "empty: expected a header 'frame,time,<control names>'")
+        raise FileFormatError(path, "line 1", f"empty: expected a header {header}")
+    return numbered
+
+
+def parse_csv(text: str | bytes, path: object = "<csv>") -> tuple[F64, F64]:
+    """(times (n,), values (n, 39)) from CSV text; one :class:`FileFormatError` line for anything wrong.
+
+    Values are not clamped here: the unit they become clamps (and warns) like any unit file.
+    """
+    numbered = numbered_rows(text, path, "'frame,time,<control names>'")
     hl, header = numbered[0]
     cols = [c.strip() for c in header]
     if "time" not in cols:

@@ -41,10 +41,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from app.export.csv import numbered_rows
 from facecore.arkit import ARKIT_INDEX, ARKIT_NAMES, N_ARKIT, from_controls, to_controls
 from facecore.controls import HI, INDEX, LO, N_CONTROLS
 from facecore.errors import FileFormatError, MienError
-from facecore.yamlio import atomic_write_text, decode_text, parse_decimal, read_file_bytes
+from facecore.yamlio import atomic_write_text, parse_decimal, read_file_bytes
 
 F64 = NDArray[np.float64]
 
@@ -155,14 +156,7 @@ def parse_livelink(text: str | bytes, path: object = "<csv>", fps: float | None 
     its timecodes); ``angle_unit``: "radians", "degrees" or "auto" (degrees when an angle is beyond pi)."""
     if angle_unit not in ANGLE_UNITS:
         raise MienError(f"angle unit {angle_unit!r}: expected one of {', '.join(ANGLE_UNITS)}")
-    text = decode_text(text, path, "CSV text")
-    try:
-        rows = list(csv.reader(io.StringIO(text)))
-    except csv.Error as e:
-        raise FileFormatError(path, "", f"not valid CSV ({e})") from None
-    numbered = [(i + 1, r) for i, r in enumerate(rows) if any(c.strip() for c in r)]
-    if not numbered:
-        raise FileFormatError(path, "line 1", "empty: expected a Live Link Face header 'Timecode,BlendShapeCount,...'")
+    numbered = numbered_rows(text, path, "'Timecode,BlendShapeCount,...' (a Live Link Face take)")
     hl, header = numbered[0]
     cols: list[str] = []
     for j, raw in enumerate(header):
