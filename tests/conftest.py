@@ -16,6 +16,16 @@ settings.register_profile("explore", derandomize=False, print_blob=True)
 settings.load_profile(os.environ.get("MIEN_HYPOTHESIS", "ci"))
 
 
+@pytest.fixture
+def user_dirs(tmp_path, monkeypatch: pytest.MonkeyPatch):  # type: ignore[no-untyped-def]
+    """Keep the studio's config and data folders (layout, recent files, autosave, units) in tmp, and let a
+    GUI test see the studio's exceptions (MIEN_STUDIO_RAISE). The GUI test files use it for every test."""
+    monkeypatch.setenv("MIEN_CONFIG_DIR", str(tmp_path / "config"))
+    monkeypatch.setenv("MIEN_DATA_DIR", str(tmp_path / "data"))
+    monkeypatch.setenv("MIEN_STUDIO_RAISE", "1")
+    return tmp_path
+
+
 @pytest.fixture(scope="session")
 def synth() -> fc.Face:
     return fc.synthetic_face()

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 pytestmark = [
+    pytest.mark.usefixtures("user_dirs"),  # tests/conftest.py: config and data folders in tmp
     pytest.mark.gui,
     pytest.mark.skipif(not os.environ.get("DISPLAY"),
                        reason="GUI tests need a display: run under xvfb-run -a -s '-screen 0 1600x1000x24' "
@@ -35,14 +36,6 @@ from app.studio.state import StudioState  # noqa: E402
 ZM_L = "zygomatic_major_l"
 SIZE = (1200, 800)
 
-
-@pytest.fixture(autouse=True)
-def user_dirs(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
-    """Keep the studio's config and data folders (layout, recent files, autosave, units) in tmp."""
-    monkeypatch.setenv("MIEN_CONFIG_DIR", str(tmp_path / "config"))
-    monkeypatch.setenv("MIEN_DATA_DIR", str(tmp_path / "data"))
-    monkeypatch.setenv("MIEN_STUDIO_RAISE", "1")
-    return tmp_path
 
 
 @pytest.fixture(scope="module")

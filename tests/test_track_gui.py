@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 pytestmark = [
+    pytest.mark.usefixtures("user_dirs"),  # tests/conftest.py: config and data folders in tmp
     pytest.mark.gui, pytest.mark.gl, pytest.mark.slow,
     pytest.mark.skipif(not os.environ.get("DISPLAY"),
                        reason="GUI tests need a display: run under xvfb-run -a -s '-screen 0 1600x1000x24' "
@@ -25,14 +26,6 @@ import facecore as fc  # noqa: E402
 from app.studio import app as studio  # noqa: E402
 from app.studio.document import Document  # noqa: E402
 from app.studio.state import StudioState  # noqa: E402
-
-
-@pytest.fixture(autouse=True)
-def user_dirs(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
-    monkeypatch.setenv("MIEN_CONFIG_DIR", str(tmp_path / "config"))
-    monkeypatch.setenv("MIEN_DATA_DIR", str(tmp_path / "data"))
-    monkeypatch.setenv("MIEN_STUDIO_RAISE", "1")
-    return tmp_path
 
 
 def _clip(path: Path) -> None:

@@ -13,13 +13,6 @@ gui = pytest.importorskip("test_studio_gui")  # its runner and markers (skips wi
 pytestmark = gui.pytestmark
 
 
-@pytest.fixture(autouse=True)
-def user_dirs(tmp_path, monkeypatch):  # type: ignore[no-untyped-def]
-    monkeypatch.setenv("MIEN_CONFIG_DIR", str(tmp_path / "config"))
-    monkeypatch.setenv("MIEN_DATA_DIR", str(tmp_path / "data"))
-    monkeypatch.setenv("MIEN_STUDIO_RAISE", "1")
-    return tmp_path
-
 
 def test_the_wrinkles_checkbox_toggles_the_renderer() -> None:
     st = gui.new_state(fc.synthetic_face())

@@ -117,6 +117,20 @@ def _residual(face: Face, r: F64) -> tuple[F64, F64]:
     return p_lin, rigid_parts(p_lin, face.chain, r) - p_lin  # the face's chain: index sets built once
 
 
+def motion_arrays(times: object, values: object, what: str) -> tuple[F64, F64]:
+    """(times (K,), clamped states (K, 39)) of a motion to export, checked: as many times as states, at
+    least one, finite, >= 0 and strictly increasing."""
+    t = np.asarray(times, dtype=np.float64).reshape(-1)
+    vals = np.clip(check_state(values, what="motion values"), LO, HI)
+    if vals.ndim == 1:
+        vals = vals[None]
+    if len(t) != len(vals) or len(t) == 0:
+        raise MienError(f"{what}: {len(t)} times for {len(vals)} frames")
+    if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0) or t[0] < 0:
+        raise MienError(f"{what}: times must be finite, >= 0 and strictly increasing")
+    return t, vals
+
+
 def bake(face: Face, times: object, values: object, *, tol: float = DEFAULT_TOL, normals: bool = True,
          window: int = 64, rigid: bool = True) -> Baked:
     """Bake a motion ``(times (K,), values (K, 39))`` on ``face`` into morph targets and per-key weights.
@@ -128,14 +142,7 @@ def bake(face: Face, times: object, values: object, *, tol: float = DEFAULT_TOL,
     approximation when several targets mix (viewers renormalise). ``rigid=False`` stops after step 1 and
     4: the muscle targets and their weights only, for a skinned export whose joints carry the rotations.
     """
-    t = np.asarray(times, dtype=np.float64).reshape(-1)
-    vals = np.clip(check_state(values, what="motion values"), LO, HI)
-    if vals.ndim == 1:
-        vals = vals[None]
-    if len(t) != len(vals) or len(t) == 0:
-        raise MienError(f"bake: {len(t)} times for {len(vals)} frames")
-    if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0) or t[0] < 0:
-        raise MienError("bake: times must be finite, >= 0 and strictly increasing")
+    t, vals = motion_arrays(times, values, "bake")
     hi = HI[LINEAR_INDEX]
     names = list(LINEAR_NAMES)
 

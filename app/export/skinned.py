@@ -31,9 +31,8 @@ import numpy as np
 import pygltflib  # type: ignore[import-untyped]
 from numpy.typing import NDArray
 
-from facecore.controls import HI, LO, check_state
 from facecore.deform import LINEAR_INDEX, deform
-from facecore.errors import FileFormatError, MienError
+from facecore.errors import FileFormatError
 from facecore.face import Face
 from facecore.skinning import Skeleton, build_skeleton, joint_maps
 
@@ -231,14 +230,9 @@ def write_skinned(path: str | os.PathLike[str], face: Face, times: object, value
                   name: str = "unit", normals: bool = True, check: bool = True) -> SkinnedExport:
     """Write the motion ``(times (K,), values (K, 39))`` on ``face`` as a skinned ``.glb`` / ``.gltf``,
     atomically; ``check`` measures the skinning error at every sample (see :func:`skinning_error`)."""
-    from app.export.gltf import bake, build_gltf, save_gltf
+    from app.export.gltf import bake, build_gltf, motion_arrays, save_gltf
 
-    t = np.asarray(times, dtype=np.float64).reshape(-1)
-    vals = np.clip(check_state(values, what="motion values"), LO, HI)
-    if vals.ndim == 1:
-        vals = vals[None]
-    if len(t) != len(vals) or len(t) == 0:
-        raise MienError(f"skinned export: {len(t)} times for {len(vals)} frames")
+    t, vals = motion_arrays(times, values, "skinned export")
     baked = bake(face, t, vals, normals=normals, rigid=False)
     sk = skeleton_for(face)
     anim, maps = animate(face, sk, t, vals)
