@@ -134,7 +134,7 @@ class ShardRenderer:
 
     def render(self, shard: int) -> ShardOutput:
         """Render every image of ``shard`` and its label table (``labels.parquet``)."""
-        from app.render.image import render_image, renderer_for
+        from app.render.image import render_image
         from app.render.output import encode_png
         from facecore.deform import deform
 
@@ -145,11 +145,9 @@ class ShardRenderer:
         for i in shard_items(spec, shard):
             item = draw(spec, i, self.sample_unit)
             face = self.face(item.face)
-            fr = renderer_for(face)
-            fr.key_light = item.light
             cam = self.camera(item, face)
-            img = render_image(face, item.state, spec.size, camera=cam, supersample=spec.supersample)
-            fr.key_light = (0.0, 0.0, 1.0)
+            img = render_image(face, item.state, spec.size, camera=cam, supersample=spec.supersample,
+                               key_light=item.light)
             name = f"{i:08d}.png"
             files[name] = encode_png(img)
             pos = deform(face, item.state)

@@ -30,13 +30,16 @@ def renderer_for(face: Face) -> FaceRenderer:
 
 def render_image(face: Face, r: object, size: tuple[int, int] = (640, 640), view: str = "front", *,
                  camera: Camera | None = None, overlays: Iterable[str] = (), wireframe: bool = False,
-                 supersample: int = 2, region: str = "head", wrinkles: bool = True) -> NDArray[np.uint8]:
+                 supersample: int = 2, region: str = "head", wrinkles: bool = True,
+                 key_light: tuple[float, float, float] = (0.0, 0.0, 1.0)) -> NDArray[np.uint8]:
     """The face in state ``r`` (39,) as an (H, W, 3) uint8 image, top row first.
 
     ``view``: front / three_quarter / side, framed on the rest ``region`` ("head" or "face"; a turning
     head moves in a still frame); ``camera`` overrides both. ``supersample``: render at that many times
     the size and average down (anti-aliasing that works on every GL, llvmpipe included). ``wrinkles``:
     draw the wrinkle shading (:attr:`FaceRenderer.wrinkles`; no difference on a neutral face).
+    ``key_light``: (yaw, pitch, strength) of the key light (:attr:`FaceRenderer.key_light`; the default is
+    the studio's).
     """
     w, h = int(size[0]), int(size[1])
     if w <= 0 or h <= 0:
@@ -44,6 +47,7 @@ def render_image(face: Face, r: object, size: tuple[int, int] = (640, 640), view
     fr = renderer_for(face)
     fr.update(r)
     fr.wrinkles = bool(wrinkles)
+    fr.key_light = (float(key_light[0]), float(key_light[1]), float(key_light[2]))
     cam = camera or Camera.framed(face, view, aspect=w / h, region=region)
     s = max(1, int(supersample))
     fr.draw(cam, (w * s, h * s), overlays=overlays, wireframe=wireframe)
