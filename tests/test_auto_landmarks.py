@@ -221,16 +221,13 @@ def _rigs(name: str):  # type: ignore[no-untyped-def]
     return hand, auto
 
 
-@pytest.mark.parametrize("name", [
-    pytest.param("builtin", marks=pytest.mark.xfail(reason="measured: depressor_labii_l moves 8.7 0.25x as far on "
-                                                           "the automatic rig (criterion 0.3x); directions agree")),
-    "ict"])
+@pytest.mark.parametrize("name", ["builtin", "ict"])
 def test_the_automatic_rig_moves_the_points_as_the_hand_rig_does(name: str) -> None:
     """Issue 12 item 4: each of the retarget test's 13 controls (tests/test_template.py) moves the same
     feature points the same way on the automatic rig as on the hand rig of the same mesh. Measured: the
-    directions agree everywhere (cos >= 0.94 on the built-in head, >= 0.98 on ICT); the distances are
-    0.57-1.59x the hand rig's on ICT, 0.25-1.57x on the built-in head (depressor_labii_l at 8.7 0.25x,
-    levator_labii_l at 8.5 0.42x: the detected lower-lip and cheek points sit off the hand-placed ones)."""
+    distances are 0.45-1.28x the hand rig's on the built-in head (levator_labii_l at 8.5 0.45x,
+    depressor_labii_l at 8.7 0.55x: before the lip points were read on the lip contours, 0.42x and 0.25x),
+    0.82-1.49x on ICT; the directions agree (cos >= 0.86 on the built-in head, >= 0.97 on ICT)."""
     from facecore.controls import from_mapping
     from tests.test_template import CASES
 

@@ -8,11 +8,17 @@ MPEG-4 FDPs, combine the views and check the result.
 3. Each landmark is lifted through the ID buffer (:mod:`app.landmarks.views`): the surface point nearest
    the camera within a couple of ID pixels, so a point on the lip parting line lands on a lip, not in the
    0.3 mm gap between them.
-4. Each FDP (:mod:`app.landmarks.mapping`) is a blend of landmarks, from the front view or from the front
-   and its own side's yaw view (weighted by how squarely each sees the surface), refined on the mesh where
-   its definition says so, and snapped to the nearest vertex of the triangle it hit.
-5. The pupils: where the iris centre does not land on an eyeball in front of the lids (a mesh without
-   eyes), 3.5 / 3.6 are estimated on the iris centre's ray at the depth of the lid margins.
+4. Each FDP (:mod:`app.landmarks.mapping`) is read from the front view or from the front and its own
+   side's yaw view (weighted by how squarely each sees the surface): a blend of landmarks, or a place on a
+   Face Mesh contour its definition names (halfway along the lip between the midline and the corner, the
+   top of the brow's upper contour, the lid margin where it crosses the vertical through the pupil).
+5. Then finished on the mesh, in the face frame, where the definition is geometric: the pupils 3.5 / 3.6
+   are the eyeball's front pole where the iris centre landed on an eyeball (else, with no eyeball, they
+   are estimated on the iris centre's ray at the depth of the lid margins); the points defined by the
+   pupil's vertical are read again through it; where the skin is mirror-symmetric, the midline points
+   are moved onto the symmetry plane, the nose base 9.15 is the bottom of the profile's hollow between
+   the nose tip and the upper lip and the chin 2.1 the bottom of the chin's curve; the nose tip 9.3 and
+   the chin boss 2.10 the front-most skin there. Each point ends on a vertex.
 6. Checks (:func:`check_points`): sides, vertical order, proportions.
 """
 
@@ -82,12 +88,61 @@ class Detection:
     views: list[tuple[object, F64 | None]] = field(default_factory=list)
 
 
-def _lift(view, lm: F64, blend: tuple[tuple[int, float], ...], eye: F64,  # type: ignore[no-untyped-def]
+def _blend_xy(lm: F64, blend: tuple[tuple[int, float], ...]) -> F64:
+    w = np.array([w for _, w in blend])
+    out: F64 = w @ lm[[i for i, _ in blend], :2] / w.sum()
+    return out
+
+
+def _on_contour(c: F64, x: float) -> F64 | None:
+    """The point of the polyline ``c`` (n, 2) where it crosses the vertical at ``x`` (the first crossing
+    from its start), or None where it does not reach there."""
+    for a, b in zip(c[:-1], c[1:], strict=True):
+        if min(a[0], b[0]) <= x <= max(a[0], b[0]) and a[0] != b[0]:
+            t = (x - a[0]) / (b[0] - a[0])
+            out: F64 = a + t * (b - a)
+            return out
+    return None
+
+
+def rule_xy(rule: Rule, lm: F64, at_x: dict[int, float] | None = None) -> F64:
+    """Where ``rule`` reads its point in an image whose landmarks are ``lm`` (478, 3): (2,) normalised.
+
+    A contour rule (:class:`app.landmarks.mapping.Rule`'s ``along`` / ``at``) reads the contour there:
+    halfway across between its ends, at its top, or where it crosses the vertical through a landmark; the
+    fixed ``blend`` where the contour does not reach. ``at_x`` (landmark -> image x) stands in for the named
+    landmark's x (the pupil's pixel, where the mesh has eyeballs)."""
+    if rule.along:
+        c = lm[list(rule.along), :2]
+        x: float | None = None
+        if rule.at in ("first", "last"):
+            out: F64 = c[0] if rule.at == "first" else c[-1]
+            return out
+        if rule.at == "mid":
+            x = 0.5 * float(c[0, 0] + c[-1, 0])
+        elif rule.at.startswith("x:"):
+            i = int(rule.at[2:])
+            x = (at_x or {}).get(i, float(lm[i, 0]))
+        elif rule.at == "top":
+            # the contour's top between landmarks: the vertex of the parabola through its highest landmark
+            # and the two beside it (image y grows downward), kept between those two
+            j = int(np.clip(np.argmin(c[:, 1]), 1, len(c) - 2))
+            a, b, _ = np.polyfit(c[j - 1:j + 2, 0], c[j - 1:j + 2, 1], 2)
+            if a > 0:
+                x = float(np.clip(-b / (2 * a), c[j - 1:j + 2, 0].min(), c[j - 1:j + 2, 0].max()))
+        if x is not None:
+            p = _on_contour(c, x)
+            if p is not None:
+                return p
+    return _blend_xy(lm, rule.blend)
+
+
+def _lift(view, lm: F64, blend: tuple[tuple[int, float], ...] | F64, eye: F64,  # type: ignore[no-untyped-def]
           allowed: NDArray[np.bool_] | None = None) -> tuple[int, F64] | None:
-    """The blend of landmarks ``lm`` (478, 3) lifted through ``view``'s ID buffer: (triangle, point) of the
-    hit nearest the camera within :data:`WINDOW` ID pixels (on an ``allowed`` triangle), or None."""
-    w_sum = sum(w for _, w in blend)
-    xy = sum(w * lm[i, :2] for i, w in blend) / w_sum
+    """A blend of landmarks ``lm`` (478, 3), or a normalised image point (2,), lifted through ``view``'s ID
+    buffer: (triangle, point) of the hit nearest the camera within :data:`WINDOW` ID pixels (on an
+    ``allowed`` triangle), or None."""
+    xy = blend if isinstance(blend, np.ndarray) else _blend_xy(lm, blend)
     h, w = view.triangle.shape
     cx, cy = int(xy[0] * w), int(xy[1] * h)
     for grow in (1, 3, 6):  # nothing allowed nearby (a lid margin over the eyeball): look a little wider
@@ -163,19 +218,17 @@ def find_landmarks(verts: F64, faces: I64, *, mesh: str = "<mesh>", labels: NDAr
                       f"Mesh on each view; give the feature points with --landmarks FILE")
 
 
-def _skin_triangles(v: F64, faces: I64, labels: NDArray[np.int16] | None, front, lm: F64 | None  # type: ignore[no-untyped-def]
-                    ) -> NDArray[np.bool_]:
+def _skin_triangles(v: F64, faces: I64, labels: NDArray[np.int16] | None, front, lm: F64 | None,  # type: ignore[no-untyped-def]
+                    comp: I64) -> NDArray[np.bool_]:
     """Triangles a skin feature point may land on: the connected piece under the nose tip, less any part
     labelled eye, eyelash, tooth or mouth (a lid margin must not land on the eyeball behind it)."""
     from facecore.face import PARTS
-    from facecore.head.meshing import components
 
-    comp = components(len(v), faces)[faces[:, 0]]
     ok = np.ones(len(faces), dtype=bool)
     if lm is not None:
         hit = _lift(front, lm, ((4, 1.0),), front.eye)
         if hit is not None:
-            ok = comp == comp[hit[0]]
+            ok = comp[faces[:, 0]] == comp[faces[hit[0], 0]]
     if labels is not None:
         not_skin = [PARTS.index(p) for p in ("eye_l", "eye_r", "sclera", "iris", "pupil", "cornea", "eyelashes",
                                              "upper_teeth", "lower_teeth", "gums", "tongue", "shell")
@@ -184,40 +237,122 @@ def _skin_triangles(v: F64, faces: I64, labels: NDArray[np.int16] | None, front,
     return ok
 
 
+def _pixel_of(view, p: F64) -> F64 | None:  # type: ignore[no-untyped-def]
+    """Normalised image coordinates (2,) of the ID-buffer pixel whose surface point is nearest ``p``, or
+    None where that pixel is farther from it than 1 % of the camera distance (hidden from this view)."""
+    h, w = view.triangle.shape
+    ok = view.triangle.ravel() >= 0
+    d = np.linalg.norm(view.world.reshape(-1, 3)[ok] - p.astype(np.float32), axis=1)
+    j = int(np.argmin(d))
+    if d[j] > 0.01 * float(np.linalg.norm(view.eye - p)):
+        return None
+    y, x = divmod(int(np.flatnonzero(ok)[j]), w)
+    return np.array([(x + 0.5) / w, (y + 0.5) / h])
+
+
 def _points(v: F64, faces: I64, views: list, found: list[F64 | None], mesh: str,  # type: ignore[type-arg]
             labels: NDArray[np.int16] | None = None) -> Detection:
+    from facecore.head.meshing import components
     from facecore.template import face_frame
 
     tri_n = np.cross(v[faces[:, 1]] - v[faces[:, 0]], v[faces[:, 2]] - v[faces[:, 0]])
     tri_n /= np.maximum(np.linalg.norm(tri_n, axis=1, keepdims=True), 1e-30)
     rules = all_rules()
-    skin = _skin_triangles(v, faces, labels, views[0], found[0])
-    raw: dict[str, tuple[int, F64, str]] = {}
-    for k, rule in rules.items():
-        got = _combine(k, rule, views, found, tri_n, None if k in ("3.5", "3.6") else skin)
+    comp = components(len(v), faces)
+    skin = _skin_triangles(v, faces, labels, views[0], found[0], comp)
+
+    def place(k: str, at_x: dict[int, list[float | None]] | None = None) -> tuple[int, F64, str] | None:
+        got = _combine(k, rules[k], views, found, tri_n, None if k in ("3.5", "3.6") else skin, at_x)
         if got is None:  # nothing of the skin near it (an eye that is not told apart): take what is there
-            got = _combine(k, rule, views, found, tri_n, None)
+            got = _combine(k, rules[k], views, found, tri_n, None, at_x)
+        return got
+
+    # 4. every FDP from its rule
+    raw: dict[str, tuple[int, F64, str]] = {}
+    for k in rules:
+        got = place(k)
         if got is not None:
             raw[k] = got
     missing = [k for k in ("3.5", "3.6", "2.1") if k not in raw]
     if missing:
         raise NoFaceFound(f"{mesh}: a face was found but {', '.join(missing)} did not land on the mesh; "
                           f"give the feature points with --landmarks FILE")
-    pos = {k: p for k, (_, p, _) in raw.items()}
-    fr = face_frame(pos)
-    # 5. refinements on the mesh, in the face frame
+    fr = face_frame({k: p for k, (_, p, _) in raw.items()})
     local = (v - fr.origin) @ fr.rot.T
+    # 5a. the pupils: where the iris centre landed on an eyeball (a piece of the mesh apart from the skin),
+    # its front pole, the eyeball's most forward point along the face's forward axis (the detector's iris
+    # centre is a guess where the eyes are not drawn with an iris)
+    skin_comp = set(comp[faces[skin, 0]].tolist()) if skin.any() else set()
+    for pupil in ("3.5", "3.6"):
+        tri, p, src = raw[pupil]
+        c = comp[faces[tri, 0]]
+        if c in skin_comp:
+            continue
+        q = (p - fr.origin) @ fr.rot.T
+        ball = np.flatnonzero((comp == c) & (np.linalg.norm(local - q, axis=1) < 0.25 * fr.es))
+        if ball.size:
+            j = int(ball[np.argmax(local[ball, 2])])
+            raw[pupil] = (-1 - j, v[j], src + "+pole")
+    fr = face_frame({k: p for k, (_, p, _) in raw.items()})  # again, with the pupils found
+    local = (v - fr.origin) @ fr.rot.T
+    # 5b. the points defined by the vertical through the pupil, read again there
+    at_x: dict[int, list[float | None]] = {}
+    for pupil, iris in (("3.5", 473), ("3.6", 468)):
+        xs = []
+        for view in views:
+            px = _pixel_of(view, raw[pupil][1])
+            xs.append(None if px is None else float(px[0]))
+        at_x[iris] = xs
+    for k, rule in rules.items():
+        if rule.at in ("x:473", "x:468"):
+            got = place(k, at_x)
+            if got is not None:
+                raw[k] = got
+    # 5c. midline points onto the symmetry plane, where the skin is mirror-symmetric about the plane
+    # between the pupils (the detector's midline wanders by a few mm; the mesh's does not)
+    skin_v = np.unique(faces[skin].ravel()) if skin.any() else np.arange(len(v))
+    mid_tol = _midline_tolerance(local[skin_v], fr.es)
+    on_mid = np.zeros(len(v), dtype=bool)
+    on_mid[skin_v] = np.abs(local[skin_v, 0]) < (mid_tol if mid_tol is not None else 0.03 * fr.es)
+    if mid_tol is not None:
+        for k in rules:
+            if k in raw and _side(k) == 0 and k not in ("3.5", "3.6"):
+                tri, p, src = raw[k]
+                q = (p - fr.origin) @ fr.rot.T
+                idx = np.flatnonzero(on_mid & (np.linalg.norm(local - q, axis=1) < 0.1 * fr.es))
+                if idx.size:
+                    d = np.linalg.norm(local[idx, 1:] - q[1:], axis=1)
+                    j = int(idx[np.argmin(d)])
+                    raw[k] = (-1 - j, v[j], src + "+midline")
+    # 5d. refinements on the mesh, in the face frame
     for k, rule in rules.items():
         if rule.refine and k in raw:
             tri, p, src = raw[k]
             q = (p - fr.origin) @ fr.rot.T
             near = np.linalg.norm(local - q, axis=1) < rule.radius_es * fr.es
-            if k in ("2.1", "2.10", "9.3"):  # on the midline
-                near &= np.abs(local[:, 0]) < 0.03 * fr.es
+            if _side(k) == 0:
+                near &= on_mid
             idx = np.flatnonzero(near)
             if idx.size:
                 j = int(idx[np.argmax(local[idx, 2])] if rule.refine == "front" else idx[np.argmin(local[idx, 1])])
                 raw[k] = (-1 - j, v[j], src + f"+{rule.refine}")
+    # 5e. along the midline profile, where the mesh is symmetric: the nose base 9.15 is the bottom of the
+    # hollow between the nose tip and the upper lip (where the columella meets the lip), the chin 2.1 the bottom of
+    # the chin's curve (walking from the detected point the way the profile goes down, to where it turns)
+    if mid_tol is not None and {"9.3", "8.1", "9.15"} <= raw.keys():
+        tip, lip = ((raw[k][1] - fr.origin) @ fr.rot.T for k in ("9.3", "8.1"))
+        seen = np.zeros(len(v), dtype=bool)  # the outer surface: what the views see (not inside a nostril)
+        for view in views:
+            seen[faces[np.unique(view.triangle[view.triangle >= 0])].ravel()] = True
+        base = _deepest(local, on_mid & seen, tip, lip)
+        if base is not None:
+            raw["9.15"] = (-1 - base, v[base], raw["9.15"][2] + "+profile")
+    if mid_tol is not None and "2.1" in raw:
+        q = (raw["2.1"][1] - fr.origin) @ fr.rot.T
+        near = on_mid & (np.linalg.norm(local - q, axis=1) < 0.3 * fr.es) & (local[:, 1] < q[1] + 0.05 * fr.es)
+        chin = _walk_down(local, near, float(q[2]), 0.01 * fr.es)
+        if chin is not None:
+            raw["2.1"] = (-1 - chin, v[chin], raw["2.1"][2] + "+profile")
     points: dict[str, int | F64] = {}
     positions: dict[str, F64] = {}
     source: dict[str, str] = {}
@@ -245,18 +380,92 @@ def _points(v: F64, faces: I64, views: list, found: list[F64 | None], mesh: str,
     return Detection(points, positions, source, "")
 
 
+def _bins(local: F64, mask: NDArray[np.bool_], along: int, value: int, lo: float, hi: float, step: float,
+          largest: bool) -> list[int]:
+    """The profile of the vertices ``mask`` in the face frame ``local`` (V, 3): per bin of ``step`` along
+    axis ``along`` from ``lo`` to ``hi`` (either order), the vertex with the largest (or smallest) coordinate
+    ``value``; empty bins are left out."""
+    out = []
+    n = max(1, int(abs(hi - lo) / step))
+    edges = np.linspace(lo, hi, n + 1)
+    idx = np.flatnonzero(mask)
+    for a, b in zip(edges[:-1], edges[1:], strict=True):
+        sel = idx[(local[idx, along] >= min(a, b)) & (local[idx, along] < max(a, b))]
+        if sel.size:
+            out.append(int(sel[np.argmax(local[sel, value]) if largest else np.argmin(local[sel, value])]))
+    return out
+
+
+def _deepest(local: F64, mask: NDArray[np.bool_], a: F64, b: F64) -> int | None:
+    """The vertex of ``mask`` (face frame ``local`` (V, 3)) farthest behind the chord from ``a`` to ``b`` in
+    the midline plane (y, z), between their heights: the bottom of the hollow between two points of a
+    profile; None where nothing lies behind it."""
+    idx = np.flatnonzero(mask & (local[:, 1] < max(a[1], b[1])) & (local[:, 1] > min(a[1], b[1])))
+    if not idx.size:
+        return None
+    t = (b[1:] - a[1:]) / max(float(np.linalg.norm(b[1:] - a[1:])), 1e-30)
+    n = np.array([-t[1], t[0]])  # the chord's normal in (y, z)
+    if n[1] > 0:  # pointing backward (-z)
+        n = -n
+    depth = (local[idx, 1:] - a[1:]) @ n
+    j = int(np.argmax(depth))
+    return int(idx[j]) if depth[j] > 0 else None
+
+
+def _walk_down(local: F64, mask: NDArray[np.bool_], z0: float, tol: float) -> int | None:
+    """The bottom of a profile under the chin: the lowest vertex (face frame y) per bin of depth (z) among
+    ``mask``, walked from depth ``z0`` each way to where it rises again by more than ``tol``; None where it
+    does not turn within ``mask`` (a chin that runs on down into the neck: the detected point stays)."""
+    idx = np.flatnonzero(mask)
+    if not idx.size:
+        return None
+    z = local[idx, 2]
+    prof_back = _bins(local, mask, 2, 1, z0, float(z.min()) - tol, tol, largest=False)
+    prof_front = _bins(local, mask, 2, 1, z0, float(z.max()) + tol, tol, largest=False)
+    best: int | None = None
+    for prof in (prof_back, prof_front):
+        low: int | None = None
+        for j in prof:
+            if low is None or local[j, 1] < local[low, 1]:
+                low = j
+            elif local[j, 1] > local[low, 1] + tol:  # it turns: the bottom of the curve
+                if best is None or local[low, 1] < local[best, 1]:
+                    best = low
+                break
+    return best
+
+
+def _midline_tolerance(local: F64, es: float) -> float | None:
+    """How near the plane x = 0 of the face frame a vertex counts as on the midline (mesh units), where the
+    skin ``local`` (n, 3, face frame) is mirror-symmetric about that plane (its mirror image lies within 1 %
+    of an eye separation of itself, median); None where it is not."""
+    from scipy.spatial import cKDTree
+
+    sample = local[:: max(1, len(local) // 4000)]
+    tree = cKDTree(local)
+    d, _ = tree.query(sample * np.array([-1.0, 1.0, 1.0]))
+    if float(np.median(d)) > 0.01 * es:
+        return None
+    # the band must hold a vertex of each midline ring: half the typical edge, at least
+    d_nn, _ = tree.query(sample, k=2)
+    return max(0.6 * float(np.median(d_nn[:, 1])), 1e-4 * es)
+
+
 def _combine(k: str, rule: Rule, views: list, found: list[F64 | None], tri_n: F64,  # type: ignore[type-arg]
-             allowed: NDArray[np.bool_] | None) -> tuple[int, F64, str] | None:
-    """One FDP from the views its policy allows: (triangle, point, source)."""
+             allowed: NDArray[np.bool_] | None, at_x: dict[int, list[float | None]] | None = None
+             ) -> tuple[int, F64, str] | None:
+    """One FDP from the views its policy allows: (triangle, point, source). ``at_x``: landmark -> per
+    view an image x that stands for the landmark's in a rule ``at`` "x:I" (the pupil's, once known)."""
     cands: list[tuple[int, F64, float, str]] = []
     side = _side(k)
-    for view, lm in zip(views, found, strict=True):
+    for n_view, (view, lm) in enumerate(zip(views, found, strict=True)):
         if lm is None:
             continue
         yaw = view.yaw_deg
         if yaw != 0.0 and (rule.policy == "front" or side == 0 or np.sign(yaw) != side):
             continue
-        hit = _lift(view, lm, rule.blend, view.eye, allowed)
+        xs = {i: float(x) for i, xv in (at_x or {}).items() if (x := xv[n_view]) is not None}
+        hit = _lift(view, lm, rule_xy(rule, lm, xs), view.eye, allowed)
         if hit is None:
             continue
         tri, p = hit
