@@ -10,6 +10,8 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q -e '.[dev]'
+	@# compile the CPU frame's numba loops once now (into facecore/__pycache__), not on the first frame
+	$(PY) -c "from facecore.compiled import warm; warm()"
 	touch $(STAMP)
 
 run: $(STAMP)

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from . import kinematics
+from . import compiled, kinematics
 from .controls import INDEX, MUSCLE_NAMES, N_CONTROLS, SPHINCTER_NAMES, clamp
 from .kinematics import Chain, rigid_chain, rotate, rotation_matrices
 from .rig import Rig
@@ -183,18 +183,23 @@ def forward_model(rest: F64, rig: Rig, basis: csr_matrix) -> ForwardModel:
     return ForwardModel(rest, np.ascontiguousarray(rest.T), basis[order].tocsc(), rigid_chain(rig))
 
 
-def evaluate(model: ForwardModel, r: object) -> F64:
+def evaluate(model: ForwardModel, r: object, *, jit: bool | None = None) -> F64:
     """Deformed positions for face states ``r`` (39,) or (..., 39): ``(V, 3)`` or ``(..., V, 3)`` float64.
 
     1. clamp every state to the control ranges (non-finite values are an error);
-    2. the muscles and sphincters: rest + B @ c, one sparse product for the whole batch;
-    3. the rigid parts on the vertices each moves (:func:`facecore.kinematics.apply_axis_major`).
-    ``rest`` is never modified. The result is a transposed view of an axis-major array, so it is not
-    C-contiguous: ``np.ascontiguousarray`` it where a C buffer is needed (a copy the frame does not pay).
+    2. the muscles and sphincters: rest + B @ c;
+    3. the rigid parts on the vertices each moves (:mod:`facecore.kinematics`).
+    ``rest`` is never modified. Steps 2 and 3 run on the compiled loops of :mod:`facecore.compiled` where
+    numba is available (``jit=None``, the default, or True), else on numpy (``jit=False``: the reference
+    the compiled loops are tested against). The numpy path's result is a transposed view of an axis-major
+    array, not C-contiguous; the compiled path's is C-contiguous.
     """
     rs, shape = _states(r)
-    lin = rs[:, LINEAR_INDEX]  # (B, 26)
     v = len(model.rest)
+    if jit is not False and compiled.available():
+        out_c: F64 = compiled.evaluate(model, rs, LINEAR_INDEX).reshape(*shape, v, 3)
+        return out_c
+    lin = rs[:, LINEAR_INDEX]  # (B, 26)
     if len(rs) == 1:
         x = (model.basis_t @ lin[0]).reshape(1, 3, v) if lin.any() else np.zeros((1, 3, v))
         x += model.rest_t  # in place: the product's array becomes the result, no second fresh array

@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from . import compiled
 from .controls import HI, INDEX, N_CONTROLS, SPAN
 
 if TYPE_CHECKING:
@@ -383,15 +384,19 @@ def _stage_map(st: Stage, values: F64, pivots: F64, axes: F64, k1: F64, k2: F64)
     return m, t
 
 
-def apply(chain: Chain, p: F64, r: F64) -> F64:
+def apply(chain: Chain, p: F64, r: F64, *, jit: bool | None = None) -> F64:
     """Positions after the rigid parts, ``(B, n, 3)``, from pre-rigid positions ``p`` (B, n, 3) or (n, 3)
     (rest plus the muscle displacement) and clamped states ``r`` (B, 39). Vertices no stage moves come
-    out unchanged, bit for bit."""
+    out unchanged, bit for bit. A large point set runs on the compiled loops where available (``jit``
+    as in :func:`facecore.deform.evaluate`)."""
     r = np.asarray(r, dtype=np.float64)
     if r.ndim != 2 or r.shape[1] != N_CONTROLS:
         raise ValueError(f"states must be (B, {N_CONTROLS}), got {r.shape}")
     if chain.n <= SMALL and np.ndim(p) == 2:  # a few points: per-point matrices, a handful of numpy calls
         return np.stack([_apply_points(chain, p, state) for state in r])
+    if jit is not False and compiled.available():
+        xc = np.array(np.broadcast_to(np.asarray(p, dtype=np.float64), (len(r), chain.n, 3)), order="C")
+        return compiled.apply_chain(chain, xc, r)
     x = np.array(np.broadcast_to(np.asarray(p, dtype=np.float64), (len(r), chain.n, 3)).transpose(0, 2, 1))
     out: F64 = apply_axis_major(chain, x, r).transpose(0, 2, 1)
     return out

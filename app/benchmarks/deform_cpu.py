@@ -7,6 +7,8 @@ from __future__ import annotations
 import numpy as np
 
 import facecore as fc
+from facecore import compiled
+from facecore.deform import evaluate
 from facecore.face import Face
 
 from . import BenchContext, Row, median_ms
@@ -42,6 +44,8 @@ def rows(ctx: BenchContext) -> list[Row]:
         n = ctx.repeat(60, 15)
         t_copy = median_ms(lambda f=face: f.rest.copy(), n)
         t_frame = median_ms(lambda f=face, r=r: fc.deform(f, r), n)
+        # the same model on numpy alone (what runs without numba, and the compiled loops' reference)
+        t_numpy = median_ms(lambda f=face, r=r: evaluate(f.model, r, jit=False), max(5, n // 4), warmup=1)
         t_direct = median_ms(lambda f=face, r=r: fc.deform_direct(f, r), max(3, n // 10), warmup=1)
         t_batch = median_ms(lambda f=face, b=batch: fc.deform(f, b), max(3, n // 10), warmup=1) / BATCH
         v = f"{face.n_vertices} vertices"
@@ -49,6 +53,9 @@ def rows(ctx: BenchContext) -> list[Row]:
             Row(f"deform cpu copy of the positions, memory floor ({label})", t_copy, "ms", v),
             Row(f"deform cpu frame, all 39 controls ({label})", t_frame, "ms",
                 f"target <= {FRAME_MS:g} ms: {_verdict(t_frame <= FRAME_MS)}; {t_frame / t_copy:.1f}x the copy"),
+            Row(f"deform cpu frame on numpy alone ({label})", t_numpy, "ms",
+                f"compiled loops {'on' if compiled.available() else 'OFF (numba missing or MIEN_NO_JIT)'}: "
+                f"{t_numpy / t_frame:.1f}x"),
             Row(f"deform cpu recompute every muscle ({label})", t_direct, "ms", v),
             Row(f"deform cpu speed-up frame vs recompute ({label})", t_direct / t_frame, "x",
                 f"target >= {VS_RECOMPUTE:g}x: {_verdict(t_direct / t_frame >= VS_RECOMPUTE)}"),

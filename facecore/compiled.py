@@ -1,0 +1,215 @@
+"""The whole-mesh forward model on compiled loops (numba), with the numpy evaluation as its reference.
+
+:func:`facecore.deform.evaluate` and :func:`facecore.kinematics.apply_axis_major` call :func:`evaluate` and
+:func:`apply_chain` here when :func:`available`; the loops themselves are in :mod:`facecore._kernels`. The
+chain's stages (:class:`facecore.kinematics.Chain`) are flattened once per chain into :class:`Plan`, plain
+arrays the loops read; nothing about the model is decided here, so the numpy path and this one evaluate
+the same motions on the same index sets, and the tests hold them together (tests/test_compiled.py).
+
+Why numba and not more numpy: see :mod:`facecore._kernels`. numba is a dependency; where it cannot be
+imported (a platform without its wheels) or ``MIEN_NO_JIT=1`` is set, the numpy path runs, slower and
+otherwise the same.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from dataclasses import dataclass
+from functools import cache
+from types import ModuleType
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .controls import N_CONTROLS
+
+if TYPE_CHECKING:
+    from .deform import ForwardModel
+    from .kinematics import Chain
+
+F64 = NDArray[np.float64]
+I64 = NDArray[np.int64]
+
+__all__ = ["Plan", "apply_chain", "available", "evaluate", "plan_of", "warm"]
+
+_PER_THREAD = 4  # a batch spreads over the cores only with at least this many states per core
+
+@cache
+def _module() -> ModuleType | None:
+    if os.environ.get("MIEN_NO_JIT", "") not in ("", "0"):
+        return None
+    try:
+        from . import _kernels
+    except ImportError:  # numba missing or unusable here: the numpy path is the same model
+        return None
+    return _kernels
+
+
+def available() -> bool:
+    """Whether the compiled loops can run here (numba importable and ``MIEN_NO_JIT`` unset)."""
+    return _module() is not None
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A :class:`~facecore.kinematics.Chain` as the flat arrays of :func:`facecore._kernels.chain` (see
+    its module docstring for the layout): per stage the ranges of its motions, fully weighted vertices and
+    band, and its frame; per motion its control, unit, kind, pivot, axis and place in the frame; per band
+    vertex its weight. ``band_max`` is the largest band (the size of the work arrays)."""
+
+    n: int
+    band_max: int
+    args: tuple[Any, ...]
+
+
+def plan_of(chain: Chain) -> Plan:
+    """The chain's :class:`Plan`, built once and kept with the chain."""
+    cached: Plan | None = chain.__dict__.get("_plan")
+    if cached is not None:
+        return cached
+    sts = chain.stages
+
+    def ranges(sizes: list[int]) -> tuple[I64, I64]:
+        ends = np.cumsum(sizes, dtype=np.int64)
+        return ends - np.asarray(sizes, dtype=np.int64), ends
+
+    def cat(arrays: list[NDArray[Any]], dtype: type, shape: tuple[int, ...] = (-1,)) -> NDArray[Any]:
+        flat = np.concatenate(arrays) if arrays else np.zeros(0)
+        return np.ascontiguousarray(flat, dtype=dtype).reshape(shape)
+
+    motions = [(st, i) for st in sts for i in range(len(st.motions))]
+    plane = [st.plane[i] if st.frame is not None else None for st, i in motions]
+    local: list[F64] = []
+    for st, i in motions:
+        loc = st.local[i] if st.frame is not None else None
+        local.append(np.zeros(3) if loc is None else loc)
+    m0, m1 = ranges([len(st.motions) for st in sts])
+    f0, f1 = ranges([st.full.size for st in sts])
+    p0, p1 = ranges([st.part.size for st in sts])
+    plan = Plan(chain.n, max([st.part.size for st in sts], default=0), (
+        m0, m1, f0, f1, p0, p1,
+        np.array([st.rides_jaw for st in sts], dtype=np.bool_),
+        np.array([st.name == "jaw" for st in sts], dtype=np.bool_),
+        np.array([st.frame is not None for st in sts], dtype=np.bool_),
+        cat([np.eye(3) if (fr := st.frame) is None else fr for st in sts], np.float64, (-1, 3, 3)),
+        cat([st.control_index for st in sts], np.int64),
+        cat([st.units for st in sts], np.float64),
+        np.array([st.motions[i].kind == "rotate" for st, i in motions], dtype=np.bool_),
+        cat([st.pivots for st in sts], np.float64, (-1, 3)),
+        cat([st.axes for st in sts], np.float64, (-1, 3)),
+        np.array([-1 if pl is None else pl[0] for pl in plane], dtype=np.int64),
+        np.array([0.0 if pl is None else pl[1] for pl in plane], dtype=np.float64),
+        cat(local, np.float64, (-1, 3)),
+        cat([st.full for st in sts], np.int64),
+        cat([st.part for st in sts], np.int64),
+        cat([st.part_w for st in sts], np.float64)))
+    chain.__dict__["_plan"] = plan  # a frozen dataclass still has a __dict__ for caches
+    return plan
+
+
+@dataclass(frozen=True)
+class _Linear:
+    """The model's linear basis by column: column j moves vertices ``vert[ptr[j]:ptr[j+1]]`` by ``disp``
+    (3,) per unit (a muscle moves a vertex in all three coordinates, so one entry carries three numbers);
+    the rest positions flattened (3V,)."""
+
+    rest: F64
+    ptr: I64
+    vert: I64
+    disp: F64
+
+
+def _linear_of(model: ForwardModel) -> _Linear:
+    cached: _Linear | None = model.__dict__.get("_by_column")
+    if cached is not None:
+        return cached
+    v = len(model.rest)
+    coo = model.basis_t.tocoo()
+    axis, vertex = np.divmod(coo.row.astype(np.int64), v)  # axis-major row a * V + i
+    key = coo.col.astype(np.int64) * v + vertex
+    uniq, inv = np.unique(key, return_inverse=True)  # sorted by column, then vertex
+    disp = np.zeros((len(uniq), 3))
+    np.add.at(disp, (inv, axis), coo.data)
+    ptr = np.searchsorted(uniq // v, np.arange(model.basis_t.shape[1] + 1)).astype(np.int64)
+    lin = _Linear(np.ascontiguousarray(model.rest.reshape(-1), dtype=np.float64), ptr, (uniq % v).astype(np.int64),
+                  disp)
+    model.__dict__["_by_column"] = lin
+    return lin
+
+
+def _work(n: int) -> tuple[F64, F64, F64]:
+    """Three work arrays of at least n, per thread (see :class:`facecore.kinematics.Scratch`: fresh memory
+    costs page faults)."""
+    from .kinematics import _scratch
+
+    sc = _scratch()
+    return sc.get("jit0", (n,)), sc.get("jit1", (n,)), sc.get("jit2", (n,))
+
+
+def evaluate(model: ForwardModel, rs: F64, lin_index: I64) -> F64:
+    """Positions (B, V, 3), C-contiguous, for clamped states ``rs`` (B, 39): rest + the linear basis times
+    the states' ``lin_index`` columns, then the rigid chain; a fresh array. The loops release the GIL, so
+    threads evaluating at once run on several cores."""
+    k = _module()
+    assert k is not None, "compiled.evaluate called where available() is False"
+    lin, plan = _linear_of(model), plan_of(model.chain)
+    rs = np.ascontiguousarray(rs, dtype=np.float64).reshape(-1, N_CONTROLS)
+    out = np.empty((len(rs), 3 * plan.n))
+
+    def run(states: range) -> None:
+        work = _work(plan.band_max)  # this thread's own
+        for b in states:
+            k.linear(rs[b], out[b], lin.rest, lin.ptr, lin.vert, lin.disp, lin_index)
+            k.chain(rs[b], out[b], *plan.args, *work)
+
+    _spread(run, len(rs))
+    return out.reshape(len(rs), plan.n, 3)
+
+
+def apply_chain(chain: Chain, x: F64, rs: F64) -> F64:
+    """The rigid chain on positions ``x`` (B, n, 3) C-contiguous, in place, for clamped states ``rs``
+    (B, 39); returns ``x``."""
+    k = _module()
+    assert k is not None, "compiled.apply_chain called where available() is False"
+    plan = plan_of(chain)
+    rs = np.ascontiguousarray(rs, dtype=np.float64).reshape(-1, N_CONTROLS)
+    flat = x.reshape(len(rs), 3 * plan.n)
+    assert np.shares_memory(flat, x), "apply_chain needs C-contiguous positions to update in place"
+    def run(states: range) -> None:
+        work = _work(plan.band_max)
+        for b in states:
+            k.chain(rs[b], flat[b], *plan.args, *work)
+
+    _spread(run, len(rs))
+    return x
+
+
+def _spread(run: Callable[[range], None], count: int) -> None:
+    """``run`` over the states 0..count-1, in one contiguous share per core when there are enough of them
+    (the loops release the GIL). A pool per call: one kept between calls would not survive a fork of this
+    process (the dataset's workers fork)."""
+    cores = min(os.cpu_count() or 1, count // _PER_THREAD)
+    if cores < 2:
+        run(range(count))
+        return
+    from concurrent.futures import ThreadPoolExecutor
+
+    bounds = np.linspace(0, count, cores + 1).astype(int)
+    with ThreadPoolExecutor(cores) as pool:
+        for f in [pool.submit(run, range(lo, hi)) for lo, hi in zip(bounds[:-1], bounds[1:], strict=True)]:
+            f.result()
+
+
+def warm() -> bool:
+    """Compile the loops now (or load them from numba's cache) on a small synthetic face, so the first real
+    frame does not pay for it: ``make`` runs this once after installing. Returns :func:`available`."""
+    if not available():
+        return False
+    from .deform import evaluate as _evaluate
+    from .synthetic import synthetic_face
+
+    face = synthetic_face(n_lat=12, n_lon=16)
+    _evaluate(face.model, np.zeros((1, N_CONTROLS)) + 0.1)
+    return True

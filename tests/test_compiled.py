@@ -1,0 +1,96 @@
+"""facecore.compiled: the whole-mesh forward model on numba loops must be the numpy path's model, on every
+kind of stage the chain has (the framed head and eyes, the jaw's rotation with its shifts, the tongue riding
+the jaw, bands wide and narrow) and on faces it was not tuned on."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import facecore as fc
+from facecore import compiled, kinematics
+from facecore.deform import LINEAR_INDEX, evaluate
+
+pytestmark = pytest.mark.skipif(not compiled.available(), reason="numba is not importable here")
+
+
+def _states(n: int, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    r = rng.uniform(fc.LO, fc.HI, size=(n, fc.N_CONTROLS))
+    r[0], r[1] = fc.HI, fc.LO
+    r[2] = 0.0
+    r[2, fc.INDEX["head_yaw"]] = 1e-9  # a vanishing angle: the series and libm agree there too
+    r[3] = 0.0
+    r[3, [fc.INDEX["jaw_open"], fc.INDEX["tongue_raise"]]] = 1.0  # the tongue rides the open jaw
+    return r
+
+
+@pytest.fixture(scope="module", params=["synthetic", "head"])
+def face(request: pytest.FixtureRequest, synth: fc.Face) -> fc.Face:
+    if request.param == "synthetic":
+        return synth
+    from facecore.head import default_face
+
+    return default_face()
+
+
+def test_the_compiled_frame_is_the_numpy_frame(face: fc.Face) -> None:
+    states = _states(7, seed=11)
+    want = evaluate(face.model, states, jit=False)
+    got = evaluate(face.model, states, jit=True)
+    assert got.shape == want.shape == (7, face.n_vertices, 3)
+    assert got.flags.c_contiguous
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+    for r, w in zip(states, want, strict=True):  # one state at a time takes the same loops
+        np.testing.assert_allclose(fc.deform(face, r), w, rtol=0, atol=1e-12)
+    # the rest pose comes back bit for bit, and so does every vertex no part moves
+    assert np.array_equal(evaluate(face.model, np.zeros(fc.N_CONTROLS), jit=True), face.rest)
+    pre = face.rest + (face.basis @ states[0][LINEAR_INDEX]).reshape(-1, 3)
+    out = kinematics.apply(face.chain, pre, states[:1], jit=True)[0]
+    still = ~np.any([face.chain.moved_by(int(c)) for c in range(fc.N_CONTROLS)], axis=0)
+    assert np.array_equal(out[still], pre[still])
+
+
+def test_the_compiled_chain_is_the_numpy_chain_on_a_wide_band_and_without_frames(synth: fc.Face) -> None:
+    """A neck band over most of the mesh (the numpy path's in-place case) and a stage whose axes share no
+    frame (general Rodrigues per motion) agree too."""
+    w = np.clip(synth.rest[:, 1] * 4.0 + 0.5, 0.0, 1.0) * 0.999 + 0.0005
+    head = next(st for st in synth.chain.stages if st.name == "head")
+    tilted = tuple(kinematics.Motion(m.control, m.kind, m.unit, m.pivot + 0.01 * k, m.axis)
+                   for k, m in enumerate(head.motions))  # three pivots: no shared frame
+    for motions in (head.motions, tilted):
+        stage = kinematics.make_stage("head", motions, w)
+        assert (stage.frame is None) == (motions is tilted)
+        chain = kinematics.Chain(synth.n_vertices, (stage,))
+        r = _states(4, seed=12)
+        np.testing.assert_allclose(kinematics.apply(chain, synth.rest, r, jit=True),
+                                   kinematics.apply(chain, synth.rest, r, jit=False), rtol=0, atol=1e-12)
+
+
+def test_a_face_the_loops_never_saw_agrees(synth: fc.Face) -> None:
+    """Another mesh resolution: another vertex count, other bands, other weights."""
+    other = fc.synthetic_face(n_lat=48, n_lon=72)
+    r = _states(4, seed=13)
+    np.testing.assert_allclose(evaluate(other.model, r, jit=True),
+                               evaluate(other.model, r, jit=False), rtol=0, atol=1e-12)
+
+
+def test_threads_evaluate_at_once_without_sharing_work_arrays(face: fc.Face) -> None:
+    from concurrent.futures import ThreadPoolExecutor
+
+    states = _states(8, seed=14)
+    want = evaluate(face.model, states, jit=False)
+    with ThreadPoolExecutor(4) as pool:
+        got = list(pool.map(lambda r: fc.deform(face, r), states))
+    np.testing.assert_allclose(np.stack(got), want, rtol=0, atol=1e-12)
+
+
+def test_mien_no_jit_turns_the_loops_off() -> None:
+    code = "from facecore import compiled; print(compiled.available())"
+    env = dict(os.environ, MIEN_NO_JIT="1")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
