@@ -10,8 +10,10 @@ muscle:
   sigma1: 0.2
   sigma2: 0.3
 channels:
-  corrugator_l: [0.0, 0.3, 0.3]
-  corrugator_r: [0.0, 0.3, 0.3]
+  frontalis_inner_l: [0.0, 0.3, 0.3]
+  frontalis_inner_r: [0.0, 0.3, 0.3]
+  corrugator_l: [0.0, 0.2, 0.2]
+  corrugator_r: [0.0, 0.2, 0.2]
   nasalis_l: [0.0, 0.1, 0.1]
   nasalis_r: [0.0, 0.1, 0.1]
   depressor_anguli_l: [0.0, 0.3, 0.3]

@@ -102,6 +102,7 @@ ENVIRONMENT = """\
 | `MIEN_CONFIG_DIR` | the studio's config folder: `layout.ini` (the panel layout), `recent.json` (recent documents) | `$XDG_CONFIG_HOME/mien`, else `~/.config/mien` (macOS `~/Library/Application Support/mien`, Windows `%APPDATA%\\\\mien`) |
 | `MIEN_DATA_DIR` | the studio's data folder: `autosave.yaml` (unsaved work, every 20 s), `units/` (units saved from the studio, ADD / MUL results) | `$XDG_DATA_HOME/mien`, else `~/.local/share/mien` (macOS `~/Library/Application Support/mien`, Windows `%LOCALAPPDATA%\\\\mien`) |
 | `MIEN_CACHE_DIR` | the built-in head's cache (`head-v<version>-<hash>.npz`, rebuilt in about a second when missing or stale) | `$XDG_CACHE_HOME/mien`, else `~/.cache/mien` (macOS `~/Library/Caches/mien`, Windows `%LOCALAPPDATA%\\\\mien\\\\cache`) |
+| `MIEN_NO_JIT` | set to `1` to run the CPU forward model on numpy alone instead of its compiled numba loops (the same model, several times slower; for comparing or where numba misbehaves) | unset |
 | `MIEN_STUDIO_RAISE` | set (to anything) to let an exception inside the studio's frame loop propagate instead of becoming a message: for debugging | unset |
 | `XDG_CONFIG_HOME`, `XDG_DATA_HOME`, `XDG_CACHE_HOME` | the usual XDG bases, used when the `MIEN_*` variable is unset (Linux) | |
 | `DISPLAY` / `WAYLAND_DISPLAY` | the studio needs one (run it under `xvfb-run -a` on a machine without a display); `mien render`, `sheet`, `export` and the rest never do (EGL) | |
@@ -116,6 +117,7 @@ FILES = """\
 | autosave | `$MIEN_DATA_DIR/autosave.yaml` | the studio, every 20 s while there are unsaved changes; offered for recovery at the next start, removed on a clean exit or save |
 | your units | `$MIEN_DATA_DIR/units/NAME.yaml` | *Save as unit*, the Library's ADD and MUL |
 | built-in head cache | `$MIEN_CACHE_DIR/head-v<version>-<hash>.npz` | any command on first use; the key hashes the generator's and rig template's source, so a change rebuilds it |
+| compiled forward model | numba's cache: `facecore/__pycache__/*.nbi, *.nbc` beside the source (or numba's user cache when that folder is read-only) | `make` once after installing, else the first CPU frame of a fresh install (tens of seconds on a small machine); numba recompiles when the source changes |
 | presets | `presets/` in a clone, `app/_data/presets/` in an installed wheel | `scripts/make_presets.py` |
 
 A unit argument that is not a file is looked up as a preset name (`mien render happy` reads

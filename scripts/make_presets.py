@@ -38,9 +38,14 @@ HAPPY = {  # zygomatic major (mouth corners up) and frontalis (brows up), fig. 4
     "frontalis_inner_l": 0.07, "frontalis_inner_r": 0.07, "frontalis_outer_l": 0.1, "frontalis_outer_r": 0.1,
     "zygomatic_major_l": 0.3, "zygomatic_major_r": 0.3,
 }
-SAD = {  # corrugator (brows together and down), lids partly closed, nasalis, depressor anguli oris, fig. 5
-    "corrugator_l": 0.3, "corrugator_r": 0.3, "eyelid_l": 0.25, "eyelid_r": 0.25,
-    "nasalis_l": 0.1, "nasalis_r": 0.1, "depressor_anguli_l": 0.3, "depressor_anguli_r": 0.3,
+# Sad, fig. 5: the paper names corrugator (brows together), lids partly closed, nasalis and depressor anguli
+# oris (corners down). Those alone lower and knit the brows, FACS 4, the anger brow: a blind panel read
+# them as anger (docs/units.md). The inner brow raise of the sadness prototype (FACS 1+4+15) lifts the
+# knitted brows' inner ends into the sad slant, so frontalis_inner joins and the corrugator eases.
+SAD = {
+    "frontalis_inner_l": 0.3, "frontalis_inner_r": 0.3, "corrugator_l": 0.2, "corrugator_r": 0.2,
+    "eyelid_l": 0.25, "eyelid_r": 0.25, "nasalis_l": 0.1, "nasalis_r": 0.1,
+    "depressor_anguli_l": 0.35, "depressor_anguli_r": 0.35,
 }
 VOWEL_O = {"jaw_open": 0.5, "orbicularis_oris": 1.0}  # jaw and orbicularis oris, fig. 6
 
@@ -94,8 +99,8 @@ def presets() -> dict[str, Unit]:
     """Every preset by file stem, in a fixed order."""
     out: dict[str, Unit] = {}
     out["happy"] = pose_unit(fc.from_mapping(HAPPY), "happy", "happy (the paper's fig. 4): mouth corners up, brows up")
-    out["sad"] = pose_unit(fc.from_mapping(SAD), "sad", "sad (the paper's fig. 5): brows drawn together and "
-                           "down, lids half closed, nose sides tight, mouth corners down")
+    out["sad"] = pose_unit(fc.from_mapping(SAD), "sad", "sad (the paper's fig. 5): brows drawn together, "
+                           "their inner ends up, lids half closed, nose sides tight, mouth corners down")
     out["vowel_o"] = pose_unit(fc.from_mapping(VOWEL_O), "vowel_o",
                                "vowel O (the paper's fig. 6): jaw open, lips rounded")
     out["yawn"] = yawn()

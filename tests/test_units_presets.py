@@ -54,8 +54,10 @@ def test_paper_controls():
     moving = lambda r: {fc.NAMES[j] for j in np.flatnonzero(r)}  # noqa: E731
     assert moving(happy) == {"zygomatic_major_l", "zygomatic_major_r", "frontalis_inner_l", "frontalis_inner_r",
                              "frontalis_outer_l", "frontalis_outer_r"}
+    # The paper's four (corrugator, lids, nasalis, depressor anguli) and the inner brow raise of FACS 1+4+15,
+    # added because the four alone read as anger to a blind panel (issue 13 item 4, docs/units.md).
     assert moving(sad) == {"corrugator_l", "corrugator_r", "eyelid_l", "eyelid_r", "nasalis_l", "nasalis_r",
-                           "depressor_anguli_l", "depressor_anguli_r"}
+                           "depressor_anguli_l", "depressor_anguli_r", "frontalis_inner_l", "frontalis_inner_r"}
     assert 0 < sad[idx["eyelid_l"]] < 1  # "partly closed"
     assert moving(o) == {"jaw_open", "orbicularis_oris"}
     y = _load("yawn")
