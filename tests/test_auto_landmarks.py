@@ -21,9 +21,8 @@ pytestmark = [pytest.mark.gl, pytest.mark.slow]
 ROOT = Path(__file__).resolve().parents[1]
 ICT = ROOT.parent / "shared" / "meshes" / "ict_facekit" / "generic_neutral_mesh.obj"
 ICT_FDP = ROOT / "tests" / "data" / "ict_fdp.yaml"
-# Targets (issue 12 item 4) and what the detector reaches today (a regression guard until the targets hold).
+# Targets (issue 12 item 4).
 TARGET_MEDIAN_MM, TARGET_WORST_MM = 3.0, 8.0
-GUARD_MEDIAN_MM, GUARD_WORST_MM = 5.0, 25.0
 
 
 def _detector() -> None:
@@ -105,6 +104,11 @@ def _detect(name: str):  # type: ignore[no-untyped-def]
 
 @pytest.mark.parametrize("name", list(HEADS))
 def test_detected_points_land_near_the_hand_placed_ones(name: str) -> None:
+    """Issue 12 item 4: within 3 mm median and 8 mm worst of the hand-placed points. Measured (44 points):
+    median 1.8-2.5 mm on the four heads; worst 7.7 mm on ICT (the brow top 4.3 / 4.4: its hand-placed
+    brows sit about 7 mm above where Face Mesh reads a brow on a head drawn without brow hair), 5.8-7.5 mm
+    on the built-in head and its copies (the outer brow 4.5 / 4.6, the nostrils 9.1 / 9.2, the cheeks
+    5.1 / 5.2)."""
     det, ref = _detect(name)
     err = _errors(det, ref)
     from facecore.template import REQUIRED
@@ -113,9 +117,7 @@ def test_detected_points_land_near_the_hand_placed_ones(name: str) -> None:
     e = np.array(list(err.values()))
     worst = max(err, key=lambda k: err[k])
     msg = f"{name}: {len(e)} points, median {np.median(e):.2f} mm, worst {e.max():.2f} mm ({worst})"
-    assert np.median(e) <= GUARD_MEDIAN_MM and e.max() <= GUARD_WORST_MM, msg
-    if not (np.median(e) <= TARGET_MEDIAN_MM and e.max() <= TARGET_WORST_MM):
-        pytest.xfail(f"short of the {TARGET_MEDIAN_MM:g} / {TARGET_WORST_MM:g} mm target: {msg}")
+    assert np.median(e) <= TARGET_MEDIAN_MM and e.max() <= TARGET_WORST_MM, msg
 
 
 def _run(*argv: str) -> tuple[int, str]:

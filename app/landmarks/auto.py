@@ -105,7 +105,44 @@ def _on_contour(c: F64, x: float) -> F64 | None:
     return None
 
 
-def rule_xy(rule: Rule, lm: F64, at_x: dict[int, float] | None = None) -> F64:
+def _hair_end(image: NDArray[np.uint8], lm: F64, upper: tuple[int, ...], lower: tuple[int, ...], last: bool
+              ) -> F64 | None:
+    """Where a dark band between two contours (a brow between its upper and lower contour, (n,) Face Mesh
+    indices from the inner end) ends, walking its centre line from the middle toward the ``last`` (else the
+    first) end: normalised (2,), or None where the band is not darker than the skin above it or runs to
+    the contours' end."""
+    h, w = image.shape[:2]
+    lum = image.astype(np.float32) @ np.array([0.299, 0.587, 0.114], dtype=np.float32)
+    scale = np.array([w, h], dtype=np.float64)
+    up, lo = lm[list(upper), :2] * scale, lm[list(lower), :2] * scale
+    mid = 0.5 * (up + lo)
+
+    def at(p: F64) -> float:
+        x, y = int(np.clip(p[0], 1, w - 2)), int(np.clip(p[1], 1, h - 2))
+        return float(lum[y - 1:y + 2, x - 1:x + 2].mean())
+
+    inner = range(1, len(mid) - 1)
+    band = float(np.median([at(mid[i]) for i in inner]))
+    skin = float(np.median([at(up[i] + (up[i] - lo[i])) for i in inner]))
+    if not band < 0.6 * skin:  # no brow to be seen: the detector's end stays
+        return None
+    thr = 0.5 * (band + skin)
+    c = len(mid) // 2
+    path = mid[c:] if last else mid[c::-1]
+    pts = np.concatenate([np.linspace(a, b, max(2, int(np.linalg.norm(b - a) * 2)), endpoint=False)
+                          for a, b in zip(path[:-1], path[1:], strict=True)] + [path[-1:]])
+    dark = np.array([at(p) < thr for p in pts])
+    if dark.all():
+        return None
+    end = int(np.argmin(dark)) - 1  # the last dark sample before the first bright one
+    if end < 0:
+        return None
+    out: F64 = pts[end] / scale
+    return out
+
+
+def rule_xy(rule: Rule, lm: F64, at_x: dict[int, float] | None = None,
+            image: NDArray[np.uint8] | None = None) -> F64:
     """Where ``rule`` reads its point in an image whose landmarks are ``lm`` (478, 3): (2,) normalised.
 
     A contour rule (:class:`app.landmarks.mapping.Rule`'s ``along`` / ``at``) reads the contour there:
@@ -116,6 +153,10 @@ def rule_xy(rule: Rule, lm: F64, at_x: dict[int, float] | None = None) -> F64:
         c = lm[list(rule.along), :2]
         x: float | None = None
         if rule.at in ("first", "last"):
+            if rule.hair and image is not None:
+                end = _hair_end(image, lm, rule.along, rule.hair, rule.at == "last")
+                if end is not None:
+                    return end
             out: F64 = c[0] if rule.at == "first" else c[-1]
             return out
         if rule.at == "mid":
@@ -293,6 +334,21 @@ def _points(v: F64, faces: I64, views: list, found: list[F64 | None], mesh: str,
         if ball.size:
             j = int(ball[np.argmax(local[ball, 2])])
             raw[pupil] = (-1 - j, v[j], src + "+pole")
+    # 5a'. the eye corners, where the lids meet the eyeball: a corner's pixel sees the wall of the lid
+    # opening at a grazing angle, and the surface it lifts to can lie anywhere down that wall (on the
+    # built-in head, in front of the cornea); along the corner's line of sight, the wall's skin nearest
+    # the eyeball
+    skin_verts = np.zeros(len(v), dtype=bool)
+    skin_verts[faces[skin].ravel()] = True
+    for pupil, corners in (("3.5", ("3.7", "3.11")), ("3.6", ("3.8", "3.12"))):
+        if raw[pupil][0] >= 0 or not raw[pupil][2].endswith("+pole"):
+            continue
+        ball = v[comp == comp[-1 - raw[pupil][0]]]
+        for k in corners:
+            if k in raw:
+                wall = _wall_nearest(v, skin_verts, raw[k][1], views[0].eye, ball, fr.es)
+                if wall is not None:
+                    raw[k] = (-1 - wall, v[wall], raw[k][2] + "+eyeball")
     fr = face_frame({k: p for k, (_, p, _) in raw.items()})  # again, with the pupils found
     local = (v - fr.origin) @ fr.rot.T
     # 5b. the points defined by the vertical through the pupil, read again there
@@ -353,6 +409,37 @@ def _points(v: F64, faces: I64, views: list, found: list[F64 | None], mesh: str,
         chin = _walk_down(local, near, float(q[2]), 0.01 * fr.es)
         if chin is not None:
             raw["2.1"] = (-1 - chin, v[chin], raw["2.1"][2] + "+profile")
+    # 5f. the nostril borders 9.1 / 9.2 where the nose's wing meets the cheek: walking outward from the
+    # detected point across the front of the face at its height, the foot of the wing's side (the profile's
+    # sharpest concave turn); the detector reads the nostril's edge in the picture, which on a wing that
+    # bulges forward lies well in front of and inside that
+    seen_f = np.zeros(len(v), dtype=bool)
+    seen_f[faces[np.unique(views[0].triangle[views[0].triangle >= 0])].ravel()] = True
+    for k in ("9.1", "9.2"):
+        if k in raw:
+            foot = _alar_foot(local, seen_f & skin_verts, (raw[k][1] - fr.origin) @ fr.rot.T, _side(k), fr.es)
+            if foot is not None:
+                raw[k] = (-1 - foot, v[foot], raw[k][2] + "+alar")
+    # 5g. on a mirror-symmetric skin, each left/right pair as one point and its mirror image (the mean of
+    # the left point and the right one mirrored): the detector's left and right readings differ by its
+    # noise, the mesh's two sides do not
+    if mid_tol is not None:
+        from scipy.spatial import cKDTree
+
+        from facecore.template import mirror_fdp
+
+        sv = np.flatnonzero(skin_verts)
+        tree = cKDTree(local[sv])
+        flip = np.array([-1.0, 1.0, 1.0])
+        for k in list(raw):
+            m = mirror_fdp(k)
+            if _side(k) != 1 or m not in raw or k in ("3.5", "3.6"):
+                continue
+            q = 0.5 * ((raw[k][1] - fr.origin) @ fr.rot.T + flip * ((raw[m][1] - fr.origin) @ fr.rot.T))
+            jl = int(sv[tree.query(q)[1]])
+            jr = int(sv[tree.query(flip * local[jl])[1]])
+            raw[k] = (-1 - jl, v[jl], raw[k][2] + "+mirror")
+            raw[m] = (-1 - jr, v[jr], raw[m][2] + "+mirror")
     points: dict[str, int | F64] = {}
     positions: dict[str, F64] = {}
     source: dict[str, str] = {}
@@ -378,6 +465,51 @@ def _points(v: F64, faces: I64, views: list, found: list[F64 | None], mesh: str,
             est = front.eye + t * ray
             points[pupil], positions[pupil], source[pupil] = est, est, "estimated (no eyeball)"
     return Detection(points, positions, source, "")
+
+
+def _wall_nearest(v: F64, mask: NDArray[np.bool_], p: F64, eye: F64, ball: F64, es: float) -> int | None:
+    """The vertex of ``mask`` nearest the points ``ball`` (an eyeball's vertices) among those on the line
+    of sight from ``eye`` through ``p`` (within 2 % of an eye separation of it) and on the same piece of
+    surface as ``p``: from ``p`` deeper along the line while the next vertex is within 5 % of an eye
+    separation (a gap: the line has left the wall, into a socket behind it)."""
+    from scipy.spatial import cKDTree
+
+    ray = (p - eye) / np.linalg.norm(p - eye)
+    rel = v - p
+    t = rel @ ray
+    perp = np.linalg.norm(rel - np.outer(t, ray), axis=1)
+    idx = np.flatnonzero(mask & (perp < 0.02 * es) & (t > -0.05 * es) & (t < 0.3 * es))
+    if not idx.size:
+        return None
+    idx = idx[np.argsort(t[idx])]
+    start = int(np.argmin(np.abs(t[idx])))
+    stop = start
+    while stop + 1 < len(idx) and t[idx[stop + 1]] - t[idx[stop]] < 0.05 * es:
+        stop += 1
+    wall = idx[: stop + 1]
+    d, _ = cKDTree(ball).query(v[wall])
+    return int(wall[int(np.argmin(d))])
+
+
+def _alar_foot(local: F64, mask: NDArray[np.bool_], q: F64, side: int, es: float) -> int | None:
+    """The foot of the nose wing's side on the horizontal slice of the face (frame ``local`` (V, 3), the
+    vertices ``mask``) through ``q``: outward (``side`` +1: +x) from ``q`` over a fifth of an eye separation,
+    the front-most surface per 2 % of an eye separation, and the vertex where its slope turns most sharply
+    from falling to level (None where it does not fall)."""
+    step = 0.02 * es
+    band = mask & (np.abs(local[:, 1] - q[1]) < step)
+    x = side * local[:, 0]
+    prof = _bins(np.c_[x, local[:, 1:]], band, 0, 2, float(side * q[0]), float(side * q[0]) + 0.2 * es, step,
+                 largest=True)
+    if len(prof) < 5:
+        return None
+    px, pz = x[prof], local[prof, 2]
+    slope = np.diff(pz) / np.maximum(np.diff(px), 1e-12)
+    turn = slope[1:] - slope[:-1]  # > 0 where a fall levels off
+    i = int(np.argmax(turn))
+    if turn[i] <= 0 or slope[i] > -0.5:  # no steep side to come down from
+        return None
+    return int(prof[i + 1])
 
 
 def _bins(local: F64, mask: NDArray[np.bool_], along: int, value: int, lo: float, hi: float, step: float,
@@ -465,7 +597,7 @@ def _combine(k: str, rule: Rule, views: list, found: list[F64 | None], tri_n: F6
         if yaw != 0.0 and (rule.policy == "front" or side == 0 or np.sign(yaw) != side):
             continue
         xs = {i: float(x) for i, xv in (at_x or {}).items() if (x := xv[n_view]) is not None}
-        hit = _lift(view, lm, rule_xy(rule, lm, xs), view.eye, allowed)
+        hit = _lift(view, lm, rule_xy(rule, lm, xs, view.image), view.eye, allowed)
         if hit is None:
             continue
         tri, p = hit

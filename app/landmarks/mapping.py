@@ -37,7 +37,12 @@ class Rule:
     and 8.3 on the upper lip's outer contour), "top" its uppermost point (4.3: the top of the brow), or
     "x:I" where it crosses the vertical through landmark I (3.13: the lid crease above the pupil). The
     detection reads the point there; ``blend`` stays the fixed linear stand-in for it (tracking's map,
-    :mod:`app.track.layout`, and the fallback where the contour does not span the place)."""
+    :mod:`app.track.layout`, and the fallback where the contour does not span the place).
+
+    ``hair``: the contour that bounds the same feature on its other side (the brow's lower contour). Where
+    the picture shows that feature darker than the skin (a brow drawn or textured), an end point ("first",
+    "last") is where the dark band ends, if that is short of the detector's end (Face Mesh draws a brow of
+    its usual length whatever the face has)."""
 
     blend: tuple[tuple[int, float], ...]
     policy: str = "front"
@@ -45,12 +50,13 @@ class Rule:
     radius_es: float = 0.0
     along: tuple[int, ...] = ()
     at: str = ""
+    hair: tuple[int, ...] = ()
 
 
 def _r(*blend: tuple[int, float] | int, policy: str = "front", refine: str | None = None,
-       radius_es: float = 0.0, along: tuple[int, ...] = (), at: str = "") -> Rule:
+       radius_es: float = 0.0, along: tuple[int, ...] = (), at: str = "", hair: tuple[int, ...] = ()) -> Rule:
     b = tuple((x, 1.0) if isinstance(x, int) else x for x in blend)
-    return Rule(b, policy, refine, radius_es, along, at)
+    return Rule(b, policy, refine, radius_es, along, at, hair)
 
 
 #: Face Mesh contours on the subject's left, each from the midline (or the inner end) outward.
@@ -88,9 +94,9 @@ RULES: dict[str, Rule] = {
     "3.13": _r(258, along=CREASE, at=f"x:{IRIS}"),
     # brows: inner end, top, outer end of the upper contour (``blend``, for tracking: halfway between the
     # upper and lower contours)
-    "4.1": _r(336, 285, along=BROW_UPPER, at="first"),
+    "4.1": _r(336, 285, along=BROW_UPPER, at="first", hair=BROW_LOWER),
     "4.3": _r(334, 282, along=BROW_UPPER, at="top"),
-    "4.5": _r(300, 276, policy="side", along=BROW_UPPER, at="last"),
+    "4.5": _r(300, 276, along=BROW_UPPER, at="last", hair=BROW_LOWER),
     # cheeks
     "5.1": _r(425, policy="side"),
     "5.3": _r(448, policy="side"),
@@ -129,5 +135,5 @@ def all_rules() -> dict[str, Rule]:
         if m != k:
             at = f"x:{MIRROR_MP[int(r.at[2:])]}" if r.at.startswith("x:") else r.at
             out[m] = Rule(tuple((MIRROR_MP[i], w) for i, w in r.blend), r.policy, r.refine, r.radius_es,
-                          tuple(MIRROR_MP[i] for i in r.along), at)
+                          tuple(MIRROR_MP[i] for i in r.along), at, tuple(MIRROR_MP[i] for i in r.hair))
     return out
