@@ -37,10 +37,12 @@ FACE_VERSIONS = (1, 2)
 # Part labels the renderer shades apart (issue: the built-in head). A mesh without a part simply has no
 # vertex with its label.
 PARTS: tuple[str, ...] = ("skin", "eye_l", "eye_r", "upper_teeth", "lower_teeth", "gums", "mouth", "tongue",
-                          "lids", "lips", "sclera", "iris", "pupil", "brows", "eyelashes", "cornea", "shell")
+                          "lids", "lips", "sclera", "iris", "pupil", "brows", "eyelashes", "cornea", "shell",
+                          "hair")
 # "eyelashes", "cornea" and "shell" (a production head's helper shells: eye occlusion, tear line, lacrimal
-# fluid, eye blend) come from a mesh's material / group names (facecore.partnames); appended, so the
-# indices of the older parts (and every cached head) keep their meaning.
+# fluid, eye blend) come from a mesh's material / group names (facecore.partnames); "hair" is the built-in
+# head's scalp under its short hair (skin for the rig, shaded as hair). Appended, so the indices of the
+# older parts (and every cached head) keep their meaning.
 
 
 @dataclass

@@ -30,7 +30,9 @@ How the clusters are made, and why (:func:`build_proxy`):
    triangles (grid cells cut the surface at random and leave slivers that shade badly).
 7. The seeds are the kept vertices (original ones, never new positions); triangles are remapped onto them
    through the clusters, and those with a repeated corner, zero area, or a duplicate of another triangle
-   are dropped (:func:`remap_triangles`).
+   are dropped (:func:`remap_triangles`), as are those that would join corners whose rigid-motion weights
+   differ across an opening where the full mesh's triangle does not (:func:`_without_new_bridges`); a kept
+   vertex no triangle uses then joins its nearest neighbour's cluster (:func:`_drop_orphans`).
 
 The build is a few array passes and k-d tree queries (under a second for the 76k-vertex head) and is
 cached per face (:func:`proxy_for`). A renderer drawing the proxy should scale any curvature it measures
@@ -59,7 +61,7 @@ I64 = NDArray[np.int64]
 PART_SCALE: dict[str, float] = {
     "skin": 1.0, "lips": 0.55, "lids": 0.55, "brows": 0.7, "iris": 0.6, "pupil": 0.6, "sclera": 0.9,
     "eye_l": 0.8, "eye_r": 0.8, "tongue": 1.2, "mouth": 1.5, "gums": 1.5, "upper_teeth": 1.4,
-    "lower_teeth": 1.4,
+    "lower_teeth": 1.4, "eyelashes": 0.3,  # lashes: clumps a millimetre apart, each with its own lid weight
 }
 #: Width of a motion-weight bin (step 3 of the module docstring): vertices whose jaw / lid / eye / tongue
 #: / head weights differ by more than about this never share a cluster.
@@ -227,6 +229,52 @@ def restrict_rig(rig: Rig, keep: I64) -> Rig:
                masks={k: np.asarray(m)[keep] for k, m in rig.masks.items()})
 
 
+#: A triangle whose corners' rigid-motion weights (jaw, lids, ...) differ by more than this stretches
+#: across an opening as the part moves.
+BRIDGE = 0.6
+
+
+def _without_new_bridges(faces: I64, weights: F64, keep: I64, cluster: I64) -> I64:
+    """The full mesh's triangles less those that, remapped onto the proxy, would join corners whose
+    rigid-motion weights differ by more than :data:`BRIDGE` where the original triangle's corners do not.
+    Near a lid's corner the weight changes within a few millimetres; a proxy triangle spanning that change
+    is dragged across the opening when the lid closes, while leaving it out leaves a gap on the inside of the
+    eye pocket that no view shows."""
+    if weights.shape[1] == 0:
+        return faces
+    w_full = weights[faces]  # (F, 3, k)
+    w_prox = weights[keep[cluster[faces]]]
+    spread_full = (w_full.max(axis=1) - w_full.min(axis=1)).max(axis=1)
+    spread_prox = (w_prox.max(axis=1) - w_prox.min(axis=1)).max(axis=1)
+    out: I64 = faces[~((spread_prox > BRIDGE) & (spread_full <= BRIDGE))]
+    return out
+
+
+def _drop_orphans(faces: I64, rest: F64, groups: I64, keep: I64, cluster: I64, fixed: I64) -> tuple[I64, I64]:
+    """Seeds that no remapped triangle uses (a cluster all of whose triangles collapse: a lone vertex in a
+    thin spot of the surface) would be drawn as nothing: their members join the nearest seed of their own
+    group that is used (feature points are always kept). Returns the new (keep, cluster)."""
+    from scipy.spatial import cKDTree
+
+    tris = remap_triangles(faces, cluster, rest[keep])
+    used = np.zeros(len(keep), dtype=bool)
+    used[tris.ravel()] = True
+    used |= np.isin(keep, fixed)
+    if used.all():
+        return keep, cluster
+    far = 4.0 * (float(np.ptp(rest, axis=0).max()) + 1.0)
+    pts = np.column_stack([rest, groups.astype(np.float64) * far])
+    alive = np.flatnonzero(used)
+    orphan_member = ~used[cluster]
+    _, got = cKDTree(pts[keep[alive]]).query(pts[orphan_member])
+    new_cluster = cluster.copy()
+    new_cluster[orphan_member] = alive[np.asarray(got, dtype=np.int64)]
+    # Re-index onto the surviving seeds (still ascending).
+    index = np.full(len(keep), -1, dtype=np.int64)
+    index[alive] = np.arange(len(alive))
+    return keep[alive], index[new_cluster]
+
+
 def build_proxy(face: Face, target: int = DEFAULT_TARGET, *, iterations: int = 14,
                 relax_iterations: int = 3) -> Proxy:
     """A proxy of ``face`` with about ``target`` vertices (never more than the face has).
@@ -265,10 +313,18 @@ def build_proxy(face: Face, target: int = DEFAULT_TARGET, *, iterations: int = 1
         fixed = np.array(sorted(face.landmarks.values()), dtype=np.int64)
         seeds = representatives(rest, best[1], face.landmarks)
         keep, cluster = relax(rest, groups, seeds, fixed, iterations=relax_iterations)
+    # 3. Triangles (none that would stretch across a lid or lip opening the full mesh does not: step 7),
+    # the restricted rig, labels and landmarks.
+    src = face.faces
+    if len(keep) < n:
+        weights = motion_weights(face.rig)
+        for _ in range(2):
+            src = _without_new_bridges(face.faces, weights, keep, cluster)
+            keep, cluster = _drop_orphans(src, rest, groups, keep, cluster, fixed)
+        src = _without_new_bridges(face.faces, weights, keep, cluster)
     proxy_of_vertex = np.full(n, -1, dtype=np.int64)
     proxy_of_vertex[keep] = np.arange(len(keep))
-    # 3. Triangles, the restricted rig, labels and landmarks.
-    tris = remap_triangles(face.faces, cluster, rest[keep], min_area=1e-14 * face.height ** 2)
+    tris = remap_triangles(src, cluster, rest[keep], min_area=1e-14 * face.height ** 2)
     assert face.labels is not None
     pf = Face(rest[keep], tris, restrict_rig(face.rig, keep),
               {k: int(proxy_of_vertex[v]) for k, v in face.landmarks.items()}, face.labels[keep],

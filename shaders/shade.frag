@@ -41,6 +41,7 @@ uniform int u_prim_offset;          // first triangle of this draw call (the opa
 uniform vec4 u_wire_color;
 uniform vec3 u_key_dir;             // the key light's direction in view space (FaceRenderer.key_light)
 uniform float u_key_gain;           // and its strength (1: the studio's look)
+uniform mat4 u_view;                // the vertex stage's view matrix: hair strands run along rest-space flow
 
 in vec3 v_world;
 in vec3 v_normal_view;
@@ -93,6 +94,39 @@ vec3 eye_albedo(vec3 dir, vec3 fwd) {
 }
 
 const float TAU = 6.2831853;
+
+// Hair (the scalp's cap, brows, lashes): strands run along a flow direction on the rest mesh, so the
+// highlight is a band across the strands (Kajiya and Kay 1989: specular from the angle between the half
+// vector and the strand, not the normal) and the colour varies across them in fine streaks and coarser
+// clumps. Short hair falls away from the crown (every strand a ray from a point under it, so a strand is a
+// direction from there and the streaks are a function of that direction's azimuth); brows run out from the
+// nose. In rest space (metres).
+const vec3 HAIR_CROWN = vec3(0.0, 0.065, -0.035);
+
+float brow_weight(vec3 rest) {
+    return smoothstep(0.05, 0.035, rest.y) * step(0.05, rest.z);
+}
+
+vec3 hair_flow(vec3 rest) {
+    vec3 fall = normalize(rest - HAIR_CROWN);
+    vec3 brow = normalize(vec3(sign(rest.x), 0.12, -0.25));
+    return normalize(mix(fall, brow, brow_weight(rest)));
+}
+
+float hair_streaks(vec3 rest) {
+    vec3 d = rest - HAIR_CROWN;
+    float r = length(d.xz);
+    float az = atan(d.x, d.z);
+    float el = atan(d.y, r);
+    // Azimuth: ~1 mm streaks and ~4 mm clumps where the hair is 7 cm from the axis, wavering with elevation.
+    float fine = sin(440.0 * az + 9.0 * sin(7.0 * el + 2.0 * az)) * sin(170.0 * az + 23.0 * el);
+    float clump = sin(110.0 * az + 3.0 * sin(5.0 * el + 1.3)) * (0.6 + 0.4 * sin(37.0 * az - 11.0 * el));
+    float scalp = 0.5 + 0.5 * (0.35 * fine + 0.65 * clump);
+    float across = rest.y - 0.25 * abs(rest.x);  // brows: streaks along the brow
+    float brow = 0.5 + 0.5 * sin(TAU * across / 0.0009 + 4.0 * sin(TAU * abs(rest.x) / 0.006));
+    // The streaks crowd toward the crown's axis: fade them out there.
+    return mix(mix(0.5, scalp, smoothstep(0.015, 0.04, r)), brow, brow_weight(rest));
+}
 
 // The chin's dimples: two skewed, warped grids of soft bumps, irregular enough to read as dimpled skin
 // (no visible rows), smooth enough to stay bumps rather than pits. In [-0.4, 0].
@@ -220,20 +254,46 @@ void main() {
         ambient = mix(ambient, vec3(0.10, 0.06, 0.05), 0.5);  // light inside the mouth is warm
     }
 
-    float shininess = 18.0;
-    float spec_amt = 0.10;
-    if (kind == KIND_EYE) { shininess = 400.0; spec_amt = 1.2; }
-    else if (kind == KIND_TEETH) { shininess = 80.0; spec_amt = 0.35; }
-    else if (kind == KIND_WET) { shininess = 90.0; spec_amt = 0.45; }
-    else if (kind == KIND_HAIR) { shininess = 10.0; spec_amt = 0.02; }
-    else if (kind == KIND_CAVITY) { shininess = 40.0; spec_amt = 0.1; }
+    // Skin: two soft lobes, a broad sheen (the skin's oily film, rough) and a narrower, fainter one, both
+    // Fresnel-weighted so they grow at grazing angles and never read as plastic. Teeth, gums and tongue are
+    // wet: a tight, bright highlight over a broad one (saliva over the tissue).
+    float shininess = 14.0;
+    float spec_amt = 0.07;
+    float shininess2 = 70.0;
+    float spec_amt2 = 0.05;
+    if (kind == KIND_EYE) { shininess = 400.0; spec_amt = 1.2; spec_amt2 = 0.0; }
+    else if (kind == KIND_TEETH) { shininess = 60.0; spec_amt = 0.30; shininess2 = 300.0; spec_amt2 = 0.55; }
+    else if (kind == KIND_WET) { shininess = 40.0; spec_amt = 0.20; shininess2 = 260.0; spec_amt2 = 0.80; }
+    else if (kind == KIND_HAIR) { shininess = 10.0; spec_amt = 0.0; spec_amt2 = 0.0; }
+    else if (kind == KIND_CAVITY) { shininess = 40.0; spec_amt = 0.1; spec_amt2 = 0.0; }
     vec3 h = normalize(key_dir + v);
     float fres = 0.04 + 0.96 * pow(1.0 - max(dot(n, v), 0.0), 5.0);
-    float spec = spec_amt * pow(max(dot(n, h), 0.0), shininess) * (0.25 + fres) * step(0.0, dot(n, key_dir));
+    float ndh = max(dot(n, h), 0.0);
+    float spec = (spec_amt * pow(ndh, shininess) + spec_amt2 * pow(ndh, shininess2)) * (0.25 + fres)
+               * smoothstep(-0.05, 0.15, dot(n, key_dir));
     float rim = pow(clamp(1.0 - max(dot(n, v), 0.0), 0.0, 1.0), 3.0) * max(dot(n, rim_dir) + 0.4, 0.0);
 
+    vec3 hair_spec = vec3(0.0);
+    if (kind == KIND_HAIR && v_mat < 0) {
+        // The strand tangent, from the flow on the rest mesh (the view is a rigid motion; the head's own turn
+        // is small next to the strands' spread, so rest space stands in for world space).
+        vec3 n_rest = transpose(mat3(u_view)) * n;
+        vec3 flow = hair_flow(v_rest);
+        vec3 t_rest = normalize(flow - n_rest * dot(n_rest, flow) + vec3(1e-5));
+        float streak = hair_streaks(v_rest);
+        albedo *= mix(0.75, 1.2, streak);
+        vec3 t = normalize(mat3(u_view) * t_rest);
+        float th = dot(t, h);
+        // A faint white primary band, and a broader one tinted by the hair and shifted toward the root.
+        // Lashes are too dark and thin to show a sheen at any framing: the bands fade out on dark hair.
+        float th2 = dot(normalize(t + 0.25 * n), h);
+        float lit = smoothstep(-0.1, 0.3, dot(n, key_dir)) * smoothstep(0.008, 0.035, dot(albedo, vec3(0.33)));
+        hair_spec = lit * (vec3(0.035 * pow(sqrt(max(1.0 - th * th, 0.0)), 80.0) * (0.5 + streak))
+                           + 0.10 * pow(sqrt(max(1.0 - th2 * th2, 0.0)), 20.0) * sqrt(albedo));
+    }
+
     vec3 col = albedo * (diff_key * key_col + diff_fill * fill_col + ambient) * cavity;
-    col += spec * key_col * cavity;
+    col += (spec + hair_spec) * key_col * cavity;
     if (kind == KIND_SKIN) {
         col += rim * rim_col * albedo * 0.8;
     }

@@ -11,7 +11,7 @@ from facecore.head import cache, default_mirror_map
 from facecore.head.meshing import components, genus
 
 FLIP = np.array([-1.0, 1.0, 1.0])
-SKIN = ("skin", "lids", "lips", "mouth", "brows")
+SKIN = ("skin", "lids", "lips", "mouth", "brows", "hair")  # the hair cap is the scalp, shaded as hair
 
 # Every feature point SPEC.md section 3 lists.
 SPEC_FDPS = ([f"2.{i}" for i in range(1, 11)] + [f"3.{i}" for i in range(1, 13)] + [f"4.{i}" for i in range(1, 7)]
@@ -36,7 +36,7 @@ def test_size_and_parts(head: fc.Face) -> None:
     assert 20_000 <= head.n_vertices <= 80_000
     present = {PARTS[i] for i in np.unique(head.labels)}
     for part in ("skin", "lids", "lips", "mouth", "sclera", "iris", "pupil", "upper_teeth", "lower_teeth", "gums",
-                 "tongue", "brows"):
+                 "tongue", "brows", "hair", "eyelashes"):
         assert part in present, part
     assert head.faces.min() >= 0 and head.faces.max() < head.n_vertices
     # Every vertex is used by some face (no strays for the renderer to draw as points).

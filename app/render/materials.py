@@ -48,6 +48,9 @@ MATERIALS: dict[str, tuple[int, tuple[float, float, float]]] = {
     "gums": (KIND_WET, (0.80, 0.42, 0.42)),
     "mouth": (KIND_CAVITY, (0.42, 0.16, 0.16)),
     "tongue": (KIND_WET, (0.80, 0.40, 0.40)),
+    "brows": (KIND_HAIR, (0.25, 0.17, 0.12)),
+    "hair": (KIND_HAIR, (0.24, 0.16, 0.11)),
+    "eyelashes": (KIND_HAIR, (0.11, 0.08, 0.06)),
 }
 
 

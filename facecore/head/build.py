@@ -10,14 +10,17 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial import cKDTree
 
 from ..deform import rotate
 from ..face import PARTS, Face
+from ..rig import Rig
 from ..template import face_frame, fit_rig, jaw_hinge
 from . import design as D
 from .generate import _muzzle_front, build_skin, lip_profile, skin_shapes
 from .landmarks import skin_landmarks
-from .parts import eyeball, gum_mesh, mirror_part, teeth_mesh, tongue_mesh
+from .parts import eyeball, eyelashes, gum_mesh, mirror_part, teeth_mesh, tongue_mesh
+from .scalp import hair_depth
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
@@ -34,6 +37,8 @@ class HeadMesh:
     labels: NDArray[np.int16]
     mirror: I64  # (V,) index of each vertex's mirror image
     landmarks: dict[str, int]
+    lashes: I64  # (L,) the eyelash vertices, and ...
+    lash_roots: I64  # (L,) ... the lid vertex at each one's root, whose rig weights it takes
 
 
 def _smoothstep(e0: float, e1: float, x: F64) -> F64:
@@ -42,8 +47,10 @@ def _smoothstep(e0: float, e1: float, x: F64) -> F64:
     return out
 
 
-def _skin_labels(pos: F64) -> NDArray[np.int16]:
-    """Part label per skin vertex from the primitive each lies on: lips (vermilion), lids, mouth (inside)."""
+def _skin_labels(pos: F64, on_hairline: NDArray[np.bool_] | None = None,
+                 on_brow_border: NDArray[np.bool_] | None = None) -> NDArray[np.int16]:
+    """Part label per skin vertex from the primitive each lies on: lips (vermilion), lids, mouth (inside),
+    brows and hair (``on_*``: the vertices ``_snap_borders`` put on those borders, which count as inside)."""
     sh = skin_shapes()
     lab = np.full(len(pos), PARTS.index("skin"), dtype=np.int16)
     x, y, z = pos[:, 0], pos[:, 1], pos[:, 2]
@@ -60,13 +67,13 @@ def _skin_labels(pos: F64) -> NDArray[np.int16]:
             & (z > _muzzle_front(x) - 0.0035) & (z > 0.072))
     lab[lips | (in_slit & (z > 0.078) & (np.abs(x) < D.MOUTH_HALF_WIDTH - 0.0015))] = PARTS.index("lips")
     lab[(d_mouth < 0.0012) | (in_slit & (z <= 0.078))] = PARTS.index("mouth")
-    # Eyebrows: the band over each brow ridge, softly rounded at the medial head and pointed at the tail.
-    ax = np.abs(x)
-    centre, half = D.brow_band(ax)
-    u = (ax - D.BROW_X[0]) / (D.BROW_X[1] - D.BROW_X[0])
-    ends = np.sqrt(np.clip(1.0 - (np.maximum(-u, 0.0) / 0.12) ** 2, 0.0, 1.0)) * (u < 1.0)
-    brows = (np.abs(y - centre) < half * ends) & (u > -0.12) & (z > 0.066)
+    # Eyebrows (the band over each brow ridge) and hair (the scalp inside the hairline, not the ears); the
+    # vertices the borders were snapped onto (``_snap_borders``) count as inside.
+    no = np.zeros(len(pos), dtype=bool)
+    brows = (_brow_inside(pos) > 0.0) | (no if on_brow_border is None else on_brow_border)
     lab[brows & (lab == PARTS.index("skin"))] = PARTS.index("brows")
+    hair = (_hair_inside(pos) > 0.0) | (no if on_hairline is None else on_hairline)
+    lab[hair & (lab == PARTS.index("skin"))] = PARTS.index("hair")
     # Lids: the shell around each eye, in front of the eye centre.
     for s in (1.0, -1.0):
         c = D.EYE_CENTRE * np.array([s, 1.0, 1.0])
@@ -74,6 +81,80 @@ def _skin_labels(pos: F64) -> NDArray[np.int16]:
         shell = (r < D.EYE_RADIUS + D.LID_GAP + D.LID_THICKNESS + 0.0012) & (z > c[2] - 0.004)
         lab[shell] = PARTS.index("lids")
     return lab
+
+
+def _brow_inside(pos: F64) -> F64:
+    """(V,) how far (m, vertically) inside the left or right eyebrow's band a skin point lies (< 0 outside):
+    the band of ``design.brow_band``, rounded at the medial head and tapering to a point at the tail."""
+    x, y, z = pos[:, 0], pos[:, 1], pos[:, 2]
+    ax = np.abs(x)
+    centre, half = D.brow_band(ax)
+    u = (ax - D.BROW_X[0]) / (D.BROW_X[1] - D.BROW_X[0])
+    head = np.sqrt(np.clip(1.0 - (np.maximum(-u, 0.0) / 0.12) ** 2, 0.0, 1.0))
+    tail = np.clip((1.0 - u) / 0.06, 0.0, 1.0)
+    out: F64 = np.where(z > 0.066, half * head * np.minimum(tail, 1.0) - np.abs(y - centre), -1.0)
+    return out
+
+
+def _hair_inside(pos: F64) -> F64:
+    """(V,) how far (m) inside the hairline a skin point lies (< 0 outside), the ears left out."""
+    ear = skin_shapes()["ear"].at(pos)
+    out: F64 = np.where(ear > 0.002, hair_depth(pos[:, 0], pos[:, 1], pos[:, 2]), -1.0)
+    return out
+
+
+def _snap_borders(pos: F64, faces: I64, mirror: I64, inside: list[F64]) -> tuple[F64, list[NDArray[np.bool_]]]:
+    """Slide vertices along mesh edges onto colour borders, so each border runs along a chain of vertices.
+
+    ``inside`` holds one signed field per border (V,), > 0 on the part's side. A label border that follows
+    the marching-cubes vertices is a staircase one triangle deep; here, for every edge the border crosses, the
+    endpoint nearer the border (at most half the edge away) moves along an edge to where the field,
+    interpolated along it, is zero. The vertex stays on the surface (on an edge of it), and every crossing
+    edge ends on the border, which is then a smooth polyline. Mirror images move alike (re-averaged).
+    Returns the positions and, per border, which vertices now lie on it (the labels count them inside).
+    """
+    from .meshing import edges_unique
+
+    edges, _ = edges_unique(faces)
+    out = pos.copy()
+    moved = np.zeros(len(pos), dtype=bool)
+    on: list[NDArray[np.bool_]] = []
+    for f in inside:
+        a, b = edges[:, 0], edges[:, 1]
+        cross = (f[a] > 0.0) != (f[b] > 0.0)
+        a, b = a[cross], b[cross]
+        # Orient each edge from its endpoint nearer the border; t = where the border crosses it (<= 0.5).
+        swap = np.abs(f[a]) > np.abs(f[b])
+        a, b = np.where(swap, b, a), np.where(swap, a, b)
+        t = np.abs(f[a]) / np.maximum(np.abs(f[a]) + np.abs(f[b]), 1e-12)
+        keep = ~moved[a]
+        a, b, t = a[keep], b[keep], t[keep]
+        # One move per vertex: along its crossing edge with the nearest zero (ties: the lower index).
+        order = np.lexsort((b, t, a))
+        a, b, t = a[order], b[order], t[order]
+        first = np.concatenate([[True], a[1:] != a[:-1]])
+        a, b, t = a[first], b[first], t[first]
+        out[a] = pos[a] + (pos[b] - pos[a]) * t[:, None]
+        moved[a] = True
+        here = np.zeros(len(pos), dtype=bool)
+        here[a] = True
+        on.append(here | here[mirror])
+    out = 0.5 * (out + out[mirror] * _FLIP)
+    return out, on
+
+
+def _provoke_majority(faces: I64, lab: NDArray[np.int16]) -> I64:
+    """Turn each triangle's corners (winding kept) so its last corner, the one GL takes a flat attribute
+    from, carries the label most of its corners have: across a colour border the shading model then
+    changes along the border, not in a zigzag of whole triangles."""
+    la, lb, lc = lab[faces[:, 0]], lab[faces[:, 1]], lab[faces[:, 2]]
+    out = faces.copy()
+    # The odd one out is the first corner: (b, c, a) when a differs, (c, a, b) when b differs.
+    odd_a = (la != lb) & (lb == lc)
+    odd_b = (lb != la) & (la == lc)
+    out[odd_a] = faces[odd_a][:, [1, 2, 0]]
+    out[odd_b] = faces[odd_b][:, [2, 0, 1]]
+    return out
 
 
 def _close_lips(pos: F64, lab: NDArray[np.int16]) -> F64:
@@ -100,7 +181,9 @@ def build_mesh() -> HeadMesh:
     """Generate every part and put them in one vertex array, with labels, mirror map and feature points."""
     # 1. skin
     skin, skin_f, skin_m = build_skin()
-    skin_lab = _skin_labels(skin)
+    skin, (on_hair, on_brow) = _snap_borders(skin, skin_f, skin_m, [_hair_inside(skin), _brow_inside(skin)])
+    skin_lab = _skin_labels(skin, on_hair, on_brow)
+    skin_f = _provoke_majority(skin_f, skin_lab)
     skin = _close_lips(skin, skin_lab)
     pos_list: list[F64] = [skin]
     face_list: list[I64] = [skin_f]
@@ -126,6 +209,20 @@ def build_mesh() -> HeadMesh:
     left_start = offset
     add(ev, ef, elab, np.arange(ne) + ne)  # its mirror is the right eye, added next
     add(rv, rf, elab, np.arange(ne) - ne)
+    # 2b. eyelashes on both lids of both eyes, each vertex tied to the lid vertex at its root
+    lid_idx = np.flatnonzero(skin_lab == PARTS.index("lids"))
+    lid_tree = cKDTree(skin[lid_idx])
+    lash_idx: list[I64] = []
+    lash_src: list[I64] = []
+    for upper in (True, False):
+        lv, lf, roots = eyelashes(D.EYE_CENTRE, upper)
+        src = lid_idx[lid_tree.query(roots)[1]]
+        n_l = len(lv)
+        rv_, rf_ = mirror_part(lv, lf)
+        s_l = add(lv, lf, np.full(n_l, PARTS.index("eyelashes")), np.arange(n_l) + n_l)
+        s_r = add(rv_, rf_, np.full(n_l, PARTS.index("eyelashes")), np.arange(n_l) - n_l)
+        lash_idx += [s_l + np.arange(n_l), s_r + np.arange(n_l)]
+        lash_src += [src, skin_m[src]]
     # 3. feature points on the skin so far (they fix the jaw hinge the lower teeth are placed around)
     lm = skin_landmarks(skin, skin_lab, skin_m)
     lm["3.5"] = left_start  # the front pole of each eyeball: the pupil
@@ -151,7 +248,21 @@ def build_mesh() -> HeadMesh:
     # Exact symmetry after the rotations (rounding): re-average every vertex with its mirror image.
     mirror = np.concatenate(mir_list)
     rest = 0.5 * (rest + rest[mirror] * _FLIP)
-    return HeadMesh(rest, np.vstack(face_list), np.concatenate(lab_list), mirror, lm)
+    return HeadMesh(rest, np.vstack(face_list), np.concatenate(lab_list), mirror, lm, np.concatenate(lash_idx),
+                    np.concatenate(lash_src))
+
+
+def _attach_lashes(rig: Rig, lashes: I64, roots: I64) -> None:
+    """Give each lash vertex the rig weights of the lid vertex at its root, in place: the lid turns
+    rigidly about the eye centre, and a lash with its root's weights turns with it (closed lids carry the
+    lash line down onto the lower lid). The muscles' fields are still evaluated where the lash is."""
+    for m in rig.masks.values():
+        m[lashes] = m[roots]
+    hinges = [*rig.eyelids.values(), *([rig.jaw.hinge] if rig.jaw is not None else [])]
+    for h in hinges:
+        h.weights[lashes] = h.weights[roots]
+    if rig.head is not None:
+        rig.head.weights[lashes] = rig.head.weights[roots]
 
 
 def build_head() -> tuple[Face, I64]:
@@ -159,6 +270,7 @@ def build_head() -> tuple[Face, I64]:
     m = build_mesh()
     pivot = D.HEAD_PIVOT.copy()
     rig = fit_rig(m.rest, m.faces, m.landmarks, m.labels, head_pivot=None)
+    _attach_lashes(rig, m.lashes, m.lash_roots)
     del pivot
     face = Face(m.rest, m.faces, rig, m.landmarks, m.labels, name="mien head")
     return face, m.mirror

@@ -26,13 +26,13 @@ from numpy.typing import NDArray
 from ..face import PARTS, Face
 from ..rig import rig_from_doc, rig_to_doc
 
-GENERATOR_VERSION = 2
+GENERATOR_VERSION = 3  # 3: the skull, hair cap and eyelashes (issue 13 item 3)
 
 # Modules whose source decides what the head looks like and how it is rigged (every module of the rig
 # template package, whatever its files are).
 _TEMPLATE = tuple(f"template/{p.name}"
                   for p in sorted((Path(__file__).resolve().parent.parent / "template").glob("*.py")))
-_SOURCES = ("head/design.py", "head/sdf.py", "head/meshing.py", "head/generate.py", "head/parts.py",
+_SOURCES = ("head/design.py", "head/sdf.py", "head/meshing.py", "head/generate.py", "head/scalp.py", "head/parts.py",
             "head/landmarks.py", "head/build.py", *_TEMPLATE, "rig.py", "face.py", "deform.py",
             "controls.py", "polar.py")  # control names end up in the cached rig
 

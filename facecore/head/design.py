@@ -108,3 +108,15 @@ JAW_OPEN_DEG = 16.0  # jaw_open = 1: incisors ~ 27 mm apart, about two fingers
 # The lower arch is modelled in occlusion and then opened by this much, so jaw_open = -0.3 (the clench)
 # brings the teeth to touching and no further (SPEC.md section 1: jaw_open in [-0.3, 1]).
 REST_OPENING_DEG = 0.3 * JAW_OPEN_DEG + 0.5
+
+# ---- eyelashes (left eye): clumps rooted along the front edge of each lid margin, from near the inner
+# corner to the outer one; longest a little lateral of the middle (upper ~ 8-10 mm, lower ~ 4-6 mm), the
+# upper ones curling up and the lower ones down (Thibaut et al. 2010, "Human eyelash characterization").
+UPPER_LASHES = 26  # clumps along the upper margin (a real lid has ~ 100-150 lashes, in clumps of 3-5)
+LOWER_LASHES = 14
+UPPER_LASH_MM = (4.0, 8.0)  # length at the ends, in the middle
+LOWER_LASH_MM = (2.0, 4.0)
+UPPER_LASH_CURL_DEG = 45.0  # how far the upper lashes turn up from their root to their tip
+LOWER_LASH_CURL_DEG = 20.0
+LASH_ROOT_HALF_WIDTH = 0.00050  # along the margin: neighbouring roots overlap into one dark lash line
+LASH_ROOT_HALF_THICK = 0.00011

@@ -15,6 +15,7 @@ from numpy.typing import NDArray
 
 from . import design as D
 from .meshing import keep_largest, march_half, taubin
+from .scalp import scalp
 from .sdf import F64, Grid, Shape, axis_samples, capsule, ellipsoid, smax, smin, sphere, union
 
 I64 = NDArray[np.int64]
@@ -152,8 +153,8 @@ def skin_grid(coarsen: float = 1.0) -> Grid:
         g = Grid(*(_coarser(a, coarsen) for a in (X_SAMPLES, Y_SAMPLES, Z_SAMPLES)))
     c = D.EYE_CENTRE
     s = skin_shapes()
-    # 1. cranium and forehead
-    g.add(_cranium())
+    # 1. cranium and forehead, with the short hair over them (scalp.py)
+    g.add(scalp())
     # 2. midface (maxilla), cheekbones, the zygomatic arch and soft cheeks
     g.add(ellipsoid([0.0, -0.028, 0.030], [0.057, 0.060, 0.056]), k=0.02)
     g.add(ellipsoid([0.046, -0.011, 0.053], [0.019, 0.012, 0.019], yaw=28), k=0.014)
@@ -238,25 +239,6 @@ def _nose_wedge() -> Shape:
         return out
 
     return Shape(fn, np.array([-0.018, -0.036, 0.064]), np.array([0.018, 0.012, 0.112]))
-
-
-def _cranium() -> Shape:
-    """The skull's dome: one ellipsoid whose front is pushed forward by a smooth bump over the forehead.
-
-    One warped surface rather than a forehead ellipsoid blended onto the cranium: two nearly coincident
-    surfaces blend into a plateau with visible edges (a flat, shiny patch under a key light)."""
-    cc = np.array([0.0, 0.030, -0.012])
-    r = np.array([0.0740, 0.097, 0.098])
-
-    def fn(x: F64, y: F64, z: F64) -> F64:
-        push = 0.0042 * np.exp(-(((y - 0.050) / 0.040) ** 2) - (x / 0.050) ** 2) * np.clip((z - 0.02) / 0.05, 0, 1)
-        lx, ly, lz = (x - cc[0]) / r[0], (y - cc[1]) / r[1], (z - push - cc[2]) / r[2]
-        k0 = np.sqrt(lx * lx + ly * ly + lz * lz)
-        k1 = np.sqrt((lx / r[0]) ** 2 + (ly / r[1]) ** 2 + (lz / r[2]) ** 2)
-        out: F64 = k0 * (k0 - 1.0) / np.maximum(k1, 1e-12)
-        return out
-
-    return Shape(fn, cc - r - 0.006, cc + r + 0.006)
 
 
 def _lid_crease(c: F64) -> Shape:

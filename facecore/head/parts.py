@@ -14,7 +14,7 @@ from ..polar import polar_faces
 from . import design as D
 from .meshing import march_half, mirror_part, taubin
 
-__all__ = ["eyeball", "gum_mesh", "mirror_part", "teeth_mesh", "tongue_mesh"]
+__all__ = ["eyeball", "eyelashes", "gum_mesh", "mirror_part", "teeth_mesh", "tongue_mesh"]
 from .sdf import F64, Grid, Shape, axis_samples, capsule, ellipsoid, smin
 
 I64 = NDArray[np.int64]
@@ -192,3 +192,102 @@ def tongue_mesh() -> tuple[F64, I64, I64]:
 
 def right_eye(pos: F64, faces: I64) -> tuple[F64, I64]:
     return mirror_part(pos, faces)
+
+
+# ------------------------------------------------------------------------------------------- eyelashes
+
+
+def eyelashes(centre: F64, upper: bool) -> tuple[F64, I64, F64]:
+    """The lashes of one (left) lid margin: positions (V, 3), faces (F, 3) and each vertex's root (V, 3).
+
+    Each clump is a closed, tapered blade with a diamond cross-section (flat along the margin), rooted
+    0.3 mm inside the lid at the front edge of its margin and curling away from the eye. The roots overlap,
+    so the margin carries one continuous dark lash line; the rig moves every lash vertex as the lid vertex at
+    its root moves (``build._attach_lashes``), so the lashes stay on the lid when it closes.
+    """
+    n_clumps = D.UPPER_LASHES if upper else D.LOWER_LASHES
+    short, long_ = D.UPPER_LASH_MM if upper else D.LOWER_LASH_MM
+    curl = np.radians(D.UPPER_LASH_CURL_DEG if upper else D.LOWER_LASH_CURL_DEG)
+    r_root = D.EYE_RADIUS + D.LID_GAP + 0.80 * D.LID_THICKNESS
+    span = D.EYE_OUTER_X - D.EYE_INNER_X
+
+    def root_at(x: float) -> F64:
+        dy = float(D.lid_margin_height(np.array([x]), upper)[0]) + (0.0002 if upper else -0.0002)
+        dx = x - centre[0]
+        dz = np.sqrt(max(r_root ** 2 - dx * dx - dy * dy, 1e-8))
+        return np.array([x, centre[1] + dy, centre[2] + dz])
+
+    segs = 5
+    pos: list[F64] = []
+    roots: list[F64] = []
+    faces: list[list[int]] = []
+    axes: list[tuple[F64, F64]] = []  # per face, the clump axis segment it lies along (to wind it outward)
+    vert_up = np.array([0.0, 1.0 if upper else -1.0, 0.0])
+    for k in range(n_clumps):
+        u = (k + 0.5) / n_clumps
+        u = 0.10 + 0.86 * u if upper else 0.18 + 0.74 * u
+        # Deterministic irregularity: lashes differ a little in length and lean (no two neighbours alike).
+        jitter = np.sin(12.9898 * (k + 1) + (0.0 if upper else 3.1)) * 43758.5453 % 1.0 - 0.5
+        x = D.EYE_INNER_X + u * span
+        root = root_at(x)
+        tangent = root_at(x + 0.0005) - root_at(x - 0.0005)
+        tangent /= np.linalg.norm(tangent)
+        normal = (root - centre) / np.linalg.norm(root - centre)
+        length = 0.001 * (short + (long_ - short) * np.sin(np.pi * u ** 0.85)) * (1.0 + 0.16 * jitter)
+        d0 = normal + (0.15 if upper else 0.25) * vert_up
+        d0 = d0 - tangent * (d0 @ tangent) + tangent * (0.35 * (u - 0.5) + 0.12 * jitter)  # fan out at the ends
+        d0 /= np.linalg.norm(d0)
+        b0 = vert_up - d0 * (vert_up @ d0)
+        b0 /= np.linalg.norm(b0)
+        start = len(pos)
+        p = root - normal * 0.0003
+        for i in range(segs + 1):
+            t = i / segs
+            a = curl * t ** 1.4 * (1.0 + 0.2 * jitter)
+            d = np.cos(a) * d0 + np.sin(a) * b0
+            m = np.cross(d, tangent)
+            m /= np.linalg.norm(m)
+            if i > 0:
+                p = p + d * (length / segs)
+            if i == segs:
+                pos.append(p.copy())
+                roots.append(root)
+                break
+            taper = 1.0 - 0.9 * t ** 0.7  # thin soon after the root: the line at the root, fine tips
+            scale = 1.0 if upper else 0.7
+            w, h = D.LASH_ROOT_HALF_WIDTH * taper * scale, D.LASH_ROOT_HALF_THICK * taper * scale
+            for corner in (tangent * w, m * h, -tangent * w, -m * h):
+                pos.append(p + corner)
+                roots.append(root)
+        tip = start + 4 * segs
+        centres = [ring.mean(axis=0) for ring in np.split(np.array(pos[start:tip]), segs)] + [pos[tip]]
+        for i in range(segs - 1):
+            a0, a1 = start + 4 * i, start + 4 * (i + 1)
+            for j in range(4):
+                j1 = (j + 1) % 4
+                faces += [[a0 + j, a0 + j1, a1 + j1], [a0 + j, a1 + j1, a1 + j]]
+                axes += [(centres[i], centres[i + 1])] * 2
+        last = start + 4 * (segs - 1)
+        for j in range(4):
+            faces.append([last + j, last + (j + 1) % 4, tip])
+            axes.append((centres[segs - 1], centres[segs]))
+        faces += [[start, start + 2, start + 1], [start, start + 3, start + 2]]  # the root cap
+        axes += [(centres[1], centres[1] + (centres[1] - centres[0]))] * 2  # ahead of it: the cap faces back
+    pv = np.array(pos)
+    fv = np.array(faces, dtype=np.int64)
+    return pv, _outward(pv, fv, np.array([a for a, _ in axes]), np.array([b for _, b in axes])), np.array(roots)
+
+
+def _outward(pos: F64, faces: I64, a: F64, b: F64) -> I64:
+    """Wind each triangle of the closed clumps outward: away from its clump's axis, the segment ``a``-``b``
+    (F, 3 each) it lies along (the centroid's nearest point on it)."""
+    v0, v1, v2 = pos[faces[:, 0]], pos[faces[:, 1]], pos[faces[:, 2]]
+    nrm = np.cross(v1 - v0, v2 - v0)
+    centroid = (v0 + v1 + v2) / 3.0
+    ab = b - a
+    t = np.clip(np.einsum("ij,ij->i", centroid - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-18), 0, 1)
+    axis_pt = a + ab * t[:, None]
+    out = faces.copy()
+    flip = np.einsum("ij,ij->i", nrm, centroid - axis_pt) < 0.0
+    out[flip] = out[flip][:, ::-1]
+    return out

@@ -16,7 +16,8 @@ F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
 
 # Parts that are skin for the muscles (everything the muscles may pull); the rest are rigid parts.
-SKIN_PARTS: tuple[str, ...] = tuple(p for p in ("skin", "lids", "lips", "mouth", "brows") if p in PARTS)
+# (The hair of the built-in head is its scalp: the muscles and the head turn it as skin.)
+SKIN_PARTS: tuple[str, ...] = tuple(p for p in ("skin", "lids", "lips", "mouth", "brows", "hair") if p in PARTS)
 EYE_PARTS: tuple[str, ...] = tuple(p for p in ("eye_l", "eye_r", "sclera", "iris", "pupil") if p in PARTS)
 
 
@@ -48,8 +49,9 @@ class Fitter:
         self.frame = face_frame(self.p)
         from scipy.spatial import cKDTree
 
-        # The outer skin only (not the inside of the mouth or the eye pockets) for snapping muscle ends.
-        outer = self.skin & ~np.isin(labels, [PARTS.index("mouth")])
+        # The outer skin only (not the inside of the mouth or the eye pockets) for snapping muscle ends;
+        # not the hair either: a muscle ends on the skin, and a hair cap stands a centimetre off the skull.
+        outer = self.skin & ~np.isin(labels, [PARTS.index("mouth"), PARTS.index("hair")])
         self.outer_idx = np.flatnonzero(outer)
         self.tree = cKDTree(rest[self.outer_idx])
         self.loc = self.frame.local(rest)
