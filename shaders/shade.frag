@@ -123,7 +123,8 @@ float hair_streaks(vec3 rest) {
     float clump = sin(110.0 * az + 3.0 * sin(5.0 * el + 1.3)) * (0.6 + 0.4 * sin(37.0 * az - 11.0 * el));
     float scalp = 0.5 + 0.5 * (0.35 * fine + 0.65 * clump);
     float across = rest.y - 0.25 * abs(rest.x);  // brows: streaks along the brow
-    float brow = 0.5 + 0.5 * sin(TAU * across / 0.0009 + 4.0 * sin(TAU * abs(rest.x) / 0.006));
+    float brow = 0.5 + 0.25 * sin(TAU * across / 0.0009 + 4.0 * sin(TAU * abs(rest.x) / 0.006))
+                     * sin(TAU * abs(rest.x) / 0.0023 + 1.3);
     // The streaks crowd toward the crown's axis: fade them out there.
     return mix(mix(0.5, scalp, smoothstep(0.015, 0.04, r)), brow, brow_weight(rest));
 }

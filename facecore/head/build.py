@@ -48,7 +48,8 @@ def _smoothstep(e0: float, e1: float, x: F64) -> F64:
 
 
 def _skin_labels(pos: F64, on_hairline: NDArray[np.bool_] | None = None,
-                 on_brow_border: NDArray[np.bool_] | None = None) -> NDArray[np.int16]:
+                 on_brow_border: NDArray[np.bool_] | None = None,
+                 on_lip_border: NDArray[np.bool_] | None = None) -> NDArray[np.int16]:
     """Part label per skin vertex from the primitive each lies on: lips (vermilion), lids, mouth (inside),
     brows and hair (``on_*``: the vertices ``_snap_borders`` put on those borders, which count as inside)."""
     sh = skin_shapes()
@@ -65,6 +66,8 @@ def _skin_labels(pos: F64, on_hairline: NDArray[np.bool_] | None = None,
     h_lo, _ = lip_profile(x, False)
     lips = ((y < slit_y + h_up + 0.0002) & (y > slit_y - h_lo - 0.0002) & (np.abs(x) < D.MOUTH_HALF_WIDTH + 0.0008)
             & (z > _muzzle_front(x) - 0.0035) & (z > 0.072))
+    if on_lip_border is not None:
+        lips |= on_lip_border
     lab[lips | (in_slit & (z > 0.078) & (np.abs(x) < D.MOUTH_HALF_WIDTH - 0.0015))] = PARTS.index("lips")
     lab[(d_mouth < 0.0012) | (in_slit & (z <= 0.078))] = PARTS.index("mouth")
     # Eyebrows (the band over each brow ridge) and hair (the scalp inside the hairline, not the ears); the
@@ -96,6 +99,20 @@ def _brow_inside(pos: F64) -> F64:
     return out
 
 
+def _lip_inside(pos: F64) -> F64:
+    """(V,) how far (m, vertically) inside the vermilion's outer borders a point on the front of the lips
+    lies (< 0 outside); NaN away from the front of the lips and near the corners, where no border is drawn
+    (the inside of the mouth is told apart by other rules)."""
+    x, y, z = pos[:, 0], pos[:, 1], pos[:, 2]
+    slit_y = D.STOMION_Y - 0.0012 * (x / D.MOUTH_HALF_WIDTH) ** 2
+    h_up, _ = lip_profile(x, True)
+    h_lo, _ = lip_profile(x, False)
+    f = np.minimum(slit_y + h_up + 0.0002 - y, y - (slit_y - h_lo - 0.0002))
+    front = (z > _muzzle_front(x) - 0.0035) & (z > 0.072) & (np.abs(x) < D.MOUTH_HALF_WIDTH - 0.003)
+    out: F64 = np.where(front, f, np.nan)
+    return out
+
+
 def _hair_inside(pos: F64) -> F64:
     """(V,) how far (m) inside the hairline a skin point lies (< 0 outside), the ears left out."""
     ear = skin_shapes()["ear"].at(pos)
@@ -106,7 +123,8 @@ def _hair_inside(pos: F64) -> F64:
 def _snap_borders(pos: F64, faces: I64, mirror: I64, inside: list[F64]) -> tuple[F64, list[NDArray[np.bool_]]]:
     """Slide vertices along mesh edges onto colour borders, so each border runs along a chain of vertices.
 
-    ``inside`` holds one signed field per border (V,), > 0 on the part's side. A label border that follows
+    ``inside`` holds one signed field per border (V,), > 0 on the part's side, NaN where that border is
+    not drawn. A label border that follows
     the marching-cubes vertices is a staircase one triangle deep; here, for every edge the border crosses, the
     endpoint nearer the border (at most half the edge away) moves along an edge to where the field,
     interpolated along it, is zero. The vertex stays on the surface (on an edge of it), and every crossing
@@ -121,7 +139,7 @@ def _snap_borders(pos: F64, faces: I64, mirror: I64, inside: list[F64]) -> tuple
     on: list[NDArray[np.bool_]] = []
     for f in inside:
         a, b = edges[:, 0], edges[:, 1]
-        cross = (f[a] > 0.0) != (f[b] > 0.0)
+        cross = ((f[a] > 0.0) != (f[b] > 0.0)) & np.isfinite(f[a]) & np.isfinite(f[b])
         a, b = a[cross], b[cross]
         # Orient each edge from its endpoint nearer the border; t = where the border crosses it (<= 0.5).
         swap = np.abs(f[a]) > np.abs(f[b])
@@ -181,8 +199,9 @@ def build_mesh() -> HeadMesh:
     """Generate every part and put them in one vertex array, with labels, mirror map and feature points."""
     # 1. skin
     skin, skin_f, skin_m = build_skin()
-    skin, (on_hair, on_brow) = _snap_borders(skin, skin_f, skin_m, [_hair_inside(skin), _brow_inside(skin)])
-    skin_lab = _skin_labels(skin, on_hair, on_brow)
+    skin, (on_hair, on_brow, on_lip) = _snap_borders(skin, skin_f, skin_m, [_hair_inside(skin), _brow_inside(skin),
+                                                                           _lip_inside(skin)])
+    skin_lab = _skin_labels(skin, on_hair, on_brow, on_lip)
     skin_f = _provoke_majority(skin_f, skin_lab)
     skin = _close_lips(skin, skin_lab)
     pos_list: list[F64] = [skin]

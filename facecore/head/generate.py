@@ -23,10 +23,35 @@ I64 = NDArray[np.int64]
 # Sample spacing (m): fine over the face, coarser over the scalp, the back of the head and the neck, with
 # gradual transitions (see ``axis_samples``).
 FINE = 0.0017
-X_SAMPLES = axis_samples([(0.0, FINE), (0.045, FINE), (0.07, 0.0026)], 0.094)
+X_BASE = axis_samples([(0.0, FINE), (0.045, FINE), (0.07, 0.0026)], 0.094)
 Y_SAMPLES = axis_samples([(D.NECK_BOTTOM_Y - 0.004, 0.0045), (-0.14, 0.0042), (-0.115, FINE),
                           (0.035, FINE), (0.08, 0.004)], 0.138)
-Z_SAMPLES = axis_samples([(-0.118, 0.0042), (-0.03, 0.0038), (0.035, FINE)], 0.13)
+Z_BASE = axis_samples([(-0.118, 0.0042), (-0.03, 0.0038), (0.035, FINE)], 0.13)
+# The ears (x 0.064 to 0.088, z -0.036 to 0.012) are sampled finer: helix, antihelix and tragus are a few
+# millimetres across (through the ear's thickness, along x, 1.4 mm). The samples over the face are kept
+# exactly as they were (the lids, lips and the rig's feature points do not move); the ear's spacing is
+# spliced in beyond them.
+EAR = 0.0014
+
+
+def _splice(base: F64, keep_below: float | None, keep_above: float | None,
+            knots: list[tuple[float, float]]) -> F64:
+    """``base`` samples below ``keep_below`` (or above ``keep_above``) unchanged, and ``axis_samples`` of
+    ``knots`` over the rest, ending (or starting) exactly on the last (first) kept sample."""
+    if keep_below is not None:
+        kept = base[base < keep_below]
+        rest = axis_samples([(float(kept[-1]), float(kept[-1] - kept[-2])), *knots], float(base[-1]) + 0.004)
+        out: F64 = np.concatenate([kept, rest[1:]])
+        return out
+    assert keep_above is not None
+    kept = base[base > keep_above]
+    rest = axis_samples([*knots, (float(kept[0]) - 0.004, float(kept[1] - kept[0]))], float(kept[0]))
+    out = np.concatenate([rest[:-1], kept])
+    return out
+
+
+X_SAMPLES = _splice(X_BASE, 0.060, None, [(0.064, EAR), (0.088, EAR), (0.095, 0.0022)])
+Z_SAMPLES = _splice(Z_BASE, None, 0.014, [(-0.118, 0.0042), (-0.05, 0.0038), (-0.036, 0.0024)])
 
 
 def _mirror_pair(make: object) -> None:  # pragma: no cover - documentation helper
@@ -150,7 +175,8 @@ def skin_grid(coarsen: float = 1.0) -> Grid:
     if coarsen == 1.0:
         g = Grid(X_SAMPLES, Y_SAMPLES, Z_SAMPLES)
     else:
-        g = Grid(*(_coarser(a, coarsen) for a in (X_SAMPLES, Y_SAMPLES, Z_SAMPLES)))
+        # A remesh for the tests (a different triangulation of the same field): the base spacing coarsened.
+        g = Grid(*(_coarser(a, coarsen) for a in (X_BASE, Y_SAMPLES, Z_BASE)))
     c = D.EYE_CENTRE
     s = skin_shapes()
     # 1. cranium and forehead, with the short hair over them (scalp.py)
@@ -277,27 +303,61 @@ def _below(y0: float) -> Shape:
 
 
 def _ear() -> Shape:
-    """A left ear: a tilted plate with a rolled rim (helix) round its top and back, a bowl (concha) in
-    front of the rim, and a lobe."""
-    ctr = np.array([0.0705, -0.009, -0.008])
-    yaw, pitch = -25.0, -14.0
-    plate = ellipsoid(ctr, [0.0048, 0.029, 0.0165], yaw=yaw, pitch=pitch)
-    # The plate's own axes: u along its length (up, tilted back), v across (forward), n out of the head.
+    """A left ear, in the ear's own frame (u up its length, tilted back; v forward across it; n out of the
+    head): a cartilage plate, the helix rolled round its top and back as one smooth tapered tube (rising
+    from the crus inside the concha, standing out most at the back), the antihelix inside it forking into
+    its two crura at the top (the scapha and the triangular fossa are the grooves this leaves), the concha
+    cut deep in front of the antihelix, the tragus over the concha's front and the antitragus below the
+    antihelix, and a soft lobe. Sizes after Farkas (1994): ear length ~ 61 mm, width ~ 32 mm."""
     from .sdf import _rotation
 
+    ctr = np.array([0.0705, -0.009, -0.008])
+    yaw, pitch = -25.0, -14.0
     rot = _rotation(yaw, pitch, 0.0)
     u, v, n = rot[:, 1], rot[:, 2], rot[:, 0]
-    rim_pts = [ctr + u * 0.0265 * np.sin(t) + v * 0.0145 * np.cos(t) + n * 0.0030
-               for t in np.radians(np.linspace(-35.0, 215.0, 14))]
-    rim = _chain(rim_pts, 0.0026, 0.0020, k=0.002)
-    lobe = ellipsoid(ctr - u * 0.024 + v * 0.004, [0.0048, 0.0085, 0.0075], yaw=yaw)
-    bowl = ellipsoid(ctr + n * 0.0060 + v * 0.0030 - u * 0.002, [0.0045, 0.0115, 0.0075], yaw=yaw, pitch=pitch)
-    lo = np.minimum(np.minimum(plate.lo, rim.lo), lobe.lo)
-    hi = np.maximum(np.maximum(plate.hi, rim.hi), lobe.hi)
+
+    def at(uu: float, vv: float, nn: float) -> F64:
+        out: F64 = ctr + u * uu + v * vv + n * nn
+        return out
+
+    plate = ellipsoid(ctr + n * 0.0004, [0.0040, 0.0285, 0.0158], yaw=yaw, pitch=pitch)
+    # The helix: angle t round the outline (90 degrees at the top), from the crus in front, over the top, down
+    # the back to the lobe; plain min of tapered capsules sharing their ends is one smooth tube (a smooth
+    # union would swell every joint into a bead).
+    ts = np.radians(np.linspace(-10.0, 240.0, 34))
+    pts, radii = [], []
+    for t in ts:
+        deg = np.degrees(t)
+        crus = np.clip((deg + 10.0) / 45.0, 0.0, 1.0)  # the crus starts low and thin inside the concha
+        back = np.clip((deg - 60.0) / 120.0, 0.0, 1.0)
+        ru, rv = 0.0262, 0.0146 - 0.0025 * np.clip((deg - 150.0) / 90.0, 0.0, 1.0)
+        pts.append(at(ru * np.sin(t) * (0.55 + 0.45 * crus), rv * np.cos(t) * (0.62 + 0.38 * crus),
+                      0.0014 + 0.0026 * crus + 0.0040 * back))
+        radii.append(0.0012 + 0.0013 * crus - 0.0005 * np.clip((deg - 190.0) / 50.0, 0.0, 1.0))
+    helix = union(*[capsule(pts[i], pts[i + 1], radii[i], radii[i + 1]) for i in range(len(pts) - 1)])
+    # The antihelix from above the antitragus up the middle of the ear, forking into the superior crus
+    # (up and back) and the inferior crus (forward, under the helix's top).
+    stem = [at(-0.0135, -0.0062, 0.0040), at(-0.0040, -0.0076, 0.0050), at(0.0060, -0.0060, 0.0050)]
+    sup = [stem[-1], at(0.0130, -0.0032, 0.0046), at(0.0190, 0.0008, 0.0040)]
+    inf = [stem[-1], at(0.0092, 0.0030, 0.0042), at(0.0100, 0.0085, 0.0034)]
+    anti = union(_chain(stem, 0.0024, 0.0021), _chain(sup, 0.0019, 0.0013), _chain(inf, 0.0016, 0.0011))
+    concha = ellipsoid(at(-0.0040, 0.0038, 0.0046), [0.0068, 0.0105, 0.0078], yaw=yaw, pitch=pitch)
+    fossa = ellipsoid(at(0.0135, 0.0040, 0.0040), [0.0022, 0.0050, 0.0032], yaw=yaw, pitch=pitch)
+    tragus = ellipsoid(at(-0.0075, 0.0142, 0.0034), [0.0034, 0.0048, 0.0030], yaw=yaw, pitch=pitch)
+    antitragus = ellipsoid(at(-0.0150, -0.0012, 0.0038), [0.0028, 0.0032, 0.0032], yaw=yaw, pitch=pitch)
+    lobe = ellipsoid(at(-0.0238, 0.0030, 0.0006), [0.0042, 0.0082, 0.0074], yaw=yaw)
+    parts = (plate, helix, anti, tragus, antitragus, lobe)
+    lo = np.min([p_.lo for p_ in parts], axis=0)
+    hi = np.max([p_.hi for p_ in parts], axis=0)
 
     def fn(x: F64, y: F64, z: F64) -> F64:
-        d = smin(smin(plate(x, y, z), rim(x, y, z), 0.003), lobe(x, y, z), 0.004)
-        out: F64 = smax(d, -bowl(x, y, z), 0.0015)
+        d = smax(plate(x, y, z), -concha(x, y, z), 0.0015)
+        d = smax(d, -fossa(x, y, z), 0.001)
+        d = smin(d, helix(x, y, z), 0.0012)
+        d = smin(d, anti(x, y, z), 0.0018)
+        d = smin(d, tragus(x, y, z), 0.0015)
+        d = smin(d, antitragus(x, y, z), 0.0015)
+        out: F64 = smin(d, lobe(x, y, z), 0.003)
         return out
 
     return Shape(fn, lo, hi)

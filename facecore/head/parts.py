@@ -179,15 +179,15 @@ def _march_symmetric(shapes: list[Shape], step: float, k: float = 0.0) -> tuple[
 
 def teeth_mesh(upper: bool) -> tuple[F64, I64, I64]:
     """Both halves of one tooth row (the lower row in occlusion): positions, faces, mirror map."""
-    return _march_symmetric(teeth_shapes(upper), 0.00095)
+    return _march_symmetric(teeth_shapes(upper), 0.00125)
 
 
 def gum_mesh(upper: bool) -> tuple[F64, I64, I64]:
-    return _march_symmetric([gum_shape(upper)], 0.0016)
+    return _march_symmetric([gum_shape(upper)], 0.0019)
 
 
 def tongue_mesh() -> tuple[F64, I64, I64]:
-    return _march_symmetric([tongue_shape()], 0.0018)
+    return _march_symmetric([tongue_shape()], 0.0021)
 
 
 def right_eye(pos: F64, faces: I64) -> tuple[F64, I64]:
@@ -217,7 +217,7 @@ def eyelashes(centre: F64, upper: bool) -> tuple[F64, I64, F64]:
         dz = np.sqrt(max(r_root ** 2 - dx * dx - dy * dy, 1e-8))
         return np.array([x, centre[1] + dy, centre[2] + dz])
 
-    segs = 5
+    segs = 4
     pos: list[F64] = []
     roots: list[F64] = []
     faces: list[list[int]] = []
