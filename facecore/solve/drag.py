@@ -11,7 +11,8 @@ controls; every other control stays exactly where it was:
 2. **Few controls** (an active-set rule, like orthogonal matching pursuit): a gesture starts with none;
    while the dragged point misses its target by more than :data:`ADD_TOLERANCE_M`, the candidate that
    explains most of the remaining miss (the weighted residual's correlation with its column, feasible
-   within its range) joins, and stays only if it helps. The set lives for the gesture (one anchor state).
+   within its range) joins, and stays only if it helps. The set lives for the gesture (one anchor state)
+   and ends with the settling step of the release.
 3. **Holds**: the other feature points are held where the gesture's anchor state put them: softly near
    the dragged point (not at all within ``hold_radius``: its skin moves with it), strongly beyond
    :data:`FAR_RADIUS` (:data:`FAR_WEIGHT`), **pins** strongest (:data:`PIN_WEIGHT`).
@@ -145,7 +146,10 @@ def drag(solver: Solver, previous: ArrayLike, moved: Mapping[str, ArrayLike], *,
         g.refused.clear()
         g.all_refused = 0.0
     # 1. The dragged points, their mirror images, the pins and the held points, each with a weight.
-    m_one = _metric(view, s.depth_weight)
+    # While dragging, depth counts a little (depth_weight) so the few controls chosen do not push the point
+    # in or out of the face; on release (the settling step) the depth is left to the controls chosen, so
+    # a point on an arc (the chin on the jaw's) lands on the mouse's ray instead of short of it.
+    m_one = _metric(view, s.depth_weight if max_iter <= 2 else 1e-6)
     sel = list(d_sel.tolist())
     y = list(d_pos)
     metrics = [m_one] * len(sel)
@@ -174,7 +178,9 @@ def drag(solver: Solver, previous: ArrayLike, moved: Mapping[str, ArrayLike], *,
     keep = s.ids if hold is True else () if hold is False else tuple(hold)
     gap = np.linalg.norm(s.rest[:, None, :] - s.rest[dragged][None, :, :], axis=2).min(axis=1)
     fall = np.minimum(1.0, (gap / (s.hold_radius * s.mouth_width)) ** 2) * s.hold_weight
-    fall[(gap >= FAR_RADIUS * s.mouth_width) & ~riding_along(s, g, dragged)] = FAR_WEIGHT
+    riding = riding_along(s, g, dragged)
+    fall[(gap >= FAR_RADIUS * s.mouth_width) & ~riding] = FAR_WEIGHT
+    fall[riding] = 0.0  # they ride the dragged point's rigid part: they must move with it, so none is held
     for k in keep:
         h = s.index.get(k)
         if h is not None and h not in taken:
@@ -240,6 +246,11 @@ def drag(solver: Solver, previous: ArrayLike, moved: Mapping[str, ArrayLike], *,
         else:
             g.all_refused = e
     g.active = active | g.active
+    if max_iter > 2:
+        # Letting go ends the gesture: the next drag, even of the same point from the same state, chooses its
+        # controls afresh (it keeps only the anchor's points and Jacobian).
+        s._gesture = Gesture(start.tobytes(), g.points, g.jac, np.zeros(N_CONTROLS, dtype=bool),
+                             np.zeros(N_CONTROLS, dtype=bool))
     res = np.linalg.norm(pts - y_a, axis=1)
     used = tuple(NAMES[c] for c in np.flatnonzero(active))
     return Solution(r, tuple(s.ids[i] for i in sel_a), y_a, pts, res, "lsq", its, s.mouth_width, used)
