@@ -15,10 +15,13 @@ MPEG-4 FDPs, combine the views and check the result.
 5. Then finished on the mesh, in the face frame, where the definition is geometric: the pupils 3.5 / 3.6
    are the eyeball's front pole where the iris centre landed on an eyeball (else, with no eyeball, they
    are estimated on the iris centre's ray at the depth of the lid margins); the points defined by the
-   pupil's vertical are read again through it; where the skin is mirror-symmetric, the midline points
-   are moved onto the symmetry plane, the nose base 9.15 is the bottom of the profile's hollow between
-   the nose tip and the upper lip and the chin 2.1 the bottom of the chin's curve; the nose tip 9.3 and
-   the chin boss 2.10 the front-most skin there. Each point ends on a vertex.
+   pupil's vertical are read again through it; the eye corners are the skin of the lid opening's wall
+   nearest the eyeball on the corner's line of sight; the nostril borders the foot of the nose wing;
+   where the skin is mirror-symmetric, the midline points are moved onto the symmetry plane, the nose
+   base 9.15 is the bottom of the profile's hollow between the nose tip and the upper lip, and each
+   left/right pair becomes one point and its mirror image; the chin 2.1 is the bottom of the chin's curve
+   on the midline profile (its lowest point, or where it turns from facing forward to facing down); the
+   nose tip 9.3 and the chin boss 2.10 the front-most skin there. Each point ends on a vertex.
 6. Checks (:func:`check_points`): sides, vertical order, proportions.
 """
 
@@ -392,21 +395,31 @@ def _points(v: F64, faces: I64, views: list, found: list[F64 | None], mesh: str,
             if idx.size:
                 j = int(idx[np.argmax(local[idx, 2])] if rule.refine == "front" else idx[np.argmin(local[idx, 1])])
                 raw[k] = (-1 - j, v[j], src + f"+{rule.refine}")
+    # the midline profile: midline vertices the views see whose surface faces along the midline plane (not
+    # a nostril's inner wall, which the band can reach on a coarse mesh)
+    seen = np.zeros(len(v), dtype=bool)
+    for view in views:
+        seen[faces[np.unique(view.triangle[view.triangle >= 0])].ravel()] = True
+    vn = np.zeros_like(v)
+    for c in range(3):
+        np.add.at(vn, faces[:, c], tri_n)
+    vn_x = np.abs(vn @ fr.ex) / np.maximum(np.linalg.norm(vn, axis=1), 1e-30)
+    profile = on_mid & seen & (vn_x < 0.5)
     # 5e. along the midline profile, where the mesh is symmetric: the nose base 9.15 is the bottom of the
     # hollow between the nose tip and the upper lip (where the columella meets the lip), the chin 2.1 the bottom of
     # the chin's curve (walking from the detected point the way the profile goes down, to where it turns)
     if mid_tol is not None and {"9.3", "8.1", "9.15"} <= raw.keys():
         tip, lip = ((raw[k][1] - fr.origin) @ fr.rot.T for k in ("9.3", "8.1"))
-        seen = np.zeros(len(v), dtype=bool)  # the outer surface: what the views see (not inside a nostril)
-        for view in views:
-            seen[faces[np.unique(view.triangle[view.triangle >= 0])].ravel()] = True
-        base = _deepest(local, on_mid & seen, tip, lip)
+        base = _deepest(local, profile, tip, lip, 0.01 * fr.es)
         if base is not None:
             raw["9.15"] = (-1 - base, v[base], raw["9.15"][2] + "+profile")
-    if mid_tol is not None and "2.1" in raw:
+    if "2.1" in raw:
         q = (raw["2.1"][1] - fr.origin) @ fr.rot.T
-        near = on_mid & (np.linalg.norm(local - q, axis=1) < 0.3 * fr.es) & (local[:, 1] < q[1] + 0.05 * fr.es)
-        chin = _walk_down(local, near, float(q[2]), 0.01 * fr.es)
+        reach = 0.3 * fr.es
+        # (the chin's underside is not seen from the views: any midline skin facing along the plane)
+        near = (on_mid & (vn_x < 0.5) & (np.linalg.norm(local - q, axis=1) < reach)
+                & (local[:, 1] < q[1] + 0.05 * fr.es))
+        chin = _walk_down(local, near, q, 0.01 * fr.es, reach, 0.003 * fr.es)
         if chin is not None:
             raw["2.1"] = (-1 - chin, v[chin], raw["2.1"][2] + "+profile")
     # 5f. the nostril borders 9.1 / 9.2 where the nose's wing meets the cheek: walking outward from the
@@ -528,11 +541,12 @@ def _bins(local: F64, mask: NDArray[np.bool_], along: int, value: int, lo: float
     return out
 
 
-def _deepest(local: F64, mask: NDArray[np.bool_], a: F64, b: F64) -> int | None:
-    """The vertex of ``mask`` (face frame ``local`` (V, 3)) farthest behind the chord from ``a`` to ``b`` in
-    the midline plane (y, z), between their heights: the bottom of the hollow between two points of a
-    profile; None where nothing lies behind it."""
-    idx = np.flatnonzero(mask & (local[:, 1] < max(a[1], b[1])) & (local[:, 1] > min(a[1], b[1])))
+def _deepest(local: F64, mask: NDArray[np.bool_], a: F64, b: F64, step: float) -> int | None:
+    """The vertex of the profile of ``mask`` (face frame ``local`` (V, 3); the front-most vertex per
+    ``step`` of height, so nothing inside a nostril) farthest behind the chord from ``a`` to ``b`` in the
+    midline plane (y, z), between their heights: the bottom of the hollow between two points of a profile;
+    None where nothing lies behind it."""
+    idx = np.array(_bins(local, mask, 1, 2, float(a[1]), float(b[1]), step, largest=True), dtype=np.int64)
     if not idx.size:
         return None
     t = (b[1:] - a[1:]) / max(float(np.linalg.norm(b[1:] - a[1:])), 1e-30)
@@ -544,26 +558,52 @@ def _deepest(local: F64, mask: NDArray[np.bool_], a: F64, b: F64) -> int | None:
     return int(idx[j]) if depth[j] > 0 else None
 
 
-def _walk_down(local: F64, mask: NDArray[np.bool_], z0: float, tol: float) -> int | None:
+def _walk_down(local: F64, mask: NDArray[np.bool_], q: F64, tol: float, reach: float, rise: float
+               ) -> int | None:
     """The bottom of a profile under the chin: the lowest vertex (face frame y) per bin of depth (z) among
-    ``mask``, walked from depth ``z0`` each way to where it rises again by more than ``tol``; None where it
-    does not turn within ``mask`` (a chin that runs on down into the neck: the detected point stays)."""
+    ``mask`` (within ``reach`` of ``q``, bins of ``tol``), walked from ``q``'s depth each way to where it
+    rises again by more than ``rise`` (near the reach's edge the mask itself cuts the profile off higher
+    up: no turn there);
+    where it does not turn, the point where it turns from facing forward to facing down; None where
+    neither is found."""
     idx = np.flatnonzero(mask)
     if not idx.size:
         return None
     z = local[idx, 2]
+    z0 = float(q[2])
     prof_back = _bins(local, mask, 2, 1, z0, float(z.min()) - tol, tol, largest=False)
     prof_front = _bins(local, mask, 2, 1, z0, float(z.max()) + tol, tol, largest=False)
     best: int | None = None
+    ends: list[tuple[int | None, bool]] = []
     for prof in (prof_back, prof_front):
         low: int | None = None
+        turned = False
         for j in prof:
+            if np.linalg.norm(local[j] - q) > reach - 3 * tol:
+                break
             if low is None or local[j, 1] < local[low, 1]:
                 low = j
-            elif local[j, 1] > local[low, 1] + tol:  # it turns: the bottom of the curve
-                if best is None or local[low, 1] < local[best, 1]:
-                    best = low
+            elif local[j, 1] > local[low, 1] + rise:  # it turns: the bottom of the curve
+                turned = True
                 break
+        ends.append((low, turned))
+    start = prof_back[0] if prof_back else None
+    for low, turned in ends:
+        # a turn at the very start counts only where the profile rises both ways from it
+        if (turned and low is not None and (low != start or all(t and lo == start for lo, t in ends))
+                and (best is None or local[low, 1] < local[best, 1])):
+            best = low
+    if best is None:
+        # no lowest point: the chin's underside runs on down into the neck. Its bottom is then where the
+        # profile, walked back from the front of the chin, turns from facing more forward than down to
+        # facing more down than forward (falls less than it recedes)
+        prof = _bins(local, mask, 2, 1, float(z.max()) + tol, float(z.min()) - tol, tol, largest=False)
+        for a, b in zip(prof[:-1], prof[1:], strict=False):
+            if np.linalg.norm(local[b] - q) > reach - 3 * tol:
+                break
+            dz = abs(float(local[a, 2] - local[b, 2]))
+            if dz > 0 and float(local[a, 1] - local[b, 1]) < dz:
+                return a
     return best
 
 

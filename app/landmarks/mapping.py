@@ -4,11 +4,12 @@ Each FDP is a weighted blend of Face Mesh landmarks in image coordinates, or, wh
 contour, a place on that contour (8.5 halfway between 8.1 and 8.3 on the upper lip's outer contour, 4.3 the
 top of the brow, 3.1 the upper lid margin above the pupil), read from the views its policy allows, and
 optionally a refinement on the mesh that finishes a definition the detector only approximates (the nose
-tip 9.3 and the chin boss 2.10 are the front-most skin there, the chin 2.1 the lowest; :mod:`.auto` adds
-the geometric ones that need the face frame). Indices are by the subject's side: Face Mesh's 263 is the
-subject's left outer eye corner (the image's right in a front view); the iris centres
-(``refine_landmarks``) are 473 (left) and 468 (right). Mien's reading of the corners: 3.7 / 3.8 outer,
-3.11 / 3.12 inner (docs/head.md).
+tip 9.3 and the chin boss 2.10 are the front-most skin there; :mod:`.auto` adds the geometric ones that
+need the face frame: pupils, eye corners, nostril borders, the midline profile's 9.15 and 2.1).
+
+Indices are by the subject's side: Face Mesh's 263 is the subject's left outer eye corner (the image's
+right in a front view); the iris centres (``refine_landmarks``) are 473 (left) and 468 (right). Mien's
+reading of the corners: 3.7 / 3.8 outer, 3.11 / 3.12 inner (docs/head.md).
 
 The brows are read on Face Mesh's upper brow contour: MPEG-4 4.3 / 4.4 are the brow's uppermost point, and
 the 68-point convention the ICT head's hand-placed points follow puts the brow corners on that contour too;
@@ -78,7 +79,7 @@ IRIS = 473
 #: The left-side rules and the midline ones; right-side ones are their mirror images (MIRROR_MP below).
 RULES: dict[str, Rule] = {
     # chin and inner lips
-    "2.1": _r(152, refine="low", radius_es=0.12),
+    "2.1": _r(152),  # finished on the midline profile (auto.py): the bottom of the chin's curve
     "2.2": _r(13),
     "2.3": _r(14),
     "2.6": _r(312, 311, along=LIP_INNER_UPPER, at="mid"),
@@ -97,8 +98,9 @@ RULES: dict[str, Rule] = {
     "4.1": _r(336, 285, along=BROW_UPPER, at="first", hair=BROW_LOWER),
     "4.3": _r(334, 282, along=BROW_UPPER, at="top"),
     "4.5": _r(300, 276, along=BROW_UPPER, at="last", hair=BROW_LOWER),
-    # cheeks
-    "5.1": _r(425, policy="side"),
+    # cheeks: 5.1 read halfway between two Face Mesh cheek points (the built-in head's cheek, which the
+    # ICT fixture carries over, lies between them; 425 alone sat 5-6 mm low on both heads)
+    "5.1": _r(425, policy="side", along=(425, 280), at="mid"),
     "5.3": _r(448, policy="side"),
     # outer lips
     "8.1": _r(0, 11),
@@ -121,7 +123,7 @@ MIRROR_MP: dict[int, int] = {
     0: 0, 17: 17, 13: 13, 14: 14, 270: 40, 409: 185, 321: 91, 375: 146, 310: 80, 415: 191, 318: 88, 324: 95,
     308: 78, 296: 66, 293: 63, 295: 65, 283: 53, 398: 173, 384: 157, 385: 158, 387: 160, 388: 161, 466: 246,
     382: 155, 381: 154, 380: 153, 373: 144, 390: 163, 249: 7, 414: 190, 286: 56, 257: 27, 259: 29, 260: 30,
-    467: 247, 341: 112, 256: 26, 252: 22, 254: 24, 339: 110, 255: 25,
+    467: 247, 341: 112, 256: 26, 252: 22, 254: 24, 339: 110, 255: 25, 280: 50,
 }
 
 
