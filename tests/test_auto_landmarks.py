@@ -105,10 +105,9 @@ def _detect(name: str):  # type: ignore[no-untyped-def]
 @pytest.mark.parametrize("name", list(HEADS))
 def test_detected_points_land_near_the_hand_placed_ones(name: str) -> None:
     """Issue 12 item 4: within 3 mm median and 8 mm worst of the hand-placed points. Measured (44 points):
-    median 1.8-2.5 mm on the four heads; worst 7.7 mm on ICT (the brow top 4.3 / 4.4: its hand-placed
-    brows sit about 7 mm above where Face Mesh reads a brow on a head drawn without brow hair), 5.8-7.5 mm
-    on the built-in head and its copies (the outer brow 4.5 / 4.6, the nostrils 9.1 / 9.2, the cheeks
-    5.1 / 5.2)."""
+    ICT median 1.8, worst 7.7 mm (the brow top 4.3 / 4.4: its hand-placed brows sit about 7 mm above where
+    Face Mesh reads a brow on a head drawn without brow hair); the built-in head and its copies median
+    2.2-2.4, worst 5.3-7.3 mm (the nostril borders 9.1 / 9.2, the lower lip 8.7 / 8.8)."""
     det, ref = _detect(name)
     err = _errors(det, ref)
     from facecore.template import REQUIRED
@@ -227,9 +226,10 @@ def _rigs(name: str):  # type: ignore[no-untyped-def]
 def test_the_automatic_rig_moves_the_points_as_the_hand_rig_does(name: str) -> None:
     """Issue 12 item 4: each of the retarget test's 13 controls (tests/test_template.py) moves the same
     feature points the same way on the automatic rig as on the hand rig of the same mesh. Measured: the
-    distances are 0.45-1.28x the hand rig's on the built-in head (levator_labii_l at 8.5 0.45x,
-    depressor_labii_l at 8.7 0.55x: before the lip points were read on the lip contours, 0.42x and 0.25x),
-    0.82-1.49x on ICT; the directions agree (cos >= 0.86 on the built-in head, >= 0.97 on ICT)."""
+    distances are 0.45-1.43x the hand rig's on the built-in head (depressor_labii_l at 8.7 0.45x,
+    levator_labii_l at 8.5 0.51x, frontalis_inner_l at 4.1 0.67x; before the lip points were read on the
+    lip contours, 8.7 0.25x and 8.5 0.42x), 0.63-1.46x on ICT (corrugator_l at 4.1); the directions
+    agree (cos >= 0.92 on the built-in head, >= 0.98 on ICT)."""
     from facecore.controls import from_mapping
     from tests.test_template import CASES
 
