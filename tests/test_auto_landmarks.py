@@ -1,6 +1,6 @@
 """Automatic feature points (``mien rig`` without --landmarks, app/landmarks): accuracy against hand-placed
-points on the built-in head, a rescaled and remeshed copy of it and ICT-FaceKit's neutral head, and the
-command line around it. Needs the detector (mediapipe 0.10.21 here or in ``MIEN_LANDMARK_PYTHON``; ``make
+points on the built-in head, a rescaled, a remeshed and a tilted copy of it and ICT-FaceKit's neutral head,
+and the command line around it. Needs the detector (mediapipe 0.10.21 here or in ``MIEN_LANDMARK_PYTHON``; ``make
 test`` makes ``.venv-landmarks``); skipped with the reason otherwise.
 
 Distances are in millimetres scaled to a 64 mm eye separation (the head's own 3.5-3.6).
@@ -70,6 +70,19 @@ def _remeshed() -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarra
     return v2, f2, lab2, ref
 
 
+def _tilted() -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+    """The built-in head turned 8 degrees to its left, tipped 6 degrees back and rolled 3: a mesh that does
+    not face the camera squarely (the face frame, not the camera, says which way is down)."""
+    v, f, lab, ref = _builtin()
+    a, b, c = np.radians([8.0, 6.0, 3.0])
+    ry = np.array([[np.cos(a), 0, np.sin(a)], [0, 1, 0], [-np.sin(a), 0, np.cos(a)]])
+    rx = np.array([[1, 0, 0], [0, np.cos(b), -np.sin(b)], [0, np.sin(b), np.cos(b)]])
+    rz = np.array([[np.cos(c), -np.sin(c), 0], [np.sin(c), np.cos(c), 0], [0, 0, 1]])
+    rot = ry @ rx @ rz
+    centre = v.mean(axis=0)
+    return (v - centre) @ rot.T + centre, f, lab, {k: (p - centre) @ rot.T + centre for k, p in ref.items()}
+
+
 def _ict() -> tuple[np.ndarray, np.ndarray, np.ndarray | None, dict[str, np.ndarray]]:
     if not ICT.exists():
         pytest.skip(f"ICT-FaceKit head not found at {ICT} (../shared/meshes/ict_facekit/)")
@@ -88,7 +101,7 @@ def _ict() -> tuple[np.ndarray, np.ndarray, np.ndarray | None, dict[str, np.ndar
     return v, f, lab, {k: raw[i] for k, i in pts.items()}
 
 
-HEADS = {"builtin": _builtin, "scaled": _scaled, "remeshed": _remeshed, "ict": _ict}
+HEADS = {"builtin": _builtin, "scaled": _scaled, "remeshed": _remeshed, "tilted": _tilted, "ict": _ict}
 _cache: dict[str, object] = {}
 
 
@@ -107,7 +120,7 @@ def test_detected_points_land_near_the_hand_placed_ones(name: str) -> None:
     """Issue 12 item 4: within 3 mm median and 8 mm worst of the hand-placed points. Measured (44 points):
     ICT median 1.8, worst 7.7 mm (the brow top 4.3 / 4.4: its hand-placed brows sit about 7 mm above where
     Face Mesh reads a brow on a head drawn without brow hair); the built-in head and its copies median
-    2.2-2.4, worst 5.3-7.3 mm (the nostril borders 9.1 / 9.2, the lower lip 8.7 / 8.8)."""
+    2.2-2.4, worst 5.3-7.3 mm (the nostril borders 9.1 / 9.2, the lower lip 8.7 / 8.8; tilted 2.4 / 6.5)."""
     det, ref = _detect(name)
     err = _errors(det, ref)
     from facecore.template import REQUIRED
