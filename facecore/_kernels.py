@@ -61,22 +61,29 @@ def _sincos_series(a):
 
 
 @njit(cache=True, fastmath=True, nogil=True)
-def linear(r, out, rest, cptr, cvert, cdisp, lin_index):
+def linear(r, out, rest, cptr, cvert, cdisp, lin_index, lo, hi):
     """out = rest + the muscle and sphincter displacement for the 26 linear contractions r[lin_index]:
     linear column j moves the vertices ``cvert[cptr[j]:cptr[j+1]]`` by ``cdisp`` (3,) per unit. Column by
     column, so the loops run long and predictable (per vertex, the varying count of muscles mispredicts a
-    branch at almost every vertex)."""
-    for k in range(out.shape[0]):
+    branch at almost every vertex). Only the vertices lo <= i < hi (each column's list is sorted)."""
+    for k in range(3 * lo, 3 * hi):
         out[k] = rest[k]
     for j in range(lin_index.shape[0]):
         c = r[lin_index[j]]
         if c == 0.0:
             continue
-        for e in range(cptr[j], cptr[j + 1]):
+        e0, e1 = _within(cvert, cptr[j], cptr[j + 1], lo, hi)
+        for e in range(e0, e1):
             i = 3 * cvert[e]
             out[i] += c * cdisp[e, 0]
             out[i + 1] += c * cdisp[e, 1]
             out[i + 2] += c * cdisp[e, 2]
+
+
+@njit(cache=True, inline="always")
+def _within(idx, a, b, lo, hi):
+    """The positions in the sorted ``idx[a:b]`` whose values lie in [lo, hi), as a range."""
+    return a + np.searchsorted(idx[a:b], lo), a + np.searchsorted(idx[a:b], hi)
 
 
 @njit(cache=True)
@@ -90,11 +97,12 @@ def _matmul3(a, b):
 
 @njit(cache=True, nogil=True)
 def chain(r, x, m0, m1, f0, f1, p0, p1, rides_jaw, is_jaw, has_frame, frames, ctl, unit, rot, pivot, axis,
-          col, sign, local, full, part, pw, u0, u1, u2):
+          col, sign, local, full, part, pw, u0, u1, u2, lo, hi):
     """The rigid parts (SPEC section 2 steps 3-7) on positions ``x`` (3n,), in place, for one state ``r``:
     per stage, its map at weight 1 on the fully weighted vertices, then its motions one after the other on
     the band, each amount scaled by the vertex's weight. ``u0, u1, u2`` are work arrays as long as the
-    largest band."""
+    largest band. Only the vertices lo <= i < hi: a vertex's motion depends on no other vertex's, so
+    threads share a frame by vertex ranges."""
     nm = ctl.shape[0]
     vals = np.empty(nm)
     piv = np.empty((nm, 3))
@@ -152,18 +160,20 @@ def chain(r, x, m0, m1, f0, f1, p0, p1, rides_jaw, is_jaw, has_frame, frames, ct
             jaw_m[:, :] = mm
             jaw_t[:] = t
         # 1. the fully weighted vertices (disjoint from the band, so the order of 1 and 2 is free)
-        for j in range(f0[s], f1[s]):
+        j0, j1 = _within(full, f0[s], f1[s], lo, hi)
+        for j in range(j0, j1):
             i = 3 * full[j]
             x0, x1, x2 = x[i], x[i + 1], x[i + 2]
             x[i] = mm[0, 0] * x0 + mm[0, 1] * x1 + mm[0, 2] * x2 + t[0]
             x[i + 1] = mm[1, 0] * x0 + mm[1, 1] * x1 + mm[1, 2] * x2 + t[1]
             x[i + 2] = mm[2, 0] * x0 + mm[2, 1] * x1 + mm[2, 2] * x2 + t[2]
         # 2. the band
-        k = p1[s] - p0[s]
+        b0, b1 = _within(part, p0[s], p1[s], lo, hi)
+        k = b1 - b0
         if k == 0:
             continue
-        idx = part[p0[s]:p1[s]]
-        w = pw[p0[s]:p1[s]]
+        idx = part[b0:b1]
+        w = pw[b0:b1]
         a0, a1, a2 = u0[:k], u1[:k], u2[:k]
         if has_frame[s]:
             c = piv[m0[s]].copy()  # every rotation of a framed stage turns about this one pivot

@@ -14,7 +14,9 @@ otherwise the same.
 from __future__ import annotations
 
 import os
+import threading
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from functools import cache
 from types import ModuleType
@@ -34,7 +36,8 @@ I64 = NDArray[np.int64]
 
 __all__ = ["Plan", "apply_chain", "available", "evaluate", "plan_of", "warm"]
 
-_PER_THREAD = 4  # a batch spreads over the cores only with at least this many states per core
+_PER_THREAD = 16384  # a frame spreads over the cores only with at least this many vertices per core
+_MAX_THREADS = 8
 
 @cache
 def _module() -> ModuleType | None:
@@ -150,21 +153,21 @@ def _work(n: int) -> tuple[F64, F64, F64]:
 
 def evaluate(model: ForwardModel, rs: F64, lin_index: I64) -> F64:
     """Positions (B, V, 3), C-contiguous, for clamped states ``rs`` (B, 39): rest + the linear basis times
-    the states' ``lin_index`` columns, then the rigid chain; a fresh array. The loops release the GIL, so
-    threads evaluating at once run on several cores."""
+    the states' ``lin_index`` columns, then the rigid chain; a fresh array. A large mesh is shared out over
+    the cores by vertex ranges (:func:`_spread`)."""
     k = _module()
     assert k is not None, "compiled.evaluate called where available() is False"
     lin, plan = _linear_of(model), plan_of(model.chain)
     rs = np.ascontiguousarray(rs, dtype=np.float64).reshape(-1, N_CONTROLS)
     out = np.empty((len(rs), 3 * plan.n))
 
-    def run(states: range) -> None:
+    def run(lo: int, hi: int) -> None:
         work = _work(plan.band_max)  # this thread's own
-        for b in states:
-            k.linear(rs[b], out[b], lin.rest, lin.ptr, lin.vert, lin.disp, lin_index)
-            k.chain(rs[b], out[b], *plan.args, *work)
+        for b in range(len(rs)):
+            k.linear(rs[b], out[b], lin.rest, lin.ptr, lin.vert, lin.disp, lin_index, lo, hi)
+            k.chain(rs[b], out[b], *plan.args, *work, lo, hi)
 
-    _spread(run, len(rs))
+    _spread(run, plan.n)
     return out.reshape(len(rs), plan.n, 3)
 
 
@@ -177,29 +180,53 @@ def apply_chain(chain: Chain, x: F64, rs: F64) -> F64:
     rs = np.ascontiguousarray(rs, dtype=np.float64).reshape(-1, N_CONTROLS)
     flat = x.reshape(len(rs), 3 * plan.n)
     assert np.shares_memory(flat, x), "apply_chain needs C-contiguous positions to update in place"
-    def run(states: range) -> None:
-        work = _work(plan.band_max)
-        for b in states:
-            k.chain(rs[b], flat[b], *plan.args, *work)
 
-    _spread(run, len(rs))
+    def run(lo: int, hi: int) -> None:
+        work = _work(plan.band_max)
+        for b in range(len(rs)):
+            k.chain(rs[b], flat[b], *plan.args, *work, lo, hi)
+
+    _spread(run, plan.n)
     return x
 
 
-def _spread(run: Callable[[range], None], count: int) -> None:
-    """``run`` over the states 0..count-1, in one contiguous share per core when there are enough of them
-    (the loops release the GIL). A pool per call: one kept between calls would not survive a fork of this
-    process (the dataset's workers fork)."""
-    cores = min(os.cpu_count() or 1, count // _PER_THREAD)
-    if cores < 2:
-        run(range(count))
-        return
-    from concurrent.futures import ThreadPoolExecutor
+_POOL: ThreadPoolExecutor | None = None
+_POOL_LOCK = threading.Lock()
 
-    bounds = np.linspace(0, count, cores + 1).astype(int)
-    with ThreadPoolExecutor(cores) as pool:
-        for f in [pool.submit(run, range(lo, hi)) for lo, hi in zip(bounds[:-1], bounds[1:], strict=True)]:
-            f.result()
+
+def _pool(workers: int) -> ThreadPoolExecutor:
+    """One pool of worker threads for the process, made on first use."""
+    global _POOL
+    with _POOL_LOCK:
+        if _POOL is None:
+            _POOL = ThreadPoolExecutor(workers, thread_name_prefix="mien-frame")
+        return _POOL
+
+
+def _forget_pool() -> None:
+    # A forked child has the pool object but not its threads: it makes its own on first use.
+    global _POOL, _POOL_LOCK
+    _POOL, _POOL_LOCK = None, threading.Lock()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forget_pool)
+
+
+def _spread(run: Callable[[int, int], None], n: int) -> None:
+    """``run(lo, hi)`` over the vertices 0..n-1, one contiguous share per core when the mesh is large enough
+    (the loops release the GIL, and each vertex's motion depends on no other's). A thread already inside a
+    share (a pool worker) runs its work itself rather than wait on the pool it is part of."""
+    cores = min(os.cpu_count() or 1, _MAX_THREADS, n // _PER_THREAD)
+    if cores < 2 or threading.current_thread().name.startswith("mien-frame"):
+        run(0, n)
+        return
+    bounds = np.linspace(0, n, cores + 1).astype(np.int64)
+    shares = [_pool(min(os.cpu_count() or 1, _MAX_THREADS)).submit(run, int(lo), int(hi))
+              for lo, hi in zip(bounds[1:-1], bounds[2:], strict=True)]
+    run(int(bounds[0]), int(bounds[1]))  # this thread takes the first share
+    for f in shares:
+        f.result()
 
 
 def warm() -> bool:
