@@ -437,6 +437,7 @@ def _points(v: F64, faces: I64, views: list, found: list[F64 | None], mesh: str,
     # the left point and the right one mirrored): the detector's left and right readings differ by its
     # noise, the mesh's two sides do not
     if mid_tol is not None:
+        from scipy.sparse import coo_matrix
         from scipy.spatial import cKDTree
 
         from facecore.template import mirror_fdp
@@ -444,12 +445,37 @@ def _points(v: F64, faces: I64, views: list, found: list[F64 | None], mesh: str,
         sv = np.flatnonzero(skin_verts)
         tree = cKDTree(local[sv])
         flip = np.array([-1.0, 1.0, 1.0])
+        e0 = faces.ravel()
+        e1 = faces[:, [1, 2, 0]].ravel()
+        adj = coo_matrix((np.ones(len(e0)), (e0, e1)), shape=(len(v), len(v))).tocsr()
+        adj = adj + adj.T
+
+        def vertex(k: str) -> int:
+            tri, p, _ = raw[k]
+            if tri < 0:
+                return -1 - tri
+            return int(faces[tri][int(np.argmin(np.linalg.norm(v[faces[tri]] - p, axis=1)))])
+
         for k in list(raw):
             m = mirror_fdp(k)
             if _side(k) != 1 or m not in raw or k in ("3.5", "3.6"):
                 continue
-            q = 0.5 * ((raw[k][1] - fr.origin) @ fr.rot.T + flip * ((raw[m][1] - fr.origin) @ fr.rot.T))
-            jl = int(sv[tree.query(q)[1]])
+            ql = (raw[k][1] - fr.origin) @ fr.rot.T
+            qr = flip * ((raw[m][1] - fr.origin) @ fr.rot.T)
+            mean = 0.5 * (ql + qr)
+            # the vertex nearest the mean among those joined to either reading through the surface inside
+            # a ball round the mean: the mean of two points on a lip may lie nearer the other lip, across
+            # the parting line
+            ball = skin_verts & (np.linalg.norm(local - mean, axis=1) < 0.5 * np.linalg.norm(ql - qr) + 0.02 * fr.es)
+            near = np.zeros(len(v), dtype=bool)
+            near[[vertex(k), int(sv[tree.query(qr)[1]])]] = True
+            for _ in range(200):
+                grown = near | ((np.asarray(adj @ near.astype(np.float64)).ravel() > 0) & ball)
+                if grown.sum() == near.sum():
+                    break
+                near = grown
+            cand = np.flatnonzero(near & skin_verts)
+            jl = int(cand[np.argmin(np.linalg.norm(local[cand] - mean, axis=1))])
             jr = int(sv[tree.query(flip * local[jl])[1]])
             raw[k] = (-1 - jl, v[jl], raw[k][2] + "+mirror")
             raw[m] = (-1 - jr, v[jr], raw[m][2] + "+mirror")
