@@ -242,7 +242,9 @@ def test_the_automatic_rig_moves_the_points_as_the_hand_rig_does(name: str) -> N
     distances are 0.45-1.43x the hand rig's on the built-in head (depressor_labii_l at 8.7 0.45x,
     levator_labii_l at 8.5 0.51x, frontalis_inner_l at 4.1 0.67x; before the lip points were read on the
     lip contours, 8.7 0.25x and 8.5 0.42x), 0.63-1.46x on ICT (corrugator_l at 4.1); the directions
-    agree (cos >= 0.92 on the built-in head, >= 0.98 on ICT)."""
+    agree (cos >= 0.92 on the built-in head, >= 0.98 on ICT). frontalis_inner_l at 4.1 on the built-in head
+    is the fragile one: moving the detected 4.1 by a vertex (1 mm) gave 0.21-0.71x, not in order of the
+    distance (at 0.21x the template had put the muscle in mask window_7 instead of window_6)."""
     from facecore.controls import from_mapping
     from tests.test_template import CASES
 
