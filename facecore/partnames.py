@@ -49,6 +49,7 @@ NAME_RULES: tuple[tuple[tuple[str, ...], str], ...] = (
     (("gums",), "gums"),
     (("gingiva",), "gums"),
     (("eyeball",), "sclera"),
+    (("hair",), "hair"),  # a hair cap or scalp: skin for the rig (muscles end on the skin under it)
 )
 
 # Camel-case humps (ScleraLeft -> Sclera Left) and separators become spaces.

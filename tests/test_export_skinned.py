@@ -194,10 +194,13 @@ def test_uv_face_keeps_its_vertex_order_through_the_skin(tmp_path: Path) -> None
 def test_cli_export_prints_the_skinning_error_and_keeps_the_bake(tmp_path: Path,
                                                                  capsys: pytest.CaptureFixture[str]) -> None:
     from app.export.gltf import read_gltf
+    from app.export.skinned import MAX_ERROR
 
     assert main(["export", "blink", "-o", str(tmp_path / "b.glb")]) == 0
     line = capsys.readouterr().out
-    assert "joints" in line and "skinning error" in line and "limit 0.50 mm" in line
+    # The limit is a fraction of the head's height (0.49 mm on the built-in head with its hair).
+    limit = f"limit {MAX_ERROR * fc.default_face().height * 1e3:.2f} mm"
+    assert "joints" in line and "skinning error" in line and limit in line
     assert main(["export", "blink", "-o", str(tmp_path / "baked.glb"), "--baked"]) == 0
     assert "rotation targets" in capsys.readouterr().out
     anim = read_gltf(tmp_path / "baked.glb")
