@@ -385,9 +385,11 @@ def bench_gpu(doc_path: Path) -> str:
         out.append(f"| {label} | {_num(rows, name, '{:.0f}')} | {ratio} |")
     out += ["", "| deformation pass alone | GPU | GPU + normal pass | CPU `facecore.deform` | CPU / GPU |",
             "|---|---|---|---|---|"]
-    for size, label in (("10k", "synthetic face"), ("76k", "the built-in head"), ("1.2M", "the head subdivided twice")):
-        if f"gpu deform pass alone, {size} vertices" not in rows:
-            continue
+    # the bench's three sizes in its order (the middle one is the built-in head, whatever its vertex count)
+    prefix = "gpu deform pass alone, "
+    sizes = [name[len(prefix):].split(" vertices")[0] for name in rows if name.startswith(prefix)]
+    labels = ("synthetic face", "the built-in head", "the head subdivided twice")
+    for size, label in zip(sizes, labels, strict=False):
         n = rows[f"gpu deform pass alone, {size} vertices"]["note"]
         verts = str(n).split(" vertices")[0]
         out.append(f"| {verts} vertices ({label}) | {_num(rows, f'gpu deform pass alone, {size} vertices')} ms | "
