@@ -29,3 +29,13 @@ def user_dirs(tmp_path, monkeypatch: pytest.MonkeyPatch):  # type: ignore[no-unt
 @pytest.fixture(scope="session")
 def synth() -> fc.Face:
     return fc.synthetic_face()
+
+
+@pytest.fixture(scope="module", params=["synthetic", "head"])
+def synth_or_head(request: pytest.FixtureRequest, synth: fc.Face) -> fc.Face:
+    """The synthetic face, then the built-in head: what the forward model's tests run on."""
+    if request.param == "synthetic":
+        return synth
+    from facecore.head import default_face
+
+    return default_face()

@@ -29,13 +29,9 @@ def _states(n: int, seed: int) -> np.ndarray:
     return r
 
 
-@pytest.fixture(scope="module", params=["synthetic", "head"])
-def face(request: pytest.FixtureRequest, synth: fc.Face) -> fc.Face:
-    if request.param == "synthetic":
-        return synth
-    from facecore.head import default_face
-
-    return default_face()
+@pytest.fixture(scope="module")
+def face(synth_or_head: fc.Face) -> fc.Face:
+    return synth_or_head
 
 
 def test_the_compiled_frame_is_the_numpy_frame(face: fc.Face) -> None:
