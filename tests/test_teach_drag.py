@@ -72,9 +72,8 @@ def ict(tmp_path_factory: pytest.TempPathFactory) -> Face:
 
 def test_the_ict_head_drags_as_the_built_in_head_does(ict: Face) -> None:
     """Item 5 on a production head rigged from its feature points. Measured: every reachable target within
-    0.3 mm (the worst 0.22 mm), followed within 0.25 mm; far points drift up to 0.28 mm, over the issue's 0.2
-    (the bound here says what is met, not what is asked)."""
-    check_drags(Solver(ict), drift_limit=0.3e-3)
+    0.3 mm (the worst 0.22 mm), followed within 0.25 mm; far points drift less than a micrometre."""
+    check_drags(Solver(ict), drift_limit=0.2e-3)
 
 
 def check_drags(s: Solver, drift_limit: float) -> None:
