@@ -109,6 +109,7 @@ def mirror_pairs(solver: Solver) -> dict[str, str]:
 
 
 _REFLECT = np.diag([-1.0, 1.0, 1.0])
+_I3 = np.eye(3)
 
 
 def _metric(view: ArrayLike | None, depth_weight: float) -> F64:
@@ -172,7 +173,7 @@ def drag(solver: Solver, previous: ArrayLike, moved: Mapping[str, ArrayLike], *,
         if j not in taken:
             sel.append(j)
             y.append(g.points[j])
-            metrics.append(np.eye(3))
+            metrics.append(_I3)
             w.append(PIN_WEIGHT)
             taken.add(j)
     keep = s.ids if hold is True else () if hold is False else tuple(hold)
@@ -181,18 +182,16 @@ def drag(solver: Solver, previous: ArrayLike, moved: Mapping[str, ArrayLike], *,
     riding = riding_along(s, g, dragged)
     fall[(gap >= FAR_RADIUS * s.mouth_width) & ~riding] = FAR_WEIGHT
     fall[riding] = 0.0  # they ride the dragged point's rigid part: they must move with it, so none is held
-    for k in keep:
-        h = s.index.get(k)
-        if h is not None and h not in taken:
-            sel.append(h)
-            y.append(g.points[h])
-            metrics.append(np.eye(3))
-            w.append(float(fall[h]))
-            taken.add(h)
-    sel_a = np.array(sel, dtype=np.int64)
-    y_a = np.array(y, dtype=np.float64).reshape(-1, 3)
-    w_a = np.array(w)
-    metric = np.array(metrics)
+    # The held points in one go (a drag step holds dozens; a Python loop over them was a tenth of the step).
+    held = np.fromiter((s.index[k] for k in keep if k in s.index), dtype=np.int64)
+    held = held[~np.isin(held, np.fromiter(taken, dtype=np.int64, count=len(taken)))]
+    _, first = np.unique(held, return_index=True)
+    held = held[np.sort(first)]
+    sel_a = np.concatenate([np.array(sel, dtype=np.int64), held])
+    y_a = np.concatenate([np.array(y, dtype=np.float64).reshape(-1, 3), g.points[held]])
+    w_a = np.concatenate([np.array(w, dtype=np.float64), fall[held]])
+    metric = np.concatenate([np.array(metrics, dtype=np.float64).reshape(-1, 3, 3),
+                             np.broadcast_to(np.eye(3), (len(held), 3, 3))])
     # 2. The candidates for these dragged points (once per gesture and set of dragged points).
     cand = _candidates(s, g, dragged, m_one, locked, mirror)
     active = g.active & cand
