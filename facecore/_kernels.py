@@ -28,7 +28,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, uint64
+
+# Unsigned indices: numba checks every signed index for a negative value to wrap around, which keeps LLVM
+# from vectorising a loop (a plain copy loop ran 5x slower than with unsigned indices here).
+_U = uint64
 
 
 @njit(cache=True, inline="always")
@@ -66,18 +70,19 @@ def linear(r, out, rest, cptr, cvert, cdisp, lin_index, lo, hi):
     linear column j moves the vertices ``cvert[cptr[j]:cptr[j+1]]`` by ``cdisp`` (3,) per unit. Column by
     column, so the loops run long and predictable (per vertex, the varying count of muscles mispredicts a
     branch at almost every vertex). Only the vertices lo <= i < hi (each column's list is sorted)."""
-    for k in range(3 * lo, 3 * hi):
+    for k in range(_U(3 * lo), _U(3 * hi)):
         out[k] = rest[k]
     for j in range(lin_index.shape[0]):
         c = r[lin_index[j]]
         if c == 0.0:
             continue
         e0, e1 = _within(cvert, cptr[j], cptr[j + 1], lo, hi)
-        for e in range(e0, e1):
-            i = 3 * cvert[e]
-            out[i] += c * cdisp[e, 0]
-            out[i + 1] += c * cdisp[e, 1]
-            out[i + 2] += c * cdisp[e, 2]
+        for e in range(_U(e0), _U(e1)):
+            b = 3 * cvert[e]
+            i0, i1, i2 = _U(b), _U(b + 1), _U(b + 2)
+            out[i0] += c * cdisp[e, 0]
+            out[i1] += c * cdisp[e, 1]
+            out[i2] += c * cdisp[e, 2]
 
 
 @njit(cache=True, inline="always")
@@ -161,12 +166,13 @@ def chain(r, x, m0, m1, f0, f1, p0, p1, rides_jaw, is_jaw, has_frame, frames, ct
             jaw_t[:] = t
         # 1. the fully weighted vertices (disjoint from the band, so the order of 1 and 2 is free)
         j0, j1 = _within(full, f0[s], f1[s], lo, hi)
-        for j in range(j0, j1):
-            i = 3 * full[j]
-            x0, x1, x2 = x[i], x[i + 1], x[i + 2]
-            x[i] = mm[0, 0] * x0 + mm[0, 1] * x1 + mm[0, 2] * x2 + t[0]
-            x[i + 1] = mm[1, 0] * x0 + mm[1, 1] * x1 + mm[1, 2] * x2 + t[1]
-            x[i + 2] = mm[2, 0] * x0 + mm[2, 1] * x1 + mm[2, 2] * x2 + t[2]
+        for j in range(_U(j0), _U(j1)):
+            b = 3 * full[j]
+            i0, i1, i2 = _U(b), _U(b + 1), _U(b + 2)
+            x0, x1, x2 = x[i0], x[i1], x[i2]
+            x[i0] = mm[0, 0] * x0 + mm[0, 1] * x1 + mm[0, 2] * x2 + t[0]
+            x[i1] = mm[1, 0] * x0 + mm[1, 1] * x1 + mm[1, 2] * x2 + t[1]
+            x[i2] = mm[2, 0] * x0 + mm[2, 1] * x1 + mm[2, 2] * x2 + t[2]
         # 2. the band
         b0, b1 = _within(part, p0[s], p1[s], lo, hi)
         k = b1 - b0
@@ -208,9 +214,10 @@ def chain(r, x, m0, m1, f0, f1, p0, p1, rides_jaw, is_jaw, has_frame, frames, ct
 
 @njit(cache=True, fastmath=True)
 def _gather_frame(x, idx, fr, c, a0, a1, a2):  # u = F^T (x - c)
-    for j in range(idx.shape[0]):
-        i = 3 * idx[j]
-        d0, d1, d2 = x[i] - c[0], x[i + 1] - c[1], x[i + 2] - c[2]
+    for j in range(_U(idx.shape[0])):
+        b = 3 * idx[j]
+        i0, i1, i2 = _U(b), _U(b + 1), _U(b + 2)
+        d0, d1, d2 = x[i0] - c[0], x[i1] - c[1], x[i2] - c[2]
         a0[j] = fr[0, 0] * d0 + fr[1, 0] * d1 + fr[2, 0] * d2
         a1[j] = fr[0, 1] * d0 + fr[1, 1] * d1 + fr[2, 1] * d2
         a2[j] = fr[0, 2] * d0 + fr[1, 2] * d1 + fr[2, 2] * d2
@@ -218,31 +225,32 @@ def _gather_frame(x, idx, fr, c, a0, a1, a2):  # u = F^T (x - c)
 
 @njit(cache=True, fastmath=True)
 def _scatter_frame(x, idx, fr, c, a0, a1, a2):  # x = F u + c
-    for j in range(idx.shape[0]):
-        i = 3 * idx[j]
-        x[i] = fr[0, 0] * a0[j] + fr[0, 1] * a1[j] + fr[0, 2] * a2[j] + c[0]
-        x[i + 1] = fr[1, 0] * a0[j] + fr[1, 1] * a1[j] + fr[1, 2] * a2[j] + c[1]
-        x[i + 2] = fr[2, 0] * a0[j] + fr[2, 1] * a1[j] + fr[2, 2] * a2[j] + c[2]
+    for j in range(_U(idx.shape[0])):
+        b = 3 * idx[j]
+        i0, i1, i2 = _U(b), _U(b + 1), _U(b + 2)
+        x[i0] = fr[0, 0] * a0[j] + fr[0, 1] * a1[j] + fr[0, 2] * a2[j] + c[0]
+        x[i1] = fr[1, 0] * a0[j] + fr[1, 1] * a1[j] + fr[1, 2] * a2[j] + c[1]
+        x[i2] = fr[2, 0] * a0[j] + fr[2, 1] * a1[j] + fr[2, 2] * a2[j] + c[2]
 
 
 @njit(cache=True)
 def _gather(x, idx, a0, a1, a2):
-    for j in range(idx.shape[0]):
-        i = 3 * idx[j]
-        a0[j], a1[j], a2[j] = x[i], x[i + 1], x[i + 2]
+    for j in range(_U(idx.shape[0])):
+        b = 3 * idx[j]
+        a0[j], a1[j], a2[j] = x[_U(b)], x[_U(b + 1)], x[_U(b + 2)]
 
 
 @njit(cache=True)
 def _scatter(x, idx, a0, a1, a2):
-    for j in range(idx.shape[0]):
-        i = 3 * idx[j]
-        x[i], x[i + 1], x[i + 2] = a0[j], a1[j], a2[j]
+    for j in range(_U(idx.shape[0])):
+        b = 3 * idx[j]
+        x[_U(b)], x[_U(b + 1)], x[_U(b + 2)] = a0[j], a1[j], a2[j]
 
 
 @njit(cache=True, fastmath=True)
 def _turn(p, q, w, v):
     """Turn the plane (p, q) by the angle w * v per point: p' = p cos - q sin, q' = p sin + q cos."""
-    for j in range(p.shape[0]):
+    for j in range(_U(p.shape[0])):
         sn, c1 = _sincos_series(w[j] * v)
         pj, qj = p[j], q[j]
         p[j] = pj - (pj * c1 + qj * sn)
@@ -251,7 +259,7 @@ def _turn(p, q, w, v):
 
 @njit(cache=True, fastmath=True)
 def _shift(a0, a1, a2, w, d0, d1, d2):
-    for j in range(a0.shape[0]):
+    for j in range(_U(a0.shape[0])):
         a0[j] += w[j] * d0
         a1[j] += w[j] * d1
         a2[j] += w[j] * d2
@@ -260,7 +268,7 @@ def _shift(a0, a1, a2, w, d0, d1, d2):
 @njit(cache=True, fastmath=True)
 def _rodrigues(a0, a1, a2, w, v, kx, ky, kz, cx, cy, cz):
     """x += sin K (x - c) + (1 - cos) K² (x - c), the angle w * v per point about unit axis k through c."""
-    for j in range(a0.shape[0]):
+    for j in range(_U(a0.shape[0])):
         sn, c1 = _sincos_series(w[j] * v)
         v0, v1, v2 = a0[j] - cx, a1[j] - cy, a2[j] - cz
         k0 = ky * v2 - kz * v1
