@@ -2,25 +2,29 @@
 state. Imported only through :mod:`facecore.compiled`, which builds the flat plan these loops read and
 falls back to the numpy evaluation when numba is missing.
 
-Why compiled code: the built-in head's neck band turns 37k vertices each by its own three angles. In
+Why compiled code: the built-in head's neck band turns 32k vertices each by its own three angles. In
 numpy every sine and every rotation is several passes over the whole band, and the frame spent 16 ms in
-them. Here a band is gathered once into three contiguous coordinate arrays in the stage's own frame (where
-a rotation about a frame axis mixes two coordinates), each motion is one vectorisable pass over them, and
-the result is scattered back once.
+them. Here each vertex of a band goes through all its stage's motions in registers: one read and one write
+of it per stage, with the sines computed in the same loop.
+
+A stage's sorted vertex lists fall into runs of consecutive vertices (the head's neck band is 292 runs):
+over a run the positions are contiguous and the loop vectorises. Where runs are short (the jaw's band
+averages 3.4 vertices a run) entering a vectorised loop costs more than it saves, and the vertices are
+visited through their index list instead. :mod:`facecore.compiled` decides which, per stage.
 
 The per-point loops are compiled with fastmath (reassociation and fused multiply-adds: twice as fast here);
 the inputs are finite (clamped states, checked meshes) and the results stay within 1e-15 m of the numpy
 path's.
 
 Sines: the band's angles are w * a with |a| <= 90 degrees. They are taken from the half angle's Taylor
-series (to x^17 and x^18, below float64 rounding for |x| <= pi/4) and the double-angle formulas, which
+series (to x^15 and x^16, at float64 rounding for |x| <= pi/4) and the double-angle formulas, which
 vectorise where a libm call does not; the one map at weight 1 per stage uses libm.
 
 Shapes: positions vertex-major, (n, 3) flattened to (3n,); one clamped state (39,). Per stage s: its
-motions ``m0[s]:m1[s]``, its fully weighted vertices ``full[f0[s]:f1[s]]``, its band ``part[p0[s]:p1[s]]``
-with weights ``pw``. Per motion: control, unit, rotation or translation, pivot, axis, and in the stage's
-frame (when ``has_frame[s]``) the frame column it turns about with its sign (``col`` -1 for a translation)
-and a translation's direction ``local``.
+motions ``m0[s]:m1[s]``; its fully weighted vertices as runs ``f0[s]:f1[s]`` (first vertex ``fv``, length
+``fn``) and as the list ``full[i0[s]:i1[s]]``; its band as runs ``b0[s]:b1[s]`` (``bv``, ``bn``, and ``bq``
+the run's place in the weights ``pw``) and as the list ``part[p0[s]:p1[s]]``. Per motion: control, unit,
+rotation or translation, pivot and axis.
 """
 
 from __future__ import annotations
@@ -41,11 +45,12 @@ def _sincos1(a):  # (sin a, 1 - cos a) by libm, the second as 2 sin²(a/2): no c
     return math.sin(a), 2.0 * h * h
 
 
-# Taylor coefficients of sin x = x (1 + S1 x² + S2 x⁴ + ...) and cos x = 1 + C1 x² + ..., to x^17 and x^18.
+# Taylor coefficients of sin x = x (1 + S1 x² + S2 x⁴ + ...) to x^15 and of cos x = 1 + C1 x² + ... to x^16:
+# for |x| <= pi/4 the next terms are below 5e-17 (the series' error against libm is 4e-16 at most).
 _S1, _S2, _S3, _S4 = -1.0 / 6.0, 1.0 / 120.0, -1.0 / 5040.0, 1.0 / 362880.0
-_S5, _S6, _S7, _S8 = -1.0 / 39916800.0, 1.0 / 6227020800.0, -1.0 / 1307674368000.0, 1.0 / 355687428096000.0
+_S5, _S6, _S7 = -1.0 / 39916800.0, 1.0 / 6227020800.0, -1.0 / 1307674368000.0
 _C1, _C2, _C3, _C4, _C5 = -0.5, 1.0 / 24.0, -1.0 / 720.0, 1.0 / 40320.0, -1.0 / 3628800.0
-_C6, _C7, _C8, _C9 = 1.0 / 479001600.0, -1.0 / 87178291200.0, 1.0 / 20922789888000.0, -1.0 / 6402373705728000.0
+_C6, _C7, _C8 = 1.0 / 479001600.0, -1.0 / 87178291200.0, 1.0 / 20922789888000.0
 
 
 @njit(cache=True, inline="always")
@@ -54,12 +59,12 @@ def _sincos_series(a):
     or two of libm."""
     h = 0.5 * a
     x2 = h * h
-    s = _S8
-    for cf in (_S7, _S6, _S5, _S4, _S3, _S2, _S1, 1.0):
+    s = _S7
+    for cf in (_S6, _S5, _S4, _S3, _S2, _S1, 1.0):
         s = s * x2 + cf
     s *= h
-    c = _C9
-    for cf in (_C8, _C7, _C6, _C5, _C4, _C3, _C2, _C1, 1.0):
+    c = _C8
+    for cf in (_C7, _C6, _C5, _C4, _C3, _C2, _C1, 1.0):
         c = c * x2 + cf
     return 2.0 * s * c, 2.0 * s * s
 
@@ -101,19 +106,22 @@ def _matmul3(a, b):
 
 
 @njit(cache=True, nogil=True)
-def chain(r, x, m0, m1, f0, f1, p0, p1, rides_jaw, is_jaw, has_frame, frames, ctl, unit, rot, pivot, axis,
-          col, sign, local, full, part, pw, u0, u1, u2, lo, hi):
+def chain(r, x, m0, m1, f0, f1, fv, fn, b0, b1, bv, bn, bq, by_runs, i0, i1, full, p0, p1, part, rides_jaw,
+          is_jaw, ctl, unit, rot, pivot, axis, pw, lo, hi):
     """The rigid parts (SPEC section 2 steps 3-7) on positions ``x`` (3n,), in place, for one state ``r``:
     per stage, its map at weight 1 on the fully weighted vertices, then its motions one after the other on
-    the band, each amount scaled by the vertex's weight. ``u0, u1, u2`` are work arrays as long as the
-    largest band. Only the vertices lo <= i < hi: a vertex's motion depends on no other vertex's, so
-    threads share a frame by vertex ranges."""
+    the band, each amount scaled by the vertex's weight. A stage's vertices are walked by runs (fully
+    weighted: runs ``f0[s]:f1[s]``, band: ``b0[s]:b1[s]``) where ``by_runs[s, 0]`` (``[s, 1]`` for the
+    band), else by index (``full[i0[s]:i1[s]]``, ``part[p0[s]:p1[s]]``). Only
+    the vertices lo <= i < hi: a vertex's motion depends on no other vertex's, so threads share a frame by
+    vertex ranges."""
     nm = ctl.shape[0]
     vals = np.empty(nm)
     piv = np.empty((nm, 3))
     ax = np.empty((nm, 3))
     jaw_m = np.eye(3)
     jaw_t = np.zeros(3)
+    sl = np.zeros((3, 10))
     for s in range(m0.shape[0]):
         active = False
         for o in range(m0[s], m1[s]):
@@ -122,8 +130,7 @@ def chain(r, x, m0, m1, f0, f1, p0, p1, rides_jaw, is_jaw, has_frame, frames, ct
                 active = True
         if not active:
             continue
-        # Pivots, axes and frame, carried by the jaw's map when the stage rides it (the tongue's root).
-        fr = frames[s].copy()
+        # Pivots and axes, carried by the jaw's map when the stage rides it (the tongue's root).
         for o in range(m0[s], m1[s]):
             for a in range(3):
                 if rides_jaw[s]:
@@ -133,8 +140,6 @@ def chain(r, x, m0, m1, f0, f1, p0, p1, rides_jaw, is_jaw, has_frame, frames, ct
                 else:
                     piv[o, a] = pivot[o, a]
                     ax[o, a] = axis[o, a]
-        if rides_jaw[s]:
-            fr = _matmul3(jaw_m, fr)
         # The stage's map at weight 1: x -> M x + t, composed motion by motion.
         mm = np.eye(3)
         t = np.zeros(3)
@@ -165,115 +170,124 @@ def chain(r, x, m0, m1, f0, f1, p0, p1, rides_jaw, is_jaw, has_frame, frames, ct
             jaw_m[:, :] = mm
             jaw_t[:] = t
         # 1. the fully weighted vertices (disjoint from the band, so the order of 1 and 2 is free)
-        j0, j1 = _within(full, f0[s], f1[s], lo, hi)
-        for j in range(_U(j0), _U(j1)):
-            b = 3 * full[j]
-            i0, i1, i2 = _U(b), _U(b + 1), _U(b + 2)
-            x0, x1, x2 = x[i0], x[i1], x[i2]
-            x[i0] = mm[0, 0] * x0 + mm[0, 1] * x1 + mm[0, 2] * x2 + t[0]
-            x[i1] = mm[1, 0] * x0 + mm[1, 1] * x1 + mm[1, 2] * x2 + t[1]
-            x[i2] = mm[2, 0] * x0 + mm[2, 1] * x1 + mm[2, 2] * x2 + t[2]
-        # 2. the band
-        b0, b1 = _within(part, p0[s], p1[s], lo, hi)
-        k = b1 - b0
-        if k == 0:
-            continue
-        idx = part[b0:b1]
-        w = pw[b0:b1]
-        a0, a1, a2 = u0[:k], u1[:k], u2[:k]
-        if has_frame[s]:
-            c = piv[m0[s]].copy()  # every rotation of a framed stage turns about this one pivot
-            for o in range(m0[s], m1[s]):
-                if rot[o]:
-                    c[:] = piv[o]
-                    break
-            _gather_frame(x, idx, fr, c, a0, a1, a2)
-            for o in range(m0[s], m1[s]):
-                if vals[o] == 0.0:
-                    continue
-                if not rot[o]:
-                    _shift(a0, a1, a2, w, vals[o] * local[o, 0], vals[o] * local[o, 1], vals[o] * local[o, 2])
-                elif col[o] == 0:
-                    _turn(a1, a2, w, sign[o] * vals[o])
-                elif col[o] == 1:
-                    _turn(a2, a0, w, sign[o] * vals[o])
-                else:
-                    _turn(a0, a1, w, sign[o] * vals[o])
-            _scatter_frame(x, idx, fr, c, a0, a1, a2)
+        if by_runs[s, 0]:
+            _map_runs(x, fv, fn, f0[s], f1[s], mm, t, lo, hi)
         else:
-            _gather(x, idx, a0, a1, a2)
-            for o in range(m0[s], m1[s]):
-                if vals[o] == 0.0:
-                    continue
-                if not rot[o]:
-                    _shift(a0, a1, a2, w, vals[o] * ax[o, 0], vals[o] * ax[o, 1], vals[o] * ax[o, 2])
-                else:
-                    _rodrigues(a0, a1, a2, w, vals[o], ax[o, 0], ax[o, 1], ax[o, 2], piv[o, 0], piv[o, 1], piv[o, 2])
-            _scatter(x, idx, a0, a1, a2)
+            j0, j1 = _within(full, i0[s], i1[s], lo, hi)
+            _map_idx(x, full, j0, j1, mm, t)
+        # 2. the band: every stage has at most three motions (kinematics.rigid_chain), one slot each
+        if p1[s] == p0[s]:
+            continue
+        # A slot is a rotation and the translations after it; motions at zero are left out.
+        sl[:, :] = 0.0
+        ns = 0
+        for o in range(m0[s], m1[s]):
+            if vals[o] == 0.0:
+                continue
+            if rot[o] or ns == 0:
+                ns += 1
+            if rot[o]:
+                sl[ns - 1, 0] = vals[o]
+                sl[ns - 1, 1:4] = ax[o]
+                sl[ns - 1, 4:7] = piv[o]
+            else:
+                sl[ns - 1, 7:10] += vals[o] * ax[o]
+        if by_runs[s, 1]:
+            _band_runs(x, bv, bn, bq, b0[s], b1[s], pw, sl, ns, lo, hi)
+        else:
+            j0, j1 = _within(part, p0[s], p1[s], lo, hi)
+            _band_idx(x, part, j0, j1, pw, sl, ns)
 
 
-@njit(cache=True, fastmath=True)
-def _gather_frame(x, idx, fr, c, a0, a1, a2):  # u = F^T (x - c)
-    for j in range(_U(idx.shape[0])):
-        b = 3 * idx[j]
-        i0, i1, i2 = _U(b), _U(b + 1), _U(b + 2)
-        d0, d1, d2 = x[i0] - c[0], x[i1] - c[1], x[i2] - c[2]
-        a0[j] = fr[0, 0] * d0 + fr[1, 0] * d1 + fr[2, 0] * d2
-        a1[j] = fr[0, 1] * d0 + fr[1, 1] * d1 + fr[2, 1] * d2
-        a2[j] = fr[0, 2] * d0 + fr[1, 2] * d1 + fr[2, 2] * d2
+# Long runs: the positions are contiguous, read and written in place with stride-3 accesses LLVM vectorises.
+# (The last version gathered a band into work arrays and scattered it back: those two passes were most of
+# the head stage.)
 
 
-@njit(cache=True, fastmath=True)
-def _scatter_frame(x, idx, fr, c, a0, a1, a2):  # x = F u + c
-    for j in range(_U(idx.shape[0])):
-        b = 3 * idx[j]
-        i0, i1, i2 = _U(b), _U(b + 1), _U(b + 2)
-        x[i0] = fr[0, 0] * a0[j] + fr[0, 1] * a1[j] + fr[0, 2] * a2[j] + c[0]
-        x[i1] = fr[1, 0] * a0[j] + fr[1, 1] * a1[j] + fr[1, 2] * a2[j] + c[1]
-        x[i2] = fr[2, 0] * a0[j] + fr[2, 1] * a1[j] + fr[2, 2] * a2[j] + c[2]
+@njit(cache=True, fastmath=True, nogil=True)
+def _map_runs(x, rv, rn, r0, r1, mm, t, lo, hi):
+    """x -> M x + t on the vertices of runs r0..r1-1 that lie in [lo, hi)."""
+    m00, m01, m02 = mm[0, 0], mm[0, 1], mm[0, 2]
+    m10, m11, m12 = mm[1, 0], mm[1, 1], mm[1, 2]
+    m20, m21, m22 = mm[2, 0], mm[2, 1], mm[2, 2]
+    t0, t1, t2 = t[0], t[1], t[2]
+    for r in range(r0, r1):
+        s = max(rv[r], lo)
+        e = min(rv[r] + rn[r], hi)
+        for i in range(_U(3 * s), _U(3 * e), _U(3)):
+            x0, x1, x2 = x[i], x[i + _U(1)], x[i + _U(2)]
+            x[i] = m00 * x0 + m01 * x1 + m02 * x2 + t0
+            x[i + _U(1)] = m10 * x0 + m11 * x1 + m12 * x2 + t1
+            x[i + _U(2)] = m20 * x0 + m21 * x1 + m22 * x2 + t2
 
 
-@njit(cache=True)
-def _gather(x, idx, a0, a1, a2):
-    for j in range(_U(idx.shape[0])):
-        b = 3 * idx[j]
-        a0[j], a1[j], a2[j] = x[_U(b)], x[_U(b + 1)], x[_U(b + 2)]
+@njit(cache=True, inline="always")
+def _slot(x0, x1, x2, wj, a, kx, ky, kz, cx, cy, cz, dx, dy, dz):
+    """One motion at weight wj: the rotation by wj * a about unit axis k through c (Rodrigues, as
+    :func:`_rodrigues`), then the shift wj * d; a rotation has d = 0 and a shift a = 0 and k = 0, so the
+    two share one branch-free body."""
+    sn, c1 = _sincos_series(wj * a)
+    v0, v1, v2 = x0 - cx, x1 - cy, x2 - cz
+    k0 = ky * v2 - kz * v1
+    k1 = kz * v0 - kx * v2
+    k2 = kx * v1 - ky * v0
+    return (x0 + sn * k0 + c1 * (ky * k2 - kz * k1) + wj * dx,
+            x1 + sn * k1 + c1 * (kz * k0 - kx * k2) + wj * dy,
+            x2 + sn * k2 + c1 * (kx * k1 - ky * k0) + wj * dz)
 
 
-@njit(cache=True)
-def _scatter(x, idx, a0, a1, a2):
-    for j in range(_U(idx.shape[0])):
-        b = 3 * idx[j]
-        x[_U(b)], x[_U(b + 1)], x[_U(b + 2)] = a0[j], a1[j], a2[j]
+@njit(cache=True, fastmath=True, nogil=True)
+def _band_runs(x, rv, rn, rq, r0, r1, pw, sl, ns, lo, hi):
+    """A band's motions in order, each scaled by the vertex's weight ``pw``, on the vertices of runs
+    r0..r1-1 in [lo, hi), in place: every motion of a vertex in registers, one read and one write of it.
+    ``sl`` (3, 10): the stage's motions as ``ns`` <= 3 slots (a, kx, ky, kz, cx, cy, cz, dx, dy, dz), each a
+    rotation and the translations that follow it (see :func:`_slots`)."""
+    for r in range(r0, r1):
+        s = max(rv[r], lo)
+        e = min(rv[r] + rn[r], hi)
+        q = rq[r] + (s - rv[r])
+        for v in range(_U(s), _U(e)):
+            i = _U(3) * v
+            wj = pw[_U(q) + (v - _U(s))]
+            x0, x1, x2 = x[i], x[i + _U(1)], x[i + _U(2)]
+            x0, x1, x2 = _slot(x0, x1, x2, wj, sl[0, 0], sl[0, 1], sl[0, 2], sl[0, 3], sl[0, 4], sl[0, 5],
+                               sl[0, 6], sl[0, 7], sl[0, 8], sl[0, 9])
+            if ns > 1:
+                x0, x1, x2 = _slot(x0, x1, x2, wj, sl[1, 0], sl[1, 1], sl[1, 2], sl[1, 3], sl[1, 4], sl[1, 5],
+                                   sl[1, 6], sl[1, 7], sl[1, 8], sl[1, 9])
+            if ns > 2:
+                x0, x1, x2 = _slot(x0, x1, x2, wj, sl[2, 0], sl[2, 1], sl[2, 2], sl[2, 3], sl[2, 4], sl[2, 5],
+                                   sl[2, 6], sl[2, 7], sl[2, 8], sl[2, 9])
+            x[i], x[i + _U(1)], x[i + _U(2)] = x0, x1, x2
 
 
-@njit(cache=True, fastmath=True)
-def _turn(p, q, w, v):
-    """Turn the plane (p, q) by the angle w * v per point: p' = p cos - q sin, q' = p sin + q cos."""
-    for j in range(_U(p.shape[0])):
-        sn, c1 = _sincos_series(w[j] * v)
-        pj, qj = p[j], q[j]
-        p[j] = pj - (pj * c1 + qj * sn)
-        q[j] = qj + (pj * sn - qj * c1)
+# Short runs (the jaw's band is 3322 runs of 3.4 vertices on average) cost more to enter than to walk: there
+# the vertices are visited through their index list, one at a time.
 
 
-@njit(cache=True, fastmath=True)
-def _shift(a0, a1, a2, w, d0, d1, d2):
-    for j in range(_U(a0.shape[0])):
-        a0[j] += w[j] * d0
-        a1[j] += w[j] * d1
-        a2[j] += w[j] * d2
+@njit(cache=True, fastmath=True, nogil=True)
+def _map_idx(x, idx, j0, j1, mm, t):
+    """x -> M x + t on the vertices ``idx[j0:j1]``."""
+    m00, m01, m02 = mm[0, 0], mm[0, 1], mm[0, 2]
+    m10, m11, m12 = mm[1, 0], mm[1, 1], mm[1, 2]
+    m20, m21, m22 = mm[2, 0], mm[2, 1], mm[2, 2]
+    t0, t1, t2 = t[0], t[1], t[2]
+    for j in range(_U(j0), _U(j1)):
+        i = _U(3) * _U(idx[j])
+        x0, x1, x2 = x[i], x[i + _U(1)], x[i + _U(2)]
+        x[i] = m00 * x0 + m01 * x1 + m02 * x2 + t0
+        x[i + _U(1)] = m10 * x0 + m11 * x1 + m12 * x2 + t1
+        x[i + _U(2)] = m20 * x0 + m21 * x1 + m22 * x2 + t2
 
 
-@njit(cache=True, fastmath=True)
-def _rodrigues(a0, a1, a2, w, v, kx, ky, kz, cx, cy, cz):
-    """x += sin K (x - c) + (1 - cos) K² (x - c), the angle w * v per point about unit axis k through c."""
-    for j in range(_U(a0.shape[0])):
-        sn, c1 = _sincos_series(w[j] * v)
-        v0, v1, v2 = a0[j] - cx, a1[j] - cy, a2[j] - cz
-        k0 = ky * v2 - kz * v1
-        k1 = kz * v0 - kx * v2
-        k2 = kx * v1 - ky * v0
-        a0[j] += sn * k0 + c1 * (ky * k2 - kz * k1)
-        a1[j] += sn * k1 + c1 * (kz * k0 - kx * k2)
-        a2[j] += sn * k2 + c1 * (kx * k1 - ky * k0)
+@njit(cache=True, fastmath=True, nogil=True)
+def _band_idx(x, idx, j0, j1, pw, sl, ns):
+    """:func:`_band_runs` on the vertices ``idx[j0:j1]`` with weights ``pw[j0:j1]``."""
+    for j in range(_U(j0), _U(j1)):
+        i = _U(3) * _U(idx[j])
+        wj = pw[j]
+        x0, x1, x2 = x[i], x[i + _U(1)], x[i + _U(2)]
+        for q in range(ns):
+            x0, x1, x2 = _slot(x0, x1, x2, wj, sl[q, 0], sl[q, 1], sl[q, 2], sl[q, 3], sl[q, 4], sl[q, 5],
+                               sl[q, 6], sl[q, 7], sl[q, 8], sl[q, 9])
+        x[i], x[i + _U(1)], x[i + _U(2)] = x0, x1, x2

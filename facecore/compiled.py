@@ -38,6 +38,7 @@ __all__ = ["Plan", "apply_chain", "available", "evaluate", "plan_of", "warm"]
 
 _PER_THREAD = 16384  # a frame spreads over the cores only with at least this many vertices per core
 _MAX_THREADS = 8
+_RUN = 32  # the shortest mean run a stage's vertices are walked by (see plan_of)
 
 @cache
 def _module() -> ModuleType | None:
@@ -58,13 +59,23 @@ def available() -> bool:
 @dataclass(frozen=True)
 class Plan:
     """A :class:`~facecore.kinematics.Chain` as the flat arrays of :func:`facecore._kernels.chain` (see
-    its module docstring for the layout): per stage the ranges of its motions, fully weighted vertices and
-    band, and its frame; per motion its control, unit, kind, pivot, axis and place in the frame; per band
-    vertex its weight. ``band_max`` is the largest band (the size of the work arrays)."""
+    its module docstring for the layout): per stage the ranges of its motions and of the runs of its fully
+    weighted vertices and of its band; per run its first vertex, length and (for a band) place in the
+    weights; per motion its control, unit, kind, pivot and axis; per band vertex its weight."""
 
     n: int
-    band_max: int
     args: tuple[Any, ...]
+
+
+def _runs(idx: I64) -> tuple[I64, I64, I64]:
+    """The sorted vertex list ``idx`` as runs of consecutive vertices: (first vertex, length, position in
+    ``idx``) per run."""
+    if idx.size == 0:
+        z = np.zeros(0, dtype=np.int64)
+        return z, z, z
+    at = np.concatenate([[0], np.flatnonzero(np.diff(idx) != 1) + 1]).astype(np.int64)
+    lengths = np.diff(np.append(at, idx.size)).astype(np.int64)
+    return idx[at].astype(np.int64), lengths, at
 
 
 def plan_of(chain: Chain) -> Plan:
@@ -82,31 +93,31 @@ def plan_of(chain: Chain) -> Plan:
         flat = np.concatenate(arrays) if arrays else np.zeros(0)
         return np.ascontiguousarray(flat, dtype=dtype).reshape(shape)
 
-    motions = [(st, i) for st in sts for i in range(len(st.motions))]
-    plane = [st.plane[i] if st.frame is not None else None for st, i in motions]
-    local: list[F64] = []
-    for st, i in motions:
-        loc = st.local[i] if st.frame is not None else None
-        local.append(np.zeros(3) if loc is None else loc)
+    for st in sts:
+        assert np.all(np.diff(st.full) > 0) and np.all(np.diff(st.part) > 0), "stage vertex lists are sorted"
+    full_runs = [_runs(st.full) for st in sts]
+    band_runs = [_runs(st.part) for st in sts]
+    offsets = np.cumsum([0] + [st.part.size for st in sts])  # where each stage's weights start in pw
     m0, m1 = ranges([len(st.motions) for st in sts])
-    f0, f1 = ranges([st.full.size for st in sts])
+    # Runs of fewer than _RUN vertices on average cost more to enter than to walk (see _kernels).
+    by_runs = np.array([[len(fr[0]) * _RUN <= st.full.size, len(br[0]) * _RUN <= st.part.size]
+                        for st, fr, br in zip(sts, full_runs, band_runs, strict=True)], dtype=np.bool_).reshape(-1, 2)
+    i0, i1 = ranges([st.full.size for st in sts])
     p0, p1 = ranges([st.part.size for st in sts])
-    plan = Plan(chain.n, max([st.part.size for st in sts], default=0), (
-        m0, m1, f0, f1, p0, p1,
+    f0, f1 = ranges([len(fr[0]) for fr in full_runs])
+    b0, b1 = ranges([len(br[0]) for br in band_runs])
+    plan = Plan(chain.n, (
+        m0, m1, f0, f1, cat([fr[0] for fr in full_runs], np.int64), cat([fr[1] for fr in full_runs], np.int64),
+        b0, b1, cat([br[0] for br in band_runs], np.int64), cat([br[1] for br in band_runs], np.int64),
+        cat([br[2] + off for br, off in zip(band_runs, offsets, strict=False)], np.int64),
+        by_runs, i0, i1, cat([st.full for st in sts], np.int64), p0, p1, cat([st.part for st in sts], np.int64),
         np.array([st.rides_jaw for st in sts], dtype=np.bool_),
         np.array([st.name == "jaw" for st in sts], dtype=np.bool_),
-        np.array([st.frame is not None for st in sts], dtype=np.bool_),
-        cat([np.eye(3) if (fr := st.frame) is None else fr for st in sts], np.float64, (-1, 3, 3)),
         cat([st.control_index for st in sts], np.int64),
         cat([st.units for st in sts], np.float64),
-        np.array([st.motions[i].kind == "rotate" for st, i in motions], dtype=np.bool_),
+        np.array([m.kind == "rotate" for st in sts for m in st.motions], dtype=np.bool_),
         cat([st.pivots for st in sts], np.float64, (-1, 3)),
         cat([st.axes for st in sts], np.float64, (-1, 3)),
-        np.array([-1 if pl is None else pl[0] for pl in plane], dtype=np.int64),
-        np.array([0.0 if pl is None else pl[1] for pl in plane], dtype=np.float64),
-        cat(local, np.float64, (-1, 3)),
-        cat([st.full for st in sts], np.int64),
-        cat([st.part for st in sts], np.int64),
         cat([st.part_w for st in sts], np.float64)))
     chain.__dict__["_plan"] = plan  # a frozen dataclass still has a __dict__ for caches
     return plan
@@ -142,15 +153,6 @@ def _linear_of(model: ForwardModel) -> _Linear:
     return lin
 
 
-def _work(n: int) -> tuple[F64, F64, F64]:
-    """Three work arrays of at least n, per thread (see :class:`facecore.kinematics.Scratch`: fresh memory
-    costs page faults)."""
-    from .kinematics import _scratch
-
-    sc = _scratch()
-    return sc.get("jit0", (n,)), sc.get("jit1", (n,)), sc.get("jit2", (n,))
-
-
 def evaluate(model: ForwardModel, rs: F64, lin_index: I64) -> F64:
     """Positions (B, V, 3), C-contiguous, for clamped states ``rs`` (B, 39): rest + the linear basis times
     the states' ``lin_index`` columns, then the rigid chain; a fresh array. A large mesh is shared out over
@@ -162,10 +164,9 @@ def evaluate(model: ForwardModel, rs: F64, lin_index: I64) -> F64:
     out = np.empty((len(rs), 3 * plan.n))
 
     def run(lo: int, hi: int) -> None:
-        work = _work(plan.band_max)  # this thread's own
         for b in range(len(rs)):
             k.linear(rs[b], out[b], lin.rest, lin.ptr, lin.vert, lin.disp, lin_index, lo, hi)
-            k.chain(rs[b], out[b], *plan.args, *work, lo, hi)
+            k.chain(rs[b], out[b], *plan.args, lo, hi)
 
     _spread(run, plan.n)
     return out.reshape(len(rs), plan.n, 3)
@@ -182,9 +183,8 @@ def apply_chain(chain: Chain, x: F64, rs: F64) -> F64:
     assert np.shares_memory(flat, x), "apply_chain needs C-contiguous positions to update in place"
 
     def run(lo: int, hi: int) -> None:
-        work = _work(plan.band_max)
         for b in range(len(rs)):
-            k.chain(rs[b], flat[b], *plan.args, *work, lo, hi)
+            k.chain(rs[b], flat[b], *plan.args, lo, hi)
 
     _spread(run, plan.n)
     return x
