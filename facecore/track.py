@@ -38,7 +38,8 @@ from .errors import MienError
 F64 = NDArray[np.float64]
 
 __all__ = ["LID_FDPS", "OneEuro", "TrackSolver", "TrackStep", "axis_units", "bridge", "facing", "fapu_of",
-           "head_angles", "head_rotation", "image_plane_displacement", "pick_neutral", "ray_rotation",
+           "head_angles", "head_rotation", "image_plane_displacement", "image_plane_offsets", "pick_neutral",
+           "projection_rows", "ray_rotation", "undo_perspective",
            "refine_depth", "similarity_fit"]
 
 
@@ -163,6 +164,24 @@ def ray_rotation(offset: ArrayLike, focal: float) -> F64:
     return out
 
 
+def undo_perspective(points: ArrayLike, centre: ArrayLike, focal: float, stable: ArrayLike) -> F64:
+    """(n, m, 3) the points as a weak-perspective camera would have seen them: a point nearer the camera
+    than the face's stable points by z (the detector's relative depth, in the image's scale) is imaged
+    larger about the optical centre by 1 / (1 - z / focal), which is taken out. ``points`` (n, m, 3) x
+    right, y up, z toward the camera; ``centre`` (2 or 3,) the optical centre and ``focal`` the focal
+    length, both in the points' units; ``stable`` the rows whose mean depth is the face's.
+
+    A pinhole camera sees a face 50 cm away with a 50 degree lens about 10 % larger at the nose than at
+    the ears, and a turned head's near side larger than its far side: weak perspective alone reads that
+    as expression. The same correction also takes out the turn a face off the optical axis appears to
+    have (it is seen along its own ray)."""
+    p = np.array(points, dtype=np.float64)
+    c = np.asarray(centre, dtype=np.float64)[:2]
+    z = p[:, :, 2] - p[:, np.asarray(stable), 2].mean(axis=1)[:, None]
+    p[:, :, :2] = c + (p[:, :, :2] - c) * (1.0 - z / float(focal))[:, :, None]
+    return p
+
+
 def image_plane_displacement(observed: ArrayLike, neutral: ArrayLike, s: float, rot: ArrayLike,
                              t: ArrayLike) -> F64:
     """(m, 3) each point's displacement from the neutral in the neutral's frame, read from the image
@@ -176,6 +195,31 @@ def image_plane_displacement(observed: ArrayLike, neutral: ArrayLike, s: float, 
     m = s * r[:2, :2]
     out = np.zeros_like(o)
     out[:, :2] = np.linalg.solve(m, (o[:, :2] - posed[:, :2]).T).T
+    return out
+
+
+def image_plane_offsets(observed: ArrayLike, neutral: ArrayLike, s: float, rot: ArrayLike, t: ArrayLike) -> F64:
+    """(m, 2) what the camera saw each point move from the posed neutral, in the neutral's size (the
+    image offsets over the pose's scale s): the observation of the model-based solve
+    (:meth:`TrackSolver.step` with ``project``), where :func:`projection_rows` carries the rig's motion
+    into the same image axes."""
+    o = np.asarray(observed, dtype=np.float64)
+    n = np.asarray(neutral, dtype=np.float64)
+    posed = s * n @ np.asarray(rot, dtype=np.float64).T + np.asarray(t, dtype=np.float64)
+    out: F64 = (o[:, :2] - posed[:, :2]) / s
+    return out
+
+
+def projection_rows(rot: ArrayLike, factor: ArrayLike) -> F64:
+    """(k, 2, 3) per point the weak-perspective camera's map from the rig's 3-D displacement (rig metres,
+    the rig's neutral frame) to the image offsets :func:`image_plane_offsets` reads, in rig metres:
+    the FAP unit ratios undone per axis (``factor`` (k, 3), :func:`axis_units`: rig / performer), then
+    the head's rotation ``rot`` (3, 3), then the image's two axes; all times the point's mean image-plane
+    ratio, so a residual is in rig metres as in the 3-D solve."""
+    r = np.asarray(rot, dtype=np.float64)
+    f = np.asarray(factor, dtype=np.float64)
+    g = np.sqrt(f[:, 0] * f[:, 1])  # (k,) the point's size ratio in the image plane
+    out: F64 = g[:, None, None] * r[None, :2, :] / f[:, None, :]
     return out
 
 
@@ -287,6 +331,9 @@ def axis_units(ids: Sequence[str], performer: Mapping[str, float], rig: Mapping[
 #: targets (a lid point dragged down by a squint must not read as a blink).
 LID_FDPS: tuple[tuple[str, str], tuple[str, str]] = (("3.1", "3.3"), ("3.2", "3.4"))
 LID_DEADBAND = 0.02
+#: The least share of the lid gap a rig's full eyelid closure must close at its lid points for its own
+#: gap-versus-closure curve to be used.
+LID_MIN_CLOSING = 0.5
 _LID_TARGETS = {"3.1", "3.2", "3.3", "3.4", "3.13", "3.14"}
 _LOCKED = ("head_pitch", "head_yaw", "head_roll", "tongue_raise", "eyelid_l", "eyelid_r", "jaw_thrust")
 _PUPILS = ("3.5", "3.6")
@@ -368,6 +415,7 @@ class TrackSolver:
         # may lean a little against the world's: angles are read in that frame (:meth:`head_angles`).
         hd = s.face.rig.head
         self.head_frame: F64 = np.eye(3) if hd is None else np.asarray(hd.frame, dtype=np.float64)
+        self.weight: F64 = np.ones(self.k)
         self.pupil_rows = np.array([i for i, k in enumerate(self.ids) if k in _PUPILS], dtype=np.int64)
         # The rig's lid gap (y) as each eyelid closes from 0 to 1, every other control at rest, relative
         # to the open gap.
@@ -383,8 +431,13 @@ class TrackSolver:
                 r[INDEX[f"eyelid_{side}"]] = c
                 p = self._forward(r)
                 g.append(p[pair[0], 1] - p[pair[1], 1])
-            curve = np.asarray(g)
-            self.gap_curve.append(np.minimum.accumulate(curve / curve[0]) if curve[0] > 0 else None)
+            curve = np.minimum.accumulate(np.asarray(g) / g[0]) if g[0] > 0 else np.ones(len(g))
+            if curve[-1] > 1.0 - LID_MIN_CLOSING:
+                # A rig whose lid points do not follow its eyelid control (they sit outside the lid's
+                # weights): the curve is flat and would read any narrowing as a shut lid. The gap's
+                # fraction is then read as the closure directly.
+                curve = 1.0 - self.closure
+            self.gap_curve.append(curve)
 
     def head_angles(self, rot: ArrayLike) -> tuple[float, float, float]:
         """(yaw, pitch, roll) degrees of the rig's head controls that turn its head by ``rot`` (3, 3), a
@@ -408,23 +461,42 @@ class TrackSolver:
         return f, jac
 
     def step(self, displacement: ArrayLike, lid_fraction: ArrayLike, previous: ArrayLike,
-             head: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> TrackStep:
+             head: tuple[float, float, float] = (0.0, 0.0, 0.0), project: ArrayLike | None = None) -> TrackStep:
         """Solve one frame: ``displacement`` (k, 3) rig metres from rest for :attr:`ids`; ``lid_fraction``
         (2,) each eye's lid gap over its neutral gap (left, right); ``previous`` (39,) the last frame's
-        state; ``head`` (yaw, pitch, roll) degrees, written as they are."""
+        state; ``head`` (yaw, pitch, roll) degrees, written as they are.
+
+        With ``project`` (k, 2, 3) the fit is model-based in the image plane: ``displacement`` is then
+        (k, 2), what the camera saw each point move (rig metres, image axes), and the rig's own 3-D motion
+        of each point from rest is carried into the image by ``project[i]`` (:func:`projection_rows`: the
+        head's pose and the FAP unit ratios) before it is compared. A turned head then sees the depth part
+        of a motion (the chin going back as the jaw opens) as the sideways motion it makes in the image,
+        instead of that being read as a sideways motion of the face."""
         from .solve import box_qp
 
         r0 = np.clip(np.asarray(previous, dtype=np.float64), self.lo, self.hi)
         r0[self.locked] = 0.0
-        y = self.rest + np.asarray(displacement, dtype=np.float64)
         lf = np.clip(np.asarray(lid_fraction, dtype=np.float64), 0.0, 1.5)
-        w = np.ones(self.k)
+        w = self.weight.copy()
         # A closing lid hides the iris: the gaze then keeps its last value instead of following noise.
         w[self.pupil_rows] = float(np.clip(lf.min(), 0.0, 1.0)) ** 2
-        scale = (np.sqrt(w) / self.mw)[:, None] * self.depth[None, :]  # (k, 3)
         f, jac = self._linearise(r0)
-        res = ((f[:self.k] - y) * scale).reshape(-1)
-        js = (jac[:self.k][:, :, self.free] * (self.span[self.free] * scale[:, :, None])).reshape(-1, len(self.free))
+        if project is None:
+            y = self.rest + np.asarray(displacement, dtype=np.float64)
+            scale = (np.sqrt(w) / self.mw)[:, None] * self.depth[None, :]  # (k, 3)
+            res = ((f[:self.k] - y) * scale).reshape(-1)
+            js = (jac[:self.k][:, :, self.free] * (self.span[self.free] * scale[:, :, None])).reshape(
+                -1, len(self.free))
+        else:
+            pm = np.asarray(project, dtype=np.float64)
+            obs = np.asarray(displacement, dtype=np.float64)
+            if pm.shape != (self.k, 2, 3) or obs.shape != (self.k, 2):
+                raise MienError(f"image-plane step: need project ({self.k}, 2, 3) and displacement "
+                                f"({self.k}, 2), got {pm.shape} and {obs.shape}")
+            sc = (np.sqrt(w) / self.mw)[:, None]  # (k, 1)
+            res = ((np.einsum("kab,kb->ka", pm, f[:self.k] - self.rest) - obs) * sc).reshape(-1)
+            jp = np.einsum("kab,kbc->kac", pm, jac[:self.k][:, :, self.free])
+            js = (jp * (self.span[self.free] * sc[:, :, None])).reshape(-1, len(self.free))
         h = js.T @ js + np.diag(self.mu2[self.free] + 1e-9)
         u0 = r0[self.free] / self.span[self.free]
         l1 = self.l1.copy()
@@ -464,5 +536,9 @@ class TrackSolver:
             # the curve falls from 1 (open) toward 0 (shut): the closure at the wanted fraction.
             r[INDEX[f"eyelid_{side}"]] = float(np.interp(want, curve[::-1], self.closure[::-1]))
         r[INDEX["head_yaw"]], r[INDEX["head_pitch"]], r[INDEX["head_roll"]] = head
-        miss = float(np.max(np.linalg.norm(pts[:self.k] - y, axis=1))) / self.mw if self.k else 0.0
+        if project is None:
+            gone = pts[:self.k] - y
+        else:
+            gone = np.einsum("kab,kb->ka", np.asarray(project, dtype=np.float64), pts[:self.k] - self.rest) - obs
+        miss = float(np.max(np.linalg.norm(gone, axis=1))) / self.mw if self.k else 0.0
         return TrackStep(np.clip(r, self.lo, self.hi), miss)

@@ -26,10 +26,12 @@ from facecore.track import (
     facing,
     fapu_of,
     image_plane_displacement,
+    image_plane_offsets,
     pick_neutral,
-    ray_rotation,
+    projection_rows,
     refine_depth,
     similarity_fit,
+    undo_perspective,
 )
 from facecore.units import Unit
 
@@ -49,12 +51,22 @@ BETA = 4.0
 #: The cutoff of the filter's own speed estimate. One Euro's usual 1 Hz lets the speed of a 0.1 s blink
 #: rise too late to open the filter (the lid then reads half shut at most).
 SPEED_CUTOFF_HZ = 5.0
+#: The lids' filter, on the lid gap over the neutral's (beta in Hz per gap per second): a blink (the
+#: whole gap in about 0.1 s) passes at 20 Hz and more; its speed estimate is the frame-to-frame one.
+LID_BETA = 2.0
+LID_SPEED_CUTOFF_HZ = 50.0
 #: The same for the head angles, beta in Hz per degree per second: a turn at 50 degrees/s passes at 26 Hz.
 HEAD_BETA = 0.5
 #: Gauss-Newton steps on the first frame (every later frame takes one, warm started).
 FIRST_FRAME_STEPS = 8
 #: The camera's vertical field of view when none is given: a webcam's or a phone's front camera.
 DEFAULT_FOV_DEG = 50.0
+#: Solve model-based in the image plane (:meth:`facecore.track.TrackSolver.step` with ``project``: the rig's
+#: 3-D motion carried into the image through the head's pose) instead of on displacements read back into
+#: the face's frame with depth 0. Exact on the rig's own projected points (every control recovered); on
+#: the detector's points it measured mixed (speech on the built-in head: orbicularis_oris 0.63 -> 0.24;
+#: on ICT: 0.61 -> 0.70, jaw 0.80 -> 0.82), so it is off.
+MODEL_BASED = False
 
 
 @dataclass
@@ -128,6 +140,14 @@ def solve_frames(frames: Sequence[Frame], width: int, height: int, face: Face, *
     #    the points themselves would drag every expression point behind a fast head turn.)
     p = pts / es
     st = lay.stable
+    centre = np.array([0.5 * width, -0.5 * height, 0.0]) / es
+    focal = (0.5 * height / np.tan(np.radians(0.5 * fov_deg))) / es if fov_deg else None
+    if focal is not None:
+        # The camera is a pinhole, the maths below weak perspective: the difference (a nose 10 % larger
+        # than the ears, a turned head's near side larger than its far side, a face off the axis seen
+        # turned) is taken out first. Measured on the closed loops: the ICT head's worst yaw error
+        # 7.4 -> 5.6 degrees, the built-in head's speech jaw 0.67 -> 0.72 (its yaw 3.1 -> 4.1).
+        p = undo_perspective(p, centre, focal, st)
     fdp_rows = np.arange(len(lay.fdps))
     # 2. A rough pose against the first frame with a face, for picking the neutral.
     ref = p[int(np.argmax(found))]
@@ -152,38 +172,43 @@ def solve_frames(frames: Sequence[Frame], width: int, height: int, face: Face, *
         s, rot, t = similarity_fit(p[i, st], mid[st])
         acc += s * p[i] @ rot.T + t
     neut = acc / (b - a)
-    # 4. Pose per frame against the neutral; the pose taken out.
-    #    The rotation is the fit's, less what the face's place in the frame makes it look like
-    #    (ray_rotation; needs the camera's field of view). The displacements are read in the image plane.
+    # 4. Pose per frame against the neutral; the pose taken out. The displacements are read in the image
+    #    plane.
     disp = np.empty_like(p)
-    centre = np.array([0.5 * width, -0.5 * height, 0.0]) / es
-    focal = (0.5 * height / np.tan(np.radians(0.5 * fov_deg))) / es if fov_deg else None
-    ray0 = np.eye(3) if focal is None else ray_rotation((neut[st].mean(axis=0) - centre)[:2], focal)
     poses = [similarity_fit(neut[st], p[i, st]) for i in range(n)]
     # The detector's depth of the neutral, corrected where the head's turning shows it wrong.
     neut = neut.copy()
     neut[:, 2] += refine_depth(p, neut, poses)
     rots = []
+    seen = np.empty((n, len(neut), 2))
     for i, (s, rot, t) in enumerate(poses):
         disp[i] = image_plane_displacement(p[i], neut, s, rot, t)
-        ray = np.eye(3) if focal is None else ray_rotation((p[i, st].mean(axis=0) - centre)[:2], focal)
-        rots.append(ray.T @ rot @ ray0)
+        seen[i] = image_plane_offsets(p[i], neut, s, rot, t)
+        rots.append(rot)
     # 5. Retarget and solve.
     ts = TrackSolver(face, lay.fdps)
     angles = np.array([ts.head_angles(rot) for rot in rots])
     # The One Euro filters: on the displacements (eye separations) and on the head angles (degrees).
     f_disp = OneEuro(MIN_CUTOFF_HZ, BETA, SPEED_CUTOFF_HZ)
     f_head = OneEuro(MIN_CUTOFF_HZ, HEAD_BETA, SPEED_CUTOFF_HZ)
+    f_seen = OneEuro(MIN_CUTOFF_HZ, BETA, SPEED_CUTOFF_HZ)
+    raw = disp.copy()
     for i in range(n):
         disp[i] = f_disp(disp[i], times[i])
+        seen[i] = f_seen(seen[i], times[i])
         angles[i] = f_head(angles[i], times[i])
     rows = np.array([lay.row(k) for k in ts.ids])
     perf = fapu_of({k: neut[lay.row(k)] for k in ("3.5", "3.6", "9.15", "2.2", "8.3", "8.4")})
     factor = axis_units(ts.ids, perf, ts.fapu)
     gap0 = np.array([(neut[e[:, 0], 1] - neut[e[:, 1], 1]).mean() for e in lay.lids])
-    gaps = gap0[None, :] + np.stack([(disp[:, e[:, 0], 1] - disp[:, e[:, 1], 1]).mean(axis=1) for e in lay.lids],
+    gaps = gap0[None, :] + np.stack([(raw[:, e[:, 0], 1] - raw[:, e[:, 1], 1]).mean(axis=1) for e in lay.lids],
                                     axis=1)
     lid = gaps / np.maximum(gap0, 1e-9)
+    # The lids get a filter of their own, on the gap fraction: a blink closes the whole gap in a frame or
+    # two, far faster than any other motion of the face, and the points' filter would halve it.
+    f_lid = OneEuro(MIN_CUTOFF_HZ, LID_BETA, LID_SPEED_CUTOFF_HZ)
+    for i in range(n):
+        lid[i] = f_lid(lid[i], times[i])
     states = np.zeros((n, 39))
     residual = np.zeros(n)
     prev = np.zeros(39)
@@ -192,7 +217,12 @@ def solve_frames(frames: Sequence[Frame], width: int, height: int, face: Face, *
         # One Gauss-Newton step a frame from the last frame's state; the first frame, which has no last
         # frame, gets the steps it needs to settle (else the clip would start with a transient).
         for _ in range(FIRST_FRAME_STEPS if i == 0 else 1):
-            step = ts.step(disp[i, rows] * factor, lid[i], prev, tuple(angles[i]))  # type: ignore[arg-type]
+            if MODEL_BASED:
+                g = np.sqrt(factor[:, 0] * factor[:, 1])[:, None]
+                step = ts.step(seen[i, rows] * g, lid[i], prev, tuple(angles[i]),  # type: ignore[arg-type]
+                               project=projection_rows(poses[i][1], factor))
+            else:
+                step = ts.step(disp[i, rows] * factor, lid[i], prev, tuple(angles[i]))  # type: ignore[arg-type]
             prev = step.state
         states[i], residual[i] = step.state, step.residual
     t_end = time.perf_counter()
