@@ -13,6 +13,7 @@ Shapes: V vertices, positions ``(V, 3) float64``; a face state ``(39,) float64``
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -31,8 +32,8 @@ if TYPE_CHECKING:
 
 F64 = NDArray[np.float64]
 
-__all__ = ["LINEAR_INDEX", "LINEAR_NAMES", "ForwardModel", "deform", "deform_direct", "evaluate", "forward_model",
-           "linear_basis", "linear_fields", "muscle_field", "muscle_polar", "rigid_parts", "rotate",
+__all__ = ["LINEAR_INDEX", "LINEAR_NAMES", "ForwardModel", "deform", "deform_direct", "evaluate", "face_fields",
+           "forward_model", "linear_basis", "linear_fields", "muscle_field", "muscle_polar", "rigid_parts", "rotate",
            "rotation_matrices",
            "sphincter_field", "sphincter_local", "vertex_normals"]
 
@@ -117,8 +118,14 @@ def sphincter_field(rest: F64, centre: F64, frame: F64, semi_axes: F64, depth: f
     return out
 
 
-def linear_fields(rest: F64, rig: Rig) -> list[F64]:
-    """The 26 per-unit displacement fields (23 muscles, 3 sphincters), each masked; absent parts are 0."""
+def linear_fields(rest: F64, rig: Rig, secondary: Mapping[str, F64] | None = None) -> list[F64]:
+    """The 26 per-unit displacement fields (23 muscles, 3 sphincters), each masked; absent parts are 0.
+
+    ``secondary``: control name -> the skin's secondary motion (V, 3) that control drives, per unit
+    (:func:`facecore.bulges.secondary_fields`), added to its field: it is linear in the same contraction,
+    so it belongs in the same column. It has its own masks, not the muscle's (the cheek bunches where
+    zygomatic major does not pull). A face's fields: :func:`face_fields`."""
+    extra = secondary or {}
     fields: list[F64] = []
     for name in MUSCLE_NAMES:
         m = rig.muscles.get(name)
@@ -134,15 +141,28 @@ def linear_fields(rest: F64, rig: Rig) -> list[F64]:
             continue
         d = sphincter_field(rest, s.centre, s.frame, s.semi_axes, s.depth, s.squeeze, s.pucker)
         fields.append(d * rig.mask(s.mask)[:, None])
+    for k, name in enumerate(LINEAR_NAMES):
+        # A part the rig lacks drives no secondary motion either (its control does nothing at all).
+        if name in extra and (name in rig.muscles or name in rig.sphincters):
+            fields[k] = fields[k] + extra[name]
     return fields
 
 
-def linear_basis(rest: F64, rig: Rig) -> csr_matrix:
+def face_fields(face: Face) -> list[F64]:
+    """:func:`linear_fields` of a face: its rig's muscles and sphincters plus the secondary motion its rig
+    asks for (:mod:`facecore.bulges`)."""
+    from .bulges import secondary_fields
+
+    return linear_fields(face.rest, face.rig, secondary_fields(face))
+
+
+def linear_basis(rest: F64, rig: Rig, secondary: Mapping[str, F64] | None = None) -> csr_matrix:
     """Sparse displacement basis B, shape (3V, 26): ``(B @ c).reshape(V, 3)`` is the muscle + sphincter
-    displacement for the 26 linear contractions c (order ``LINEAR_NAMES``). Built once per rig."""
+    displacement (plus ``secondary``, see :func:`linear_fields`) for the 26 linear contractions c (order
+    ``LINEAR_NAMES``). Built once per rig."""
     from scipy.sparse import csr_matrix
 
-    cols = np.stack([f.reshape(-1) for f in linear_fields(rest, rig)], axis=1)
+    cols = np.stack([f.reshape(-1) for f in linear_fields(rest, rig, secondary)], axis=1)
     return csr_matrix(cols)
 
 
@@ -236,7 +256,7 @@ def deform_direct(face: Face, r: object) -> F64:
     rs, _ = _states(r)
     if len(rs) != 1:
         raise ValueError(f"deform_direct takes one face state ({N_CONTROLS},), got {rs.shape[0]} states")
-    fields = linear_fields(face.rest, face.rig)
+    fields = face_fields(face)
     p = face.rest.copy()
     for f, i in zip(fields, LINEAR_INDEX, strict=True):
         if rs[0, i] != 0.0:

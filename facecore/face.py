@@ -181,10 +181,12 @@ class Face:
 
     @cached_property
     def basis(self) -> csr_matrix:
-        """The rig's sparse linear displacement basis (3V, 26), built on first use."""
+        """The rig's sparse linear displacement basis (3V, 26), built on first use: its muscles and
+        sphincters plus the skin's secondary motion (:mod:`facecore.bulges`) the rig asks for."""
+        from .bulges import secondary_fields
         from .deform import linear_basis
 
-        return linear_basis(self.rest, self.rig)
+        return linear_basis(self.rest, self.rig, secondary_fields(self))
 
     @cached_property
     def model(self) -> ForwardModel:

@@ -2,8 +2,9 @@
 
 A rig is data only: muscle lines, sphincter ellipses, hinge axes and per-vertex weights. The deformation
 functions in :mod:`facecore.deform` read it; nothing here computes positions. Saved as versioned YAML
-(``schema: mien/rig@1``); per-vertex arrays are stored sparse (the indices and values of their non-zero
-entries) so a 50k-vertex rig stays a few hundred kB.
+(``schema: mien/rig@1``, or ``mien/rig@2`` when it carries non-default :class:`Secondary` settings);
+per-vertex arrays are stored sparse (the indices and values of their non-zero entries) so a 50k-vertex rig
+stays a few hundred kB.
 
 Conventions (SPEC.md section 1): metres, +y up, +z out of the face, +x to the subject's left. Every axis
 is stored explicitly, so a rig fitted to a mesh in another frame needs no hidden convention; a rotation by a
@@ -25,6 +26,15 @@ from .yamlio import check_schema
 F64 = NDArray[np.float64]
 
 RIG_SCHEMA = "mien/rig@1"
+#: Written when the rig's :class:`Secondary` settings are not the defaults: a rig@1 reader would silently
+#: drop them (and draw the secondary motion the user turned off). Both versions are read; a rig@1 file
+#: means the defaults.
+RIG_SCHEMA_SECONDARY = "mien/rig@2"
+RIG_VERSIONS = (1, 2)
+#: The groups of the skin's secondary motion (facecore.bulges) a rig can scale, each covering both sides.
+SECONDARY_GROUPS: tuple[str, ...] = ("cheek", "lower_lid", "chin", "brow")
+#: A scale beyond this is a typing mistake, not a character (10x the modelled bulge is a tumour).
+MAX_SECONDARY = 10.0
 # Far beyond any head a studio animates (the 1M-vertex benchmark head included), and small enough that a
 # corrupt count cannot make the reader allocate gigabytes.
 MAX_VERTICES = 20_000_000
@@ -107,6 +117,21 @@ class Head:
 
 
 @dataclass
+class Secondary:
+    """How much of the skin's secondary motion (:mod:`facecore.bulges`: cheek bunching, the lower lid
+    pushed up, the chin boss, the brow) the rig applies. The motion itself is derived from the mesh and its
+    feature points when the face loads; the rig stores only these scales. ``gain`` scales all of it (1 as
+    modelled, 0 off); ``regions`` scales a group of :data:`SECONDARY_GROUPS` on top (missing: 1)."""
+
+    gain: float = 1.0
+    regions: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def is_default(self) -> bool:
+        return self.gain == 1.0 and all(v == 1.0 for v in self.regions.values())
+
+
+@dataclass
 class Rig:
     """Everything section 2 of SPEC.md needs; ``n_vertices`` fixes the length of every per-vertex array.
 
@@ -123,6 +148,7 @@ class Rig:
     tongue: Hinge | None
     head: Head | None
     masks: dict[str, F64] = field(default_factory=dict)
+    secondary: Secondary = field(default_factory=Secondary)
 
     def mask(self, name: str) -> F64:
         m = self.masks.get(name)
@@ -174,6 +200,14 @@ class Rig:
         if self.head is not None:
             _vec(self.head.pivot, "head.pivot")
             _frame(self.head.frame, "head.frame", rows=False)
+        sec = self.secondary
+        scales = [("secondary.gain", sec.gain), *((f"secondary.regions.{k}", v) for k, v in sec.regions.items())]
+        for where, g in scales:
+            if not (isinstance(g, (int, float)) and 0.0 <= g <= MAX_SECONDARY):
+                raise ValueError(f"{where}: {g!r} is not a scale in [0, {MAX_SECONDARY:g}] (1 as modelled, 0 off)")
+        for k in sec.regions:
+            if k not in SECONDARY_GROUPS:
+                raise ValueError(f"secondary.regions.{k}: not one of {', '.join(SECONDARY_GROUPS)}")
         weights: list[tuple[str, F64]] = [(f"masks.{k}", v) for k, v in self.masks.items()]
         if self.jaw is not None:
             weights.append(("jaw.weights", self.jaw.hinge.weights))
@@ -266,6 +300,10 @@ def rig_to_doc(rig: Rig) -> dict[str, Any]:
         doc["head"] = {"pivot": _l3(rig.head.pivot), "frame": [_l3(r) for r in np.asarray(rig.head.frame)],
                        "weights": _sparse(rig.head.weights)}
     doc["masks"] = {k: _sparse(v) for k, v in rig.masks.items()}
+    if not rig.secondary.is_default:
+        doc["schema"] = RIG_SCHEMA_SECONDARY
+        doc["secondary"] = {"gain": float(rig.secondary.gain),
+                            "regions": {k: float(v) for k, v in rig.secondary.regions.items()}}
     return doc
 
 
@@ -346,8 +384,9 @@ def _unit(v: F64) -> F64:
 
 
 def rig_from_doc(doc: Any, path: object = "<rig>") -> Rig:
-    """Build a :class:`Rig` from a loaded ``mien/rig@1`` mapping; errors name the field."""
-    doc = check_schema(doc, path, "rig")
+    """Build a :class:`Rig` from a loaded ``mien/rig@1`` or ``@2`` mapping; errors name the field. A rig@1
+    file has no secondary-motion settings: it gets the defaults (the motion as modelled)."""
+    doc = check_schema(doc, path, "rig", RIG_VERSIONS)
     n = doc.get("n_vertices")
     if not isinstance(n, int) or isinstance(n, bool) or n <= 0:
         raise FileFormatError(path, "n_vertices", f"{n!r} is not a positive integer")
@@ -396,7 +435,13 @@ def rig_from_doc(doc: Any, path: object = "<rig>") -> Rig:
         h = r.map(doc["head"], "head")
         head = Head(r.vec(h, "pivot", "head"), r.mat3(h, "frame", "head"), r.weights(h, "weights", "head"))
     masks = {k: r.weights({"m": v}, "m", f"masks.{k}") for k, v in r.map(doc.get("masks", {}), "masks").items()}
-    rig = Rig(n, muscles, sphincters, jaw, eyelids, eyes, tongue, head, masks)
+    secondary = Secondary()
+    if doc.get("secondary") is not None:
+        s = r.map(doc["secondary"], "secondary")
+        regions = r.map(s.get("regions", {}), "secondary.regions")
+        secondary = Secondary(r.num(s, "gain", "secondary") if "gain" in s else 1.0,
+                              {str(k): r.num(regions, k, "secondary.regions") for k in regions})
+    rig = Rig(n, muscles, sphincters, jaw, eyelids, eyes, tongue, head, masks, secondary)
     for m in muscles.values():
         if m.mask != "skin" and m.mask not in masks:
             raise FileFormatError(path, f"muscles.{m.name}.mask", f"no mask named {m.mask!r}")
@@ -409,7 +454,7 @@ def rig_from_doc(doc: Any, path: object = "<rig>") -> Rig:
 
 
 def save_rig(rig: Rig, path: str) -> None:
-    """Write ``rig`` as ``mien/rig@1`` YAML, atomically."""
+    """Write ``rig`` as ``mien/rig@1`` YAML (``@2`` with non-default secondary-motion settings), atomically."""
     from .yamlio import atomic_write_text, dump_yaml
 
     atomic_write_text(path, dump_yaml(rig_to_doc(rig)))

@@ -228,6 +228,102 @@ def _polyline_distance(px: F64, py: F64, pts: F64) -> tuple[F64, F64, F64]:
     return best, arc, side
 
 
+@dataclass(eq=False)
+class FaceLayout:
+    """Where the face's regions lie, measured once on a rest mesh: what the wrinkle regions here and the
+    secondary motion's regions (:mod:`facecore.bulges`) are both placed from, so the two agree.
+
+    Only the front of the face is measured: the vertices in a generous box around it (a third of the
+    built-in head), ``idx`` (K,) into the whole mesh of ``n`` vertices; the other arrays are per box vertex.
+
+    fr : the face frame (:mod:`facecore.template.frame`); ``es`` / ``eh`` its units in metres
+    rest : (K, 3) rest positions, metres;  loc : (K, 3) the same in frame units;  full_rest : (V, 3) all
+    tris : (F, 3) the mesh's triangles (indices into the whole mesh)
+    nrm_world : (K, 3) unit rest normals;  nrm : (K, 3) the same in frame axes
+    skin : (K,) 1 on outer skin and lids (not lips, eyes, teeth or the mouth), else 0
+    front : (K,) skin facing forward, 0..1 (the back of the head lies at the same (x, y) as the forehead)
+    points : every feature point (the optional ones estimated), metres
+    """
+
+    n: int
+    idx: NDArray[np.int64]
+    inside: NDArray[np.bool_]
+    tris: NDArray[np.int64]
+    fr: FaceFrame
+    rest: F64
+    loc: F64
+    nrm_world: F64
+    nrm: F64
+    labels: NDArray[np.integer] | None
+    skin: F64
+    front: F64
+    points: dict[str, F64]
+    full_rest: F64
+
+    @property
+    def es(self) -> float:
+        return self.fr.es
+
+    @property
+    def eh(self) -> float:
+        return self.fr.eh
+
+    def P(self, k: str) -> F64:  # noqa: N802 - FDP ids read as names
+        """Feature point ``k`` in frame units."""
+        q: F64 = self.fr.local(self.points[k])
+        return q
+
+    def nasolabial(self, sgn: float) -> F64:
+        """The nasolabial fold's polyline (4, 2) in metres of the frame's (x, y), from above the nose wing
+        down and out, past the mouth corner at a finger's width, to below it; ``sgn`` +1 left, -1 right."""
+        ala, corner = ("9.1", "8.3") if sgn > 0 else ("9.2", "8.4")
+        pa, pc = self.P(ala), self.P(corner)
+        pts = np.array([[pa[0] + sgn * 0.03, pa[1] + 0.05],
+                        [pa[0] + sgn * 0.10, pa[1] - 0.06],
+                        [pc[0] + sgn * 0.13, pc[1] + 0.01],
+                        [pc[0] + sgn * 0.10, pc[1] - 0.15]])
+        out: F64 = pts * np.array([self.es, self.eh])
+        return out
+
+    def below_lid(self, sgn: float) -> tuple[F64, float, float]:
+        """How far each box vertex lies below the lower lid's curve (through the eye corners and 3.3 /
+        3.4), in eye separations (+ below), and the curve's inner and outer x (frame units, |x|)."""
+        ks = ["3.11", "3.3", "3.7"] if sgn > 0 else ["3.12", "3.4", "3.8"]
+        xs = np.array([self.P(k)[0] for k in ks]) * sgn
+        ys = np.array([self.P(k)[1] for k in ks])
+        lc = _quadratic(xs, ys)
+        x_in, x_out = float(xs.min()), float(xs.max())
+        below: F64 = (_poly(lc, np.clip(sgn * self.loc[:, 0], x_in, x_out)) - self.loc[:, 1]) * self.eh / self.es
+        return below, x_in, x_out
+
+
+def face_layout(rest: F64, faces: NDArray[np.integer], labels: NDArray[np.integer] | None,
+                points: Mapping[str, F64]) -> FaceLayout | None:
+    """:class:`FaceLayout` of rest positions (V, 3), triangles (F, 3), part labels (V,) or None and feature
+    point positions (FDP id -> (3,)); None where the mesh is empty or lacks the feature points the face
+    frame needs (a bare mesh: no regions, never an error)."""
+    n = len(rest)
+    if n == 0 or any(k not in points for k in REQUIRED):
+        return None
+    p = estimate_optional({k: np.asarray(v, dtype=np.float64) for k, v in points.items()})
+    fr: FaceFrame = face_frame(p)
+    tris = np.asarray(faces, dtype=np.int64)
+    full_loc = fr.local(rest)
+    inside = ((np.abs(full_loc[:, 0]) < 1.5) & (full_loc[:, 1] > -1.4) & (full_loc[:, 1] < 1.6)
+              & (full_loc[:, 2] > -1.0))
+    idx = np.flatnonzero(inside)
+    # The normals of the box's vertices: every triangle around one of them touches the box.
+    nrm_all = vertex_normals(rest, tris[inside[tris].any(axis=1)])
+    lab = None if labels is None else np.asarray(labels)[idx]
+    skin_ids = [PARTS.index(k) for k in ("skin", "lids") if k in PARTS]
+    skin = np.ones(len(idx)) if lab is None else np.isin(lab, skin_ids).astype(np.float64)
+    nrm = nrm_all[idx] @ fr.rot.T  # in frame axes
+    # The frame's front is +z; the back of the head lies at the same (x, y) as the forehead.
+    front = smoothstep(0.05, 0.45, nrm[:, 2]) * skin
+    return FaceLayout(n, idx, inside, tris, fr, rest[idx], full_loc[idx], nrm_all[idx], nrm, lab, skin, front, p,
+                      rest)
+
+
 def build_wrinkle_rig(rest: F64, faces: NDArray[np.integer], labels: NDArray[np.integer] | None,
                       points: Mapping[str, F64]) -> WrinkleRig:
     """:class:`WrinkleRig` from rest positions (V, 3), triangles (F, 3), part labels (V,) or None and
@@ -236,30 +332,16 @@ def build_wrinkle_rig(rest: F64, faces: NDArray[np.integer], labels: NDArray[np.
     n = len(rest)
     masks = np.zeros((n, len(REGIONS)))
     phase = np.zeros((n, N_SLOTS, 2))
-    if n == 0 or any(k not in points for k in REQUIRED):
+    lay = face_layout(rest, faces, labels, points)
+    if lay is None:
         return WrinkleRig(masks, phase)
-    p = estimate_optional({k: np.asarray(v, dtype=np.float64) for k, v in points.items()})
-    fr: FaceFrame = face_frame(p)
-    es, eh = fr.es, fr.eh
-    tris = np.asarray(faces, dtype=np.int64)
-    # Only the front of the face wrinkles: everything below is measured on the vertices in a generous box
-    # around it (a third of the built-in head) and scattered back; the regions lie well inside the box.
-    full_loc = fr.local(rest)
-    inside = ((np.abs(full_loc[:, 0]) < 1.5) & (full_loc[:, 1] > -1.4) & (full_loc[:, 1] < 1.6)
-              & (full_loc[:, 2] > -1.0))
-    idx = np.flatnonzero(inside)
-    # The normals of the box's vertices: every triangle around one of them touches the box.
-    nrm_all = vertex_normals(rest, tris[inside[tris].any(axis=1)])
-    rest = rest[idx]
-    loc = full_loc[idx]
-    labels = None if labels is None else np.asarray(labels)[idx]
+    fr, es, eh, tris, idx, inside = lay.fr, lay.es, lay.eh, lay.tris, lay.idx, lay.inside
+    p = lay.points
+    rest, loc, nrm, front, skin = lay.rest, lay.loc, lay.nrm, lay.front, lay.skin
     x, y = loc[:, 0], loc[:, 1]
     ax = np.abs(x)
     col = {reg.name: i for i, reg in enumerate(REGIONS)}
-
-    def P(k: str) -> F64:  # noqa: N802 - FDP ids read as names
-        q: F64 = fr.local(p[k])
-        return q
+    P = lay.P  # noqa: N806 - FDP ids read as names
 
     held = np.zeros((n, N_SLOTS), dtype=bool)  # a region of the slot already wrinkles the vertex
     claimed = np.zeros((n, N_SLOTS), dtype=bool)  # or lies around one
@@ -281,13 +363,6 @@ def build_wrinkle_rig(rest: F64, faces: NDArray[np.integer], labels: NDArray[np.
         held[:, reg.slot] |= sel
         claimed[:, reg.slot] |= write
         masks[idx, col[name]] = m
-
-    # 0. Where wrinkles may go: outer skin and lids (not lips, eyes, teeth or the mouth), facing forward.
-    # The frame's front is +z; the back of the head lies at the same (x, y) as the forehead.
-    skin_ids = [PARTS.index(k) for k in ("skin", "lids") if k in PARTS]
-    skin = np.ones(len(idx)) if labels is None else np.isin(labels, skin_ids).astype(np.float64)
-    nrm = nrm_all[idx] @ fr.rot.T  # in frame axes
-    front = smoothstep(0.05, 0.45, nrm[:, 2]) * skin
 
     # 1. Forehead lines (frontalis): parallel to the brows near them, flatter higher up; from just above
     # the brows to short of the hairline (11.1 where given, else a typical forehead height).
@@ -357,13 +432,8 @@ def build_wrinkle_rig(rest: F64, faces: NDArray[np.integer], labels: NDArray[np.
 
     # 5. Nasolabial fold: from above the nose wing down and out, past the mouth corner at a finger's
     # width, to below it; one broad groove (s = 0 on the fold; |s| < 1/2 is kept).
-    for side, sgn, ala, corner in (("l", 1.0, "9.1", "8.3"), ("r", -1.0, "9.2", "8.4")):
-        pa, pc = P(ala), P(corner)
-        pts = np.array([[pa[0] + sgn * 0.03, pa[1] + 0.05],
-                        [pa[0] + sgn * 0.10, pa[1] - 0.06],
-                        [pc[0] + sgn * 0.13, pc[1] + 0.01],
-                        [pc[0] + sgn * 0.10, pc[1] - 0.15]])
-        pts_m = pts * np.array([es, eh])
+    for side, sgn in (("l", 1.0), ("r", -1.0)):
+        pts_m = lay.nasolabial(sgn)
         dist, arc, walk = _polyline_distance(x * es, y * eh, pts_m)
         total = float(np.sum(np.hypot(*np.diff(pts_m, axis=0).T)))
         width = 0.16 * es
@@ -377,14 +447,9 @@ def build_wrinkle_rig(rest: F64, faces: NDArray[np.integer], labels: NDArray[np.
 
     # 6. Lower lid folds: arcs under each lower lid (the curve through the eye corners and 3.3 / 3.4),
     # from a few millimetres below the lid margin into the upper cheek.
-    for side, sgn, inner_k, lid_k, outer_k in (("l", 1.0, "3.11", "3.3", "3.7"), ("r", -1.0, "3.12", "3.4", "3.8")):
-        ks = [inner_k, lid_k, outer_k]
-        xs = np.array([P(k)[0] for k in ks]) * sgn
-        ys = np.array([P(k)[1] for k in ks])
-        lc = _quadratic(xs, ys)
-        x_in, x_outr = float(xs.min()), float(xs.max())
+    for side, sgn in (("l", 1.0), ("r", -1.0)):
+        below, x_in, x_outr = lay.below_lid(sgn)
         xx = sgn * x
-        below = (_poly(lc, np.clip(xx, x_in, x_outr)) - y) * eh / es  # in es, + below the lid
         take = (xx > 0) & (below > -0.05) & (below < 0.4)
         span = x_outr - x_in
         m = (_win(xx, x_in - 0.05 * span, x_in + 0.25 * span, x_outr - 0.05 * span, x_outr + 0.2 * span)

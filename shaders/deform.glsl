@@ -58,6 +58,13 @@ uniform float u_sph_pucker[N_SPHINCTERS];
 uniform int u_sph_mask[N_SPHINCTERS];
 uniform int u_sph_control[N_SPHINCTERS];
 
+// 2b. The skin's secondary motion (facecore/bulges.py): region r's weight is the sum over its drivers k
+// of gain * control, linear in the controls like the muscles (the CPU folds it into the linear basis).
+// Driver k of region r sits at r * BULGE_DRIVERS + k; u_bulge_control -1 marks no driver. The rig's
+// secondary-motion scales are folded into the gains. N_BULGE_TABLE and BULGE_DRIVERS come from the loader.
+uniform int u_bulge_control[N_BULGE_TABLE];
+uniform float u_bulge_gain[N_BULGE_TABLE];
+
 // 3. Jaw: a weighted hinge (weight hinge_w.x) plus a translation in mouth widths.
 uniform int u_has_jaw;
 uniform real3 u_jaw_pivot;
@@ -264,6 +271,18 @@ real3 sphincter_field(real3 rest, int s) {
     return frame * local;
 }
 
+// A secondary-motion region's weight in the current state (facecore.bulges.region_weights).
+real bulge_weight(int r) {
+    real w = real(0.0);
+    for (int k = 0; k < BULGE_DRIVERS; ++k) {
+        int i = u_bulge_control[r * BULGE_DRIVERS + k];
+        if (i >= 0) {
+            w += real(u_bulge_gain[r * BULGE_DRIVERS + k]) * control(i);
+        }
+    }
+    return w;
+}
+
 // The whole of SPEC.md section 2 for one point.
 //   bits.x: bit m set where muscle m can move the point (within its falloff end and zone, mask non-zero),
 //   bits.y: likewise bit s for sphincter s. Both are precomputed from the rest pose by the packing; a clear
@@ -273,6 +292,8 @@ real3 sphincter_field(real3 rest, int s) {
 //   masks: the point's value of each rig mask slot (columns in_mask_a..d).
 //   hinge_w = (jaw, lid slot 0, lid slot 1, tongue) and rigid_w = (eye slot 0, eye slot 1, head) weights,
 //     each as a float pair (hi + lo = the float64 weight) so the weighted angles keep double precision.
+//   bulge_ids: the (at most two) secondary-motion regions that move the point, 1 + the region's index, 0
+//     for none; bulge_a, bulge_b their displacements at weight 1 (facecore.bulges.BulgeRig.slots).
 int lowest_bit(uint bits) {
     // Index of the lowest set bit: log2 of a power of two is exact in float32 (GLSL 3.30 has no findLSB).
     uint low = bits & (~bits + 1u);
@@ -280,7 +301,7 @@ int lowest_bit(uint bits) {
 }
 
 real3 deform_point(real3 rest, uvec2 bits_in, mat4 masks, vec4 hinge_w, vec4 hinge_w_lo,
-                   vec3 rigid_w, vec3 rigid_w_lo) {
+                   vec3 rigid_w, vec3 rigid_w_lo, uvec2 bulge_ids, vec3 bulge_a, vec3 bulge_b) {
     // 1-2. Linear part: every field from the rest position, summed (order-free, linear in c).
     real3 disp = real3(0.0);
     uint bits = bits_in.x;
@@ -306,6 +327,13 @@ real3 deform_point(real3 rest, uvec2 bits_in, mat4 masks, vec4 hinge_w, vec4 hin
         }
         real w = real(mask_value(mk, masks));
         disp += c * w * sphincter_field(rest, s);
+    }
+    // 2b. Secondary motion, also from the rest pose and linear in c.
+    if (bulge_ids.x != 0u) {
+        disp += bulge_weight(int(bulge_ids.x) - 1) * real3(bulge_a);
+    }
+    if (bulge_ids.y != 0u) {
+        disp += bulge_weight(int(bulge_ids.y) - 1) * real3(bulge_b);
     }
     real3 p = rest + disp;
 

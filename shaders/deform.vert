@@ -17,6 +17,9 @@ in vec4 in_hinge_w;
 in vec4 in_hinge_w_lo;
 in vec3 in_rigid_w;
 in vec3 in_rigid_w_lo;
+in uvec2 in_bulge_ids;
+in vec3 in_bulge_a;
+in vec3 in_bulge_b;
 
 out vec3 v_position;
 out vec3 v_position_lo;
@@ -25,7 +28,7 @@ void main() {
     real3 rest = real3(in_rest) + real3(in_rest_lo);
     mat4 masks = mat4(in_mask_a, in_mask_b, in_mask_c, in_mask_d);  // 16 mask slots
     real3 p = deform_point(rest, in_bits, masks, in_hinge_w, in_hinge_w_lo,
-                   in_rigid_w, in_rigid_w_lo);
+                   in_rigid_w, in_rigid_w_lo, in_bulge_ids, in_bulge_a, in_bulge_b);
     v_position = vec3(p);
     v_position_lo = vec3(p - real3(v_position));
 }

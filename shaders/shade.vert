@@ -12,6 +12,9 @@ in vec4 in_hinge_w;
 in vec4 in_hinge_w_lo;
 in vec3 in_rigid_w;
 in vec3 in_rigid_w_lo;
+in uvec2 in_bulge_ids;
+in vec3 in_bulge_a;
+in vec3 in_bulge_b;
 #elif defined MIEN_GATHER
 // A face with UVs and materials is drawn from its own draw vertices, split at UV seams and material
 // borders: draw vertex i copies face vertex in_source, whose deformed position and normal are fetched
@@ -74,7 +77,7 @@ void main() {
 #ifdef DEFORM_IN_DRAW
     mat4 masks = mat4(in_mask_a, in_mask_b, in_mask_c, in_mask_d);  // 16 mask slots
     vec3 p = vec3(deform_point(real3(in_rest), in_bits, masks, in_hinge_w, in_hinge_w_lo,
-                   in_rigid_w, in_rigid_w_lo));
+                   in_rigid_w, in_rigid_w_lo, in_bulge_ids, in_bulge_a, in_bulge_b));
     vec3 nrm = in_normal;
     float crease = in_crease;
 #elif defined MIEN_GATHER

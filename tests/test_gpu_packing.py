@@ -33,7 +33,7 @@ def _array_len(decl: str) -> int:
     if "[" not in decl:
         return 1
     n = decl.split("[")[1].rstrip("]")
-    consts = {"N_CONTROLS": 39, "N_MUSCLES": 23, "N_SPHINCTERS": 3}
+    consts = {"N_CONTROLS": 39, "N_MUSCLES": 23, "N_SPHINCTERS": 3, "N_BULGE_TABLE": 32}
     return consts[n] if n in consts else int(n)
 
 

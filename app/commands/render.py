@@ -2,7 +2,7 @@
 
     mien render UNIT.yaml -o OUT.png|.gif|.mp4 [--size WxH] [--fps N] [--time T]
                 [--view front|three_quarter|side] [--face FACE.yaml] [--frame face|head]
-                [--overlay muscles ...] [--wireframe] [--no-wrinkles]
+                [--overlay muscles ...] [--wireframe] [--no-wrinkles] [--no-secondary]
 
 A PNG shows one instant: the unit's end state, or the state at ``--time`` seconds. A GIF or MP4 shows
 the whole unit sampled at ``--fps`` frames per second, with a progress bar on stderr. UNIT may also be a
@@ -41,6 +41,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--wireframe", action="store_true", help="draw the mesh edges")
     p.add_argument("--no-wrinkles", dest="wrinkles", action="store_false",
                    help="leave out the wrinkle shading (forehead lines, crow's feet, folds)")
+    p.add_argument("--no-secondary", dest="secondary", action="store_false",
+                   help="leave out the skin's secondary motion (cheek bunching, lower lid push, chin boss)")
     p.set_defaults(func=run)
 
 
@@ -73,6 +75,10 @@ def run(args: argparse.Namespace) -> int:
         raise MienError(f"--time {args.time!r} is not a number of seconds")
     unit = read_unit_arg(args.unit)
     face = resolve_face(args.face)
+    if not getattr(args, "secondary", True):
+        from facecore.bulges import with_secondary
+
+        face = with_secondary(face, 0.0)
     if fmt == ".mp4":
         size = even_size(size)
     camera = Camera.framed(face, args.view, aspect=size[0] / size[1], region=args.frame)

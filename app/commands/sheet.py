@@ -1,7 +1,7 @@
 """``mien sheet``: a labelled grid of the end states of several units, to compare presets at a glance.
 
     mien sheet UNIT.yaml [UNIT.yaml ...] -o SHEET.png [--size WxH] [--columns N] [--view VIEW] [--face F]
-               [--no-wrinkles]
+               [--no-wrinkles] [--no-secondary]
 
 Each cell is one unit's end state rendered at ``--size`` (default 320x320) with the unit's name under it.
 """
@@ -36,6 +36,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                    help="what the view frames: the face, brows to chin (default), or the whole head")
     p.add_argument("--no-wrinkles", dest="wrinkles", action="store_false",
                    help="leave out the wrinkle shading (forehead lines, crow's feet, folds)")
+    p.add_argument("--no-secondary", dest="secondary", action="store_false",
+                   help="leave out the skin's secondary motion (cheek bunching, lower lid push, chin boss)")
     p.set_defaults(func=run)
 
 
@@ -98,6 +100,10 @@ def run(args: argparse.Namespace) -> int:
     check_sheet_memory(len(args.units), size, (width, height), str(args.output))
     units = [read_unit_arg(u) for u in args.units]
     face = resolve_face(args.face)
+    if not getattr(args, "secondary", True):
+        from facecore.bulges import with_secondary
+
+        face = with_secondary(face, 0.0)
     camera = Camera.framed(face, args.view, aspect=size[0] / size[1], region=args.frame)
     cells = []
     bar = Progress(len(units), "sheet") if len(units) > 1 else None

@@ -42,7 +42,7 @@ import pygltflib  # type: ignore[import-untyped]
 from numpy.typing import NDArray
 
 from facecore.controls import HI, LO, N_CONTROLS, check_state
-from facecore.deform import LINEAR_INDEX, LINEAR_NAMES, linear_fields, rigid_parts, vertex_normals
+from facecore.deform import LINEAR_INDEX, LINEAR_NAMES, face_fields, rigid_parts, vertex_normals
 from facecore.errors import FileFormatError, MienError
 from facecore.face import PARTS, Face
 from facecore.yamlio import atomic_write_bytes, atomic_write_text
@@ -147,7 +147,7 @@ def bake(face: Face, times: object, values: object, *, tol: float = DEFAULT_TOL,
     names = list(LINEAR_NAMES)
 
     # 1. muscle targets: the per-unit fields times the upper end of each control's range.
-    fields = linear_fields(face.rest, face.rig)
+    fields = face_fields(face)
     pos_targets = [SparseField.from_dense(f * h) for f, h in zip(fields, hi, strict=True)]
     base_n = vertex_normals(face.rest, face.faces) if normals else None
     nrm_targets: list[SparseField] = []

@@ -14,6 +14,7 @@ from collections.abc import Mapping
 from functools import lru_cache
 from pathlib import Path
 
+from facecore.bulges import MAX_BULGES, MAX_DRIVERS
 from facecore.controls import INDEX, N_CONTROLS
 
 from ..resources import shader_path
@@ -27,7 +28,8 @@ _INCLUDE = re.compile(r'^\s*#include\s+"([^"]+)"\s*$', re.MULTILINE)
 
 def control_defines() -> dict[str, str]:
     """``N_CONTROLS`` and ``CTRL_JAW_OPEN`` etc.: each control's index in the face state."""
-    out = {"N_CONTROLS": str(N_CONTROLS)}
+    out = {"N_CONTROLS": str(N_CONTROLS), "BULGE_DRIVERS": str(MAX_DRIVERS),
+           "N_BULGE_TABLE": str(MAX_BULGES * MAX_DRIVERS)}
     out.update({f"CTRL_{name.upper()}": str(i) for name, i in INDEX.items()})
     return out
 

@@ -30,7 +30,8 @@ F32 = NDArray[np.float32]
 #: Overlay layers :meth:`FaceRenderer.draw` accepts, in drawing order.
 OVERLAYS: tuple[str, ...] = ("muscles", "zones", "sphincters", "points")
 #: The deformation inputs an overlay vertex carries: a mesh vertex's, without rest_lo (their precision
-#: does not matter): rest 3, bits 2, masks 4 x 4, hinge weights 4 + 4, rigid weights 3 + 3 = 35 columns.
+#: does not matter): rest 3, bits 2, masks 4 x 4, hinge weights 4 + 4, rigid weights 3 + 3, secondary-motion
+#: region ids 2 and displacements 3 + 3 = 43 columns.
 OVERLAY_ATTRIBUTES: tuple[str, ...] = tuple(n for n in DEFORM_ATTRIBUTES if n != "in_rest_lo")
 
 
@@ -38,7 +39,7 @@ OVERLAY_ATTRIBUTES: tuple[str, ...] = tuple(n for n in DEFORM_ATTRIBUTES if n !=
 class OverlayGeometry:
     """Every overlay vertex of one face, layer after layer.
 
-    data : (N, A + 4) float32, per vertex the :data:`OVERLAY_ATTRIBUTES` (A = 35 columns: the point,
+    data : (N, A + 4) float32, per vertex the :data:`OVERLAY_ATTRIBUTES` (A = 43 columns: the point,
         then the other deformation inputs; uint32 bit fields stored bit for bit) and rgba (4)
     ranges : layer -> (GL primitive, first vertex, vertex count); points are POINTS, the rest LINES
     muscle_ranges : muscle or sphincter name -> (first, count) within its layer (``zones`` for muscles)

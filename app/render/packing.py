@@ -20,6 +20,10 @@ Layout of the per-vertex data (V vertices, float32):
 - ``in_rigid_w`` + ``in_rigid_w_lo`` (V, 3): eyeball slot 0, eyeball slot 1 and head (neck) weights, the
   same way. Why pairs: the weights scale rotation angles, and a float32 weight's rounding alone turns
   neighbouring vertices by different hairs, which shows in the normals of tiny triangles (the teeth).
+- ``in_bulge_ids`` (V, 2) uint32 and ``in_bulge_a``, ``in_bulge_b`` (V, 3): the skin's secondary motion
+  (:mod:`facecore.bulges`), the (at most two) regions that move the vertex (1 + the region's index, 0 for
+  none) and their displacements at weight 1; ``u_bulge_control`` / ``u_bulge_gain`` the regions' drivers
+  with the rig's scales folded in. All zero where the rig turns the motion off (gain 0).
 
 Eyelid and eye slots follow the rig's own order (``rig.eyelids`` / ``rig.eyes``), because the CPU applies
 them in that order and rotations about different pivots do not commute.
@@ -33,7 +37,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from facecore.controls import HI, INDEX, LO, MUSCLE_NAMES, N_CONTROLS, SPHINCTER_NAMES, check_state
+from facecore.bulges import bulge_rig, driver_tables, region_scales
+from facecore.controls import HI, INDEX, LO, MUSCLE_NAMES, N_CONTROLS, NAMES, SPHINCTER_NAMES, check_state
 from facecore.deform import muscle_polar, sphincter_local
 from facecore.errors import MienError
 from facecore.face import Face
@@ -54,6 +59,7 @@ DEFORM_UNIFORMS: tuple[str, ...] = (
     "u_muscle_control",
     "u_sph_centre", "u_sph_frame", "u_sph_semi_axes", "u_sph_depth", "u_sph_squeeze", "u_sph_pucker",
     "u_sph_mask", "u_sph_control",
+    "u_bulge_control", "u_bulge_gain",
     "u_has_jaw", "u_jaw_pivot", "u_jaw_axis", "u_jaw_angle_rad", "u_jaw_thrust_axis", "u_jaw_slide_axis",
     "u_mouth_width",
     "u_lid_pivot", "u_lid_axis", "u_lid_angle_rad", "u_lid_control",
@@ -74,6 +80,7 @@ DEFORM_ATTRIBUTES: dict[str, str] = {
     "in_rest": "3f", "in_rest_lo": "3f", "in_bits": "2u", "in_mask_a": "4f", "in_mask_b": "4f",
     "in_mask_c": "4f", "in_mask_d": "4f",
     "in_hinge_w": "4f", "in_hinge_w_lo": "4f", "in_rigid_w": "3f", "in_rigid_w_lo": "3f",
+    "in_bulge_ids": "2u", "in_bulge_a": "3f", "in_bulge_b": "3f",
 }
 
 # Slack on the reach tests: a vertex within float32 rounding of a cut-off is evaluated rather than skipped
@@ -200,6 +207,27 @@ def pack_rig(face: Face, *, fp64: bool = True) -> PackedRig:
               "u_sph_depth": _f(depth), "u_sph_squeeze": _f(squeeze), "u_sph_pucker": _f(pucker),
               "u_sph_mask": _i(smask), "u_sph_control": _i([INDEX[s] for s in SPHINCTER_NAMES])})
 
+    # 2b. The skin's secondary motion: per vertex its regions' unit displacements, per region the drivers.
+    # A region whose scale is 0, or whose drivers the rig lacks (linear_fields adds nothing for them),
+    # gets no vertices, so the GPU does exactly what the basis does.
+    bulge_idx, bulge_gain = driver_tables(rig.secondary)
+    bulge_ids = np.zeros((n, 2), dtype=np.uint32)
+    bulge_disp = np.zeros((n, 2, 3))
+    scales = region_scales(rig.secondary)
+    if scales.any():
+        present = set(rig.muscles) | set(rig.sphincters)
+        absent = np.vectorize(lambda i: i >= 0 and NAMES[i] not in present, otypes=[bool])(bulge_idx)
+        bulge_idx[absent], bulge_gain[absent] = -1, 0.0
+        try:
+            bulge_ids, bulge_disp = bulge_rig(face).slots()
+        except ValueError as e:
+            raise RigPackingError(str(e)) from None
+        live = np.concatenate([[False], (bulge_idx >= 0).any(axis=1)[:len(scales)]])
+        keep = live[bulge_ids]  # (V, 2): a region without a driver moves nothing
+        bulge_ids = np.where(keep, bulge_ids, 0).astype(np.uint32)
+        bulge_disp = np.where(keep[:, :, None], bulge_disp, 0.0)
+    u.update({"u_bulge_control": _i(bulge_idx), "u_bulge_gain": _f(bulge_gain)})
+
     hinge_w = np.zeros((n, 4))
     rigid_w = np.zeros((n, 3))
 
@@ -268,6 +296,7 @@ def pack_rig(face: Face, *, fp64: bool = True) -> PackedRig:
         "in_mask_a": masks[:, 0:4], "in_mask_b": masks[:, 4:8],
         "in_mask_c": masks[:, 8:12], "in_mask_d": masks[:, 12:16],
         "in_hinge_w": hinge_hi, "in_hinge_w_lo": hinge_lo, "in_rigid_w": rigid_hi, "in_rigid_w_lo": rigid_lo,
+        "in_bulge_ids": bulge_ids, "in_bulge_a": bulge_disp[:, 0], "in_bulge_b": bulge_disp[:, 1],
     }
     att32: dict[str, NDArray[np.generic]] = {
         k: np.ascontiguousarray(v, dtype=np.uint32 if v.dtype == np.uint32 else np.float32)
