@@ -106,6 +106,42 @@ def _matmul3(a, b):
 
 
 @njit(cache=True, nogil=True)
+def _stage_map(vals, piv, ax, rot, o0, o1):
+    """The map at weight 1 of the motions o0..o1-1 with amounts ``vals``: x -> M x + t, (M (3, 3), t (3,)),
+    composed motion by motion (each rotation by libm's sine)."""
+    mm = np.eye(3)
+    t = np.zeros(3)
+    rm = np.empty((3, 3))
+    for o in range(o0, o1):
+        v = vals[o]
+        if not rot[o]:
+            for a in range(3):
+                t[a] += v * ax[o, a]
+            continue
+        sn, c1 = _sincos1(v)
+        _rotation(rm, sn, c1, ax[o, 0], ax[o, 1], ax[o, 2])
+        mm = _matmul3(rm, mm)  # after (M, t): R M x + R (t - c) + c
+        d0, d1, d2 = t[0] - piv[o, 0], t[1] - piv[o, 1], t[2] - piv[o, 2]
+        for a in range(3):
+            t[a] = rm[a, 0] * d0 + rm[a, 1] * d1 + rm[a, 2] * d2 + piv[o, a]
+    return mm, t
+
+
+@njit(cache=True, inline="always")
+def _rotation(rm, sn, c1, kx, ky, kz):
+    """R = I + sin K + (1 - cos) K², K = skew(k), into ``rm`` (3, 3)."""
+    rm[0, 0] = 1.0 - c1 * (ky * ky + kz * kz)
+    rm[0, 1] = -sn * kz + c1 * kx * ky
+    rm[0, 2] = sn * ky + c1 * kx * kz
+    rm[1, 0] = sn * kz + c1 * kx * ky
+    rm[1, 1] = 1.0 - c1 * (kx * kx + kz * kz)
+    rm[1, 2] = -sn * kx + c1 * ky * kz
+    rm[2, 0] = -sn * ky + c1 * kx * kz
+    rm[2, 1] = sn * kx + c1 * ky * kz
+    rm[2, 2] = 1.0 - c1 * (kx * kx + ky * ky)
+
+
+@njit(cache=True, nogil=True)
 def chain(r, x, m0, m1, f0, f1, fv, fn, b0, b1, bv, bn, bq, by_runs, i0, i1, full, p0, p1, part, rides_jaw,
           is_jaw, ctl, unit, rot, pivot, axis, pw, lo, hi):
     """The rigid parts (SPEC section 2 steps 3-7) on positions ``x`` (3n,), in place, for one state ``r``:
@@ -140,32 +176,7 @@ def chain(r, x, m0, m1, f0, f1, fv, fn, b0, b1, bv, bn, bq, by_runs, i0, i1, ful
                 else:
                     piv[o, a] = pivot[o, a]
                     ax[o, a] = axis[o, a]
-        # The stage's map at weight 1: x -> M x + t, composed motion by motion.
-        mm = np.eye(3)
-        t = np.zeros(3)
-        rm = np.empty((3, 3))
-        for o in range(m0[s], m1[s]):
-            v = vals[o]
-            if not rot[o]:
-                for a in range(3):
-                    t[a] += v * ax[o, a]
-                continue
-            sn, c1 = _sincos1(v)
-            kx, ky, kz = ax[o, 0], ax[o, 1], ax[o, 2]
-            # R = I + sin K + (1 - cos) K², K = skew(axis)
-            rm[0, 0] = 1.0 - c1 * (ky * ky + kz * kz)
-            rm[0, 1] = -sn * kz + c1 * kx * ky
-            rm[0, 2] = sn * ky + c1 * kx * kz
-            rm[1, 0] = sn * kz + c1 * kx * ky
-            rm[1, 1] = 1.0 - c1 * (kx * kx + kz * kz)
-            rm[1, 2] = -sn * kx + c1 * ky * kz
-            rm[2, 0] = -sn * ky + c1 * kx * kz
-            rm[2, 1] = sn * kx + c1 * ky * kz
-            rm[2, 2] = 1.0 - c1 * (kx * kx + ky * ky)
-            mm = _matmul3(rm, mm)  # after (M, t): R M x + R (t - c) + c
-            d0, d1, d2 = t[0] - piv[o, 0], t[1] - piv[o, 1], t[2] - piv[o, 2]
-            for a in range(3):
-                t[a] = rm[a, 0] * d0 + rm[a, 1] * d1 + rm[a, 2] * d2 + piv[o, a]
+        mm, t = _stage_map(vals, piv, ax, rot, m0[s], m1[s])
         if is_jaw[s]:
             jaw_m[:, :] = mm
             jaw_t[:] = t
@@ -291,3 +302,82 @@ def _band_idx(x, idx, j0, j1, pw, sl, ns):
             x0, x1, x2 = _slot(x0, x1, x2, wj, sl[q, 0], sl[q, 1], sl[q, 2], sl[q, 3], sl[q, 4], sl[q, 5],
                                sl[q, 6], sl[q, 7], sl[q, 8], sl[q, 9])
         x[i], x[i + _U(1)], x[i + _U(2)] = x0, x1, x2
+
+
+# --- Feature points: the rigid parts with their derivatives ------------------------------------------------
+
+
+@njit(cache=True, nogil=True)
+def point_jacobian(r, q, m0, m1, rides_jaw, is_jaw, ctl, unit, rot, pivot, axis, w, x, amap, jac):
+    """The rigid parts on a few points with their derivatives (:func:`facecore.kinematics.jacobian`, whose
+    numpy version is the reference): from pre-rigid positions ``q`` (n, 3) and one state ``r`` (39,), the
+    positions ``x`` (n, 3), dp/dq ``amap`` (n, 3, 3) and dp/dr ``jac`` (n, 3, 39) (added to: pass zeros).
+    Motions as in :func:`chain`, flattened over the stages ``m0[s]:m1[s]``; ``w`` (M, n) each motion's
+    weight per point. The tongue's carry by the jaw moves its pivots and axes; the jaw columns of that carry
+    are not here (the numpy caller adds them by finite differences)."""
+    nm = ctl.shape[0]
+    n = q.shape[0]
+    vals = np.empty(nm)
+    for o in range(nm):
+        vals[o] = r[ctl[o]] * unit[o]
+    piv = pivot.copy()
+    ax = axis.copy()
+    for s in range(m0.shape[0]):  # pivots and axes of the stages riding the jaw, carried by its map
+        if not rides_jaw[s]:
+            continue
+        for sj in range(m0.shape[0]):
+            if is_jaw[sj]:
+                jm, jt = _stage_map(vals, pivot, axis, rot, m0[sj], m1[sj])
+                for o in range(m0[s], m1[s]):
+                    for a in range(3):
+                        piv[o, a] = jt[a] + jm[a, 0] * pivot[o, 0] + jm[a, 1] * pivot[o, 1] + jm[a, 2] * pivot[o, 2]
+                        ax[o, a] = jm[a, 0] * axis[o, 0] + jm[a, 1] * axis[o, 1] + jm[a, 2] * axis[o, 2]
+    vec = np.empty((nm, 3))
+    rots = np.empty((nm, 3, 3))
+    after = np.empty((3, 3))
+    tmp = np.empty((3, 3))
+    for i in range(n):
+        x0, x1, x2 = q[i, 0], q[i, 1], q[i, 2]
+        # forward: each motion at this point's weight, its derivative taken at its output
+        for o in range(nm):
+            wo = w[o, i]
+            kx, ky, kz = ax[o, 0], ax[o, 1], ax[o, 2]
+            if rot[o]:
+                cx, cy, cz = piv[o, 0], piv[o, 1], piv[o, 2]
+                if vals[o] != 0.0 and wo != 0.0:
+                    sn, c1 = _sincos1(wo * vals[o])
+                    _rotation(rots[o], sn, c1, kx, ky, kz)
+                    v0, v1, v2 = x0 - cx, x1 - cy, x2 - cz
+                    x0 = rots[o, 0, 0] * v0 + rots[o, 0, 1] * v1 + rots[o, 0, 2] * v2 + cx
+                    x1 = rots[o, 1, 0] * v0 + rots[o, 1, 1] * v1 + rots[o, 1, 2] * v2 + cy
+                    x2 = rots[o, 2, 0] * v0 + rots[o, 2, 1] * v1 + rots[o, 2, 2] * v2 + cz
+                else:
+                    rots[o, 0, 0] = -2.0  # marks "the identity": no rotation to carry
+                s_ = wo * unit[o]
+                v0, v1, v2 = x0 - cx, x1 - cy, x2 - cz
+                vec[o, 0] = s_ * (ky * v2 - kz * v1)
+                vec[o, 1] = s_ * (kz * v0 - kx * v2)
+                vec[o, 2] = s_ * (kx * v1 - ky * v0)
+            else:
+                if vals[o] != 0.0:
+                    x0 += wo * vals[o] * kx
+                    x1 += wo * vals[o] * ky
+                    x2 += wo * vals[o] * kz
+                s_ = wo * unit[o]
+                vec[o, 0], vec[o, 1], vec[o, 2] = s_ * kx, s_ * ky, s_ * kz
+                rots[o, 0, 0] = -2.0
+        x[i, 0], x[i, 1], x[i, 2] = x0, x1, x2
+        # backward: carry each derivative through the rotations after it; their product is dp/dq
+        after[:, :] = 0.0
+        after[0, 0] = after[1, 1] = after[2, 2] = 1.0
+        for o in range(nm - 1, -1, -1):
+            c = ctl[o]
+            for a in range(3):
+                jac[i, a, c] += after[a, 0] * vec[o, 0] + after[a, 1] * vec[o, 1] + after[a, 2] * vec[o, 2]
+            if rots[o, 0, 0] != -2.0:
+                for a in range(3):
+                    for b in range(3):
+                        tmp[a, b] = (after[a, 0] * rots[o, 0, b] + after[a, 1] * rots[o, 1, b]
+                                     + after[a, 2] * rots[o, 2, b])
+                after[:, :] = tmp
+        amap[i] = after

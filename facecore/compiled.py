@@ -34,10 +34,11 @@ if TYPE_CHECKING:
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
 
-__all__ = ["Plan", "apply_chain", "available", "evaluate", "plan_of", "warm"]
+__all__ = ["Plan", "apply_chain", "available", "evaluate", "plan_of", "point_jacobian", "warm"]
 
 _PER_THREAD = 16384  # a frame spreads over the cores only with at least this many vertices per core
 _MAX_THREADS = 8
+_CORES = min(os.cpu_count() or 1, _MAX_THREADS)  # asked once: the call costs microseconds
 _RUN = 32  # the shortest mean run a stage's vertices are walked by (see plan_of)
 
 @cache
@@ -179,8 +180,8 @@ def apply_chain(chain: Chain, x: F64, rs: F64) -> F64:
     assert k is not None, "compiled.apply_chain called where available() is False"
     plan = plan_of(chain)
     rs = np.ascontiguousarray(rs, dtype=np.float64).reshape(-1, N_CONTROLS)
+    assert x.flags.c_contiguous, "apply_chain needs C-contiguous positions to update in place"
     flat = x.reshape(len(rs), 3 * plan.n)
-    assert np.shares_memory(flat, x), "apply_chain needs C-contiguous positions to update in place"
 
     def run(lo: int, hi: int) -> None:
         for b in range(len(rs)):
@@ -188,6 +189,49 @@ def apply_chain(chain: Chain, x: F64, rs: F64) -> F64:
 
     _spread(run, plan.n)
     return x
+
+
+def _point_plan(chain: Chain) -> tuple[Any, ...]:
+    """The arguments of :func:`facecore._kernels.point_jacobian` for the chain's points (kept with it):
+    per stage its motions' range, whether it rides the jaw and whether it is the jaw; per motion control,
+    unit, kind, pivot and axis; per motion and point the weight (M, n)."""
+    cached: tuple[Any, ...] | None = chain.__dict__.get("_point_plan")
+    if cached is not None:
+        return cached
+    sts = chain.stages
+    ends = np.cumsum([len(st.motions) for st in sts], dtype=np.int64)
+    sizes = np.array([len(st.motions) for st in sts], dtype=np.int64)
+
+    def stack(arrays: list[F64], shape: tuple[int, ...]) -> F64:
+        return np.ascontiguousarray(np.concatenate(arrays) if arrays else np.zeros(0), dtype=np.float64).reshape(shape)
+
+    weights = [np.broadcast_to(chain.weights(st), (len(st.motions), chain.n)) for st in sts]
+    ctl = np.concatenate([st.control_index for st in sts]) if sts else np.zeros(0)
+    out = (ends - sizes, ends,
+           np.array([st.rides_jaw for st in sts], dtype=np.bool_),
+           np.array([st.name == "jaw" for st in sts], dtype=np.bool_),
+           np.ascontiguousarray(ctl, dtype=np.int64),
+           stack([st.units for st in sts], (-1,)),
+           np.array([m.kind == "rotate" for st in sts for m in st.motions], dtype=np.bool_),
+           stack([st.pivots for st in sts], (-1, 3)), stack([st.axes for st in sts], (-1, 3)),
+           stack(weights, (-1, chain.n)))
+    chain.__dict__["_point_plan"] = out
+    return out
+
+
+def point_jacobian(chain: Chain, q: F64, r: F64) -> tuple[F64, F64, F64]:
+    """The rigid parts on the chain's points with their derivatives for one clamped state ``r`` (39,),
+    from pre-rigid positions ``q`` (n, 3): (p (n, 3), dp/dq (n, 3, 3), dp/dr (n, 3, 39)); see
+    :func:`facecore.kinematics.jacobian`, which adds the tongue's ride on the jaw."""
+    k = _module()
+    assert k is not None, "compiled.point_jacobian called where available() is False"
+    n = chain.n
+    x = np.empty((n, 3))
+    a = np.empty((n, 3, 3))
+    jac = np.zeros((n, 3, N_CONTROLS))
+    k.point_jacobian(np.ascontiguousarray(r, dtype=np.float64), np.ascontiguousarray(q, dtype=np.float64),
+                     *_point_plan(chain), x, a, jac)
+    return x, a, jac
 
 
 _POOL: ThreadPoolExecutor | None = None
@@ -217,12 +261,12 @@ def _spread(run: Callable[[int, int], None], n: int) -> None:
     """``run(lo, hi)`` over the vertices 0..n-1, one contiguous share per core when the mesh is large enough
     (the loops release the GIL, and each vertex's motion depends on no other's). A thread already inside a
     share (a pool worker) runs its work itself rather than wait on the pool it is part of."""
-    cores = min(os.cpu_count() or 1, _MAX_THREADS, n // _PER_THREAD)
+    cores = min(_CORES, n // _PER_THREAD)
     if cores < 2 or threading.current_thread().name.startswith("mien-frame"):
         run(0, n)
         return
     bounds = np.linspace(0, n, cores + 1).astype(np.int64)
-    shares = [_pool(min(os.cpu_count() or 1, _MAX_THREADS)).submit(run, int(lo), int(hi))
+    shares = [_pool(_CORES).submit(run, int(lo), int(hi))
               for lo, hi in zip(bounds[1:-1], bounds[2:], strict=True)]
     run(int(bounds[0]), int(bounds[1]))  # this thread takes the first share
     for f in shares:
@@ -231,12 +275,20 @@ def _spread(run: Callable[[int, int], None], n: int) -> None:
 
 def warm() -> bool:
     """Compile the loops now (or load them from numba's cache) on a small synthetic face, so the first real
-    frame does not pay for it: ``make`` runs this once after installing. Returns :func:`available`."""
+    frame, drag or solve does not pay for it: ``make`` runs this once after installing. Returns
+    :func:`available`."""
     if not available():
         return False
     from .deform import evaluate as _evaluate
     from .synthetic import synthetic_face
 
+    from .kinematics import jacobian
+    from .solve.qp import box_qp
+
     face = synthetic_face(n_lat=12, n_lon=16)
-    _evaluate(face.model, np.zeros((1, N_CONTROLS)) + 0.1)
+    r = np.zeros(N_CONTROLS) + 0.1
+    _evaluate(face.model, r[None])
+    points = np.array(sorted(face.landmarks.values()), dtype=np.int64)
+    jacobian(face.chain.subset(points), face.rest[points], r)  # the solvers' feature points
+    box_qp(np.eye(3), np.ones(3), np.zeros(3), np.ones(3), np.zeros(3))
     return True

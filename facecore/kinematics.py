@@ -387,16 +387,20 @@ def _stage_map(st: Stage, values: F64, pivots: F64, axes: F64, k1: F64, k2: F64)
 def apply(chain: Chain, p: F64, r: F64, *, jit: bool | None = None) -> F64:
     """Positions after the rigid parts, ``(B, n, 3)``, from pre-rigid positions ``p`` (B, n, 3) or (n, 3)
     (rest plus the muscle displacement) and clamped states ``r`` (B, 39). Vertices no stage moves come
-    out unchanged, bit for bit. A large point set runs on the compiled loops where available (``jit``
-    as in :func:`facecore.deform.evaluate`)."""
+    out unchanged, bit for bit. Runs on the compiled loops where available (``jit`` as in
+    :func:`facecore.deform.evaluate`); else a few points go by per-point matrices, many by passes over
+    the stages' vertex sets."""
     r = np.asarray(r, dtype=np.float64)
     if r.ndim != 2 or r.shape[1] != N_CONTROLS:
         raise ValueError(f"states must be (B, {N_CONTROLS}), got {r.shape}")
+    if jit is not False and compiled.available():  # any size: a few points cost the call's overhead only
+        if np.ndim(p) == 2 and len(r) == 1:  # one state on one point set (the solvers' every call)
+            xc = np.array(p, dtype=np.float64, order="C")[None]
+        else:
+            xc = np.array(np.broadcast_to(np.asarray(p, dtype=np.float64), (len(r), chain.n, 3)), order="C")
+        return compiled.apply_chain(chain, xc, r)
     if chain.n <= SMALL and np.ndim(p) == 2:  # a few points: per-point matrices, a handful of numpy calls
         return np.stack([_apply_points(chain, p, state) for state in r])
-    if jit is not False and compiled.available():
-        xc = np.array(np.broadcast_to(np.asarray(p, dtype=np.float64), (len(r), chain.n, 3)), order="C")
-        return compiled.apply_chain(chain, xc, r)
     x = np.array(np.broadcast_to(np.asarray(p, dtype=np.float64), (len(r), chain.n, 3)).transpose(0, 2, 1))
     out: F64 = apply_axis_major(chain, x, r).transpose(0, 2, 1)
     return out
@@ -651,7 +655,7 @@ def _apply_points(chain: Chain, q: F64, r: F64) -> F64:
     return x
 
 
-def jacobian(chain: Chain, q: F64, r: F64) -> tuple[F64, F64, F64]:
+def jacobian(chain: Chain, q: F64, r: F64, *, jit: bool | None = None) -> tuple[F64, F64, F64]:
     """The rigid parts for one state with their derivatives (what the solvers linearise).
 
     Parameters
@@ -667,10 +671,33 @@ def jacobian(chain: Chain, q: F64, r: F64) -> tuple[F64, F64, F64]:
 
     Each motion turns x into R x + t; its derivative with respect to its control, taken at the motion's
     output, is w * unit * (axis x (x - pivot)) for a rotation and w * unit * axis for a translation,
-    carried to the end by the motions after it (J = R_last ... R_next @ that vector).
+    carried to the end by the motions after it (J = R_last ... R_next @ that vector). Compiled where
+    available (``jit`` as in :func:`facecore.deform.evaluate`), else numpy.
     """
-    n = chain.n
     r = np.asarray(r, dtype=np.float64)
+    if jit is not False and compiled.available():
+        x, a, jac = compiled.point_jacobian(chain, q, r)
+    else:
+        x, a, jac = _jacobian_numpy(chain, q, r)
+    tb = _table(chain)
+    if tb.tongue_chain is not None:
+        # The tongue's root moves with the jaw: for the points on the tongue the jaw columns also carry
+        # that motion, which the chain above leaves out; finite differences through apply fill it in.
+        on = tb.tongue_points
+        cols = np.array(_JAW_CONTROLS, dtype=np.int64)
+        step = 1e-6 * SPAN[cols]
+        step = np.where(r[cols] + step > HI[cols], -step, step)
+        rs = np.repeat(r[None], 4, axis=0)
+        rs[np.arange(3), cols] += step
+        fp = apply(tb.tongue_chain, q[on], rs, jit=jit)
+        jac[np.ix_(on, np.arange(3), cols)] = np.moveaxis((fp[:3] - fp[3][None]) / step[:, None, None], 0, -1)
+    return x, a, jac
+
+
+def _jacobian_numpy(chain: Chain, q: F64, r: F64) -> tuple[F64, F64, F64]:
+    """:func:`jacobian` on numpy, without the tongue's ride on the jaw: the reference of the compiled
+    :func:`facecore.compiled.point_jacobian`."""
+    n = chain.n
     tb, vals, pivots, axes, k1, dr = _point_motions(chain, r)
     x = np.array(q, dtype=np.float64, copy=True)
     live = np.flatnonzero(tb.live)  # motions that move some of these points
@@ -694,16 +721,4 @@ def jacobian(chain: Chain, q: F64, r: F64) -> tuple[F64, F64, F64]:
             rot = _I3 + dr[o]
             after = rot if after is None else after @ rot
     a = np.broadcast_to(_I3, (n, 3, 3)).copy() if after is None else after
-    if tb.tongue_chain is not None:
-        # The tongue's root moves with the jaw: for the points on the tongue the jaw columns also carry
-        # that motion, which the chain above leaves out; finite differences through apply fill it in.
-        on = tb.tongue_points
-        cols = np.array(_JAW_CONTROLS, dtype=np.int64)
-        step = 1e-6 * SPAN[cols]
-        step = np.where(r[cols] + step > HI[cols], -step, step)
-        rs = np.repeat(r[None], 3, axis=0)
-        rs[np.arange(3), cols] += step
-        fp = np.stack([_apply_points(tb.tongue_chain, q[on], s) for s in rs])
-        base = _apply_points(tb.tongue_chain, q[on], r)
-        jac[np.ix_(on, np.arange(3), cols)] = np.moveaxis((fp - base[None]) / step[:, None, None], 0, -1)
     return x, a, jac

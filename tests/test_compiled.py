@@ -90,3 +90,60 @@ def test_mien_no_jit_turns_the_loops_off() -> None:
     env = dict(os.environ, MIEN_NO_JIT="1")
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+def _feature_chain(face: fc.Face) -> tuple[kinematics.Chain, np.ndarray]:
+    """The chain on the face's feature points (what the solvers evaluate), with their rest positions; on a
+    face with a tongue, a few tongue vertices join them (the tongue rides the jaw)."""
+    idx = sorted(set(face.landmarks.values()))
+    tongue = next((st for st in face.chain.stages if st.rides_jaw), None)
+    if tongue is not None:
+        idx = sorted(set(idx) | set(np.concatenate([tongue.full, tongue.part])[:8].tolist()))
+    vertices = np.array(idx, dtype=np.int64)
+    return face.chain.subset(vertices), vertices
+
+
+def test_the_compiled_point_chain_and_jacobian_are_the_numpy_ones(face: fc.Face) -> None:
+    """The solvers' few points (positions, dp/dq and dp/dr through every rigid part) on the compiled loops
+    are the numpy evaluation's, the tongue's ride on the jaw included."""
+    chain, vertices = _feature_chain(face)
+    for r in _states(8, seed=15):
+        q = face.rest[vertices] + (face.basis @ r[LINEAR_INDEX]).reshape(-1, 3)[vertices]
+        np.testing.assert_allclose(kinematics.apply(chain, q, r[None], jit=True),
+                                   kinematics.apply(chain, q, r[None], jit=False), rtol=0, atol=1e-12)
+        got, want = kinematics.jacobian(chain, q, r, jit=True), kinematics.jacobian(chain, q, r, jit=False)
+        for g, w, what in zip(got, want, ("p", "dp/dq", "dp/dr"), strict=True):
+            np.testing.assert_allclose(g, w, rtol=0, atol=1e-9, err_msg=what)
+        assert np.any(got[2] != 0.0)
+
+
+def test_the_compiled_box_qp_takes_the_numpy_steps() -> None:
+    from facecore.solve.qp import box_qp
+
+    rng = np.random.default_rng(16)
+    for _ in range(60):
+        n = int(rng.integers(3, 53))
+        a = rng.normal(size=(n + 10, n))
+        h = a.T @ a + np.eye(n) * 10.0 ** rng.uniform(-6, 0)
+        g = rng.normal(size=n) * 10.0 ** rng.uniform(-1, 2)
+        lo, hi = -rng.uniform(0, 1, n), rng.uniform(0, 1, n)
+        held = rng.random(n) < 0.1
+        hi[held] = lo[held]
+        x0 = rng.uniform(-1, 1, n)
+        (xa, sa), (xb, sb) = box_qp(h, g, lo, hi, x0, jit=False), box_qp(h, g, lo, hi, x0, jit=True)
+        assert sa == sb
+        np.testing.assert_allclose(xb, xa, rtol=0, atol=1e-9)
+        assert np.all(xb >= lo) and np.all(xb <= hi)
+
+
+def test_the_qp_kernel_falls_back_to_lu_where_cholesky_fails() -> None:
+    from facecore.solve._qp_kernel import _solve_cholesky, _solve_lu
+
+    m = np.array([[1.0, 2.0], [2.0, 1.0]])  # symmetric, indefinite
+    b = np.array([1.0, -1.0])
+    assert not _solve_cholesky(m.copy(), b.copy())
+    np.testing.assert_allclose(_solve_lu(m.copy(), b.copy()), np.linalg.solve(m, b), rtol=0, atol=1e-14)
+    spd = np.array([[4.0, 1.0], [1.0, 3.0]])
+    x = b.copy()
+    assert _solve_cholesky(spd.copy(), x)
+    np.testing.assert_allclose(x, np.linalg.solve(spd, b), rtol=0, atol=1e-14)

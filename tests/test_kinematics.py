@@ -106,7 +106,11 @@ def test_jacobian_matches_finite_differences_and_apply(face: fc.Face) -> None:
     r = fc.clamp(np.random.default_rng(7).uniform(fc.LO, fc.HI) * 0.5)
     q = face.rest[idx] + (face.basis @ r[LINEAR_INDEX]).reshape(-1, 3)[idx]
     p, a, jac = kinematics.jacobian(sub, q, r)
-    np.testing.assert_array_equal(p, kinematics.apply(sub, q, r[None])[0])
+    # Equal to rounding (jacobian's promise): compiled, the chain composes each part's map and takes a
+    # band's sines from a series, the Jacobian turns each point motion by motion with libm's.
+    np.testing.assert_allclose(p, kinematics.apply(sub, q, r[None])[0], rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(kinematics.jacobian(sub, q, r, jit=False)[0],
+                                  kinematics.apply(sub, q, r[None], jit=False)[0])
     for c in range(fc.N_CONTROLS):
         if c in LINEAR_INDEX:
             continue

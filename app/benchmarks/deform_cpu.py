@@ -48,6 +48,10 @@ def rows(ctx: BenchContext) -> list[Row]:
         t_numpy = median_ms(lambda f=face, r=r: evaluate(f.model, r, jit=False), max(5, n // 4), warmup=1)
         t_direct = median_ms(lambda f=face, r=r: fc.deform_direct(f, r), max(3, n // 10), warmup=1)
         t_batch = median_ms(lambda f=face, b=batch: fc.deform(f, b), max(3, n // 10), warmup=1) / BATCH
+        # What a batch must pay whatever it computes: writing its 64 frames into fresh memory (single calls
+        # reuse one frame's worth, which stays in cache).
+        t_fill = median_ms(lambda f=face: np.empty((BATCH, f.n_vertices, 3)).fill(1.0), max(3, n // 10),
+                           warmup=1) / BATCH
         v = f"{face.n_vertices} vertices"
         result += [
             Row(f"deform cpu copy of the positions, memory floor ({label})", t_copy, "ms", v),
@@ -60,6 +64,8 @@ def rows(ctx: BenchContext) -> list[Row]:
             Row(f"deform cpu speed-up frame vs recompute ({label})", t_direct / t_frame, "x",
                 f"target >= {VS_RECOMPUTE:g}x: {_verdict(t_direct / t_frame >= VS_RECOMPUTE)}"),
             Row(f"deform cpu batch of {BATCH}, per state ({label})", t_batch, "ms", v),
+            Row(f"deform cpu batch of {BATCH}, writing fresh frames alone, per state ({label})", t_fill, "ms",
+                f"the batch's memory floor: {t_fill / t_frame:.2f}x a single frame"),
             Row(f"deform cpu batch gain per state vs single calls ({label})", t_frame / t_batch, "x",
                 f"target >= {BATCH_GAIN:g}x: {_verdict(t_frame / t_batch >= BATCH_GAIN)}"),
         ]

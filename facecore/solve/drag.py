@@ -86,7 +86,11 @@ def point_sides(solver: Solver) -> I64:
 
 def control_sides() -> I64:
     """(39,) +1 for the left-side controls (``_l``), -1 for the right (``_r``), 0 for the others."""
-    return np.array([1 if n.endswith("_l") else -1 if n.endswith("_r") else 0 for n in NAMES], dtype=np.int64)
+    return _CONTROL_SIDES.copy()
+
+
+_CONTROL_SIDES = np.array([1 if n.endswith("_l") else -1 if n.endswith("_r") else 0 for n in NAMES],
+                          dtype=np.int64)
 
 
 def _mid_x(solver: Solver) -> float:
@@ -183,10 +187,8 @@ def drag(solver: Solver, previous: ArrayLike, moved: Mapping[str, ArrayLike], *,
     fall[(gap >= FAR_RADIUS * s.mouth_width) & ~riding] = FAR_WEIGHT
     fall[riding] = 0.0  # they ride the dragged point's rigid part: they must move with it, so none is held
     # The held points in one go (a drag step holds dozens; a Python loop over them was a tenth of the step).
-    held = np.fromiter((s.index[k] for k in keep if k in s.index), dtype=np.int64)
-    held = held[~np.isin(held, np.fromiter(taken, dtype=np.int64, count=len(taken)))]
-    _, first = np.unique(held, return_index=True)
-    held = held[np.sort(first)]
+    order = dict.fromkeys(s.index[k] for k in keep if k in s.index)  # first occurrence, in order
+    held = np.fromiter((j for j in order if j not in taken), dtype=np.int64)
     sel_a = np.concatenate([np.array(sel, dtype=np.int64), held])
     y_a = np.concatenate([np.array(y, dtype=np.float64).reshape(-1, 3), g.points[held]])
     w_a = np.concatenate([np.array(w, dtype=np.float64), fall[held]])
@@ -304,7 +306,7 @@ def _candidates(s: Solver, g: Gesture, dragged: I64, metric: F64, locked: NDArra
     out &= body > 0.0
     if not mirror:
         sides = set(point_sides(s)[dragged].tolist())
-        cs = control_sides()
+        cs = _CONTROL_SIDES
         if sides == {1}:
             out &= cs != -1
         elif sides == {-1}:
@@ -319,7 +321,7 @@ def _best_candidates(s: Solver, g: Gesture, pool: NDArray[np.bool_], sel: I64, y
     and can move that way inside their ranges, best first (none refused at a similar miss)."""
     scale = np.sqrt(w) / s.mouth_width
     res = (np.einsum("sab,sb->sa", metric, pts - y) * scale[:, None]).reshape(-1)
-    js = (np.einsum("sab,sbc->sac", metric, g.jac[sel]) * scale[:, None, None]).reshape(-1, N_CONTROLS) * SPAN
+    js = (np.matmul(metric, g.jac[sel]) * scale[:, None, None]).reshape(-1, N_CONTROLS) * SPAN
     gains: list[tuple[float, int]] = []
     for c in np.flatnonzero(pool).tolist():
         if c in g.refused and _refused(g.refused[c], e):

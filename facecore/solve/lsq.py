@@ -112,7 +112,7 @@ class Solver:
         """
         q = self.rest + self.basis @ r[LINEAR_INDEX]
         f, a, jac = kinematics.jacobian(self.kin, q, r)
-        jac[:, :, LINEAR_INDEX] = np.einsum("kab,kbc->kac", a, self.basis)
+        jac[:, :, LINEAR_INDEX] = np.matmul(a, self.basis)
         return f, jac
 
     def _rigid_map(self, r: F64) -> tuple[F64, F64, F64]:
@@ -122,7 +122,7 @@ class Solver:
         key = r[RIGID_INDEX].tobytes()
         if self._rigid_cache[0] != key:
             _, a, t = self._affine(r)
-            self._rigid_cache = (key, (a, t, np.einsum("kab,kbc->kac", a, self.basis)))
+            self._rigid_cache = (key, (a, t, np.matmul(a, self.basis)))
         return self._rigid_cache[1]
 
     def _affine(self, r: F64) -> tuple[F64, F64, F64]:
@@ -290,12 +290,16 @@ class Solver:
         # is linear in the contractions: the points and the Jacobian come from it without the chain.
         fixed = None if (~locked[self.rigid_active]).any() else self._rigid_map(u_prev * SPAN)
 
+        if fixed is not None:
+            # p = A (rest + B c) + t on the selected points: a constant and one (3s, 26) matrix
+            a_sel = fixed[0][sel]
+            base = np.einsum("sab,sb->sa", a_sel, self.rest[sel]) + fixed[1][sel]
+            lin = (fixed[2][sel] * SPAN[LINEAR_INDEX]).reshape(-1, len(LINEAR_INDEX))
+
         def forward(uu: F64) -> F64:
             if fixed is None:
                 return self._forward(uu * SPAN)[sel]
-            a, t, _ = fixed
-            q = self.rest[sel] + self.basis[sel] @ (uu * SPAN)[LINEAR_INDEX]
-            out: F64 = np.einsum("sab,sb->sa", a[sel], q) + t[sel]
+            out: F64 = base + (lin @ uu[LINEAR_INDEX]).reshape(-1, 3)
             return out
 
         def cost_of(uu: F64) -> tuple[float, F64, F64]:
@@ -315,7 +319,7 @@ class Solver:
                 js[:, :, LINEAR_INDEX] = fixed[2][sel]
                 fs = forward(uu)
             if metric is not None:
-                js = np.einsum("sab,sbc->sac", metric, js)
+                js = np.matmul(metric, js)  # (einsum is 3x slower on these stacks)
             out: F64 = (js * (SPAN[None, None, :] * scale)).reshape(-1, N_CONTROLS)
             return out, fs
 
@@ -332,7 +336,11 @@ class Solver:
             g0 = h0 @ u - jac.T @ res
             step = gain = 0.0
             while damp < 1e4:
-                u_new, _ = box_qp(h0 + np.diag(mu2 + damp), g0 + mu2 * u_prev + damp * u, lo, hi, u)
+                hd = h0.copy()
+                hd.flat[::N_CONTROLS + 1] += mu2 + damp
+                u_new, _ = box_qp(hd, g0 + mu2 * u_prev + damp * u, lo, hi, u)
+                if float(np.max(np.abs(u_new - u))) < 1e-9:
+                    break  # the model's best step is no step: converged (more damping cannot help)
                 cost_new, res_new, pts_new = cost_of(u_new)
                 if cost_new <= cost + 1e-15:
                     step = float(np.max(np.abs(u_new - u)))

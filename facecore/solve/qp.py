@@ -4,27 +4,40 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import compiled
 from .common import F64
 
 __all__ = ["box_qp"]
 
 
-def box_qp(h: F64, g: F64, lo: F64, hi: F64, x0: F64, max_iter: int | None = None) -> tuple[F64, int]:
+def box_qp(h: F64, g: F64, lo: F64, hi: F64, x0: F64, max_iter: int | None = None, *,
+           jit: bool | None = None) -> tuple[F64, int]:
     """Minimise ``1/2 x'Hx - g'x`` subject to ``lo <= x <= hi``; H (n, n) symmetric positive definite.
 
     A primal active-set method started from ``x0`` (clipped): solve the free variables exactly, step back
     to the first bound crossed, and release a bound whose multiplier has the wrong sign. A variable with
     ``lo == hi`` is held. Finite (no cycling in practice for SPD H) and fast for the n = 39 of a face
     state: each step is one small dense solve. Returns (x, steps).
+
+    Runs compiled (:mod:`facecore.solve._qp_kernel`, the same steps) where numba is available and ``jit``
+    is not False; this numpy version is its reference and fallback.
     """
     n = len(g)
+    limit = 4 * n + 10 if max_iter is None else max_iter
+    if jit is not False and compiled.available():
+        from ._qp_kernel import box_qp as _compiled
+
+        def arr(a: F64) -> F64:
+            return np.ascontiguousarray(a, dtype=np.float64)
+
+        xk, steps_k = _compiled(arr(h), arr(g), arr(lo), arr(hi), arr(x0), int(limit))
+        return xk, int(steps_k)
     x = np.clip(x0, lo, hi).astype(np.float64)
     held = lo >= hi
     grad = h @ x - g
     at_lo = (x <= lo) & ((grad > 0) | held)
     at_hi = (x >= hi) & (grad < 0) & ~held
     bound = at_lo | at_hi | held
-    limit = 4 * n + 10 if max_iter is None else max_iter
     steps = 0
     for steps in range(1, limit + 1):  # noqa: B007 - the count is returned
         free = ~bound
