@@ -16,9 +16,11 @@ from facecore.track import (
     head_rotation,
     image_plane_displacement,
     pick_neutral,
+    projection_rows,
     ray_rotation,
     refine_depth,
     similarity_fit,
+    undo_perspective,
 )
 
 
@@ -131,6 +133,101 @@ def test_track_solver_round_trip(head: fc.Face) -> None:
     assert r[fc.INDEX["head_yaw"]] == 5.0 and r[fc.INDEX["eyelid_l"]] == 0.0
     shut = ts.step(d, [0.0, 1.0], r).state
     assert shut[fc.INDEX["eyelid_l"]] > 0.9 and shut[fc.INDEX["eyelid_r"]] < 0.05
+
+
+def test_model_based_step_recovers_a_turned_face(head: fc.Face) -> None:
+    """What the camera sees the rig's own points do on a head turned 30 degrees (the depth part of each
+    motion showing as sideways motion) comes back as the state that made it, through the image-plane step
+    (``project``): exactly, with no pull toward rest."""
+    from app.track.layout import layout
+
+    ts = TrackSolver(head, layout().fdps, sparsity=0.0)
+    want = fc.from_mapping({"jaw_open": 0.3, "zygomatic_major_l": 0.4, "orbicularis_oris": 0.3})
+    rot = ts.head_frame @ head_rotation(30.0, -5.0, 0.0) @ ts.head_frame.T
+    factor = np.full((ts.k, 3), 1.0)
+    pm = projection_rows(rot, factor)
+    seen = np.einsum("kab,kb->ka", pm, ts._forward(want)[:ts.k] - ts.rest)
+    r = np.zeros(39)
+    for _ in range(10):
+        r = ts.step(seen, [1.0, 1.0], r, project=pm).state
+    for name in ("jaw_open", "zygomatic_major_l", "orbicularis_oris"):
+        assert r[fc.INDEX[name]] == pytest.approx(want[fc.INDEX[name]], abs=0.02), name
+    with pytest.raises(fc.MienError, match="image-plane step"):
+        ts.step(seen[:3], [1.0, 1.0], r, project=pm)
+
+
+def test_undo_perspective_makes_a_pinhole_view_weak_perspective() -> None:
+    """A face seen through a pinhole camera (off the axis, nose nearer than the ears): once undone, the
+    image is the weak-perspective one, a scaled copy of the face's x, y about the face's own depth."""
+    rng = np.random.default_rng(5)
+    face = rng.normal(scale=0.05, size=(20, 3))  # metres, z toward the camera
+    at = np.array([0.08, -0.03, -0.6])  # the face's centre before the camera
+    focal = 800.0
+    cam = face + at
+    img = focal * cam[:, :2] / -cam[:, 2:3]  # pinhole, pixels from the optical centre
+    dist = -(at[2] + face[:, 2].mean())  # the face's (its points' mean) distance
+    z_img = focal * face[:, 2] / dist  # the detector's relative depth, in the image's scale
+    pts = np.concatenate([img, z_img[:, None]], axis=1)[None]
+    weak = undo_perspective(pts, [0.0, 0.0], focal, np.arange(20))[0]
+    want = focal * (face[:, :2] + at[:2]) / dist  # one scale for every point
+    err = np.abs(weak[:, :2] - want).max()
+    raw = np.abs(img - want).max()
+    assert err < 1e-9 * focal and raw > 5.0, (err, raw)  # exact; the pinhole's differs by pixels
+
+
+def test_a_rig_whose_lid_points_ignore_the_eyelid_reads_the_gap_directly(head: fc.Face) -> None:
+    """A lid curve that does not fall (the rig's eyelid does not move its lid points) would read every
+    narrowing as a shut lid; the gap's fraction is then read as the closure."""
+    from app.track.layout import layout
+
+    ts = TrackSolver(head, layout().fdps)
+    ts.gap_curve = [1.0 - ts.closure, 1.0 - ts.closure]
+    r = ts.step(np.zeros((ts.k, 3)), [0.7, 1.0], np.zeros(39)).state
+    assert r[fc.INDEX["eyelid_l"]] == pytest.approx(0.3 - 0.02, abs=0.03)  # less the dead band
+    assert r[fc.INDEX["eyelid_r"]] == 0.0
+
+
+# ----------------------------------------------------------------------------------- the live webcam
+
+def test_no_camera_is_one_line_naming_it(monkeypatch: pytest.MonkeyPatch, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """``mien track --camera N`` where camera N does not exist: one line naming it and why, exit 2,
+    nothing written; the studio's Webcam button gets the same reason (and is greyed out with it)."""
+    import contextlib
+    import io
+
+    from app.cli import main
+    from app.track import stream
+
+    monkeypatch.setattr("app.track.stream.os.path.exists", lambda p: not str(p).startswith("/dev/video"))
+    monkeypatch.setattr("app.track.stream.sys.platform", "linux")
+    assert stream.camera_reason(3) is not None and "/dev/video3" in str(stream.camera_reason(3))
+    assert "0 or more" in str(stream.camera_reason(-1))
+    out = tmp_path / "take.yaml"
+    for args, expect in ((["--camera", "3"], "camera 3: no such camera (no /dev/video3"),
+                         (["--camera", "0", "clip.mp4"], "not both"), ([], "or --camera N")):
+        err = io.StringIO()
+        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+            assert main(["track", *args, "-o", str(out)]) == 2
+        assert len(err.getvalue().strip().splitlines()) == 1 and expect in err.getvalue(), err.getvalue()
+        assert not out.exists()
+    with pytest.raises(stream.VideoError, match="camera 3: no such camera"):
+        stream.record_camera(3, tmp_path / "x.mp4", 1.0)
+    monkeypatch.setattr("app.track.stream.os.path.exists", lambda p: True)
+    assert stream.camera_reason(0) is None
+
+
+def test_the_studio_webcam_button_says_why(monkeypatch: pytest.MonkeyPatch) -> None:
+    pytest.importorskip("imgui_bundle")
+    from app.studio.document import Document
+    from app.studio.panels import track as panel
+    from app.studio.state import StudioState
+    from app.track import stream
+
+    monkeypatch.setattr(stream, "camera_reason", lambda index=0: f"camera {index}: no such camera (test)")
+    st = StudioState(Document(fc.default_face(), None), screenshot_mode=True)
+    assert panel.camera_reason() == "camera 0: no such camera (test)"
+    panel.open_camera(st)
+    assert st.track is not None and not st.track.busy and st.track.message == "camera 0: no such camera (test)"
 
 
 def _frames(scale: float) -> list:  # type: ignore[type-arg]

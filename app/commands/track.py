@@ -2,6 +2,7 @@
 
     mien track VIDEO|FOLDER -o UNIT.yaml [--face FACE.yaml] [--fps N] [--neutral auto|SECONDS]
                [--start S] [--end S] [--fov DEG] [--segment DIR]
+    mien track --camera N [--seconds S] -o UNIT.yaml ...     (a live take from a webcam, then tracked)
 
 MediaPipe Face Mesh follows the face through the frames (one worker process in the landmarks
 environment, ``MIEN_LANDMARK_PYTHON``); per frame the head pose comes from a rigid fit of stable points,
@@ -33,7 +34,12 @@ def _neutral(text: str) -> float | None:
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser("track", help="track a face in a video (or image folder) into a motion unit")
-    p.add_argument("video", metavar="VIDEO|FOLDER", help="a video file, or a folder of images in name order")
+    p.add_argument("video", metavar="VIDEO|FOLDER", nargs="?", default=None,
+                   help="a video file, or a folder of images in name order (or --camera)")
+    p.add_argument("--camera", type=int, default=None, metavar="N",
+                   help="record a take from camera N (0: the first webcam) and track it, instead of VIDEO")
+    p.add_argument("--seconds", type=number(0.1, 600.0, what="seconds"), default=10.0, metavar="S",
+                   help="with --camera: how long the take is (default 10)")
     p.add_argument("-o", "--output", required=True, metavar="UNIT.yaml", help="the unit file to write")
     p.add_argument("--face", metavar="FACE.yaml", help="the rigged face to solve on (default: the built-in head)")
     p.add_argument("--fps", type=fps(240.0), default=None,
@@ -60,15 +66,35 @@ def run(args: argparse.Namespace) -> int:
     from facecore.units import save_unit
     from facecore.yamlio import check_output_folder, check_output_path
 
+    if (args.video is None) == (args.camera is None):
+        raise MienError("give a VIDEO (or an image FOLDER) or --camera N, not both" if args.video is not None
+                        else "give a VIDEO (or an image FOLDER) to track, or --camera N to record one")
     if args.end is not None and not args.end > args.start:
         raise MienError(f"--end {args.end:g} must be after --start {args.start:g}")
+    if args.camera is not None:
+        from app.track.stream import camera_reason
+
+        reason = camera_reason(args.camera)
+        if reason is not None:  # before anything else is read or written
+            raise MienError(reason)
     check_output_path(args.output)
     seg_dir = check_output_folder(args.segment) if args.segment else None
     check_name(args.name)
     face = resolve_face(args.face)
     t0 = time.perf_counter()
-    res = track(args.video, face, fps=args.fps, start=args.start, end=args.end, neutral=args.neutral,
-                name=args.name, fov_deg=args.fov or DEFAULT_FOV_DEG)
+    if args.camera is not None:
+        import tempfile
+
+        from app.track.pipeline import track_camera
+
+        print(f"camera {args.camera}: recording {args.seconds:g} s (start with a relaxed face, looking into the "
+              f"lens)", flush=True)
+        with tempfile.TemporaryDirectory(prefix="mien-camera-") as tmp:
+            res = track_camera(args.camera, face, args.seconds, folder=tmp, neutral=args.neutral, name=args.name,
+                               fov_deg=args.fov or DEFAULT_FOV_DEG)
+    else:
+        res = track(args.video, face, fps=args.fps, start=args.start, end=args.end, neutral=args.neutral,
+                    name=args.name, fov_deg=args.fov or DEFAULT_FOV_DEG)
     wall = time.perf_counter() - t0
     u = res.unit
     n = len(res.times)

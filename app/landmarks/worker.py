@@ -4,6 +4,10 @@ Run as ``PYTHON worker.py IMAGE.png ...`` it prints one JSON object, ``{"faces":
 one entry per image: 478 ``[x, y, z]`` (x, y normalised to the image, x right, y down; z MediaPipe's
 relative depth) or null where no face was found.
 
+Run as ``PYTHON worker.py --record CAMERA OUT.mp4 --seconds S`` it records S seconds of camera number
+CAMERA (OpenCV's ``VideoCapture``) to OUT.mp4 and prints one JSON line (:func:`record`): live capture
+is a recording tracked like any video.
+
 Run as ``PYTHON worker.py --stream SOURCE [--fps N] [--start S] [--end S]`` (SOURCE a video file or a folder
 of images) it tracks one face through the frames in one long-lived Face Mesh (``static_image_mode=False``:
 after the first frame it follows the face instead of detecting it anew, several times faster) and streams
@@ -156,9 +160,63 @@ def stream(source: str, fps: float | None = None, start: float = 0.0, end: float
     return 0
 
 
+#: A camera that reports no frame rate (or a silly one) is taken to run at this.
+CAMERA_FPS = 30.0
+
+
+def record(source: str, out_path: str, seconds: float) -> int:
+    """Record ``seconds`` of camera ``source`` (a device number; a video file stands in for one in the
+    tests) to the MP4 ``out_path``, then print one JSON line, ``{"frames", "fps", "width", "height"}``, or
+    ``{"error": REASON}`` (exit 2). The length is counted in frames at the camera's own rate (a camera
+    delivers frames at that rate; counting them needs no clock)."""
+    import cv2
+
+    dev: int | str = int(source) if source.isdigit() else source
+    cap = cv2.VideoCapture(dev)
+    if not cap.isOpened():
+        print(json.dumps({"error": "the camera cannot be opened (in use by another program, or no access)"}))
+        return 2
+    try:
+        rate = float(cap.get(cv2.CAP_PROP_FPS) or 0.0)
+        if not (0 < rate < 1000):
+            rate = CAMERA_FPS
+        ok, bgr = cap.read()
+        if not ok or bgr is None:
+            print(json.dumps({"error": "the camera opened but gave no picture"}))
+            return 2
+        h, w = bgr.shape[:2]
+        writer = cv2.VideoWriter(out_path, cv2.VideoWriter_fourcc(*"mp4v"), rate, (w, h))
+        if not writer.isOpened():
+            print(json.dumps({"error": f"cannot write {out_path}"}))
+            return 2
+        n, want = 0, max(1, int(round(seconds * rate)))
+        try:
+            while bgr is not None and n < want:
+                writer.write(bgr)
+                n += 1
+                ok, bgr = cap.read()
+                if not ok:
+                    bgr = None
+        finally:
+            writer.release()
+    finally:
+        cap.release()
+    print(json.dumps({"frames": n, "fps": rate, "width": int(w), "height": int(h)}))
+    return 0
+
+
 def main(argv: list[str]) -> int:
     import cv2
 
+    if argv and argv[0] == "--record":
+        import argparse
+
+        p = argparse.ArgumentParser(prog="worker.py --record")
+        p.add_argument("source")
+        p.add_argument("out")
+        p.add_argument("--seconds", type=float, default=10.0)
+        a = p.parse_args(argv[1:])
+        return record(a.source, a.out, a.seconds)
     if argv and argv[0] == "--stream":
         import argparse
 

@@ -36,7 +36,7 @@ from facecore.track import (
 from facecore.units import Unit
 
 from .layout import Layout, layout, to_points
-from .stream import Frame, LandmarkStream, VideoError
+from .stream import Frame, LandmarkStream, VideoError, record_camera
 
 F64 = NDArray[np.float64]
 
@@ -110,6 +110,21 @@ def track(source: str | os.PathLike[str], face: Face, *, fps: float | None = Non
     out = solve_frames(frames, width, height, face, neutral=neutral, source=str(source),
                        name=name or path.stem or "tracked", fps=rate, fov_deg=fov_deg)
     out.timings["detect_s"] = t1 - t0
+    return out
+
+
+def track_camera(index: int, face: Face, seconds: float, *, folder: str | os.PathLike[str],
+                 neutral: float | None = None, name: str | None = None,
+                 fov_deg: float | None = DEFAULT_FOV_DEG) -> Tracked:
+    """Record ``seconds`` of camera ``index`` to ``folder/camera-N.mp4`` (the landmark worker's OpenCV),
+    then track that take as any video (:func:`track`). Start the take with a second of relaxed face
+    looking into the lens, for the automatic neutral."""
+    path = Path(folder) / f"camera-{index}.mp4"
+    record_camera(index, path, seconds)
+    out = track(path, face, neutral=neutral, name=name or f"camera{index}", fov_deg=fov_deg)
+    prov = out.unit.provenance["track"]  # type: ignore[index]
+    prov["source"] = f"camera {index}"
+    out.unit.description = f"tracked live from camera {index}"
     return out
 
 
@@ -219,10 +234,10 @@ def solve_frames(frames: Sequence[Frame], width: int, height: int, face: Face, *
         for _ in range(FIRST_FRAME_STEPS if i == 0 else 1):
             if MODEL_BASED:
                 g = np.sqrt(factor[:, 0] * factor[:, 1])[:, None]
-                step = ts.step(seen[i, rows] * g, lid[i], prev, tuple(angles[i]),  # type: ignore[arg-type]
+                step = ts.step(seen[i, rows] * g, lid[i], prev, tuple(angles[i]),
                                project=projection_rows(poses[i][1], factor))
             else:
-                step = ts.step(disp[i, rows] * factor, lid[i], prev, tuple(angles[i]))  # type: ignore[arg-type]
+                step = ts.step(disp[i, rows] * factor, lid[i], prev, tuple(angles[i]))
             prev = step.state
         states[i], residual[i] = step.state, step.residual
     t_end = time.perf_counter()

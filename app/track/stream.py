@@ -32,6 +32,65 @@ class VideoError(MienError):
     """A video (or image folder) that cannot be tracked: the message names the file and the reason."""
 
 
+#: The longest live take (seconds): a recording, tracked when it ends, so it is held in memory then.
+MAX_CAMERA_SECONDS = 600.0
+CAMERA_TIMEOUT_S = 30.0  # beyond the take itself: opening the camera and writing the file
+
+
+def camera_reason(index: int = 0) -> str | None:
+    """None where camera ``index`` may exist, else why it cannot be used, in one line. On Linux a camera
+    is a ``/dev/videoN`` device; elsewhere only opening it tells (:func:`record_camera`)."""
+    if index < 0:
+        return f"camera {index}: a camera number is 0 or more"
+    if sys.platform.startswith("linux") and not os.path.exists(f"/dev/video{index}"):
+        found = sorted(n for n in os.listdir("/dev") if n.startswith("video")) if os.path.isdir("/dev") else []
+        where = f"this machine has {', '.join('/dev/' + n for n in found)}" if found else "this machine has none"
+        return f"camera {index}: no such camera (no /dev/video{index}; {where})"
+    return None
+
+
+def record_camera(index: int, path: str | os.PathLike[str], seconds: float) -> dict[str, Any]:
+    """Record ``seconds`` of camera ``index`` to the MP4 ``path`` in the landmark worker (which has OpenCV):
+    {"frames", "fps", "width", "height"}. A missing or busy camera is a :class:`VideoError` (one line)."""
+    reason = camera_reason(index)
+    if reason is not None:
+        raise VideoError(reason)
+    return record_source(str(index), path, seconds, f"camera {index}")
+
+
+def record_source(source: str, path: str | os.PathLike[str], seconds: float, name: str) -> dict[str, Any]:
+    """:func:`record_camera` for any source OpenCV opens (a device number, or a video file standing in
+    for a camera in the tests); ``name`` is what messages call it."""
+    if not (0 < seconds <= MAX_CAMERA_SECONDS):
+        raise VideoError(f"{name}: a take is more than 0 and at most {MAX_CAMERA_SECONDS:g} seconds, got {seconds:g}")
+    where = backend()
+    python = sys.executable if where == "in-process" else where
+    env = dict(os.environ)
+    env.pop("PYTHONPATH", None)
+    try:
+        res = subprocess.run([python, str(WORKER), "--record", source, os.fspath(path), "--seconds", repr(seconds)],
+                             capture_output=True, stdin=subprocess.DEVNULL, env=env,
+                             timeout=seconds + CAMERA_TIMEOUT_S)
+    except subprocess.TimeoutExpired:
+        raise VideoError(f"{name}: no picture within {seconds + CAMERA_TIMEOUT_S:g} s") from None
+    except OSError as e:
+        raise DetectorMissing(f"{ENV_PYTHON}={python}: the landmark worker did not start ({e}); "
+                              f"{INSTALL_HINT}") from None
+    lines = [ln for ln in res.stdout.decode("utf-8", "replace").splitlines() if ln.strip()]
+    try:
+        head = json.loads(lines[-1]) if lines else None
+    except ValueError:
+        head = None
+    if not isinstance(head, dict):
+        err = [ln for ln in res.stderr.decode("utf-8", "replace").splitlines() if ln.strip()]
+        if err and ("No module named 'cv2'" in err[-1] or "No module named 'mediapipe'" in err[-1]):
+            raise DetectorMissing(f"{ENV_PYTHON} has no OpenCV; {INSTALL_HINT}")
+        raise VideoError(f"{name}: the recorder stopped ({(err[-1][:200] if err else 'no output')})")
+    if "error" in head:
+        raise VideoError(f"{name}: {head['error']}")
+    return head
+
+
 @dataclass
 class Frame:
     index: int  # frame number in the source

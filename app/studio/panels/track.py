@@ -4,13 +4,13 @@ frame, the character following; Record writes the tracked curves onto the timeli
 Tracking runs ``mien track``'s pipeline (:mod:`app.track.pipeline`) on a background thread (the detector
 runs in its own process anyway); the panel polls it. Scrubbing puts the tracked state of the frame into
 the pose with ``controls.set`` (one slider gesture is one undo step); Record is one ``keys.replace`` from
-the playhead on (one undo step), on the controls the clip moves. The webcam button is greyed out, with
-the reason, where no camera exists.
+the playhead on (one undo step), on the controls the clip moves. The Webcam button records a take from
+the first camera (the landmark worker's OpenCV) and tracks it like a video; it is greyed out, with the
+reason, where no camera exists.
 """
 
 from __future__ import annotations
 
-import glob
 import threading
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,6 +31,9 @@ if TYPE_CHECKING:
 DISPLAY_WIDTH = 320
 #: A control is recorded when the clip moves it by more than this fraction of its range.
 RECORD_MIN_MOTION = 0.005
+#: The webcam the Webcam button records from, and how long a take is (seconds).
+CAMERA = 0
+CAMERA_TAKE_S = 10.0
 #: Keys kept where linear interpolation reproduces the samples within this (range-scaled) tolerance.
 RECORD_TOLERANCE = 0.002
 
@@ -51,6 +54,7 @@ class TrackSession:
     texture_frame: int = -1
     thread: threading.Thread | None = None
     box: dict[str, Any] = field(default_factory=dict)
+    takes: Any = None  # tempfile.TemporaryDirectory holding the last webcam take (shown until the next)
 
 
 def session(st: StudioState) -> TrackSession:
@@ -61,10 +65,10 @@ def session(st: StudioState) -> TrackSession:
 
 
 def camera_reason() -> str | None:
-    """None where a camera exists, else why the webcam cannot be used (one line)."""
-    if not glob.glob("/dev/video*"):
-        return "no camera on this machine (no /dev/video*)"
-    return "live webcam capture is not built yet: record a video and open it"
+    """None where the first camera may exist, else why the webcam cannot be used (one line)."""
+    from app.track.stream import camera_reason as reason
+
+    return reason(CAMERA)
 
 
 def _display_frames(path: str, fps: float | None) -> tuple[list[np.ndarray], float]:
@@ -89,23 +93,48 @@ def _display_frames(path: str, fps: float | None) -> tuple[list[np.ndarray], flo
 
 def open_video(st: StudioState, path: str) -> None:
     """Start tracking ``path`` onto the document's face (in the background; the panel shows progress)."""
-    s = session(st)
-    if s.busy:
-        return
     path = path.strip()
     if not path:
-        s.message = "give a video file or an image folder"
+        session(st).message = "give a video file or an image folder"
+        return
+    _start(st, path, None)
+
+
+def open_camera(st: StudioState, index: int = CAMERA, seconds: float = CAMERA_TAKE_S) -> None:
+    """Record a ``seconds`` take from camera ``index``, then track it like a video (in the background)."""
+    reason = camera_reason() if index == CAMERA else None
+    if reason is not None:
+        session(st).message = reason
+        return
+    _start(st, f"camera {index}", (index, seconds))
+
+
+def _start(st: StudioState, path: str, camera: tuple[int, float] | None) -> None:
+    s = session(st)
+    if s.busy:
         return
     face = st.face
     s.busy, s.message, s.source, s.box = True, "", path, {}
     box = s.box
+    if camera is not None:
+        import tempfile
+
+        if s.takes is not None:
+            s.takes.cleanup()
+        s.takes = tempfile.TemporaryDirectory(prefix="mien-camera-")
+    folder = None if s.takes is None else s.takes.name
 
     def work() -> None:
-        from app.track.pipeline import track
+        from app.track.pipeline import track, track_camera
 
         try:
-            res = track(path, face)
-            frames, scale = _display_frames(path, None)
+            if camera is None:
+                res, video = track(path, face), path
+            else:
+                assert folder is not None
+                res = track_camera(camera[0], face, camera[1], folder=folder)
+                video = str(Path(folder) / f"camera-{camera[0]}.mp4")
+            frames, scale = _display_frames(video, None)
             box["result"] = (res, frames, scale)
         except MienError as e:
             box["error"] = str(e)
@@ -204,15 +233,21 @@ def track_panel(st: StudioState) -> None:
         open_video(st, s.path_input)
     imgui.end_disabled()
     reason = camera_reason()
-    imgui.begin_disabled(reason is not None)
-    imgui.button("Webcam##track_webcam")
+    imgui.begin_disabled(reason is not None or s.busy)
+    if imgui.button("Webcam##track_webcam"):
+        open_camera(st)
     imgui.end_disabled()
+    if reason is None and imgui.is_item_hovered(imgui.HoveredFlags_.allow_when_disabled):
+        imgui.set_tooltip(f"Record a {CAMERA_TAKE_S:g} s take from camera {CAMERA} and track it (start with a "
+                          f"relaxed face, looking into the lens)")
     if reason is not None:
         imgui.same_line()
         imgui.push_text_wrap_pos(0.0)
         imgui.text_disabled(reason)
         imgui.pop_text_wrap_pos()
-    if s.busy:
+    if s.busy and (s.source or "").startswith("camera "):
+        imgui.text(f"Recording {CAMERA_TAKE_S:g} s from {s.source}, then tracking it ...")
+    elif s.busy:
         imgui.text(f"Tracking {Path(s.source or '').name} ... (the detector runs in its own process)")
     if s.message:
         imgui.text_colored(imgui.ImVec4(1.0, 0.55, 0.1, 1.0), s.message)
@@ -261,3 +296,6 @@ def release(st: StudioState) -> None:
     if s is not None and s.texture is not None:
         s.texture.release()
         s.texture = None
+    if s is not None and s.takes is not None and not s.busy:
+        s.takes.cleanup()
+        s.takes = None
