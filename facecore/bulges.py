@@ -278,7 +278,8 @@ def _outer(lay: FaceLayout, cell_es: float = 0.04) -> F64:
 def _face_skin(lay: FaceLayout, soft: NDArray[np.bool_]) -> NDArray[np.bool_]:
     """(V,) the soft vertices (``soft`` (V,)) of the mesh pieces that carry the face's own skin: the
     connected pieces holding the soft vertex nearest each skin feature point (chin, brows, nose wings, mouth
-    corners). A mouth bag, tongue or gums that a mesh labels skin (ICT's are separate pieces) is left out."""
+    corners, lid margins: ICT's lids are pieces of their own). A mouth bag, tongue or gums that a mesh labels
+    skin (ICT's are separate pieces) is left out."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 
@@ -288,7 +289,7 @@ def _face_skin(lay: FaceLayout, soft: NDArray[np.bool_]) -> NDArray[np.bool_]:
     _, comp = connected_components(graph, directed=False)
     cand = np.flatnonzero(soft)
     keep: set[int] = set()
-    for k in ("2.1", "4.1", "4.2", "9.1", "9.2", "8.3", "8.4"):
+    for k in ("2.1", "4.1", "4.2", "9.1", "9.2", "8.3", "8.4", "3.1", "3.2", "3.3", "3.4"):
         if k in lay.points and cand.size:
             keep.add(int(comp[cand[np.argmin(np.linalg.norm(lay.full_rest[cand] - lay.points[k], axis=1))]]))
     out: NDArray[np.bool_] = soft & np.isin(comp, list(keep))
@@ -375,7 +376,8 @@ def build_bulge_rig(rest: F64, faces: NDArray[np.integer], labels: NDArray[np.in
     c2 = lay.P("2.10")
     ry = 0.55 * (lay.P("8.2")[1] - lay.P("2.1")[1])
     ell = np.hypot(x / 0.34, (y - c2[1]) / max(float(ry), 1e-6))
-    chin = (1.0 - smoothstep(0.15, 0.9, ell)) * facing
+    # Not under the jaw: the underside at the same (x, y) runs back toward the neck.
+    chin = (1.0 - smoothstep(0.15, 0.9, ell)) * facing * smoothstep(-0.35, -0.2, z - float(c2[2]))
     left = smoothstep(-0.08, 0.08, x)
     put("chin_l", chin * left, normal_and_up(_CHIN))
     put("chin_r", chin * (1.0 - left), normal_and_up(_CHIN))

@@ -1,15 +1,19 @@
 """The GPU deformation equals facecore.deform (SPEC.md section 2): positions within 1e-5 of the head's
 height and normals within 1e-3, for random states over all 39 controls, in range, at the range ends and
-out of range (the shader clamps exactly as facecore does). Runs headless through EGL (llvmpipe in CI)."""
+out of range (the shader clamps exactly as facecore does), on the built-in head, the synthetic face and
+ICT-FaceKit's head; the skin's secondary motion (facecore.bulges) included, and left out exactly when the
+rig turns it off. Runs headless through EGL (llvmpipe in CI)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from ict_head import ict_or_skip
 
 import facecore as fc
 from app.render.context import headless_context
 from app.render.renderer import FaceRenderer
+from facecore.bulges import BULGES, with_secondary
 
 pytestmark = pytest.mark.gl
 
@@ -29,9 +33,12 @@ def ctx():
     return headless_context()
 
 
-@pytest.fixture(scope="module", params=["builtin", "synthetic"])
+@pytest.fixture(scope="module", params=["builtin", "synthetic", "ict"])
 def renderer(request, ctx):
-    face = builtin_or_synthetic() if request.param == "builtin" else fc.synthetic_face()
+    if request.param == "ict":
+        face = ict_or_skip(request)
+    else:
+        face = builtin_or_synthetic() if request.param == "builtin" else fc.synthetic_face()
     fr = FaceRenderer(ctx, face)
     yield fr
     fr.release()
@@ -60,6 +67,14 @@ def states(seed: int = 7) -> list[tuple[str, np.ndarray]]:
     idx = [c.index for c in fc.CONTROLS if c.group in ("FJ", "FH", "FE")]
     r[idx] = lo[idx]
     out.append(("rigid at lo", r))
+    # Every control that drives the skin's secondary motion at its upper end, and one side alone.
+    drivers = sorted({n for b in BULGES for n, _ in b.drive})
+    r = fc.zeros()
+    r[[fc.INDEX[n] for n in drivers]] = hi[[fc.INDEX[n] for n in drivers]]
+    out.append(("secondary drivers at hi", r))
+    r = fc.zeros()
+    r[[fc.INDEX[n] for n in drivers if n.endswith("_l")]] = 0.2
+    out.append(("secondary drivers, left", r))
     return out
 
 
@@ -89,6 +104,25 @@ def test_the_deformation_actually_moves_the_face(renderer: FaceRenderer):
     moved = np.linalg.norm(renderer.positions() - face.rest, axis=1)
     assert moved.max() > 0.01 * face.height
     assert np.count_nonzero(moved > 1e-4 * face.height) > face.n_vertices // 20
+
+
+def test_secondary_motion_off_is_the_muscles_alone_on_the_gpu(renderer: FaceRenderer, ctx):
+    """A rig with the secondary motion off (gain 0) packs no secondary regions, and the GPU then draws
+    what the CPU draws without it; on, it moves the face visibly more (the parity above covers it)."""
+    face = renderer.face
+    off = with_secondary(face, 0.0)
+    fr = FaceRenderer(ctx, off)
+    try:
+        assert not fr.packed.attributes["in_bulge_ids"].any()
+        r = states()[-2][1]
+        fr.update(r)
+        want = fc.deform(off, r)
+        assert np.abs(fr.positions() - want).max() <= POS_TOL * face.height
+        if renderer.packed.attributes["in_bulge_ids"].any():
+            renderer.update(r)
+            assert np.abs(renderer.positions() - fr.positions()).max() > 1e-3 * face.height
+    finally:
+        fr.release()
 
 
 def test_out_of_range_equals_its_clamped_state(renderer: FaceRenderer):
