@@ -4,6 +4,7 @@
     python scripts/make_doc_reference.py            # rewrite the generated parts (what `make docs` runs)
     python scripts/make_doc_reference.py --check    # exit 1 and name each stale file, write nothing
     python scripts/make_doc_reference.py --measure  # measure again first (minutes), then rewrite
+    python scripts/make_doc_reference.py --measure-track  # only the tracking closed loop (minutes)
 
 What it writes:
 
@@ -298,6 +299,59 @@ def measure_exports(values: dict[str, dict[str, object]]) -> None:
             values[f"skinned.{key}.error_mm"] = _v(float(m.group(5)), f"{m.group(5)} mm", cmd)
 
 
+#: ICT-FaceKit's neutral head, for the closed loop on a second head (tests/conftest.py's ``ict_face``).
+ICT_OBJ = ROOT.parent / "shared" / "meshes" / "ict_facekit" / "generic_neutral_mesh.obj"
+ICT_LANDMARKS = ROOT / "tests" / "data" / "ict_facekit.landmarks.yaml"
+ICT_KEPT = 24591  # its own parts; the helper shells and lashes after them would hide the eyes
+
+
+def measure_track(values: dict[str, dict[str, object]]) -> None:
+    """The closed loop of docs/track.md (tests/test_track_loop.py's clips and criteria) on the built-in
+    head and on the ICT head: ``track.HEAD.CLIP.CONTROL.corr|key|deg`` and ``track.HEAD.CLIP.still``.
+    Needs EGL and the detector (MIEN_LANDMARK_PYTHON); a few minutes."""
+    import facecore as fc
+    from app.cli import main as mien
+    from app.track.clips import facs_clip, speech_turn_clip
+    from app.track.loop import closed_loop, criteria, write_head_ply
+
+    units = {"facs": facs_clip(0), "speech": speech_turn_clip()}
+    with tempfile.TemporaryDirectory() as tmp:
+        write_head_ply(ICT_OBJ, Path(tmp) / "ict.ply", ICT_KEPT)
+        face_yaml = str(Path(tmp) / "ict.face.yaml")
+        assert mien(["rig", str(Path(tmp) / "ict.ply"), "--landmarks", str(ICT_LANDMARKS), "-o", face_yaml]) == 0
+        for head, face in (("builtin", fc.default_face()), ("ict", fc.load_face(face_yaml))):
+            folder = Path(tmp) / head
+            folder.mkdir()
+            got = criteria(closed_loop(face, units, folder), units)
+            src = f"app.track.loop.criteria on the {head} head (tests/test_track_loop.py's clips)"
+            for key, v in got.items():
+                unit = key.rsplit(".", 1)[-1]
+                text = {"corr": f"{v:.2f}", "key": f"{v:.1f} %", "deg": f"{v:.2f}", "still": f"{v:.2f} %"}[unit]
+                values[f"track.{head}.{key}"] = _v(round(v, 4), text, src)
+    track_summary(values)
+
+
+#: The controls docs/track.md names on their own; the summary covers the other muscles the facs clip moves.
+TRACK_NAMED = ("jaw_open", "eyelid_l", "eyelid_r", "zygomatic_major_l", "zygomatic_major_r", "orbicularis_oris")
+
+
+def track_summary(values: dict[str, dict[str, object]]) -> None:
+    """From the closed loop's correlations, per head, the other muscles of the facs clip:
+    ``track.HEAD.facs.others.{min,max,met,n}``."""
+    for head in ("builtin", "ict"):
+        corr = {k.split(".")[3]: float(v["value"]) for k, v in values.items()  # type: ignore[arg-type]
+                if k.startswith(f"track.{head}.facs.") and k.endswith(".corr")}
+        others = [c for name, c in corr.items() if name not in TRACK_NAMED]
+        if not others:
+            continue
+        src = f"the facs clip's correlations on the {head} head, less {', '.join(TRACK_NAMED)}"
+        values[f"track.{head}.facs.others.min"] = _v(min(others), f"{min(others):.2f}", src)
+        values[f"track.{head}.facs.others.max"] = _v(max(others), f"{max(others):.2f}", src)
+        met = sum(c >= 0.9 for c in others)
+        values[f"track.{head}.facs.others.met"] = _v(met, str(met), src + ", at least 0.9")
+        values[f"track.{head}.facs.others.n"] = _v(len(others), str(len(others)), src)
+
+
 def measure() -> None:
     """Run the measurements (minutes) and write docs/_generated/measured.json and bench.json."""
     import facecore as fc
@@ -335,6 +389,7 @@ def measure() -> None:
     values["packing.attributes"] = _v(len(packing.DEFORM_ATTRIBUTES), str(len(packing.DEFORM_ATTRIBUTES)),
                                       "len(DEFORM_ATTRIBUTES)")
     measure_exports(values)
+    measure_track(values)
     with tempfile.TemporaryDirectory() as tmp:
         bench_cmd = ["bench", "--quick", "--json", str(Path(tmp) / "bench.json")]
         env_cmd = ["xvfb-run", "-a", "-s", "-screen 0 1600x1000x24"] if not os.environ.get("DISPLAY") else []
@@ -467,12 +522,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--measure", action="store_true", help="measure first (mien bench --quick, exports)")
     ap.add_argument("--measure-exports", action="store_true",
                     help="measure the glTF exports again only (a minute), keeping the other numbers")
+    ap.add_argument("--measure-track", action="store_true",
+                    help="measure the tracking closed loop again only (minutes), keeping the other numbers")
     args = ap.parse_args(argv)
     if args.measure:
         measure()
-    elif args.measure_exports:
+    elif args.measure_exports or args.measure_track:
         doc = json.loads(MEASURED_JSON.read_text())
-        measure_exports(doc["values"])
+        if args.measure_exports:
+            measure_exports(doc["values"])
+        if args.measure_track:
+            doc["values"] = {k: v for k, v in doc["values"].items() if not k.startswith("track.")}
+            measure_track(doc["values"])
         doc["machine"] = machine()
         MEASURED_JSON.write_text(json.dumps(doc, indent=2, sort_keys=True) + "\n")
     if args.check:

@@ -39,3 +39,27 @@ def synth_or_head(request: pytest.FixtureRequest, synth: fc.Face) -> fc.Face:
     from facecore.head import default_face
 
     return default_face()
+
+
+ICT_OBJ = os.path.join(os.path.dirname(__file__), "..", "..", "shared", "meshes", "ict_facekit",
+                       "generic_neutral_mesh.obj")
+ICT_LANDMARKS = os.path.join(os.path.dirname(__file__), "data", "ict_facekit.landmarks.yaml")
+#: The ICT head's own parts (face, head, mouth, eye sockets, gums, tongue, teeth, eyeballs: its README's
+#: vertex ranges); from here on its transparent helper shells and lashes, which drawn opaque would hide the
+#: eyes (TECH_NOTES "Real meshes").
+ICT_KEPT = 24591
+
+
+@pytest.fixture(scope="session")
+def ict_face(tmp_path_factory: pytest.TempPathFactory) -> fc.Face:
+    """ICT-FaceKit's neutral head (``../shared/meshes/ict_facekit/``, not shipped) rigged once per session
+    by ``mien rig`` from its hand-placed feature points, without its helper shells."""
+    if not os.path.isfile(ICT_OBJ):
+        pytest.skip(f"{ICT_OBJ} is not here")
+    from app.cli import main
+    from app.track.loop import write_head_ply
+
+    d = tmp_path_factory.mktemp("ict_face")
+    write_head_ply(ICT_OBJ, d / "ict.ply", ICT_KEPT)
+    assert main(["rig", str(d / "ict.ply"), "--landmarks", ICT_LANDMARKS, "-o", str(d / "ict.face.yaml")]) == 0
+    return fc.load_face(d / "ict.face.yaml")

@@ -7,12 +7,11 @@ view) up, down and out by 2, 5 and 10 mm, 1 mm a step, then the settling step of
 - locality: no head control, no control of the other side, no control whose column at the point is under
   5 % of the largest changes (by 0.5 % of its range); at most 3 controls change by 1 %;
 - far points (4 cm away, not riding the dragged point's rigid part) move less than 0.2 mm.
-The same drags on the ICT head (``../shared/meshes/ict_facekit/``, rigged from its hand-placed points).
+The same drags on the ICT head (``../shared/meshes/ict_facekit/``, rigged from its hand-placed points:
+tests/conftest.py's ``ict_face``).
 """
 
 from __future__ import annotations
-
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,9 +22,6 @@ from facecore.solve import Solver
 from facecore.solve.drag import FAR_RADIUS, control_sides, mirror_pairs, point_sides, riding_along
 
 VIEW = np.array([0.0, 0.0, -1.0])
-ROOT = Path(__file__).resolve().parent.parent
-ICT_OBJ = ROOT.parent / "shared" / "meshes" / "ict_facekit" / "generic_neutral_mesh.obj"
-ICT_LANDMARKS = ROOT / "tests" / "data" / "ict_facekit.landmarks.yaml"
 GROUPS = ("2", "3", "4", "5", "8", "9")
 
 
@@ -58,22 +54,10 @@ def test_every_face_point_three_directions_three_lengths(solver: Solver) -> None
     check_drags(solver, drift_limit=0.2e-3)  # measured: 0.12 mm
 
 
-@pytest.fixture(scope="module")
-def ict(tmp_path_factory: pytest.TempPathFactory) -> Face:
-    if not ICT_OBJ.is_file():
-        pytest.skip(f"{ICT_OBJ} is not here")
-    from app.cli import main
-
-    out = tmp_path_factory.mktemp("ict") / "ict.face.yaml"
-    assert main(["rig", str(ICT_OBJ), "--landmarks", str(ICT_LANDMARKS), "-o", str(out)]) == 0
-    face: Face = fc.load_face(out)
-    return face
-
-
-def test_the_ict_head_drags_as_the_built_in_head_does(ict: Face) -> None:
+def test_the_ict_head_drags_as_the_built_in_head_does(ict_face: Face) -> None:
     """Item 5 on a production head rigged from its feature points. Measured: every reachable target within
     0.3 mm (the worst 0.22 mm), followed within 0.25 mm; far points drift less than a micrometre."""
-    check_drags(Solver(ict), drift_limit=0.2e-3)
+    check_drags(Solver(ict_face), drift_limit=0.2e-3)
 
 
 def check_drags(s: Solver, drift_limit: float) -> None:
