@@ -27,7 +27,7 @@ step needs no pass through the rigid chain (:meth:`Solver._rigid_map`).
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -74,6 +74,15 @@ class Gesture:
     active: NDArray[np.bool_]
     refused: dict[int, float] = field(default_factory=dict)
     all_refused: float = 0.0  # the miss when trying every candidate at once did not help (0: never)
+    # What follows from the anchor's Jacobian alone (candidates, riding points), per dragged set and options
+    _memo: dict[tuple[object, ...], NDArray[np.bool_]] = field(default_factory=dict)
+
+    def memo(self, key: tuple[object, ...], make: Callable[[], NDArray[np.bool_]]) -> NDArray[np.bool_]:
+        """``make()`` once per key for this gesture (its result depends only on the anchor's points and
+        Jacobian and on the key); a copy, so a caller cannot change what later steps get."""
+        if key not in self._memo:
+            self._memo[key] = make()
+        return self._memo[key].copy()
 
 
 def point_sides(solver: Solver) -> I64:
@@ -183,7 +192,7 @@ def drag(solver: Solver, previous: ArrayLike, moved: Mapping[str, ArrayLike], *,
     keep = s.ids if hold is True else () if hold is False else tuple(hold)
     gap = np.linalg.norm(s.rest[:, None, :] - s.rest[dragged][None, :, :], axis=2).min(axis=1)
     fall = np.minimum(1.0, (gap / (s.hold_radius * s.mouth_width)) ** 2) * s.hold_weight
-    riding = riding_along(s, g, dragged)
+    riding = g.memo(("riding", dragged.tobytes()), lambda: riding_along(s, g, dragged))
     fall[(gap >= FAR_RADIUS * s.mouth_width) & ~riding] = FAR_WEIGHT
     fall[riding] = 0.0  # they ride the dragged point's rigid part: they must move with it, so none is held
     # The held points in one go (a drag step holds dozens; a Python loop over them was a tenth of the step).
@@ -195,7 +204,8 @@ def drag(solver: Solver, previous: ArrayLike, moved: Mapping[str, ArrayLike], *,
     metric = np.concatenate([np.array(metrics, dtype=np.float64).reshape(-1, 3, 3),
                              np.broadcast_to(np.eye(3), (len(held), 3, 3))])
     # 2. The candidates for these dragged points (once per gesture and set of dragged points).
-    cand = _candidates(s, g, dragged, m_one, locked, mirror)
+    cand = g.memo(("candidates", dragged.tobytes(), m_one.tobytes(), locked.tobytes(), mirror),
+                  lambda: _candidates(s, g, dragged, m_one, locked, mirror))
     active = g.active & cand
 
     def miss(pts: F64) -> float:
