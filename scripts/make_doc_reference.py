@@ -118,7 +118,7 @@ FILES = """\
 | autosave | `$MIEN_DATA_DIR/autosave.yaml` | the studio, every 20 s while there are unsaved changes; offered for recovery at the next start, removed on a clean exit or save |
 | your units | `$MIEN_DATA_DIR/units/NAME.yaml` | *Save as unit*, the Library's ADD and MUL |
 | built-in head cache | `$MIEN_CACHE_DIR/head-v<version>-<hash>.npz` | any command on first use; the key hashes the generator's and rig template's source, so a change rebuilds it |
-| compiled forward model | numba's cache: `facecore/__pycache__/*.nbi, *.nbc` beside the source (or numba's user cache when that folder is read-only) | `make` once after installing, else the first CPU frame of a fresh install (tens of seconds on a small machine); numba recompiles when the source changes |
+| compiled forward model and solver loops | numba's cache: `facecore/__pycache__/*.nbi, *.nbc` and `facecore/solve/__pycache__/` beside the source (or numba's user cache when those folders are read-only) | `make` once after installing, else the first CPU frame, drag or solve of a fresh install (tens of seconds on a small machine); numba recompiles when the source changes |
 | presets | `presets/` in a clone, `app/_data/presets/` in an installed wheel | `scripts/make_presets.py` |
 
 A unit argument that is not a file is looked up as a preset name (`mien render happy` reads
