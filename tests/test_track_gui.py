@@ -54,6 +54,7 @@ def test_track_panel_open_scrub_record_undo(tmp_path: Path) -> None:
         ctx.window_focus("//Track")
         ctx.yield_(2)
         ctx.item_input_value("//Track/##track_path", str(video))
+        ctx.item_input_value("//Track/camera FOV##track_fov", 25.0)  # the render camera's
         ctx.item_click("//Track/Open##track_open")
         for _ in range(3000):  # frames, not seconds: the background track finishes in a few seconds
             ctx.yield_()
@@ -65,6 +66,8 @@ def test_track_panel_open_scrub_record_undo(tmp_path: Path) -> None:
         ctx.item_input_value("//Track/##track_frame", 15)
         ctx.yield_(3)
         out["jaw_at_15"] = st.doc.value("jaw_open")
+        out["tracked_jaw_at_15"] = float(st.track.result.states[15, fc.INDEX["jaw_open"]])
+        out["fov"] = st.track.fov_deg
         out["scrub_steps"] = len(st.doc.history.undo_stack)
         ctx.item_click("//Track/Record##track_record")
         ctx.yield_(2)
@@ -80,7 +83,10 @@ def test_track_panel_open_scrub_record_undo(tmp_path: Path) -> None:
     with studio.window_gl():
         studio.open_window(lambda: testing.run(test_function=test, runner_params=rp, add_ons_params=studio.add_ons()))
     assert out["message"] == "" and out["frames"] == 17
-    assert out["jaw_at_15"] > 0.3, "scrubbing to an open-jaw frame puts the jaw into the pose"
+    # Scrubbing puts the tracked frame's state into the pose (how close that state is to the rendered one
+    # is the closed loop's business, tests/test_track_loop.py): the jaw of an open-jaw frame, clearly open.
+    assert out["fov"] == 25.0
+    assert out["jaw_at_15"] == pytest.approx(out["tracked_jaw_at_15"]) and out["jaw_at_15"] > 0.15
     assert out["scrub_steps"] == 1 and out["record_steps"] == 2
     assert out["keyed"] and out["unkeyed"]
     assert out["after_undo"] == out["before"]

@@ -43,6 +43,7 @@ class TrackSession:
     """The panel's session (not saved): the video, the tracked result, the frame shown."""
 
     path_input: str = ""
+    fov_deg: float = 50.0  # the camera's vertical field of view (mien track --fov)
     source: str | None = None
     busy: bool = False
     message: str = ""
@@ -114,6 +115,7 @@ def _start(st: StudioState, path: str, camera: tuple[int, float] | None) -> None
     if s.busy:
         return
     face = st.face
+    fov = float(s.fov_deg)
     s.busy, s.message, s.source, s.box = True, "", path, {}
     box = s.box
     if camera is not None:
@@ -129,10 +131,10 @@ def _start(st: StudioState, path: str, camera: tuple[int, float] | None) -> None
 
         try:
             if camera is None:
-                res, video = track(path, face), path
+                res, video = track(path, face, fov_deg=fov), path
             else:
                 assert folder is not None
-                res = track_camera(camera[0], face, camera[1], folder=folder)
+                res = track_camera(camera[0], face, camera[1], folder=folder, fov_deg=fov)
                 video = str(Path(folder) / f"camera-{camera[0]}.mp4")
             frames, scale = _display_frames(video, None)
             box["result"] = (res, frames, scale)
@@ -232,6 +234,13 @@ def track_panel(st: StudioState) -> None:
     if imgui.button("Open##track_open"):
         open_video(st, s.path_input)
     imgui.end_disabled()
+    imgui.set_next_item_width(120)
+    _, fov = imgui.input_float("camera FOV##track_fov", s.fov_deg, 1.0, 5.0, "%.0f deg")
+    s.fov_deg = float(np.clip(fov, 5.0, 150.0))
+    if imgui.is_item_hovered():
+        imgui.set_tooltip("the camera's vertical field of view (about 50 for a webcam or a phone); the "
+                          "perspective it implies is taken out of the points")
+    imgui.same_line()
     reason = camera_reason()
     imgui.begin_disabled(reason is not None or s.busy)
     if imgui.button("Webcam##track_webcam"):
