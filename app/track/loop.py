@@ -20,9 +20,9 @@ from facecore.units import Unit
 
 F64 = NDArray[np.float64]
 
-#: 480x360 at 15 fps: the face about 50 pixels between the pupils, a blink's shut hold still two frames.
-#: Half the renders of 640x480 at 20 fps (the tests' time is mostly rendering on llvmpipe); the criteria
-#: measured within the detector's noise of those there.
+#: 480x360 at 15 fps: the face about 90 pixels between the pupils; a blink (0.1 s closing, 0.05 s shut)
+#: is two or three frames. Half the rendering of 640x480 at 20 fps (the tests' time is mostly rendering
+#: on llvmpipe); at 20 fps, 480x360 measured within the detector's noise of 640x480.
 FPS = 15.0
 SIZE = (480, 360)
 CAMERA_FOV = 25.0  # the render camera's (app.render.camera.Camera's default)
