@@ -66,10 +66,11 @@ _M = 1.0 / 0.3  # a linear muscle at its maximum contraction (0.3) gives its reg
 BULGES: tuple[Bulge, ...] = (
     Bulge("cheek_l", "cheek", (("zygomatic_major_l", _M), ("levator_labii_l", 0.5 * _M))),
     Bulge("cheek_r", "cheek", (("zygomatic_major_r", _M), ("levator_labii_r", 0.5 * _M))),
-    # AU6 already lifts the lid through orbicularis oculi's own squeeze; the bulge adds a little to it
-    # and gives AU12, which alone does not reach the lid, the push of the raised cheek.
-    Bulge("lower_lid_l", "lower_lid", (("zygomatic_major_l", 0.7 * _M), ("orbicularis_oculi_l", 0.25))),
-    Bulge("lower_lid_r", "lower_lid", (("zygomatic_major_r", 0.7 * _M), ("orbicularis_oculi_r", 0.25))),
+    # The cheek raise (AU6, orbicularis oculi's orbital part) pushes the lower lid up beyond the lid's own
+    # squeeze. Not zygomatic major: the lid lies 4-5 cm from the mouth corner, and a teach drag of the
+    # corner must leave points that far alone (tests/test_teach_drag.py); AU6+12 together push it.
+    Bulge("lower_lid_l", "lower_lid", (("orbicularis_oculi_l", 0.35),)),
+    Bulge("lower_lid_r", "lower_lid", (("orbicularis_oculi_r", 0.35),)),
     Bulge("chin_l", "chin", (("mentalis_l", _M),)),
     Bulge("chin_r", "chin", (("mentalis_r", _M),)),
     Bulge("brow_l", "brow", (("corrugator_l", _M),)),
@@ -209,7 +210,10 @@ def _smooth_normals(lay: FaceLayout, at: NDArray[np.bool_], source: F64, radius_
     if use.size == 0:
         out[idx] = lay.nrm_world[idx]
         return out
-    cells = np.floor((lay.rest[use] - lo) / (r / 6.0)).astype(np.int64)
+    # Cells on a grid in the face frame with a cell centred on the midline, so that a symmetric head pools
+    # its two halves alike and its midline vertices in one cell (the rig's mirror property holds to rounding).
+    cells = np.floor(((lay.rest[use] - lay.fr.origin) @ lay.fr.rot.T) / (r / 6.0) + 0.5).astype(np.int64)
+    cells -= cells.min(axis=0)
     key = np.ravel_multi_index(tuple(cells.T), tuple(cells.max(axis=0) + 1))
     _, group = np.unique(key, return_inverse=True)
     group = group.ravel()
@@ -250,11 +254,15 @@ def _outer(lay: FaceLayout, cell_es: float = 0.04) -> F64:
     does) from moving with the cheek in front of it."""
     gx = lay.loc[:, 0] / cell_es
     gy = lay.loc[:, 1] * lay.eh / lay.es / cell_es
+    # Each vertex also stands in for its mirror image: a symmetric head gets a symmetric front to rounding
+    # (a vertex on the midline falls in the cells on both sides of it), an asymmetric one a fuller front.
     ix, iy = np.floor(gx).astype(np.int64), np.floor(gy).astype(np.int64)
-    x0, y0 = int(ix.min()) - 1, int(iy.min()) - 1
-    shape = (int(ix.max()) - x0 + 3, int(iy.max()) - y0 + 3)
+    mx = -ix - 1  # the mirror of its cell (on the midline, the cell across it)
+    x0, y0 = int(min(ix.min(), mx.min())) - 1, int(iy.min()) - 1
+    shape = (int(max(ix.max(), mx.max())) - x0 + 3, int(iy.max()) - y0 + 3)
     top = np.full(shape, -np.inf)
     np.maximum.at(top, (ix - x0, iy - y0), lay.loc[:, 2])
+    np.maximum.at(top, (mx - x0, iy - y0), lay.loc[:, 2])
     # Empty cells take their neighbours' front; the 3x3 mean smooths the steps between cells.
     filled = np.where(np.isfinite(top), top, np.nan)
     pad = np.pad(filled, 1, constant_values=np.nan)

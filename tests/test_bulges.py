@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from ict_head import ict_or_skip
 
 import facecore as fc
 from facecore.bulges import BULGES, bulge_rig, region_weights, secondary_fields, with_secondary
@@ -22,7 +21,8 @@ from facecore.template.frame import estimate_optional, face_frame
 def face(request: pytest.FixtureRequest) -> fc.Face:
     if request.param == "built-in":
         return fc.default_face()
-    return ict_or_skip(request)
+    got: fc.Face = request.getfixturevalue("ict_face")
+    return got
 
 
 def _frame(face: fc.Face):  # type: ignore[no-untyped-def]
@@ -66,7 +66,7 @@ def test_zero_at_rest(face: fc.Face) -> None:
 def test_cheek_bunches_up_and_forward_and_the_fold_deepens(face: fc.Face) -> None:
     """Zygomatic major at its maximum: the cheek's most moved point goes forward 1.5-4 mm and up 1-3 mm
     beyond what the muscle does; the lip side of the nasolabial fold (the mouth corner 8.3) stays within
-    0.3 mm, so the fold between them deepens by the cheek's push."""
+    0.3 mm, so the fold between them deepens by the cheek's push; the lower lid is not reached."""
     d = _mm(face, _secondary(face, ZYG))
     fr = _frame(face)
     loc = fr.local(face.rest)
@@ -76,9 +76,14 @@ def test_cheek_bunches_up_and_forward_and_the_fold_deepens(face: fc.Face) -> Non
     assert 1.0 <= d[i, 1] <= 3.0, f"cheek up {d[i, 1]:.2f} mm"
     assert d[i, 0] > -0.5  # outward or nowhere, never in toward the nose
     assert np.linalg.norm(d[face.landmarks["8.3"]]) < 0.3
-    # The lower lid is pushed up by the raised cheek: its margin (3.3) rises 0.7-2 mm, mostly up.
-    lid = d[face.landmarks["3.3"]]
-    assert 0.7 <= lid[1] <= 2.0 and abs(lid[0]) < 0.3 * lid[1], f"lower lid {np.round(lid, 2)} mm"
+    assert np.linalg.norm(d[face.landmarks["3.3"]]) < 0.05
+
+
+def test_the_cheek_raise_pushes_the_lower_lid_up(face: fc.Face) -> None:
+    """Orbicularis oculi at its maximum (AU6): the lower lid margin (3.3) rises 0.3-1.5 mm more than the
+    sphincter's own squeeze moves it, and slides forward a little over the eye rather than into it."""
+    lid = _mm(face, _secondary(face, {"orbicularis_oculi_l": 1.0}))[face.landmarks["3.3"]]
+    assert 0.3 <= lid[1] <= 1.5 and abs(lid[0]) < 0.1 * lid[1] and 0.0 < lid[2] < lid[1], np.round(lid, 2)
 
 
 def test_chin_boss_raises_and_bulges_with_mentalis(face: fc.Face) -> None:

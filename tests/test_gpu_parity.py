@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from ict_head import ict_or_skip
 
 import facecore as fc
 from app.render.context import headless_context
@@ -36,7 +35,7 @@ def ctx():
 @pytest.fixture(scope="module", params=["builtin", "synthetic", "ict"])
 def renderer(request, ctx):
     if request.param == "ict":
-        face = ict_or_skip(request)
+        face = request.getfixturevalue("ict_face")
     else:
         face = builtin_or_synthetic() if request.param == "builtin" else fc.synthetic_face()
     fr = FaceRenderer(ctx, face)

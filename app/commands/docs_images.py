@@ -8,7 +8,8 @@ Writes, into DIR: the head at rest from three views (``head_front.png``, ``head_
 (``experiments.png``), the yawn as ``yawn.gif``, and the rig overlays and wireframe (``rig_overlay.png``,
 ``head_wireframe.png``) for docs/rendering.md, and the 52 ARKit blendshapes of ``mien export --arkit`` in
 one labelled sheet (``arkit_sheet.png``) for docs/arkit.md, and the wrinkle shading off and on for the
-muscles that fold the skin (``wrinkles.png``, docs/rendering.md). Every file is rewritten atomically.
+muscles that fold the skin (``wrinkles.png``, docs/rendering.md), and the skin's secondary motion as
+geometry off and on (``secondary.png``, docs/rendering.md). Every file is rewritten atomically.
 """
 
 from __future__ import annotations
@@ -46,7 +47,7 @@ def run(args: argparse.Namespace) -> int:
         raise MienError(f"--fps {args.fps!r}: expected a number of frames per second in (0, 120]")
     out = check_output_folder(args.dir)
     names = [*VIEW_FILES.values(), "head_wireframe.png", "rig_overlay.png", *(f"{u}.png" for u in EXPERIMENTS),
-             "experiments.png", "yawn.gif", "arkit_sheet.png", "wrinkles.png"]
+             "experiments.png", "yawn.gif", "arkit_sheet.png", "wrinkles.png", "secondary.png"]
     # Every target is checked first; the pictures are written into a temporary folder and moved into place
     # together at the end, so a failure halfway leaves DIR as it was.
     with OutputSet(out, names) as files:
@@ -116,6 +117,10 @@ def _make(args: argparse.Namespace, files: OutputSet, size: tuple[int, int], gif
     # 5. Wrinkles: each folding muscle group at its maximum, without and with the wrinkle shading.
     cell = (max(16, round(size[0] * WRINKLE_SCALE)), max(16, round(size[1] * WRINKLE_SCALE)))
     save("wrinkles.png", wrinkle_sheet(face, cell))
+
+    # 6. The skin's secondary motion as geometry: the same muscles without and with it (no wrinkle shading,
+    # so what changes is the mesh).
+    save("secondary.png", secondary_sheet(face, cell))
     return written
 
 
@@ -148,6 +153,36 @@ def wrinkle_sheet(face, cell: tuple[int, int] = (307, 307)):  # type: ignore[no-
             cells.append(render_image(face, r, cell, camera=camera, wrinkles=on))
             labels.append(f"{label}{', wrinkles' if on else ''}")
     return contact_sheet(cells, labels, columns=len(WRINKLE_POSES))
+
+
+#: The cells of ``secondary.png``: label -> (controls at their maximum, view).
+SECONDARY_POSES: dict[str, tuple[tuple[str, ...], str]] = {
+    "AU12 zygomatic": (("zygomatic_major_l", "zygomatic_major_r"), "front"),
+    "AU12, 3/4": (("zygomatic_major_l", "zygomatic_major_r"), "three_quarter"),
+    "AU6 orb. oculi": (("orbicularis_oculi_l", "orbicularis_oculi_r"), "front"),
+    "AU17 mentalis, 3/4": (("mentalis_l", "mentalis_r"), "three_quarter"),
+    "AU4 corrugator": (("corrugator_l", "corrugator_r"), "front"),
+}
+
+
+def secondary_sheet(face, cell: tuple[int, int] = (307, 307)):  # type: ignore[no-untyped-def]
+    """:data:`SECONDARY_POSES` on ``face``: a row without the secondary motion (facecore.bulges; the
+    muscles alone) over a row with it, no wrinkle shading, labelled: (H, W, 3)."""
+    from app.commands.sheet import contact_sheet
+    from app.render.camera import Camera
+    from app.render.image import render_image
+    from facecore.bulges import with_secondary
+    from facecore.controls import HI, INDEX, from_mapping
+
+    off = with_secondary(face, 0.0)
+    cells, labels = [], []
+    for which, f in (("", off), (" + bulges", face)):
+        for label, (names, view) in SECONDARY_POSES.items():
+            camera = Camera.framed(face, view, aspect=cell[0] / cell[1], region="face")
+            r = from_mapping({n: HI[INDEX[n]] for n in names})
+            cells.append(render_image(f, r, cell, camera=camera, wrinkles=False))
+            labels.append(f"{label}{which}")
+    return contact_sheet(cells, labels, columns=len(SECONDARY_POSES))
 
 
 def arkit_sheet(face, cell: tuple[int, int] = ARKIT_CELL, columns: int = 8):  # type: ignore[no-untyped-def]
