@@ -227,11 +227,16 @@ def test_a_camera_take_is_recorded_then_tracked(loops, tmp_path: Path, monkeypat
     from app.track import pipeline, stream
 
     clip, _ = loops["speech"]
-    head = stream.record_source(clip.path, tmp_path / "take.mp4", 0.6, "camera 0")
-    assert head["frames"] == round(0.6 * FPS) and (head["width"], head["height"]) == SIZE
-    monkeypatch.setattr(pipeline, "record_camera",
-                        lambda index, path, seconds: stream.record_source(clip.path, path, seconds, "camera 0"))
+    heads = []
+
+    def record(index: int, path: Path, seconds: float) -> dict[str, object]:
+        heads.append(stream.record_source(clip.path, path, seconds, f"camera {index}"))
+        return heads[-1]
+
+    monkeypatch.setattr(pipeline, "record_camera", record)
     got = pipeline.track_camera(0, fc.default_face(), 0.6, folder=tmp_path, fov_deg=CAMERA_FOV)
+    assert heads[0]["frames"] == round(0.6 * FPS) and (heads[0]["width"], heads[0]["height"]) == SIZE
+    assert (tmp_path / "camera-0.mp4").is_file()
     assert got.unit.provenance is not None and got.unit.provenance["track"]["source"] == "camera 0"
     assert len(got.times) == round(0.6 * FPS) and got.bridged == 0
     with pytest.raises(stream.VideoError, match="camera 0: a take is more than 0"):
