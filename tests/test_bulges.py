@@ -159,3 +159,19 @@ def test_rig_file_keeps_the_setting_and_reads_rig_at_1(tmp_path) -> None:  # typ
                        ({"regions": {"nose": 1.0}}, "secondary.regions.nose")):
         with pytest.raises(FileFormatError, match=field.replace(".", r"\.")):
             rig_from_doc({**doc, "secondary": bad}, tmp_path / "r.yaml")
+
+
+@pytest.mark.gl
+def test_render_no_secondary_draws_the_muscles_alone(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """``mien render --no-secondary``: the happy preset (zygomatic major at its maximum) without the
+    cheek's push looks different from it on the built-in head."""
+    from PIL import Image
+
+    from app.cli import main
+
+    on, off = tmp_path / "on.png", tmp_path / "off.png"
+    for path, extra in ((on, []), (off, ["--no-secondary"])):
+        assert main(["render", "happy", "-o", str(path), "--size", "96x96", "--no-wrinkles", *extra]) == 0
+    a = np.asarray(Image.open(on)).astype(int)
+    b = np.asarray(Image.open(off)).astype(int)
+    assert np.abs(a - b).max() > 8 and (np.abs(a - b).max(axis=2) > 4).mean() < 0.2
