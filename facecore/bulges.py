@@ -42,7 +42,7 @@ from .wrinkles import FaceLayout, _polyline_distance, _win, face_layout
 F64 = NDArray[np.float64]
 
 __all__ = ["BULGES", "MAX_BULGES", "MAX_DRIVERS", "SLOTS", "Bulge", "BulgeRig", "bulge_rig", "driver_tables",
-           "region_weights", "secondary_fields", "with_secondary"]
+           "region_weights", "secondary_fields", "share_with_subset", "with_secondary"]
 
 #: Regions the shader holds (its uniform arrays), drivers per region, and regions one vertex may be in.
 MAX_BULGES = 8
@@ -186,6 +186,14 @@ def bulge_rig(face: Face) -> BulgeRig:
                               {k: face.rest[v] for k, v in face.landmarks.items()})
         _cache[face] = got
     return got
+
+
+def share_with_subset(source: Face, subset: Face, keep: NDArray[np.integer]) -> None:
+    """Give ``subset``, a face whose vertex i is ``source``'s vertex ``keep[i]`` (a level-of-detail proxy,
+    :mod:`facecore.lod`), ``source``'s secondary motion on those vertices instead of its own measurement:
+    the subset's smoothed normals and outer surface differ from the full mesh's, and a proxy must move its
+    vertices exactly as the full face moves them."""
+    _cache[subset] = BulgeRig(np.ascontiguousarray(bulge_rig(source).fields[:, np.asarray(keep)]))
 
 
 def _smooth_normals(lay: FaceLayout, at: NDArray[np.bool_], source: F64, radius_es: float = 0.12) -> F64:

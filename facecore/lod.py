@@ -226,7 +226,7 @@ def restrict_rig(rig: Rig, keep: I64) -> Rig:
     return Rig(n_vertices=len(keep), muscles=dict(rig.muscles), sphincters=dict(rig.sphincters), jaw=jaw,
                eyelids={k: h(x) for k, x in rig.eyelids.items()}, eyes=eyes,
                tongue=None if rig.tongue is None else h(rig.tongue), head=head,
-               masks={k: np.asarray(m)[keep] for k, m in rig.masks.items()})
+               masks={k: np.asarray(m)[keep] for k, m in rig.masks.items()}, secondary=rig.secondary)
 
 
 #: A triangle whose corners' rigid-motion weights (jaw, lids, ...) differ by more than this stretches
@@ -329,6 +329,10 @@ def build_proxy(face: Face, target: int = DEFAULT_TARGET, *, iterations: int = 1
     pf = Face(rest[keep], tris, restrict_rig(face.rig, keep),
               {k: int(proxy_of_vertex[v]) for k, v in face.landmarks.items()}, face.labels[keep],
               f"{face.name} (proxy)")
+    # The skin's secondary motion is measured on a mesh; the proxy takes the full mesh's on its vertices.
+    from .bulges import share_with_subset
+
+    share_with_subset(face, pf, keep)
     return Proxy(pf, keep, cluster, median_edge(pf) / max(median_edge(face), 1e-300))
 
 
