@@ -3,8 +3,8 @@ ahead of them, as displacement fields the forward model adds to their own.
 
 A Waters muscle slides the skin toward its bone origin but never piles it up. Real tissue bunches: under
 the zygomatic and levator muscles (AU12, AU10) the cheek mass rides up and *forward* above the nasolabial
-fold, which deepens because the lip side of the fold stays; the raised cheek (AU6, AU12) pushes the lower
-lid up; mentalis (AU17) raises and bulges the chin boss; corrugator (AU4) bunches the skin over the inner
+fold, which deepens because the lip side of the fold stays; the raised cheek (AU6) pushes the lower lid
+up; mentalis (AU17) raises and bulges the chin boss; corrugator (AU4) bunches the skin over the inner
 brow. Each of these is a :data:`BULGES` region: a smooth mask placed on the rest mesh from the feature
 points (the same :class:`facecore.wrinkles.FaceLayout` the wrinkle shading is placed from), times a
 per-vertex direction (out along the skin normal and up along the skin), in eye separations so it scales
