@@ -249,14 +249,15 @@ def refine_depth(observed: ArrayLike, neutral: ArrayLike, poses: Sequence[tuple[
 # ------------------------------------------------------------------------------------- neutral, FAPU
 
 def pick_neutral(shapes: ArrayLike, times: ArrayLike, *, scale: float, mouth: tuple[int, int] | None = None,
-                 window_s: float = 0.4, turn: ArrayLike | None = None) -> tuple[int, int]:
+                 window_s: float = 0.4, turn: ArrayLike | None = None, early: float = 0.25) -> tuple[int, int]:
     """Frames [a, b) of the most relaxed stretch of about ``window_s`` seconds.
 
     ``shapes`` (n, m, 3): the points with the pose taken out (any one reference); ``scale`` a face size
     (pixels) the scores are measured in; ``mouth`` the rows of the inner lip midpoints (upper, lower).
     Score per window: its mean distance from the clip's median shape, its motion (spread about its own
     mean), with ``mouth`` its mean lip gap, with ``turn`` (n,) (radians, how far each frame's head is
-    from facing the camera) its mean turn; the smallest wins (ties: the earliest)."""
+    from facing the camera) its mean turn; the earliest stretch scoring within ``early`` (a fraction) of
+    the smallest wins."""
     c = np.asarray(shapes, dtype=np.float64) / scale
     ts = np.asarray(times, dtype=np.float64)
     n = len(c)
@@ -270,13 +271,15 @@ def pick_neutral(shapes: ArrayLike, times: ArrayLike, *, scale: float, mouth: tu
     gap = np.zeros(n) if mouth is None else np.abs(c[:, mouth[0], 1] - c[:, mouth[1], 1])
     if turn is not None:
         gap = gap + np.abs(np.asarray(turn, dtype=np.float64))
-    best, at = np.inf, 0
+    scores = np.empty(n - w + 1)
     for a in range(0, n - w + 1):
         seg = c[a:a + w]
         motion = float(np.sqrt(np.mean(np.sum((seg - seg.mean(axis=0)) ** 2, axis=2))))
-        score = float(far[a:a + w].mean() + gap[a:a + w].mean() + 2.0 * motion)
-        if score < best - 1e-12:
-            best, at = score, a
+        scores[a] = float(far[a:a + w].mean() + gap[a:a + w].mean() + 2.0 * motion)
+    # Of the stretches about as relaxed as the best, the earliest: a take starts with the relaxed face the
+    # docs ask for, and the detector, which tracks from frame to frame, has not yet carried anything over
+    # from the expressions (two rests of one clip measured apart by 8 % of the lid gap).
+    at = int(np.flatnonzero(scores <= scores.min() * (1.0 + early) + 1e-12)[0])
     return at, at + w
 
 

@@ -96,40 +96,38 @@ def _pair(loops, key: str, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarra
 # correlation under 0.95, a key error over 12 %, a head angle over 2.7 degrees), per (head, clip, control).
 # The renderer's look (shading, wrinkles, bulges) moves these by a few hundredths.
 CORR_MISSED: dict[tuple[str, str, str], float] = {
-    ("builtin", "facs", "depressor_anguli_l"): 0.29, ("builtin", "facs", "depressor_anguli_r"): 0.0,
-    ("builtin", "facs", "eyelid_l"): 0.95, ("builtin", "facs", "eyelid_r"): 0.94,
+    ("builtin", "facs", "depressor_anguli_l"): 0.28, ("builtin", "facs", "depressor_anguli_r"): 0.0,
     ("builtin", "facs", "frontalis_inner_l"): 0.83, ("builtin", "facs", "frontalis_inner_r"): 0.0,
-    ("builtin", "facs", "levator_labii_l"): 0.7, ("builtin", "facs", "levator_labii_nasi_l"): 0.27,
-    ("builtin", "facs", "levator_labii_nasi_r"): -0.26, ("builtin", "facs", "levator_labii_r"): 0.7,
+    ("builtin", "facs", "levator_labii_l"): 0.67, ("builtin", "facs", "levator_labii_nasi_l"): 0.55,
+    ("builtin", "facs", "levator_labii_nasi_r"): -0.22, ("builtin", "facs", "levator_labii_r"): 0.75,
     ("builtin", "facs", "nasalis_l"): 0.0, ("builtin", "facs", "nasalis_r"): 0.0,
-    ("builtin", "facs", "orbicularis_oculi_l"): 0.9, ("builtin", "facs", "orbicularis_oculi_r"): 0.65,
-    ("builtin", "facs", "orbicularis_oris"): 0.87, ("builtin", "facs", "procerus"): 0.71,
-    ("builtin", "facs", "zygomatic_major_r"): 0.78, ("builtin", "speech", "eyelid_l"): 0.79,
+    ("builtin", "facs", "orbicularis_oculi_l"): 0.92, ("builtin", "facs", "orbicularis_oculi_r"): 0.68,
+    ("builtin", "facs", "orbicularis_oris"): 0.81, ("builtin", "facs", "procerus"): 0.58,
+    ("builtin", "facs", "zygomatic_major_r"): 0.82, ("builtin", "speech", "eyelid_l"): 0.79,
     ("builtin", "speech", "eyelid_r"): 0.77, ("builtin", "speech", "jaw_open"): 0.68,
-    ("builtin", "speech", "orbicularis_oris"): 0.62, ("ict", "facs", "depressor_anguli_l"): 0.26,
-    ("ict", "facs", "depressor_anguli_r"): 0.0, ("ict", "facs", "eyelid_l"): 0.91,
-    ("ict", "facs", "frontalis_inner_l"): 0.0, ("ict", "facs", "frontalis_inner_r"): 0.0,
-    ("ict", "facs", "levator_labii_l"): -0.25, ("ict", "facs", "levator_labii_nasi_l"): 0.35,
-    ("ict", "facs", "levator_labii_nasi_r"): 0.51, ("ict", "facs", "levator_labii_r"): -0.21,
-    ("ict", "facs", "nasalis_l"): 0.0, ("ict", "facs", "nasalis_r"): 0.0,
-    ("ict", "facs", "orbicularis_oculi_l"): 0.0, ("ict", "facs", "orbicularis_oculi_r"): 0.27,
-    ("ict", "facs", "orbicularis_oris"): 0.88, ("ict", "facs", "procerus"): 0.0,
-    ("ict", "facs", "zygomatic_major_r"): 0.83, ("ict", "speech", "jaw_open"): 0.67,
+    ("builtin", "speech", "orbicularis_oris"): 0.62, ("ict", "facs", "depressor_anguli_l"): 0.28,
+    ("ict", "facs", "depressor_anguli_r"): 0.0, ("ict", "facs", "frontalis_inner_l"): 0.0,
+    ("ict", "facs", "frontalis_inner_r"): 0.0, ("ict", "facs", "levator_labii_l"): -0.27,
+    ("ict", "facs", "levator_labii_nasi_l"): 0.22, ("ict", "facs", "levator_labii_nasi_r"): 0.64,
+    ("ict", "facs", "levator_labii_r"): -0.19, ("ict", "facs", "nasalis_l"): 0.0, ("ict", "facs", "nasalis_r"): 0.0,
+    ("ict", "facs", "orbicularis_oculi_l"): 0.0, ("ict", "facs", "orbicularis_oculi_r"): 0.0,
+    ("ict", "facs", "orbicularis_oris"): 0.87, ("ict", "facs", "procerus"): 0.0,
+    ("ict", "facs", "zygomatic_major_r"): 0.84, ("ict", "speech", "jaw_open"): 0.67,
     ("ict", "speech", "orbicularis_oris"): 0.0,
 }
 #: worst error at a key, % of the range
 KEY_MISSED: dict[tuple[str, str, str], float] = {
-    ("builtin", "facs", "eyelid_l"): 32.4, ("builtin", "facs", "eyelid_r"): 34.7,
-    ("builtin", "facs", "zygomatic_major_l"): 30.8, ("builtin", "facs", "zygomatic_major_r"): 59.3,
-    ("builtin", "speech", "eyelid_l"): 20.0, ("builtin", "speech", "eyelid_r"): 30.4,
-    ("builtin", "speech", "jaw_open"): 21.4, ("ict", "facs", "eyelid_l"): 64.0, ("ict", "facs", "eyelid_r"): 67.3,
-    ("ict", "facs", "zygomatic_major_l"): 63.2, ("ict", "facs", "zygomatic_major_r"): 70.4,
-    ("ict", "speech", "eyelid_l"): 80.3, ("ict", "speech", "eyelid_r"): 70.3, ("ict", "speech", "jaw_open"): 23.6,
+    ("builtin", "facs", "eyelid_l"): 25.6, ("builtin", "facs", "eyelid_r"): 43.6,
+    ("builtin", "facs", "zygomatic_major_l"): 30.9, ("builtin", "facs", "zygomatic_major_r"): 53.6,
+    ("builtin", "speech", "eyelid_l"): 20.1, ("builtin", "speech", "eyelid_r"): 30.5,
+    ("builtin", "speech", "jaw_open"): 21.3, ("ict", "facs", "eyelid_l"): 51.3, ("ict", "facs", "eyelid_r"): 64.7,
+    ("ict", "facs", "zygomatic_major_l"): 64.1, ("ict", "facs", "zygomatic_major_r"): 72.3,
+    ("ict", "speech", "eyelid_l"): 80.2, ("ict", "speech", "eyelid_r"): 70.7, ("ict", "speech", "jaw_open"): 23.8,
 }
 #: worst error over the frames, degrees
 HEAD_MISSED: dict[tuple[str, str], float] = {
-    ("builtin", "head_pitch"): 3.4, ("builtin", "head_yaw"): 4.18, ("ict", "head_pitch"): 4.49,
-    ("ict", "head_yaw"): 4.33,
+    ("builtin", "head_pitch"): 3.36, ("builtin", "head_yaw"): 4.21, ("ict", "head_pitch"): 4.47,
+    ("ict", "head_yaw"): 4.26,
 }
 STILL_MISSED: dict[tuple[str, str], float] = {}  # worst spread at rest, % of a range: none
 
