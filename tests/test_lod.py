@@ -128,7 +128,10 @@ def test_head_proxy_deforms_identically(head: Face) -> None:
     assert len(p.face.faces) < 0.4 * len(head.faces)
     check_mesh(p, head)
     for r in random_states(4, seed=11):
-        np.testing.assert_array_equal(fc.deform(p.face, r), fc.deform(head, r)[p.vertices])
+        # The same model on a subset, to rounding: the compiled loops walk the proxy's vertex lists by
+        # index where the full mesh's are long runs, and fused multiply-adds may round the two a last bit
+        # apart (1e-17 m); numpy alone (MIEN_NO_JIT) gives the same bits.
+        np.testing.assert_allclose(fc.deform(p.face, r), fc.deform(head, r)[p.vertices], rtol=0, atol=1e-15)
     # A curvature measured per unit edge grows with the edge: the proxy says by how much.
     assert 1.3 < p.edge_scale < 3.0
 
