@@ -334,6 +334,11 @@ def axis_units(ids: Sequence[str], performer: Mapping[str, float], rig: Mapping[
 #: targets (a lid point dragged down by a squint must not read as a blink).
 LID_FDPS: tuple[tuple[str, str], tuple[str, str]] = (("3.1", "3.3"), ("3.2", "3.4"))
 LID_DEADBAND = 0.02
+#: Fit the controls the pull toward rest lets move again without it (a relaxed lasso): the pull then only
+#: picks which move. Measured on the closed loops (tests/test_track_loop.py): the smile's worst key
+#: 54 -> 46 % of its range on the built-in head, 72 -> 63 % on ICT, a still face as still; the solve step
+#: 0.06 ms slower.
+DEBIAS = True
 #: The least share of the lid gap a rig's full eyelid closure must close at its lid points for its own
 #: gap-versus-closure curve to be used.
 LID_MIN_CLOSING = 0.5
@@ -419,6 +424,7 @@ class TrackSolver:
         hd = s.face.rig.head
         self.head_frame: F64 = np.eye(3) if hd is None else np.asarray(hd.frame, dtype=np.float64)
         self.weight: F64 = np.ones(self.k)
+        self.debias = DEBIAS
         self.pupil_rows = np.array([i for i, k in enumerate(self.ids) if k in _PUPILS], dtype=np.int64)
         # The rig's lid gap (y) as each eyelid closes from 0 to 1, every other control at rest, relative
         # to the open gap.
@@ -521,6 +527,14 @@ class TrackSolver:
         grad = h @ du - g
         if ((at_lo & (grad < -1e-12)) | (at_hi & (grad > 1e-12))).any():
             du, _ = box_qp(h, g, lo, hi, du)
+        if self.debias:
+            # The pull toward rest picks which controls move; it also shrinks those that do (a smile comes
+            # back smaller). Those that moved are fitted again without it (a relaxed lasso), the rest held.
+            u1 = u0 + du
+            moving = np.abs(u1) > 1e-9
+            if moving.any():
+                g2 = -js.T @ res - np.where(moving, 0.0, l1)
+                du, _ = box_qp(h, g2, np.where(moving, lo, du), np.where(moving, hi, du), du)
         r = r0.copy()
         r[self.free] = (u0 + du) * self.span[self.free]
         dr = r - r0

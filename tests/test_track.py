@@ -113,8 +113,9 @@ def test_pick_neutral_finds_the_relaxed_stretch() -> None:
 
 def test_track_solver_round_trip(head: fc.Face) -> None:
     """Displacements the rig itself makes come back as the state that made them, frame by frame from a
-    warm start (the lids from their gap), within 10 % of each range: the pull toward rest that keeps
-    noise from waking the muscles shrinks a contraction a little."""
+    warm start (the lids from their gap), within 10 % of each range; the pull toward rest that keeps
+    noise from waking the muscles picks which move, and those are fitted again without it, so even the
+    brows (which it would shrink most) come back at their size."""
     from app.track.layout import layout
 
     ts = TrackSolver(head, layout().fdps)
@@ -127,9 +128,10 @@ def test_track_solver_round_trip(head: fc.Face) -> None:
     for name in ("jaw_open", "zygomatic_major_l", "eye_yaw_l"):
         i = fc.INDEX[name]
         assert abs(r[i] - want[i]) < 0.1 * fc.SPAN[i], name
-    # A muscle that moves few points far (the brows: frontalis 0.2 moves 4.1 by 3 mm) shrinks most.
+    # A muscle that moves few points far (the brows: frontalis 0.2 moves 4.1 by 3 mm), which the pull
+    # toward rest alone would shrink most.
     brow = fc.INDEX["frontalis_inner_l"]
-    assert 0.3 * want[brow] < r[brow] <= want[brow]
+    assert r[brow] == pytest.approx(want[brow], abs=0.02)
     assert r[fc.INDEX["head_yaw"]] == 5.0 and r[fc.INDEX["eyelid_l"]] == 0.0
     shut = ts.step(d, [0.0, 1.0], r).state
     assert shut[fc.INDEX["eyelid_l"]] > 0.9 and shut[fc.INDEX["eyelid_r"]] < 0.05

@@ -96,33 +96,33 @@ def _pair(loops, key: str, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarra
 # correlation under 0.95, a key error over 12 %, a head angle over 2.7 degrees), per (head, clip, control).
 # The renderer's look (shading, wrinkles, bulges) moves these by a few hundredths.
 CORR_MISSED: dict[tuple[str, str, str], float] = {
-    ("builtin", "facs", "depressor_anguli_l"): 0.28, ("builtin", "facs", "depressor_anguli_r"): 0.0,
-    ("builtin", "facs", "frontalis_inner_l"): 0.83, ("builtin", "facs", "frontalis_inner_r"): 0.0,
-    ("builtin", "facs", "levator_labii_l"): 0.67, ("builtin", "facs", "levator_labii_nasi_l"): 0.55,
-    ("builtin", "facs", "levator_labii_nasi_r"): -0.22, ("builtin", "facs", "levator_labii_r"): 0.75,
+    ("builtin", "facs", "depressor_anguli_l"): 0.29, ("builtin", "facs", "depressor_anguli_r"): 0.0,
+    ("builtin", "facs", "frontalis_inner_l"): 0.92, ("builtin", "facs", "frontalis_inner_r"): 0.0,
+    ("builtin", "facs", "levator_labii_l"): 0.73, ("builtin", "facs", "levator_labii_nasi_l"): 0.65,
+    ("builtin", "facs", "levator_labii_nasi_r"): -0.23, ("builtin", "facs", "levator_labii_r"): 0.61,
     ("builtin", "facs", "nasalis_l"): 0.0, ("builtin", "facs", "nasalis_r"): 0.0,
-    ("builtin", "facs", "orbicularis_oculi_l"): 0.92, ("builtin", "facs", "orbicularis_oculi_r"): 0.68,
-    ("builtin", "facs", "orbicularis_oris"): 0.81, ("builtin", "facs", "procerus"): 0.58,
-    ("builtin", "facs", "zygomatic_major_r"): 0.82, ("builtin", "speech", "eyelid_l"): 0.79,
-    ("builtin", "speech", "eyelid_r"): 0.77, ("builtin", "speech", "jaw_open"): 0.68,
-    ("builtin", "speech", "orbicularis_oris"): 0.62, ("ict", "facs", "depressor_anguli_l"): 0.28,
-    ("ict", "facs", "depressor_anguli_r"): 0.0, ("ict", "facs", "frontalis_inner_l"): 0.0,
-    ("ict", "facs", "frontalis_inner_r"): 0.0, ("ict", "facs", "levator_labii_l"): -0.27,
-    ("ict", "facs", "levator_labii_nasi_l"): 0.22, ("ict", "facs", "levator_labii_nasi_r"): 0.64,
-    ("ict", "facs", "levator_labii_r"): -0.19, ("ict", "facs", "nasalis_l"): 0.0, ("ict", "facs", "nasalis_r"): 0.0,
+    ("builtin", "facs", "orbicularis_oculi_r"): 0.78, ("builtin", "facs", "orbicularis_oris"): 0.86,
+    ("builtin", "facs", "procerus"): 0.76, ("builtin", "facs", "zygomatic_major_r"): 0.88,
+    ("builtin", "speech", "eyelid_l"): 0.79, ("builtin", "speech", "eyelid_r"): 0.76,
+    ("builtin", "speech", "jaw_open"): 0.67, ("builtin", "speech", "orbicularis_oris"): 0.64,
+    ("ict", "facs", "depressor_anguli_l"): 0.29, ("ict", "facs", "depressor_anguli_r"): 0.0,
+    ("ict", "facs", "frontalis_inner_l"): 0.0, ("ict", "facs", "frontalis_inner_r"): 0.0,
+    ("ict", "facs", "levator_labii_l"): -0.27, ("ict", "facs", "levator_labii_nasi_l"): 0.26,
+    ("ict", "facs", "levator_labii_nasi_r"): 0.59, ("ict", "facs", "levator_labii_r"): -0.2,
+    ("ict", "facs", "nasalis_l"): 0.0, ("ict", "facs", "nasalis_r"): 0.0,
     ("ict", "facs", "orbicularis_oculi_l"): 0.0, ("ict", "facs", "orbicularis_oculi_r"): 0.0,
     ("ict", "facs", "orbicularis_oris"): 0.87, ("ict", "facs", "procerus"): 0.0,
-    ("ict", "facs", "zygomatic_major_r"): 0.84, ("ict", "speech", "jaw_open"): 0.67,
+    ("ict", "facs", "zygomatic_major_r"): 0.86, ("ict", "speech", "jaw_open"): 0.65,
     ("ict", "speech", "orbicularis_oris"): 0.0,
 }
 #: worst error at a key, % of the range
 KEY_MISSED: dict[tuple[str, str, str], float] = {
-    ("builtin", "facs", "eyelid_l"): 25.6, ("builtin", "facs", "eyelid_r"): 43.6,
-    ("builtin", "facs", "zygomatic_major_l"): 30.9, ("builtin", "facs", "zygomatic_major_r"): 53.6,
+    ("builtin", "facs", "eyelid_l"): 26.2, ("builtin", "facs", "eyelid_r"): 44.4,
+    ("builtin", "facs", "zygomatic_major_l"): 31.9, ("builtin", "facs", "zygomatic_major_r"): 45.9,
     ("builtin", "speech", "eyelid_l"): 20.1, ("builtin", "speech", "eyelid_r"): 30.5,
-    ("builtin", "speech", "jaw_open"): 21.3, ("ict", "facs", "eyelid_l"): 51.3, ("ict", "facs", "eyelid_r"): 64.7,
-    ("ict", "facs", "zygomatic_major_l"): 64.1, ("ict", "facs", "zygomatic_major_r"): 72.3,
-    ("ict", "speech", "eyelid_l"): 80.2, ("ict", "speech", "eyelid_r"): 70.7, ("ict", "speech", "jaw_open"): 23.8,
+    ("builtin", "speech", "jaw_open"): 21.8, ("ict", "facs", "eyelid_l"): 51.3, ("ict", "facs", "eyelid_r"): 64.7,
+    ("ict", "facs", "zygomatic_major_l"): 54.3, ("ict", "facs", "zygomatic_major_r"): 62.5,
+    ("ict", "speech", "eyelid_l"): 80.2, ("ict", "speech", "eyelid_r"): 70.7, ("ict", "speech", "jaw_open"): 22.6,
 }
 #: worst error over the frames, degrees
 HEAD_MISSED: dict[tuple[str, str], float] = {
