@@ -39,6 +39,7 @@ __all__ = ["Plan", "apply_chain", "available", "evaluate", "plan_of", "point_jac
 _PER_THREAD = 16384  # a frame spreads over the cores only with at least this many vertices per core
 _MAX_THREADS = 8
 _CORES = min(os.cpu_count() or 1, _MAX_THREADS)  # asked once: the call costs microseconds
+_PIECES = 4  # pieces of a frame per core (see _spread)
 _RUN = 32  # the shortest mean run a stage's vertices are walked by (see plan_of)
 
 @cache
@@ -258,18 +259,30 @@ if hasattr(os, "register_at_fork"):
 
 
 def _spread(run: Callable[[int, int], None], n: int) -> None:
-    """``run(lo, hi)`` over the vertices 0..n-1, one contiguous share per core when the mesh is large enough
-    (the loops release the GIL, and each vertex's motion depends on no other's). A thread already inside a
-    share (a pool worker) runs its work itself rather than wait on the pool it is part of."""
+    """``run(lo, hi)`` over the vertices 0..n-1, shared out over the cores when the mesh is large enough (the
+    loops release the GIL, and each vertex's motion depends on no other's). The range is cut into a few
+    pieces per core that the calling thread and the pool's take in turn, so a core busy with other work
+    delays the frame by one piece, not by half of it. A thread already inside a share (a pool worker) runs
+    its work itself rather than wait on the pool it is part of."""
     cores = min(_CORES, n // _PER_THREAD)
     if cores < 2 or threading.current_thread().name.startswith("mien-frame"):
         run(0, n)
         return
-    bounds = np.linspace(0, n, cores + 1).astype(np.int64)
-    shares = [_pool(_CORES).submit(run, int(lo), int(hi))
-              for lo, hi in zip(bounds[1:-1], bounds[2:], strict=True)]
-    run(int(bounds[0]), int(bounds[1]))  # this thread takes the first share
-    for f in shares:
+    bounds = np.linspace(0, n, _PIECES * cores + 1).astype(np.int64).tolist()
+    pieces = iter(zip(bounds[:-1], bounds[1:], strict=True))
+    lock = threading.Lock()
+
+    def take() -> None:
+        while True:
+            with lock:
+                piece = next(pieces, None)
+            if piece is None:
+                return
+            run(*piece)
+
+    helpers = [_pool(_CORES).submit(take) for _ in range(cores - 1)]
+    take()  # this thread works too, and finishes whatever the pool has not started
+    for f in helpers:
         f.result()
 
 
@@ -280,10 +293,9 @@ def warm() -> bool:
     if not available():
         return False
     from .deform import evaluate as _evaluate
-    from .synthetic import synthetic_face
-
     from .kinematics import jacobian
     from .solve.qp import box_qp
+    from .synthetic import synthetic_face
 
     face = synthetic_face(n_lat=12, n_lon=16)
     r = np.zeros(N_CONTROLS) + 0.1
