@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .controls import N_CONTROLS
+from .controls import HI, LO, N_CONTROLS
 
 if TYPE_CHECKING:
     from .deform import ForwardModel
@@ -34,7 +34,7 @@ if TYPE_CHECKING:
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
 
-__all__ = ["Plan", "apply_chain", "available", "evaluate", "plan_of", "point_jacobian", "warm"]
+__all__ = ["Plan", "apply_chain", "available", "evaluate", "fits", "plan_of", "point_jacobian", "warm"]
 
 _PER_THREAD = 16384  # a frame spreads over the cores only with at least this many vertices per core
 _MAX_THREADS = 8
@@ -56,6 +56,26 @@ def _module() -> ModuleType | None:
 def available() -> bool:
     """Whether the compiled loops can run here (numba importable and ``MIEN_NO_JIT`` unset)."""
     return _module() is not None
+
+
+def fits(chain: Chain) -> bool:
+    """Whether the whole-mesh loops take this chain: every stage has at most three motions (the three
+    slots of :func:`facecore._kernels.chain`) and no rotation can turn by more than 90 degrees (the
+    band's series sines hold to float64 rounding up to there). :func:`facecore.kinematics.rigid_chain`
+    always builds such a chain for a rig within its own validation's usual values; a rig whose hinge
+    turns further runs on numpy, the same model."""
+    cached: bool | None = chain.__dict__.get("_fits")
+    if cached is not None:
+        return cached
+    ok = True
+    for st in chain.stages:
+        if len(st.motions) > 3:
+            ok = False
+        for m, ci in zip(st.motions, st.control_index, strict=True):
+            if m.kind == "rotate" and max(abs(LO[ci]), abs(HI[ci])) * abs(m.unit) > 0.5 * np.pi + 1e-12:
+                ok = False
+    chain.__dict__["_fits"] = ok
+    return ok
 
 
 @dataclass(frozen=True)
@@ -95,6 +115,7 @@ def plan_of(chain: Chain) -> Plan:
         flat = np.concatenate(arrays) if arrays else np.zeros(0)
         return np.ascontiguousarray(flat, dtype=dtype).reshape(shape)
 
+    assert fits(chain), "plan_of on a chain the loops do not take (see fits)"
     for st in sts:
         assert np.all(np.diff(st.full) > 0) and np.all(np.diff(st.part) > 0), "stage vertex lists are sorted"
     full_runs = [_runs(st.full) for st in sts]
@@ -182,6 +203,7 @@ def apply_chain(chain: Chain, x: F64, rs: F64) -> F64:
     plan = plan_of(chain)
     rs = np.ascontiguousarray(rs, dtype=np.float64).reshape(-1, N_CONTROLS)
     assert x.flags.c_contiguous, "apply_chain needs C-contiguous positions to update in place"
+    assert x.shape == (len(rs), plan.n, 3), f"apply_chain: positions {x.shape} for {len(rs)} states, {plan.n} points"
     flat = x.reshape(len(rs), 3 * plan.n)
 
     def run(lo: int, hi: int) -> None:
@@ -227,9 +249,16 @@ def point_jacobian(chain: Chain, q: F64, r: F64) -> tuple[F64, F64, F64]:
     k = _module()
     assert k is not None, "compiled.point_jacobian called where available() is False"
     n = chain.n
+    if np.shape(q) != (n, 3) or np.shape(r) != (N_CONTROLS,):
+        raise ValueError(f"jacobian takes positions ({n}, 3) and one state ({N_CONTROLS},), "
+                         f"got {np.shape(q)} and {np.shape(r)}")
     x = np.empty((n, 3))
     a = np.empty((n, 3, 3))
     jac = np.zeros((n, 3, N_CONTROLS))
+    if n == 0 or not chain.stages:
+        x[:] = q
+        a[:] = np.eye(3)
+        return x, a, jac
     k.point_jacobian(np.ascontiguousarray(r, dtype=np.float64), np.ascontiguousarray(q, dtype=np.float64),
                      *_point_plan(chain), x, a, jac)
     return x, a, jac

@@ -216,7 +216,7 @@ def evaluate(model: ForwardModel, r: object, *, jit: bool | None = None) -> F64:
     """
     rs, shape = _states(r)
     v = len(model.rest)
-    if jit is not False and compiled.available():
+    if jit is not False and compiled.available() and compiled.fits(model.chain):
         out_c: F64 = compiled.evaluate(model, rs, LINEAR_INDEX).reshape(*shape, v, 3)
         return out_c
     lin = rs[:, LINEAR_INDEX]  # (B, 26)

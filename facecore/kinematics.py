@@ -393,7 +393,7 @@ def apply(chain: Chain, p: F64, r: F64, *, jit: bool | None = None) -> F64:
     r = np.asarray(r, dtype=np.float64)
     if r.ndim != 2 or r.shape[1] != N_CONTROLS:
         raise ValueError(f"states must be (B, {N_CONTROLS}), got {r.shape}")
-    if jit is not False and compiled.available():  # any size: a few points cost the call's overhead only
+    if jit is not False and compiled.available() and compiled.fits(chain):  # any size
         if np.ndim(p) == 2 and len(r) == 1:  # one state on one point set (the solvers' every call)
             xc = np.array(p, dtype=np.float64, order="C")[None]
         else:

@@ -142,8 +142,45 @@ def test_the_qp_kernel_falls_back_to_lu_where_cholesky_fails() -> None:
     m = np.array([[1.0, 2.0], [2.0, 1.0]])  # symmetric, indefinite
     b = np.array([1.0, -1.0])
     assert not _solve_cholesky(m.copy(), b.copy())
-    np.testing.assert_allclose(_solve_lu(m.copy(), b.copy()), np.linalg.solve(m, b), rtol=0, atol=1e-14)
+    x = b.copy()
+    assert _solve_lu(m.copy(), x)
+    np.testing.assert_allclose(x, np.linalg.solve(m, b), rtol=0, atol=1e-14)
+    assert not _solve_lu(np.zeros((2, 2)), b.copy())  # singular: reported, not divided by zero
     spd = np.array([[4.0, 1.0], [1.0, 3.0]])
     x = b.copy()
     assert _solve_cholesky(spd.copy(), x)
     np.testing.assert_allclose(x, np.linalg.solve(spd, b), rtol=0, atol=1e-14)
+
+
+def test_the_compiled_paths_refuse_what_numpy_refuses() -> None:
+    """A singular QP raises as numpy's solve does, and wrong shapes raise instead of reading past arrays."""
+    from facecore.solve.qp import box_qp
+
+    z, one = np.zeros(2), np.ones(2)
+    for jit in (False, True):
+        with pytest.raises(np.linalg.LinAlgError):
+            box_qp(np.zeros((2, 2)), one, -one, one, z, jit=jit)
+        with pytest.raises(ValueError):
+            box_qp(np.eye(3), one, -one, one, z, jit=jit)
+    synth = fc.synthetic_face(n_lat=12, n_lon=16)
+    sub = synth.chain.subset(np.array(sorted(synth.landmarks.values())))
+    with pytest.raises(ValueError):
+        kinematics.jacobian(sub, np.zeros((sub.n - 2, 3)), np.zeros(fc.N_CONTROLS), jit=True)
+    empty = synth.chain.subset(np.zeros(0, dtype=np.int64))
+    p, a, j = kinematics.jacobian(empty, np.zeros((0, 3)), np.zeros(fc.N_CONTROLS), jit=True)
+    assert p.shape == (0, 3) and a.shape == (0, 3, 3) and j.shape == (0, 3, fc.N_CONTROLS)
+
+
+def test_a_hinge_past_90_degrees_runs_on_numpy_alike(synth: fc.Face) -> None:
+    """The band's series sines hold to 90 degrees; a rig whose jaw opens further takes the numpy path
+    (compiled.fits), so the frame is still right."""
+    jaw = next(st for st in synth.chain.stages if st.name == "jaw")
+    wide = tuple(kinematics.Motion(m.control, m.kind, 2.2 if m.kind == "rotate" else m.unit, m.pivot,
+                                   m.axis) for m in jaw.motions)  # 2.2 rad (126 degrees) at jaw_open 1
+    w = synth.chain.weights(jaw)
+    chain = kinematics.Chain(synth.n_vertices, (kinematics.make_stage("jaw", wide, w),))
+    assert compiled.fits(synth.chain) and not compiled.fits(chain)
+    r = np.zeros((1, fc.N_CONTROLS))
+    r[0, fc.INDEX["jaw_open"]] = 1.0
+    np.testing.assert_array_equal(kinematics.apply(chain, synth.rest, r),
+                                  kinematics.apply(chain, synth.rest, r, jit=False))

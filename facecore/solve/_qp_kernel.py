@@ -47,7 +47,8 @@ def _solve_cholesky(a, b):
 @njit(cache=True, nogil=True)
 def _solve_lu(a, b):
     """x with a x = b, for square ``a`` (k, k) and ``b`` (k,), by Gaussian elimination with partial
-    pivoting (what LAPACK's gesv does, unblocked); ``a`` and ``b`` are overwritten."""
+    pivoting (what LAPACK's gesv does, unblocked), into ``b``; ``a`` is overwritten. False where ``a`` is
+    singular (a zero pivot), as gesv reports."""
     k = b.shape[0]
     for c in range(k):
         p = c
@@ -61,6 +62,8 @@ def _solve_lu(a, b):
                 a[c, j], a[p, j] = a[p, j], a[c, j]
             b[c], b[p] = b[p], b[c]
         piv = a[c, c]
+        if piv == 0.0:
+            return False
         for i in range(c + 1, k):
             f = a[i, c] / piv
             if f != 0.0:
@@ -72,7 +75,7 @@ def _solve_lu(a, b):
         for j in range(i + 1, k):
             s -= a[i, j] * b[j]
         b[i] = s / a[i, i]
-    return b
+    return True
 
 
 @njit(cache=True, nogil=True)
@@ -92,7 +95,8 @@ def _free_system(h, g, x, bound, free, nf, hf, rhs):
 
 @njit(cache=True, nogil=True)
 def box_qp(h, g, lo, hi, x0, limit):
-    """See :func:`facecore.solve.qp.box_qp`; ``limit`` the most active-set steps. Returns (x, steps)."""
+    """See :func:`facecore.solve.qp.box_qp`; ``limit`` the most active-set steps. Returns (x, steps), steps
+    -1 where the free block of H is singular."""
     n = g.shape[0]
     x = np.minimum(np.maximum(x0, lo), hi)
     held = lo >= hi
@@ -118,7 +122,9 @@ def box_qp(h, g, lo, hi, x0, limit):
             xf = rhs[:nf]
             if not _solve_cholesky(hf[:nf, :nf], xf):  # H numerically indefinite: LU, as numpy's solve
                 _free_system(h, g, x, bound, free, nf, hf, rhs)
-                xf = _solve_lu(hf[:nf, :nf], rhs[:nf])
+                xf = rhs[:nf]
+                if not _solve_lu(hf[:nf, :nf], xf):
+                    return x, -1  # singular: the caller raises as numpy's solve does
             # the first bound crossed on the way from x to xf (ties: the first free variable)
             kmin = 0
             alpha = np.inf

@@ -24,6 +24,9 @@ def box_qp(h: F64, g: F64, lo: F64, hi: F64, x0: F64, max_iter: int | None = Non
     """
     n = len(g)
     limit = 4 * n + 10 if max_iter is None else max_iter
+    if np.shape(h) != (n, n) or np.shape(lo) != (n,) or np.shape(hi) != (n,) or np.shape(x0) != (n,):
+        raise ValueError(f"box_qp takes H ({n}, {n}) and lo, hi, x0 ({n},), got {np.shape(h)}, "
+                         f"{np.shape(lo)}, {np.shape(hi)}, {np.shape(x0)}")
     if jit is not False and compiled.available():
         from ._qp_kernel import box_qp as _compiled
 
@@ -31,6 +34,8 @@ def box_qp(h: F64, g: F64, lo: F64, hi: F64, x0: F64, max_iter: int | None = Non
             return np.ascontiguousarray(a, dtype=np.float64)
 
         xk, steps_k = _compiled(arr(h), arr(g), arr(lo), arr(hi), arr(x0), int(limit))
+        if steps_k < 0:
+            raise np.linalg.LinAlgError("Singular matrix")
         return xk, int(steps_k)
     x = np.clip(x0, lo, hi).astype(np.float64)
     held = lo >= hi
