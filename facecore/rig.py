@@ -385,7 +385,8 @@ def _unit(v: F64) -> F64:
 
 def rig_from_doc(doc: Any, path: object = "<rig>") -> Rig:
     """Build a :class:`Rig` from a loaded ``mien/rig@1`` or ``@2`` mapping; errors name the field. A rig@1
-    file has no secondary-motion settings: it gets the defaults (the motion as modelled)."""
+    file without secondary-motion settings gets the defaults (the motion as modelled); a ``secondary``
+    block is read the same way in either version (the writer marks a file @2 only when it needs one)."""
     doc = check_schema(doc, path, "rig", RIG_VERSIONS)
     n = doc.get("n_vertices")
     if not isinstance(n, int) or isinstance(n, bool) or n <= 0:
