@@ -21,6 +21,7 @@ environment that has nothing else (``MIEN_LANDMARK_PYTHON``, see :mod:`app.landm
 from __future__ import annotations
 
 import json
+import os
 import sys
 from typing import Any
 
@@ -167,8 +168,12 @@ CAMERA_FPS = 30.0
 def record(source: str, out_path: str, seconds: float) -> int:
     """Record ``seconds`` of camera ``source`` (a device number; a video file stands in for one in the
     tests) to the MP4 ``out_path``, then print one JSON line, ``{"frames", "fps", "width", "height"}``, or
-    ``{"error": REASON}`` (exit 2). The length is counted in frames at the camera's own rate (a camera
-    delivers frames at that rate; counting them needs no clock)."""
+    ``{"error": REASON}`` (exit 2). A camera is recorded for ``seconds`` of wall time and the file gets the
+    rate it really delivered (a webcam that reports 30 fps may give 15 in low light: counting frames at
+    the reported rate would make a short take that plays too fast); a video file standing in for one is
+    read frame by frame at its own rate."""
+    import time
+
     import cv2
 
     dev: int | str = int(source) if source.isdigit() else source
@@ -189,9 +194,11 @@ def record(source: str, out_path: str, seconds: float) -> int:
         if not writer.isOpened():
             print(json.dumps({"error": f"cannot write {out_path}"}))
             return 2
+        live = isinstance(dev, int)
         n, want = 0, max(1, int(round(seconds * rate)))
+        t0 = time.monotonic()
         try:
-            while bgr is not None and n < want:
+            while bgr is not None and (time.monotonic() - t0 < seconds if live else n < want):
                 writer.write(bgr)
                 n += 1
                 ok, bgr = cap.read()
@@ -199,10 +206,33 @@ def record(source: str, out_path: str, seconds: float) -> int:
                     bgr = None
         finally:
             writer.release()
+        if live and n > 1:
+            real = n / max(time.monotonic() - t0, 1e-3)
+            if abs(real - rate) > 0.05 * rate:  # the camera's own rate was wrong: give the file the real one
+                _retime(out_path, real, (w, h))
+                rate = real
     finally:
         cap.release()
     print(json.dumps({"frames": n, "fps": rate, "width": int(w), "height": int(h)}))
     return 0
+
+
+def _retime(path: str, fps: float, size: tuple[int, int]) -> None:
+    """Rewrite the MP4 ``path`` at ``fps`` (same frames), through a file beside it and an atomic rename."""
+    import cv2
+
+    tmp = path + ".retime.mp4"
+    src = cv2.VideoCapture(path)
+    dst = cv2.VideoWriter(tmp, cv2.VideoWriter_fourcc(*"mp4v"), fps, size)
+    try:
+        ok, frame = src.read()
+        while ok:
+            dst.write(frame)
+            ok, frame = src.read()
+    finally:
+        src.release()
+        dst.release()
+    os.replace(tmp, path)
 
 
 def main(argv: list[str]) -> int:

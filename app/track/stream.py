@@ -70,9 +70,9 @@ def record_source(source: str, path: str | os.PathLike[str], seconds: float, nam
     try:
         res = subprocess.run([python, str(WORKER), "--record", source, os.fspath(path), "--seconds", repr(seconds)],
                              capture_output=True, stdin=subprocess.DEVNULL, env=env,
-                             timeout=seconds + CAMERA_TIMEOUT_S)
+                             timeout=2 * seconds + CAMERA_TIMEOUT_S)  # the take, a possible re-timing, start-up
     except subprocess.TimeoutExpired:
-        raise VideoError(f"{name}: no picture within {seconds + CAMERA_TIMEOUT_S:g} s") from None
+        raise VideoError(f"{name}: no picture within {2 * seconds + CAMERA_TIMEOUT_S:g} s") from None
     except OSError as e:
         raise DetectorMissing(f"{ENV_PYTHON}={python}: the landmark worker did not start ({e}); "
                               f"{INSTALL_HINT}") from None
