@@ -624,3 +624,35 @@ def test_rig_mode_open_mesh_move_a_point_save_reopen_and_a_slider_moves_it(face:
     assert meshio.rig_mesh(str(mesh), str(lm_saved)).landmarks == out["moved_face"].landmarks
     value, moved = out["slider"]
     assert value > 0.02 and moved > 1e-4 * head.height
+
+
+def test_on_a_software_renderer_the_viewport_deforms_on_the_cpu_and_shows_the_same_face(face: fc.Face) -> None:
+    """View passes = auto: the window's llvmpipe context (Xvfb) gets the CPU passes; forcing the shader
+    passes changes nothing the animator sees."""
+    from app.render.cpu_passes import software_renderer
+
+    st = new_state(face)
+    out: dict[str, Any] = {}
+
+    def test(ctx: Any) -> None:
+        ctx.item_input_value(f"//Controls/{ZM_L}", 0.25)
+        ctx.yield_(3)
+        out["mode"] = scene.pass_mode(st)
+        out["renderer_mode"] = on_gui(ctx, st, lambda: st.renderer.passes)
+        out["positions"] = gpu_positions(ctx, st)
+        out["cpu_image"] = on_gui(ctx, st, lambda: scene.viewport_image(st))
+        st.view.passes = "gpu"
+        ctx.yield_(3)
+        out["gpu_mode"] = on_gui(ctx, st, lambda: st.renderer.passes)
+        out["gpu_image"] = on_gui(ctx, st, lambda: scene.viewport_image(st))
+
+    run_app(st, test)
+    want = "cpu" if software_renderer(st.gl_renderer) else "gpu"
+    assert st.gl_renderer and out["mode"] == want and out["renderer_mode"] == want
+    assert out["gpu_mode"] == "gpu"
+    r = st.current_state()
+    assert r[fc.INDEX[ZM_L]] == pytest.approx(0.25)
+    np.testing.assert_allclose(out["positions"], fc.deform(face, r), atol=1e-5 * face.height)
+    a, b = out["cpu_image"].astype(np.int16), out["gpu_image"].astype(np.int16)
+    assert a.shape == b.shape and a.std() > 5
+    assert (np.abs(a - b) > 2).mean() < 2e-4

@@ -45,7 +45,11 @@ def rows(ctx: BenchContext) -> list[Row]:
     out = [
         Row("studio frame during a teach drag of 8.3 (built-in head, 1280x720)", teach, "ms",
             f"target <= {TARGET_MS:g} ms: {'ok' if teach <= TARGET_MS else 'MISSED'}; the solver runs every "
-            f"frame ({data['teach_frames']} frames)"),
+            f"frame ({data['teach_frames']} frames); passes on the {data['passes'].upper()} "
+            f"({data['gl_renderer']})"),
+        Row("studio frame during the same teach drag, passes as shaders", data["teach_gpu_ms"], "ms",
+            f"the transform-feedback passes forced (View passes = gpu): "
+            f"{data['teach_gpu_ms'] / teach if teach > 0 else float('nan'):.2f}x the studio's own frame"),
         Row("studio frame while dragging a slider (built-in head, 1280x720)", data["drag_ms"], "ms",
             f"{note}; {proxy}"),
         Row("studio frame while dragging, full mesh (level of detail off)", data["drag_full_ms"], "ms",
@@ -55,36 +59,49 @@ def rows(ctx: BenchContext) -> list[Row]:
         Row("studio idle frame (nothing changes)", data["idle_ms"], "ms", "idle viewport is not redrawn"),
         Row("bare hello_imgui window frame, 1280x720 (GUI floor)", data["floor_ms"], "ms",
             "the studio's window settings (no multisampling)"),
-        Row("studio: renderer deform (transform feedback + normals), built-in head", data["deform_ms"], "ms",
-            "in the studio's context, waited for with finish()"),
+        *_pass_rows(data, "", "renderer", "built-in head"),
         Row("studio: renderer draw of the viewport, built-in head", data["draw_ms"], "ms",
             f"viewport {data['viewport']}"),
     ]
     if data.get("proxy_vertices"):
         out += [
-            Row("studio: proxy deform (transform feedback + normals)", data["proxy_deform_ms"], "ms",
-                f"{data['proxy_vertices']} of {data['vertices']} vertices, the same shaders"),
+            *_pass_rows(data, "proxy_", "proxy", f"{data['proxy_vertices']} of {data['vertices']} vertices"),
             Row("studio: proxy draw of the viewport", data["proxy_draw_ms"], "ms",
                 f"{data['proxy_triangles']} triangles, viewport {data['viewport']}"),
         ]
     return out
 
 
+def _pass_rows(data: dict[str, Any], tag: str, what: str, note: str) -> list[Row]:
+    """A renderer's per-change passes (deformation, normals, wrinkle amplitudes) as the studio runs them
+    and in the other mode, waited for with finish()."""
+    mine = data["passes"]
+    other = "gpu" if mine == "cpu" else "cpu"
+    label = {"cpu": "on the CPU (compiled deform, normals, wrinkles)", "gpu": "as shaders (transform feedback)"}
+    t, o = data[f"{tag}deform_ms"], data[f"{tag}deform_other_ms"]
+    return [Row(f"studio: {what} passes {label[mine]}", t, "ms", f"{note}; the studio's choice here"),
+            Row(f"studio: {what} passes {label[other]}", o, "ms", f"{note}; {o / t if t > 0 else float('nan'):.1f}x")]
+
+
 def _run_child(frames: int) -> dict[str, Any]:
     """One child process per measurement (a fresh window each), merged."""
     out: dict[str, Any] = {}
-    for mode in ("floor", "lod", "full", "half", "teach"):
+    for mode in ("floor", "lod", "full", "half", "teach", "teach_gpu"):
         out[mode] = _child(["--mode", mode, "--frames", str(frames)])
     lod = out["lod"]
     return {
         "teach_ms": statistics.median(out["teach"]["drag"]) if out["teach"]["drag"] else float("nan"),
         "teach_frames": len(out["teach"]["drag"]),
+        "teach_gpu_ms": statistics.median(out["teach_gpu"]["drag"]) if out["teach_gpu"]["drag"] else float("nan"),
+        "passes": out["teach"].get("passes", "?"),
+        "gl_renderer": out["teach"].get("gl_renderer", "?"),
         "drag_ms": statistics.median(lod["drag"]),
         "drag_full_ms": statistics.median(out["full"]["drag"]),
         "drag_half_ms": statistics.median(out["half"]["drag"]),
         "idle_ms": statistics.median(lod["idle"]),
         "floor_ms": out["floor"]["floor_ms"],
-        **{k: lod.get(k, float("nan")) for k in ("deform_ms", "draw_ms", "proxy_deform_ms", "proxy_draw_ms")},
+        **{k: lod.get(k, float("nan")) for k in ("deform_ms", "deform_other_ms", "draw_ms", "proxy_deform_ms",
+                                                  "proxy_deform_other_ms", "proxy_draw_ms")},
         "frames": len(lod["drag"]),
         "vertices": lod["vertices"],
         "proxy_vertices": lod.get("proxy_vertices", 0),
@@ -153,7 +170,8 @@ def _settled(st: Any) -> bool:
     return bool(thumbs and not lod_pending and st.renderer is not None and st.camera is not None)
 
 
-def _studio(frames: int, scale: float, lod: bool = True, teach: str | None = None) -> dict[str, Any]:
+def _studio(frames: int, scale: float, lod: bool = True, teach: str | None = None,
+            passes: str = "auto") -> dict[str, Any]:
     """Drag the slider with real mouse events (``io.add_mouse_pos_event`` before each frame, as the
     window system would send them), one new position per frame, and time the frames that deformed.
     ``teach``: drag that feature point's handle in teach mode instead (up and out, then back), so every
@@ -168,6 +186,7 @@ def _studio(frames: int, scale: float, lod: bool = True, teach: str | None = Non
     st = StudioState(Document(face, None), screenshot_mode=True)
     st.view.interactive_scale = scale
     st.view.lod = lod
+    st.view.passes = passes
     st.track_rect = CONTROL if teach is None else f"fdp_{teach}"
     st.teach.active = teach is not None
     st.allow_idling = False  # every frame is a real frame, as while the animator's mouse moves
@@ -227,31 +246,42 @@ def _studio(frames: int, scale: float, lod: bool = True, teach: str | None = Non
     first = max(frame["start"], 0)
     drag = [log[i + 1][0] for i in range(first, len(log) - 1) if log[i + 1][1] > log[i][1]]
     tail = [ms for ms, _ in log[-idle:]]
-    out = {"drag": drag, "idle": tail, "vertices": face.n_vertices,
+    from app.studio.scene import pass_mode
+
+    out = {"drag": drag, "idle": tail, "vertices": face.n_vertices, "passes": pass_mode(st),
+           "gl_renderer": st.gl_renderer,
            "viewport": "x".join(str(v) for v in st.fb_size), "deforms": len(drag), "lod_draws": st.lod_draws,
            **parts}
     return out
 
 
 def _time_renderer(st: Any, fr: Any, tag: str) -> dict[str, float]:
+    """The renderer's per-change passes in the mode the studio gives it (``{tag}deform_ms``), the same
+    passes in the other mode (``{tag}deform_other_ms``), and its draw of the viewport."""
     import numpy as np
 
     gl = st.gl
-    deform, draw = [], []
+    mine = fr.passes
+    other = "gpu" if mine == "cpu" else "cpu"
+    times: dict[str, list[float]] = {"deform": [], "other": [], "draw": []}
     r = np.array(st.current_state())
     for k in range(7):
-        r[0] = 0.01 * (k + 1)
-        t0 = time.perf_counter()
-        fr.update(r)
-        fr.ensure_deformed()
-        gl.finish()
+        for mode, key in ((other, "other"), (mine, "deform")):
+            fr.passes = mode
+            r[0] = 0.01 * (k + 1) + (0.001 if key == "other" else 0.0)
+            t0 = time.perf_counter()
+            fr.update(r)
+            fr.ensure_deformed()
+            gl.finish()
+            times[key].append((time.perf_counter() - t0) * 1000.0)
         t1 = time.perf_counter()
         fr.draw(st.camera, st.fb_size)
         gl.finish()
-        t2 = time.perf_counter()
-        deform.append((t1 - t0) * 1000.0)
-        draw.append((t2 - t1) * 1000.0)
-    return {f"{tag}deform_ms": statistics.median(deform[2:]), f"{tag}draw_ms": statistics.median(draw[2:])}
+        times["draw"].append((time.perf_counter() - t1) * 1000.0)
+    fr.passes = mine
+    return {f"{tag}deform_ms": statistics.median(times["deform"][2:]),
+            f"{tag}deform_other_ms": statistics.median(times["other"][2:]),
+            f"{tag}draw_ms": statistics.median(times["draw"][2:])}
 
 
 def _parts(st: Any) -> dict[str, float]:
@@ -289,6 +319,8 @@ def main(argv: list[str]) -> int:
         result = _studio(max(20, frames // 2), 0.5)
     elif mode == "teach":
         result = _studio(max(20, frames // 2), 1.0, teach="8.3")
+    elif mode == "teach_gpu":
+        result = _studio(max(20, frames // 2), 1.0, teach="8.3", passes="gpu")
     else:
         raise SystemExit(f"unknown --mode {mode!r}")
     print(json.dumps(result))

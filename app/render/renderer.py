@@ -22,10 +22,12 @@ import moderngl
 import numpy as np
 from numpy.typing import NDArray
 
+from facecore.deform import deform
 from facecore.face import PARTS, Face
-from facecore.wrinkles import region_weights
+from facecore.wrinkles import region_weights, vertex_weights
 
 from .camera import Camera
+from .cpu_passes import RingNormals, position_pairs
 from .glsl import load_source
 from .glutil import restore as _restore
 from .glutil import uniform
@@ -138,6 +140,14 @@ class FaceRenderer:
         #: rest, so a neutral face looks the same either way; the studio's viewport and `mien render
         #: --no-wrinkles` turn it off.
         self.wrinkles = True
+        #: Where the per-change passes run: "gpu", transform feedback of the shaders (the design's path), or
+        #: "cpu", facecore's compiled forward model with the normals and wrinkle amplitudes in numpy,
+        #: uploaded into the same buffers (app/render/cpu_passes.py: on a software rasteriser that is ~20x
+        #: faster than the emulated shaders; the studio picks it there).
+        self._passes = "gpu"
+        self._state: F64 | None = None  # the state of the last update, for the CPU passes
+        self._fans: tuple[NDArray[np.int32], NDArray[np.int32]] | None = None
+        self._ring_normals: RingNormals | None = None
 
         # 1. Programs: deformation and normal passes (transform feedback), drawing, overlays, backdrop.
         d = self.defines
@@ -187,6 +197,7 @@ class FaceRenderer:
         self.material_buffer = ctx.buffer(materials.tobytes())
         self.index_buffer = ctx.buffer(np.ascontiguousarray(face.faces, dtype=np.int32).tobytes())
         adjacency, ring = fan_lists(face.faces, n)
+        self._fans = (adjacency, ring)
         self.adjacency_buffer = ctx.buffer(adjacency.tobytes())
         self.ring_buffer = ctx.buffer(ring.tobytes() if len(ring) else b"\xff\xff\xff\xff")
         self.corner_texture: moderngl.Texture | None = None
@@ -225,11 +236,14 @@ class FaceRenderer:
         else:
             # Triangles of hidden parts are left out of the index buffer (drawn: `_draw_triangles`).
             keep = self._visible(face.faces)
-            self._draw_triangles = np.flatnonzero(keep).astype(np.int64)
+            wrinkly = self._wrinkly(face.faces)
+            order = np.concatenate([np.flatnonzero(keep & ~wrinkly), np.flatnonzero(keep & wrinkly)])
+            self._draw_triangles = order.astype(np.int64)
+            self._n_plain = int((keep & ~wrinkly).sum())
             self._n_opaque = len(self._draw_triangles)
-            if not keep.all():
+            if not np.array_equal(order, np.arange(len(face.faces))):
                 self.index_buffer.release()
-                self.index_buffer = ctx.buffer(np.ascontiguousarray(face.faces[keep], dtype=np.int32).tobytes())
+                self.index_buffer = ctx.buffer(np.ascontiguousarray(face.faces[order], dtype=np.int32).tobytes())
             common = [(self.position_buffer, "3f 12x", "in_position"),
                       (self.normal_buffer, "3f 1f", "in_normal", "in_crease"),
                       (self.rig_buffer, f"3f {stride_rest}x", "in_rest"),
@@ -260,6 +274,16 @@ class FaceRenderer:
         keep: NDArray[np.bool_] = ~np.isin(self.face.labels[faces], hidden).all(axis=1)
         return keep
 
+    def _wrinkly(self, corners: NDArray[np.integer]) -> NDArray[np.bool_]:
+        """(F,) the triangles (face-vertex corners (F, 3)) a wrinkle region can reach: any corner with a
+        region mask. The others are drawn with the plain program even while wrinkles show: their wrinkle
+        amplitude is 0 at every pixel, where the wrinkle program shades exactly as the plain one, and
+        llvmpipe pays for the wrinkle code at every pixel it shades (about 40 % of a frame)."""
+        masked = (self.wrinkle_pack.masks != 0.0).any(axis=1)
+        out: NDArray[np.bool_] = masked[np.asarray(corners, dtype=np.int64)].any(axis=1) if len(corners) else \
+            np.zeros(0, dtype=bool)
+        return out
+
     def _draw_vao_gather(self, face: Face, materials: NDArray[np.int32]) -> None:
         """Draw buffers split at UV seams and material borders; opaque triangles first, then those of
         transparent materials (drawn blended, after everything opaque)."""
@@ -271,8 +295,11 @@ class FaceRenderer:
         clear = np.zeros(len(tris), dtype=bool)
         ok = tri_mat >= 0
         clear[ok] = colors[np.minimum(tri_mat[ok], len(colors) - 1), 3] < 0.999
-        order = np.concatenate([np.flatnonzero(keep & ~clear), np.flatnonzero(keep & clear)])
+        wrinkly = self._wrinkly(source[tris]) if len(tris) else np.zeros(0, dtype=bool)
+        order = np.concatenate([np.flatnonzero(keep & ~clear & ~wrinkly), np.flatnonzero(keep & ~clear & wrinkly),
+                                np.flatnonzero(keep & clear)])
         self._draw_triangles = order.astype(np.int64)
+        self._n_plain = int((keep & ~clear & ~wrinkly).sum())
         self._n_opaque = int((keep & ~clear).sum())
         self.index_buffer.release()
         self.index_buffer = ctx.buffer(np.ascontiguousarray(tris[order], dtype=np.int32).tobytes())
@@ -336,6 +363,20 @@ class FaceRenderer:
                 uniform(prog, k).write(v)
 
     @property
+    def passes(self) -> str:
+        """Where the per-change passes run: "gpu" (transform feedback) or "cpu" (app/render/cpu_passes.py).
+        Changing it deforms again on the next draw."""
+        return self._passes
+
+    @passes.setter
+    def passes(self, mode: str) -> None:
+        if mode not in ("gpu", "cpu"):
+            raise ValueError(f"FaceRenderer.passes must be 'gpu' or 'cpu', not {mode!r}")
+        if mode != self._passes:
+            self._passes = mode
+            self._dirty = True
+
+    @property
     def controls(self) -> NDArray[np.floating] | None:
         """The ``u_controls`` array of the last :meth:`update` (None before the first)."""
         return self._controls
@@ -350,6 +391,7 @@ class FaceRenderer:
         if self._controls is not None and np.array_equal(c, self._controls):
             return False
         self._controls = c
+        self._state = np.array(r, dtype=np.float64).reshape(-1)
         self._dirty = True
         return True
 
@@ -359,10 +401,14 @@ class FaceRenderer:
             return False
         if self._controls is None:
             self._controls = controls_uniform(np.zeros(39), fp64=self.fp64)
+            self._state = np.zeros(39)
         self.revision += 1
-        self.deform_pass()
-        self.normal_pass()
-        self.wrinkle_pass()
+        if self._passes == "cpu":
+            self.cpu_passes()
+        else:
+            self.deform_pass()
+            self.normal_pass()
+            self.wrinkle_pass()
         if self.gather:
             assert self.position_texture is not None and self.normal_texture is not None
             assert self.wrinkle_texture is not None
@@ -371,6 +417,19 @@ class FaceRenderer:
             self.wrinkle_texture.write(self.wrinkle_buffer)
         self._dirty = False
         return True
+
+    def cpu_passes(self) -> None:
+        """The deformation, normal and wrinkle passes on the CPU (app/render/cpu_passes.py), written into
+        the buffers the shader passes fill: the same positions (hi, lo), normals with creases and
+        amplitudes."""
+        assert self._state is not None and self._fans is not None
+        r = self._state
+        p = deform(self.face, r)
+        self.position_buffer.write(position_pairs(p).tobytes())
+        if self._ring_normals is None:
+            self._ring_normals = RingNormals.of(*self._fans)
+        self.normal_buffer.write(self._ring_normals(p).tobytes())
+        self.wrinkle_buffer.write(vertex_weights(self.face, r).astype(np.float32).tobytes())
 
     def deform_pass(self) -> None:
         """Transform feedback of ``deform.vert``: the current state's positions into the position buffer."""
@@ -525,16 +584,16 @@ class FaceRenderer:
         else:
             ctx.disable(moderngl.CULL_FACE)
         wrinkled = self.wrinkled()
-        prog = self.wrinkle_shade_program if wrinkled else self.shade_program
-        vao = self.wrinkle_draw_vao if wrinkled else self.draw_vao
-        uniform(prog, "u_mvp").write(Camera.gl_bytes(mvp))
-        uniform(prog, "u_view").write(Camera.gl_bytes(camera.view()))
-        uniform(prog, "u_mode").value = 0
-        uniform(prog, "u_key_dir").value = tuple(key_light_direction(*self.key_light[:2]))
-        uniform(prog, "u_key_gain").value = float(self.key_light[2])
+        progs = self.shade_programs if wrinkled else (self.shade_program,)
+        for prog in progs:
+            uniform(prog, "u_mvp").write(Camera.gl_bytes(mvp))
+            uniform(prog, "u_view").write(Camera.gl_bytes(camera.view()))
+            uniform(prog, "u_mode").value = 0
+            uniform(prog, "u_key_dir").value = tuple(key_light_direction(*self.key_light[:2]))
+            uniform(prog, "u_key_gain").value = float(self.key_light[2])
         if wireframe:
             ctx.polygon_offset = (1.0, 1.0)
-        self._render_mesh(prog, vao, blend_clear=True)
+        self._render_mesh(wrinkled, blend_clear=True)
         ctx.polygon_offset = (0.0, 0.0)
 
         # 3. Wireframe on top of the surface it belongs to.
@@ -543,11 +602,13 @@ class FaceRenderer:
             ctx.wireframe = True
             ctx.enable(moderngl.BLEND)
             ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA
-            uniform(prog, "u_mode").value = 1
-            uniform(prog, "u_wire_color").value = (0.05, 0.08, 0.12, 0.45)
-            self._render_mesh(prog, vao, blend_clear=False)
+            for prog in progs:
+                uniform(prog, "u_mode").value = 1
+                uniform(prog, "u_wire_color").value = (0.05, 0.08, 0.12, 0.45)
+            self._render_mesh(wrinkled, blend_clear=False)
             ctx.wireframe = False
-            uniform(prog, "u_mode").value = 0
+            for prog in progs:
+                uniform(prog, "u_mode").value = 0
 
         # 4. Overlays, always visible (origins lie under the skin).
         if overlays:
@@ -561,37 +622,48 @@ class FaceRenderer:
         _restore(prev)
         return None if target is None else target.color
 
-    def _render_mesh(self, prog: moderngl.Program, vao: moderngl.VertexArray, *, blend_clear: bool) -> None:
-        """The drawn triangles: the opaque ones, then (blended, without depth writes) the transparent ones."""
-        if self.gather:
-            assert self.position_texture is not None and self.normal_texture is not None
-            self.position_texture.use(2)
-            self.normal_texture.use(3)
-            uniform(prog, "u_positions").value = 2
-            uniform(prog, "u_normals").value = 3
-            if self.wrinkle_texture is not None and "u_wrinkle_amp" in prog:
-                self.wrinkle_texture.use(5)
-                uniform(prog, "u_wrinkle_amp").value = 5
-            if self.texture_array is not None:
-                self.texture_array.use(4)
-            if "u_textures" in prog:
-                uniform(prog, "u_textures").value = 4
-        if "u_prim_offset" in prog:
-            uniform(prog, "u_prim_offset").value = 0
-        vao.render(moderngl.TRIANGLES, vertices=3 * self._n_opaque)
-        n_clear = len(self._draw_triangles) - self._n_opaque
-        if n_clear:
-            ctx = self.ctx
-            if blend_clear:
-                ctx.enable(moderngl.BLEND)
-                ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA
-                ctx.depth_mask = False
+    def _render_mesh(self, wrinkled: bool, *, blend_clear: bool) -> None:
+        """The drawn triangles in their three ranges of the index buffer: the opaque ones no wrinkle region
+        reaches (always the plain program), the opaque ones one can reach (the wrinkle program while
+        ``wrinkled``), then, blended and without depth writes, the transparent ones."""
+        plain = (self.shade_program, self.draw_vao)
+        wrinkle = (self.wrinkle_shade_program, self.wrinkle_draw_vao) if wrinkled else plain
+        for prog, _ in {id(p): (p, v) for p, v in (plain, wrinkle)}.values():
+            self._bind_surface(prog)
+        n_all = len(self._draw_triangles)
+        ranges = [(0, self._n_plain, plain), (self._n_plain, self._n_opaque, wrinkle), (self._n_opaque, n_all, wrinkle)]
+        for k, (a, b, (prog, vao)) in enumerate(ranges):
+            if b <= a:
+                continue
+            clear = k == 2
+            if clear and blend_clear:
+                self.ctx.enable(moderngl.BLEND)
+                self.ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA
+                self.ctx.depth_mask = False
             if "u_prim_offset" in prog:
-                uniform(prog, "u_prim_offset").value = self._n_opaque
-            vao.render(moderngl.TRIANGLES, vertices=3 * n_clear, first=3 * self._n_opaque)
-            if blend_clear:
-                ctx.depth_mask = True
-                ctx.disable(moderngl.BLEND)
+                uniform(prog, "u_prim_offset").value = a  # gl_PrimitiveID restarts at every draw call
+            vao.render(moderngl.TRIANGLES, vertices=3 * (b - a), first=3 * a)
+            if clear and blend_clear:
+                self.ctx.depth_mask = True
+                self.ctx.disable(moderngl.BLEND)
+
+    def _bind_surface(self, prog: moderngl.Program) -> None:
+        """The gather path's textures (deformed positions, normals, wrinkle amplitudes, the face's own
+        textures) on their units, for ``prog``."""
+        if not self.gather:
+            return
+        assert self.position_texture is not None and self.normal_texture is not None
+        self.position_texture.use(2)
+        self.normal_texture.use(3)
+        uniform(prog, "u_positions").value = 2
+        uniform(prog, "u_normals").value = 3
+        if self.wrinkle_texture is not None and "u_wrinkle_amp" in prog:
+            self.wrinkle_texture.use(5)
+            uniform(prog, "u_wrinkle_amp").value = 5
+        if self.texture_array is not None:
+            self.texture_array.use(4)
+        if "u_textures" in prog:
+            uniform(prog, "u_textures").value = 4
 
     def read_image(self) -> NDArray[np.uint8]:
         """The last :meth:`draw` into the renderer's own texture as (H, W, 3) uint8, top row first."""

@@ -46,6 +46,7 @@ def init_gl(st: StudioState) -> None:
     import moderngl
 
     st.gl = moderngl.create_context()
+    st.gl_renderer = str(st.gl.info.get("GL_RENDERER", ""))
     rebuild_renderer(st)
     # The teach solver's tables take a moment on a large head: build them now, off the GUI thread, so the
     # first teach drag does not stall.
@@ -70,6 +71,7 @@ def rebuild_renderer(st: StudioState) -> None:
         # Single precision: on screen the difference is invisible and llvmpipe deforms ~2x faster; the
         # double-precision path is for parity tests and export.
         st.renderer = FaceRenderer(st.gl, st.face, fp64=False)
+        st.renderer.passes = pass_mode(st)
     except Exception as e:  # a face the GPU cannot take must not take the studio down
         st.error(f"cannot draw this face on the GPU: {e}")
         st.renderer = None
@@ -87,6 +89,17 @@ def release_gl(st: StudioState) -> None:
         st.renderer = None
     if st.library is not None:
         st.library.release()
+
+
+def pass_mode(st: StudioState) -> str:
+    """Where the renderers' per-change passes run ("gpu" or "cpu") for the view's ``passes`` setting:
+    "auto" is "cpu" on a software rasteriser (app/render/cpu_passes.py), "gpu" on a GPU."""
+    mode = st.view.passes
+    if mode in ("gpu", "cpu"):
+        return mode
+    from app.render.cpu_passes import software_renderer
+
+    return "cpu" if software_renderer(st.gl_renderer) else "gpu"
 
 
 def _warm_solver(face: Face) -> None:
@@ -150,6 +163,7 @@ def ensure_proxy_renderer(st: StudioState) -> FaceRenderer | None:
 
     try:
         fr = FaceRenderer(st.gl, proxy.face, fp64=False)
+        fr.passes = pass_mode(st)
     except Exception as e:  # cannot draw the proxy: gestures draw the full mesh
         st.say(f"no interactive proxy ({e})")
         st.proxy = None
@@ -232,6 +246,7 @@ def draw_viewport(st: StudioState, size: tuple[int, int], live: bool) -> None:
         st.needs_redraw = True
     fr = proxy if use_proxy and proxy is not None else st.renderer
     which = "proxy" if use_proxy else "full"
+    fr.passes = pass_mode(st)  # a change of the setting deforms again (FaceRenderer.passes)
     if st.needs_redraw or st.tex is None:
         # Deform only when the state differs from this renderer's last one (then it runs in draw()).
         if fr.update(r):
@@ -271,4 +286,4 @@ def viewport_image(st: StudioState) -> NDArray[np.uint8]:
 
 
 __all__ = ["BACKGROUND", "draw_viewport", "drawn_renderer", "ensure_proxy_renderer", "frame_camera", "init_gl",
-           "overlays", "proxy_of", "rebuild_renderer", "release_gl", "viewport_image"]
+           "overlays", "pass_mode", "proxy_of", "rebuild_renderer", "release_gl", "viewport_image"]

@@ -71,6 +71,11 @@ class ViewSettings:
     lod: bool = True
     lod_vertices: int = 20000  # facecore.lod.DEFAULT_TARGET
     lod_min_vertices: int = 40000
+    # Where the renderers deform: "auto" runs the per-change passes (deformation, normals, wrinkle
+    # amplitudes) on the CPU when the window's OpenGL is a software rasteriser (Mesa's llvmpipe on a
+    # machine without a GPU, where the shaders run emulated about 20x slower than facecore's compiled
+    # loops: app/render/cpu_passes.py) and as shaders on a GPU; "gpu" and "cpu" force one.
+    passes: str = "auto"
 
 
 @dataclass
@@ -165,6 +170,7 @@ class StudioState:
         self.exit_confirmed = False
         # GL side, made and released by app.studio.scene (post_init, a new face, before_exit)
         self.gl: moderngl.Context | None = None
+        self.gl_renderer = ""  # the window context's GL_RENDERER (scene.init_gl), e.g. "llvmpipe (LLVM 15...)"
         self.renderer: FaceRenderer | None = None
         self.proxy_renderer: FaceRenderer | None = None  # the level-of-detail proxy's renderer, once built
         self.proxy: tuple[Face, Proxy] | None = None  # (face, its facecore.lod.Proxy), once built
