@@ -10,8 +10,8 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q -e '.[dev]'
-	@# compile the CPU frame's numba loops once now (into facecore/__pycache__), not on the first frame
-	$(PY) -c "from facecore.compiled import warm; warm()"
+	@# compile the numba loops once now (the CPU frame, the renderer's CPU passes: into __pycache__), not on the first frame
+	$(PY) -c "from facecore.compiled import warm; warm(); from app.render.cpu_passes import warm; warm()"
 	touch $(STAMP)
 
 run: $(STAMP)

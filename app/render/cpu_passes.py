@@ -133,6 +133,20 @@ def _kernel() -> Callable[..., None] | None:
     return _normals_kernel.walk  # type: ignore[no-any-return]
 
 
+def warm() -> bool:
+    """Compile the fan walk now (or load it from numba's cache) on a small mesh, so the first frame that
+    runs the CPU passes does not pay for it: ``make`` runs this once after installing, the studio off its
+    GUI thread at start. Returns whether the compiled walk is there."""
+    if _kernel() is None:
+        return False
+    from .topology import fan_lists
+
+    faces = np.array([[0, 1, 2], [0, 2, 3]], dtype=np.int64)
+    p = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]])
+    RingNormals.of(*fan_lists(faces, 4))(p)
+    return True
+
+
 def _entries(adj: I64) -> I64:
     """The ring positions each vertex reads, vertex after vertex: adj[v, 0] .. adj[v, 0] + adj[v, 1] - 1."""
     counts = adj[:, 1]
@@ -141,4 +155,4 @@ def _entries(adj: I64) -> I64:
     return np.repeat(adj[:, 0] - starts, counts) + np.arange(total, dtype=np.int64)
 
 
-__all__ = ["SOFTWARE_RENDERERS", "RingNormals", "position_pairs", "software_renderer"]
+__all__ = ["SOFTWARE_RENDERERS", "RingNormals", "position_pairs", "software_renderer", "warm"]

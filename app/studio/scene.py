@@ -103,6 +103,12 @@ def pass_mode(st: StudioState) -> str:
 
 
 def _warm_solver(face: Face) -> None:
+    try:  # the CPU passes' compiled walk too (numba's cache makes this a load after `make`)
+        from app.render.cpu_passes import warm
+
+        warm()
+    except Exception:
+        pass
     try:
         from facecore.solve import solver_for
 
