@@ -627,8 +627,8 @@ def test_rig_mode_open_mesh_move_a_point_save_reopen_and_a_slider_moves_it(face:
 
 
 def test_on_a_software_renderer_the_viewport_deforms_on_the_cpu_and_shows_the_same_face(face: fc.Face) -> None:
-    """View passes = auto: the window's llvmpipe context (Xvfb) gets the CPU passes; forcing the shader
-    passes changes nothing the animator sees."""
+    """View > Deform on > Auto: the window's llvmpipe context (Xvfb) gets the CPU passes; choosing GPU
+    shaders in that menu changes nothing the animator sees."""
     from app.render.cpu_passes import software_renderer
 
     st = new_state(face)
@@ -641,7 +641,8 @@ def test_on_a_software_renderer_the_viewport_deforms_on_the_cpu_and_shows_the_sa
         out["renderer_mode"] = on_gui(ctx, st, lambda: st.renderer.passes)
         out["positions"] = gpu_positions(ctx, st)
         out["cpu_image"] = on_gui(ctx, st, lambda: scene.viewport_image(st))
-        st.view.passes = "gpu"
+        ctx.set_ref("##MainMenuBar")
+        ctx.menu_click("View/Deform on/GPU shaders")
         ctx.yield_(3)
         out["gpu_mode"] = on_gui(ctx, st, lambda: st.renderer.passes)
         out["gpu_image"] = on_gui(ctx, st, lambda: scene.viewport_image(st))
@@ -649,7 +650,7 @@ def test_on_a_software_renderer_the_viewport_deforms_on_the_cpu_and_shows_the_sa
     run_app(st, test)
     want = "cpu" if software_renderer(st.gl_renderer) else "gpu"
     assert st.gl_renderer and out["mode"] == want and out["renderer_mode"] == want
-    assert out["gpu_mode"] == "gpu"
+    assert out["gpu_mode"] == "gpu" and st.view.passes == "gpu"  # set from the View menu
     r = st.current_state()
     assert r[fc.INDEX[ZM_L]] == pytest.approx(0.25)
     np.testing.assert_allclose(out["positions"], fc.deform(face, r), atol=1e-5 * face.height)

@@ -120,6 +120,16 @@ def view_menu(st: StudioState) -> None:
         c3, st.view.show_points = imgui.menu_item("Feature points", "", st.view.show_points)
         if c1 or c2 or c3:
             st.needs_redraw = True
+        if imgui.begin_menu("Deform on"):
+            # Where the renderers' per-change passes run (app/render/cpu_passes.py): Auto picks the CPU on
+            # a software rasteriser, where the emulated shaders are several times slower.
+            auto = f"Auto ({scene.pass_mode(st).upper() if st.view.passes == 'auto' else 'by GL renderer'})"
+            for mode, label in (("auto", auto), ("gpu", "GPU shaders"), ("cpu", "CPU")):
+                if imgui.menu_item(label, "", st.view.passes == mode)[0]:
+                    st.view.passes = mode
+                    st.needs_redraw = True
+            imgui.text_disabled(st.gl_renderer or "no GL context")
+            imgui.end_menu()
         imgui.separator()
         rp = hello_imgui.get_runner_params()
         for w in rp.docking_params.dockable_windows:
