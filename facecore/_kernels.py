@@ -8,9 +8,11 @@ them. Here each vertex of a band goes through all its stage's motions in registe
 of it per stage, with the sines computed in the same loop.
 
 A stage's sorted vertex lists fall into runs of consecutive vertices (the head's neck band is 292 runs):
-over a run the positions are contiguous and the loop vectorises. Where runs are short (the jaw's band
-averages 3.4 vertices a run) entering a vectorised loop costs more than it saves, and the vertices are
-visited through their index list instead. :mod:`facecore.compiled` decides which, per stage.
+over a run the positions are contiguous and the loop vectorises. A band is always walked by runs: even at
+one vertex a run the vectorised band loop is as fast as a walk through an index list, and at the jaw's
+3.4 vertices a run it is 3x faster. The map at weight 1 is cheap per vertex, and where its runs are short
+entering a vectorised loop costs more than it saves: there the vertices are visited through their index
+list instead. :mod:`facecore.compiled` decides which, per stage.
 
 The per-point loops are compiled with fastmath (reassociation and fused multiply-adds: twice as fast here);
 the inputs are finite (clamped states, checked meshes) and the results stay within 1e-15 m of the numpy
@@ -23,8 +25,8 @@ vectorise where a libm call does not; the one map at weight 1 per stage uses lib
 Shapes: positions vertex-major, (n, 3) flattened to (3n,); one clamped state (39,). Per stage s: its
 motions ``m0[s]:m1[s]``; its fully weighted vertices as runs ``f0[s]:f1[s]`` (first vertex ``fv``, length
 ``fn``) and as the list ``full[i0[s]:i1[s]]``; its band as runs ``b0[s]:b1[s]`` (``bv``, ``bn``, and ``bq``
-the run's place in the weights ``pw``) and as the list ``part[p0[s]:p1[s]]``. Per motion: control, unit,
-rotation or translation, pivot and axis.
+the run's place in the weights ``pw``). Per motion: control, unit, rotation or translation, pivot and
+axis.
 """
 
 from __future__ import annotations
@@ -142,14 +144,13 @@ def _rotation(rm, sn, c1, kx, ky, kz):
 
 
 @njit(cache=True, nogil=True)
-def chain(r, x, m0, m1, f0, f1, fv, fn, b0, b1, bv, bn, bq, by_runs, i0, i1, full, p0, p1, part, rides_jaw,
+def chain(r, x, m0, m1, f0, f1, fv, fn, b0, b1, bv, bn, bq, by_runs, i0, i1, full, rides_jaw,
           is_jaw, ctl, unit, rot, pivot, axis, pw, lo, hi):
     """The rigid parts (SPEC section 2 steps 3-7) on positions ``x`` (3n,), in place, for one state ``r``:
     per stage, its map at weight 1 on the fully weighted vertices, then its motions one after the other on
-    the band, each amount scaled by the vertex's weight. A stage's vertices are walked by runs (fully
-    weighted: runs ``f0[s]:f1[s]``, band: ``b0[s]:b1[s]``) where ``by_runs[s, 0]`` (``[s, 1]`` for the
-    band), else by index (``full[i0[s]:i1[s]]``, ``part[p0[s]:p1[s]]``). Only
-    the vertices lo <= i < hi: a vertex's motion depends on no other vertex's, so threads share a frame by
+    the band, each amount scaled by the vertex's weight. The band is walked by runs (``b0[s]:b1[s]``), the
+    fully weighted vertices by runs (``f0[s]:f1[s]``) where ``by_runs[s]``, else by index
+    (``full[i0[s]:i1[s]]``). Only the vertices lo <= i < hi: a vertex's motion depends on no other vertex's, so threads share a frame by
     vertex ranges."""
     nm = ctl.shape[0]
     vals = np.empty(nm)
@@ -181,13 +182,13 @@ def chain(r, x, m0, m1, f0, f1, fv, fn, b0, b1, bv, bn, bq, by_runs, i0, i1, ful
             jaw_m[:, :] = mm
             jaw_t[:] = t
         # 1. the fully weighted vertices (disjoint from the band, so the order of 1 and 2 is free)
-        if by_runs[s, 0]:
+        if by_runs[s]:
             _map_runs(x, fv, fn, f0[s], f1[s], mm, t, lo, hi)
         else:
             j0, j1 = _within(full, i0[s], i1[s], lo, hi)
             _map_idx(x, full, j0, j1, mm, t)
         # 2. the band: every stage has at most three motions (kinematics.rigid_chain), one slot each
-        if p1[s] == p0[s]:
+        if b1[s] == b0[s]:
             continue
         # A slot is a rotation and the translations after it; motions at zero are left out.
         sl[:, :] = 0.0
@@ -203,11 +204,7 @@ def chain(r, x, m0, m1, f0, f1, fv, fn, b0, b1, bv, bn, bq, by_runs, i0, i1, ful
                 sl[ns - 1, 4:7] = piv[o]
             else:
                 sl[ns - 1, 7:10] += vals[o] * ax[o]
-        if by_runs[s, 1]:
-            _band_runs(x, bv, bn, bq, b0[s], b1[s], pw, sl, ns, lo, hi)
-        else:
-            j0, j1 = _within(part, p0[s], p1[s], lo, hi)
-            _band_idx(x, part, j0, j1, pw, sl, ns)
+        _band_runs(x, bv, bn, bq, b0[s], b1[s], pw, sl, ns, lo, hi)
 
 
 # Long runs: the positions are contiguous, read and written in place with stride-3 accesses LLVM vectorises.
@@ -252,28 +249,53 @@ def _band_runs(x, rv, rn, rq, r0, r1, pw, sl, ns, lo, hi):
     """A band's motions in order, each scaled by the vertex's weight ``pw``, on the vertices of runs
     r0..r1-1 in [lo, hi), in place: every motion of a vertex in registers, one read and one write of it.
     ``sl`` (3, 10): the stage's motions as ``ns`` <= 3 slots (a, kx, ky, kz, cx, cy, cz, dx, dy, dz), each a
-    rotation and the translations that follow it (see :func:`_slots`)."""
+    rotation and the translations that follow it; slots past ``ns`` are zeros.
+
+    The loop over a run's vertices has no branch: with one, LLVM left it scalar (the head's neck band took
+    1.4 ms here, 0.37 ms vectorised). A single slot gets a loop of its own; two run as three, the third a
+    zero slot, which leaves every coordinate as it is (x + 0)."""
+    if ns == 1:
+        _band_runs1(x, rv, rn, rq, r0, r1, pw, sl, lo, hi)
+        return
+    a0, k00, k01, k02 = sl[0, 0], sl[0, 1], sl[0, 2], sl[0, 3]
+    c00, c01, c02, d00, d01, d02 = sl[0, 4], sl[0, 5], sl[0, 6], sl[0, 7], sl[0, 8], sl[0, 9]
+    a1, k10, k11, k12 = sl[1, 0], sl[1, 1], sl[1, 2], sl[1, 3]
+    c10, c11, c12, d10, d11, d12 = sl[1, 4], sl[1, 5], sl[1, 6], sl[1, 7], sl[1, 8], sl[1, 9]
+    a2, k20, k21, k22 = sl[2, 0], sl[2, 1], sl[2, 2], sl[2, 3]
+    c20, c21, c22, d20, d21, d22 = sl[2, 4], sl[2, 5], sl[2, 6], sl[2, 7], sl[2, 8], sl[2, 9]
     for r in range(r0, r1):
         s = max(rv[r], lo)
         e = min(rv[r] + rn[r], hi)
         q = rq[r] + (s - rv[r])
-        for v in range(_U(s), _U(e)):
-            i = _U(3) * v
-            wj = pw[_U(q) + (v - _U(s))]
+        for j in range(_U(max(e - s, 0))):
+            i = _U(3) * (_U(s) + j)
+            wj = pw[_U(q) + j]
             x0, x1, x2 = x[i], x[i + _U(1)], x[i + _U(2)]
-            x0, x1, x2 = _slot(x0, x1, x2, wj, sl[0, 0], sl[0, 1], sl[0, 2], sl[0, 3], sl[0, 4], sl[0, 5],
-                               sl[0, 6], sl[0, 7], sl[0, 8], sl[0, 9])
-            if ns > 1:
-                x0, x1, x2 = _slot(x0, x1, x2, wj, sl[1, 0], sl[1, 1], sl[1, 2], sl[1, 3], sl[1, 4], sl[1, 5],
-                                   sl[1, 6], sl[1, 7], sl[1, 8], sl[1, 9])
-            if ns > 2:
-                x0, x1, x2 = _slot(x0, x1, x2, wj, sl[2, 0], sl[2, 1], sl[2, 2], sl[2, 3], sl[2, 4], sl[2, 5],
-                                   sl[2, 6], sl[2, 7], sl[2, 8], sl[2, 9])
+            x0, x1, x2 = _slot(x0, x1, x2, wj, a0, k00, k01, k02, c00, c01, c02, d00, d01, d02)
+            x0, x1, x2 = _slot(x0, x1, x2, wj, a1, k10, k11, k12, c10, c11, c12, d10, d11, d12)
+            x0, x1, x2 = _slot(x0, x1, x2, wj, a2, k20, k21, k22, c20, c21, c22, d20, d21, d22)
             x[i], x[i + _U(1)], x[i + _U(2)] = x0, x1, x2
 
 
-# Short runs (the jaw's band is 3322 runs of 3.4 vertices on average) cost more to enter than to walk: there
-# the vertices are visited through their index list, one at a time.
+@njit(cache=True, fastmath=True, nogil=True)
+def _band_runs1(x, rv, rn, rq, r0, r1, pw, sl, lo, hi):
+    """:func:`_band_runs` for a stage with one slot (a lid, the tongue)."""
+    a0, k00, k01, k02 = sl[0, 0], sl[0, 1], sl[0, 2], sl[0, 3]
+    c00, c01, c02, d00, d01, d02 = sl[0, 4], sl[0, 5], sl[0, 6], sl[0, 7], sl[0, 8], sl[0, 9]
+    for r in range(r0, r1):
+        s = max(rv[r], lo)
+        e = min(rv[r] + rn[r], hi)
+        q = rq[r] + (s - rv[r])
+        for j in range(_U(max(e - s, 0))):
+            i = _U(3) * (_U(s) + j)
+            wj = pw[_U(q) + j]
+            x0, x1, x2 = _slot(x[i], x[i + _U(1)], x[i + _U(2)], wj, a0, k00, k01, k02, c00, c01, c02,
+                               d00, d01, d02)
+            x[i], x[i + _U(1)], x[i + _U(2)] = x0, x1, x2
+
+
+# Short runs of fully weighted vertices (the jaw's 12k, on the built-in head) cost more to enter than to
+# walk: there the vertices are visited through their index list, one at a time.
 
 
 @njit(cache=True, fastmath=True, nogil=True)
@@ -289,19 +311,6 @@ def _map_idx(x, idx, j0, j1, mm, t):
         x[i] = m00 * x0 + m01 * x1 + m02 * x2 + t0
         x[i + _U(1)] = m10 * x0 + m11 * x1 + m12 * x2 + t1
         x[i + _U(2)] = m20 * x0 + m21 * x1 + m22 * x2 + t2
-
-
-@njit(cache=True, fastmath=True, nogil=True)
-def _band_idx(x, idx, j0, j1, pw, sl, ns):
-    """:func:`_band_runs` on the vertices ``idx[j0:j1]`` with weights ``pw[j0:j1]``."""
-    for j in range(_U(j0), _U(j1)):
-        i = _U(3) * _U(idx[j])
-        wj = pw[j]
-        x0, x1, x2 = x[i], x[i + _U(1)], x[i + _U(2)]
-        for q in range(ns):
-            x0, x1, x2 = _slot(x0, x1, x2, wj, sl[q, 0], sl[q, 1], sl[q, 2], sl[q, 3], sl[q, 4], sl[q, 5],
-                               sl[q, 6], sl[q, 7], sl[q, 8], sl[q, 9])
-        x[i], x[i + _U(1)], x[i + _U(2)] = x0, x1, x2
 
 
 # --- Feature points: the rigid parts with their derivatives ------------------------------------------------

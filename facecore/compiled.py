@@ -40,7 +40,7 @@ _PER_THREAD = 16384  # a frame spreads over the cores only with at least this ma
 _MAX_THREADS = 8
 _CORES = min(os.cpu_count() or 1, _MAX_THREADS)  # asked once: the call costs microseconds
 _PIECES = 4  # pieces of a frame per core (see _spread)
-_RUN = 32  # the shortest mean run a stage's vertices are walked by (see plan_of)
+_RUN = 32  # the shortest mean run a stage's fully weighted vertices are walked by (see plan_of)
 
 @cache
 def _module() -> ModuleType | None:
@@ -122,18 +122,18 @@ def plan_of(chain: Chain) -> Plan:
     band_runs = [_runs(st.part) for st in sts]
     offsets = np.cumsum([0] + [st.part.size for st in sts])  # where each stage's weights start in pw
     m0, m1 = ranges([len(st.motions) for st in sts])
-    # Runs of fewer than _RUN vertices on average cost more to enter than to walk (see _kernels).
-    by_runs = np.array([[len(fr[0]) * _RUN <= st.full.size, len(br[0]) * _RUN <= st.part.size]
-                        for st, fr, br in zip(sts, full_runs, band_runs, strict=True)], dtype=np.bool_).reshape(-1, 2)
+    # Fully weighted runs of fewer than _RUN vertices on average cost more to enter than to walk (see
+    # _kernels); a band is always walked by runs.
+    by_runs = np.array([len(fr[0]) * _RUN <= st.full.size for st, fr in zip(sts, full_runs, strict=True)],
+                       dtype=np.bool_)
     i0, i1 = ranges([st.full.size for st in sts])
-    p0, p1 = ranges([st.part.size for st in sts])
     f0, f1 = ranges([len(fr[0]) for fr in full_runs])
     b0, b1 = ranges([len(br[0]) for br in band_runs])
     plan = Plan(chain.n, (
         m0, m1, f0, f1, cat([fr[0] for fr in full_runs], np.int64), cat([fr[1] for fr in full_runs], np.int64),
         b0, b1, cat([br[0] for br in band_runs], np.int64), cat([br[1] for br in band_runs], np.int64),
         cat([br[2] + off for br, off in zip(band_runs, offsets, strict=False)], np.int64),
-        by_runs, i0, i1, cat([st.full for st in sts], np.int64), p0, p1, cat([st.part for st in sts], np.int64),
+        by_runs, i0, i1, cat([st.full for st in sts], np.int64),
         np.array([st.rides_jaw for st in sts], dtype=np.bool_),
         np.array([st.name == "jaw" for st in sts], dtype=np.bool_),
         cat([st.control_index for st in sts], np.int64),
