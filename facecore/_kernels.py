@@ -150,8 +150,8 @@ def chain(r, x, m0, m1, f0, f1, fv, fn, b0, b1, bv, bn, bq, by_runs, i0, i1, ful
     per stage, its map at weight 1 on the fully weighted vertices, then its motions one after the other on
     the band, each amount scaled by the vertex's weight. The band is walked by runs (``b0[s]:b1[s]``), the
     fully weighted vertices by runs (``f0[s]:f1[s]``) where ``by_runs[s]``, else by index
-    (``full[i0[s]:i1[s]]``). Only the vertices lo <= i < hi: a vertex's motion depends on no other vertex's, so threads share a frame by
-    vertex ranges."""
+    (``full[i0[s]:i1[s]]``). Only the vertices lo <= i < hi: a vertex's motion depends on no other
+    vertex's, so threads share a frame by vertex ranges."""
     nm = ctl.shape[0]
     vals = np.empty(nm)
     piv = np.empty((nm, 3))
