@@ -40,6 +40,13 @@ def software_renderer(gl_renderer: str) -> bool:
     return any(s in name for s in SOFTWARE_RENDERERS)
 
 
+def auto_passes(gl_renderer: str) -> str:
+    """The passes a renderer on a context with this GL_RENDERER should run: "cpu" on a software rasteriser
+    when the compiled fan walk is there (without numba the numpy normals cost about what llvmpipe's pass
+    does), else "gpu"."""
+    return "cpu" if software_renderer(gl_renderer) and _kernel() is not None else "gpu"
+
+
 def position_pairs(p: F64) -> F32:
     """(V, 2, 3) float32: each position as hi = float32(p) and lo = float32(p - hi), the deformation
     pass's (v_position, v_position_lo) per vertex, 24 bytes."""
@@ -155,4 +162,4 @@ def _entries(adj: I64) -> I64:
     return np.repeat(adj[:, 0] - starts, counts) + np.arange(total, dtype=np.int64)
 
 
-__all__ = ["SOFTWARE_RENDERERS", "RingNormals", "position_pairs", "software_renderer", "warm"]
+__all__ = ["SOFTWARE_RENDERERS", "RingNormals", "auto_passes", "position_pairs", "software_renderer", "warm"]

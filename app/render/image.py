@@ -12,6 +12,7 @@ from facecore.face import Face
 
 from .camera import Camera
 from .context import headless_context
+from .cpu_passes import auto_passes
 from .renderer import FaceRenderer
 
 # One renderer per face per process: building buffers and programs costs far more than a frame, and a GIF
@@ -20,10 +21,14 @@ _renderers: weakref.WeakKeyDictionary[Face, FaceRenderer] = weakref.WeakKeyDicti
 
 
 def renderer_for(face: Face) -> FaceRenderer:
-    """The shared headless context's renderer for ``face`` (made on first use)."""
+    """The shared headless context's renderer for ``face`` (made on first use), its per-change passes on
+    the CPU where that context is a software rasteriser (:func:`app.render.cpu_passes.auto_passes`: a
+    frame of a video or a dataset image deforms the whole head)."""
     fr = _renderers.get(face)
     if fr is None:
-        fr = FaceRenderer(headless_context(), face)
+        ctx = headless_context()
+        fr = FaceRenderer(ctx, face)
+        fr.passes = auto_passes(str(ctx.info.get("GL_RENDERER", "")))
         _renderers[face] = fr
     return fr
 

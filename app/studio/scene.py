@@ -97,9 +97,9 @@ def pass_mode(st: StudioState) -> str:
     mode = st.view.passes
     if mode in ("gpu", "cpu"):
         return mode
-    from app.render.cpu_passes import software_renderer
+    from app.render.cpu_passes import auto_passes
 
-    return "cpu" if software_renderer(st.gl_renderer) else "gpu"
+    return auto_passes(st.gl_renderer)
 
 
 def _warm_solver(face: Face) -> None:
