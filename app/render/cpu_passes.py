@@ -2,9 +2,9 @@
 in the layouts the transform-feedback passes write, for contexts where the "GPU" is itself the CPU.
 
 Why: on a software rasteriser (Mesa's llvmpipe, the only OpenGL of a machine without a GPU) the vertex
-shaders run emulated, one vertex at a time through LLVM-generated code: the built-in head's deformation
-pass takes about 50 ms there and its normal pass about 60 ms, where :func:`facecore.deform.evaluate`'s
-compiled loops take about 1 ms and the normals below about 10 ms. On a real GPU the shader passes are the
+shaders run emulated: the built-in head's three passes take about 90-110 ms there, the same work here
+about 10-15 ms (:func:`facecore.deform.evaluate`'s compiled loops about 1 ms of it, the compiled fan walk
+for the normals about 5). On a real GPU the shader passes are the
 fast path and stay the default (:class:`~app.render.renderer.FaceRenderer` ``passes="gpu"``); the studio
 picks ``"cpu"`` where :func:`software_renderer` says the context is software.
 

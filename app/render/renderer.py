@@ -141,9 +141,9 @@ class FaceRenderer:
         #: --no-wrinkles` turn it off.
         self.wrinkles = True
         #: Where the per-change passes run: "gpu", transform feedback of the shaders (the design's path), or
-        #: "cpu", facecore's compiled forward model with the normals and wrinkle amplitudes in numpy,
-        #: uploaded into the same buffers (app/render/cpu_passes.py: on a software rasteriser that is ~20x
-        #: faster than the emulated shaders; the studio picks it there).
+        #: "cpu", facecore's compiled forward model with the normals and wrinkle amplitudes on the CPU,
+        #: uploaded into the same buffers (app/render/cpu_passes.py: on a software rasteriser that is about
+        #: 8x faster than the emulated shaders; the studio and render_image pick it there).
         self._passes = "gpu"
         self._state: F64 | None = None  # the state of the last update, for the CPU passes
         self._fans: tuple[NDArray[np.int32], NDArray[np.int32]] | None = None

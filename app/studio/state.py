@@ -73,8 +73,8 @@ class ViewSettings:
     lod_min_vertices: int = 40000
     # Where the renderers deform: "auto" runs the per-change passes (deformation, normals, wrinkle
     # amplitudes) on the CPU when the window's OpenGL is a software rasteriser (Mesa's llvmpipe on a
-    # machine without a GPU, where the shaders run emulated about 20x slower than facecore's compiled
-    # loops: app/render/cpu_passes.py) and as shaders on a GPU; "gpu" and "cpu" force one.
+    # machine without a GPU, where the emulated shaders take about 8x as long: app/render/cpu_passes.py)
+    # and as shaders on a GPU; "gpu" and "cpu" force one (View > Deform on).
     passes: str = "auto"
 
 
