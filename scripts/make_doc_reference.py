@@ -104,6 +104,7 @@ ENVIRONMENT = """\
 | `MIEN_DATA_DIR` | the studio's data folder: `autosave.yaml` (unsaved work, every 20 s), `units/` (units saved from the studio, ADD / MUL results) | `$XDG_DATA_HOME/mien`, else `~/.local/share/mien` (macOS `~/Library/Application Support/mien`, Windows `%LOCALAPPDATA%\\\\mien`) |
 | `MIEN_CACHE_DIR` | the built-in head's cache (`head-v<version>-<hash>.npz`, rebuilt in about a second when missing or stale) | `$XDG_CACHE_HOME/mien`, else `~/.cache/mien` (macOS `~/Library/Caches/mien`, Windows `%LOCALAPPDATA%\\\\mien\\\\cache`) |
 | `MIEN_NO_JIT` | set to `1` to run the CPU forward model on numpy alone instead of its compiled numba loops (the same model, several times slower; for comparing or where numba misbehaves) | unset |
+| `MIEN_PASSES` | `gpu` or `cpu`: where renderers that choose for themselves (`mien render`, `sheet`, datasets, the studio's View > Deform on > Auto) run the deformation, normal and wrinkle passes; `auto` or unset: on the CPU where the OpenGL is a software rasteriser such as llvmpipe, as shaders on a GPU | unset (auto) |
 | `MIEN_STUDIO_RAISE` | set (to anything) to let an exception inside the studio's frame loop propagate instead of becoming a message: for debugging | unset |
 | `XDG_CONFIG_HOME`, `XDG_DATA_HOME`, `XDG_CACHE_HOME` | the usual XDG bases, used when the `MIEN_*` variable is unset (Linux) | |
 | `DISPLAY` / `WAYLAND_DISPLAY` | the studio needs one (run it under `xvfb-run -a` on a machine without a display); `mien render`, `sheet`, `export` and the rest never do (EGL) | |

@@ -156,3 +156,15 @@ def test_an_unknown_pass_mode_is_refused_and_a_change_deforms_again(ctx):
         np.testing.assert_allclose(fr.positions(), fc.deform(face, r), atol=1e-12)
     finally:
         fr.release()
+
+
+def test_mien_passes_forces_the_choice(monkeypatch):
+    from app.render.cpu_passes import auto_passes
+
+    monkeypatch.delenv("MIEN_PASSES", raising=False)
+    assert auto_passes("NVIDIA GeForce RTX 4090/PCIe/SSE2") == "gpu"
+    assert auto_passes("llvmpipe (LLVM 15.0.6, 256 bits)") == "cpu"
+    monkeypatch.setenv("MIEN_PASSES", "gpu")
+    assert auto_passes("llvmpipe (LLVM 15.0.6, 256 bits)") == "gpu"
+    monkeypatch.setenv("MIEN_PASSES", "CPU")
+    assert auto_passes("NVIDIA GeForce RTX 4090/PCIe/SSE2") == "cpu"

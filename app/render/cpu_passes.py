@@ -41,9 +41,12 @@ def software_renderer(gl_renderer: str) -> bool:
 
 
 def auto_passes(gl_renderer: str) -> str:
-    """The passes a renderer on a context with this GL_RENDERER should run: "cpu" on a software rasteriser
-    when the compiled fan walk is there (without numba the numpy normals cost about what llvmpipe's pass
-    does), else "gpu"."""
+    """The passes a renderer on a context with this GL_RENDERER should run: ``MIEN_PASSES`` if it says
+    "gpu" or "cpu"; else "cpu" on a software rasteriser when the compiled fan walk is there (without numba
+    the numpy normals cost about what llvmpipe's pass does), else "gpu"."""
+    forced = os.environ.get("MIEN_PASSES", "").strip().lower()
+    if forced in ("gpu", "cpu"):
+        return forced
     return "cpu" if software_renderer(gl_renderer) and _kernel() is not None else "gpu"
 
 
