@@ -37,7 +37,7 @@ const int MAX_MATERIALS = 32;
 uniform vec4 u_mat_color[MAX_MATERIALS];
 uniform int u_mat_tex[MAX_MATERIALS];
 uniform sampler2DArray u_textures;
-uniform int u_prim_offset;          // first triangle of this draw call (the opaque and transparent passes)
+uniform int u_prim_offset;          // first triangle of this draw call (the index buffer's ranges: plain, wrinkled, transparent)
 uniform vec4 u_wire_color;
 uniform vec3 u_key_dir;             // the key light's direction in view space (FaceRenderer.key_light)
 uniform float u_key_gain;           // and its strength (1: the studio's look)

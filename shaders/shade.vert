@@ -58,6 +58,9 @@ in ivec2 in_material;  // (part label into facecore.face.PARTS, eye slot 0/1 or 
 
 uniform mat4 u_mvp;
 uniform mat4 u_view;
+// The plain and the wrinkle program draw neighbouring triangles of one mesh (app/render/renderer.py draws
+// each triangle with the one its wrinkle regions call for): their shared edges must rasterise alike.
+invariant gl_Position;
 
 const int MAX_PARTS = 32;
 uniform vec3 u_part_color[MAX_PARTS];

@@ -159,8 +159,10 @@ def test_an_unknown_pass_mode_is_refused_and_a_change_deforms_again(ctx):
 
 
 def test_mien_passes_forces_the_choice(monkeypatch):
+    from app.render import cpu_passes
     from app.render.cpu_passes import auto_passes
 
+    monkeypatch.setattr(cpu_passes, "_kernel", lambda: object())  # as if numba were there (MIEN_NO_JIT unset)
     monkeypatch.delenv("MIEN_PASSES", raising=False)
     assert auto_passes("NVIDIA GeForce RTX 4090/PCIe/SSE2") == "gpu"
     assert auto_passes("llvmpipe (LLVM 15.0.6, 256 bits)") == "cpu"
@@ -168,3 +170,6 @@ def test_mien_passes_forces_the_choice(monkeypatch):
     assert auto_passes("llvmpipe (LLVM 15.0.6, 256 bits)") == "gpu"
     monkeypatch.setenv("MIEN_PASSES", "CPU")
     assert auto_passes("NVIDIA GeForce RTX 4090/PCIe/SSE2") == "cpu"
+    monkeypatch.delenv("MIEN_PASSES")
+    monkeypatch.setattr(cpu_passes, "_kernel", lambda: None)  # no numba: the numpy normals are no faster
+    assert auto_passes("llvmpipe (LLVM 15.0.6, 256 bits)") == "gpu"

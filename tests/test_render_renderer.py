@@ -138,6 +138,38 @@ def test_pick_finds_the_triangle_under_the_pixel(fr, face):
     assert hit is not None and np.linalg.norm(hit.position - moved) < 0.006
 
 
+def test_picks_name_the_triangle_drawn_in_every_range_of_the_index_buffer(ctx):
+    """The index buffer holds the triangles no wrinkle region reaches, then those one can reach, then the
+    transparent ones, each range its own draw call: while wrinkles show, every pick over the face must
+    name a triangle whose deformed corners lie around the picked point (a wrong primitive offset in any
+    range names a triangle elsewhere on the head)."""
+    from facecore.head import default_face
+
+    face = default_face()  # the synthetic face has no wrinkle regions
+    fr = FaceRenderer(ctx, face)
+    r = fc.zeros()
+    for name in ("zygomatic_major_l", "zygomatic_major_r", "frontalis_inner_l", "frontalis_inner_r"):
+        r[fc.INDEX[name]] = 0.8 * fc.HI[fc.INDEX[name]]
+    fr.update(r)
+    assert fr.wrinkled() and 0 < fr._n_plain < fr._n_opaque
+    cam = Camera.framed(face, "front", aspect=1.0, region="face")
+    fr.draw(cam, SIZE, pick=True)
+    where = {"plain": 0, "wrinkle": 0}
+    n_plain = fr._n_plain
+    order = {int(t): k for k, t in enumerate(fr._draw_triangles)}
+    for x in range(3, SIZE[0], 6):
+        for y in range(3, SIZE[1], 6):
+            hit = fr.pick(x, y)
+            if hit is None:
+                continue
+            corners = np.stack([fr.vertex_position(int(v)) for v in face.faces[hit.triangle]])
+            reach = np.linalg.norm(corners - corners.mean(axis=0), axis=1).max()
+            assert np.linalg.norm(hit.position - corners.mean(axis=0)) <= reach + 1e-4, (x, y, hit.triangle)
+            where["plain" if order[hit.triangle] < n_plain else "wrinkle"] += 1
+    fr.release()
+    assert where["plain"] > 20 and where["wrinkle"] > 20, where  # both ranges were picked from
+
+
 def test_draw_into_a_callers_framebuffer(ctx, fr, face):
     """The studio draws into its own framebuffer; the renderer restores the caller's binding."""
     fbo = ctx.simple_framebuffer(SIZE)
@@ -214,3 +246,32 @@ def test_highlight_draws_one_muscle_brighter(fr, face):
     ys, xs = np.nonzero(changed)
     assert xs.mean() > SIZE[0] / 2
     fr.draw(cam, SIZE, overlays=("muscles",), highlight="no_such_muscle")  # ignored, not an error
+
+
+def test_drawing_the_unwrinkled_triangles_with_the_plain_program_changes_no_pixel(ctx):
+    """While wrinkles show, the triangles no wrinkle region reaches are drawn with the plain program: the
+    picture equals the one with every opaque triangle drawn by the wrinkle program (what the renderer
+    did before it split the index buffer)."""
+    from facecore.head import default_face
+
+    face = default_face()
+    fr = FaceRenderer(ctx, face)
+    try:
+        r = fc.zeros()
+        for name in ("zygomatic_major_l", "frontalis_inner_l", "frontalis_inner_r", "corrugator_l"):
+            r[fc.INDEX[name]] = 0.8 * fc.HI[fc.INDEX[name]]
+        fr.update(r)
+        assert fr.wrinkled() and fr._n_plain > 0
+        cam = Camera.framed(face, "three_quarter", aspect=1.0)
+        fr.draw(cam, (240, 240))
+        split = fr.read_image()
+        n_plain, fr._n_plain = fr._n_plain, 0  # every opaque triangle through the wrinkle program
+        try:
+            fr.draw(cam, (240, 240))
+            whole = fr.read_image()
+        finally:
+            fr._n_plain = n_plain
+        assert split.std() > 10
+        np.testing.assert_array_equal(split, whole)
+    finally:
+        fr.release()

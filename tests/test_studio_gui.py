@@ -82,8 +82,12 @@ def gpu_positions(ctx: Any, st: StudioState) -> np.ndarray:
 # ----------------------------------------------------------------------------------------------- tests
 
 
-def test_slider_drag_changes_mesh_one_undo_step_and_undo_restores(face: fc.Face) -> None:
+@pytest.mark.parametrize("passes", ["auto", "gpu"])
+def test_slider_drag_changes_mesh_one_undo_step_and_undo_restores(face: fc.Face, passes: str) -> None:
+    """Under Xvfb "auto" runs the renderer's passes on the CPU (llvmpipe); "gpu" runs the shaders in the
+    studio's own window context."""
     st = new_state(face)
+    st.view.passes = passes
     out: dict[str, Any] = {}
 
     def test(ctx: Any) -> None:
@@ -91,6 +95,7 @@ def test_slider_drag_changes_mesh_one_undo_step_and_undo_restores(face: fc.Face)
         ctx.yield_(2)
         out["before"] = st.doc.snapshot()
         out["p0"] = gpu_positions(ctx, st)
+        out["mode"] = on_gui(ctx, st, lambda: st.renderer.passes)
         ctx.item_drag_with_delta(ZM_L, imgui.ImVec2(80, 0))
         ctx.yield_(2)
         out["value"] = st.doc.value(ZM_L)
@@ -106,6 +111,9 @@ def test_slider_drag_changes_mesh_one_undo_step_and_undo_restores(face: fc.Face)
         out["redo_value"] = st.doc.value(ZM_L)
 
     run_app(st, test)
+    from app.render.cpu_passes import auto_passes
+
+    assert out["mode"] == ("gpu" if passes == "gpu" else auto_passes(st.gl_renderer))
     assert out["value"] > 0.02
     assert out["steps"] == 1, "one drag must be one undo step"
     moved = np.abs(out["p1"] - out["p0"]).max()

@@ -11,8 +11,9 @@ from numba import njit
 @njit(cache=True, nogil=True)
 def walk(p, adj, ring, out):
     """(V, 4) float32 ``out``: unit normal and crease per vertex of positions ``p`` (V, 3), from the fans
-    ``adj`` (V, 2) and ``ring`` (E,) of app.render.topology.fan_lists, as normals.vert computes them; a
-    vertex whose triangles cancel (or that has none) gets zeros."""
+    ``adj`` (V, 2) and ``ring`` (E,) of app.render.topology.fan_lists, as normals.vert computes them, but
+    for one case: a vertex whose triangles cancel (their sum below 1e-9 of their areas' sum), where the
+    shader normalises rounding noise, gets zeros here, as a vertex without triangles does in both."""
     for v in range(adj.shape[0]):
         n0 = n1 = n2 = 0.0
         t0 = t1 = t2 = 0.0

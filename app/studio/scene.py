@@ -284,6 +284,7 @@ def viewport_image(st: StudioState) -> NDArray[np.uint8]:
         raise MienError("nothing drawn yet")
     st.renderer.update(st.current_state())
     st.renderer.wrinkles = st.view.wrinkles
+    st.renderer.passes = pass_mode(st)
     st.renderer.draw(st.camera, st.fb_size, overlays=overlays(st), wireframe=st.view.wireframe,
                      background=BACKGROUND)
     st.gl.screen.use()
