@@ -204,7 +204,7 @@ def chain(r, x, m0, m1, f0, f1, fv, fn, b0, b1, bv, bn, bq, by_runs, i0, i1, ful
                 sl[ns - 1, 4:7] = piv[o]
             else:
                 sl[ns - 1, 7:10] += vals[o] * ax[o]
-        _band_runs(x, bv, bn, bq, b0[s], b1[s], pw, sl, ns, lo, hi)
+        _band_runs(x, bv, bn, bq, b0[s], b1[s], pw, sl, lo, hi)
 
 
 # Long runs: the positions are contiguous, read and written in place with stride-3 accesses LLVM vectorises.
@@ -245,18 +245,16 @@ def _slot(x0, x1, x2, wj, a, kx, ky, kz, cx, cy, cz, dx, dy, dz):
 
 
 @njit(cache=True, fastmath=True, nogil=True)
-def _band_runs(x, rv, rn, rq, r0, r1, pw, sl, ns, lo, hi):
+def _band_runs(x, rv, rn, rq, r0, r1, pw, sl, lo, hi):
     """A band's motions in order, each scaled by the vertex's weight ``pw``, on the vertices of runs
     r0..r1-1 in [lo, hi), in place: every motion of a vertex in registers, one read and one write of it.
-    ``sl`` (3, 10): the stage's motions as ``ns`` <= 3 slots (a, kx, ky, kz, cx, cy, cz, dx, dy, dz), each a
-    rotation and the translations that follow it; slots past ``ns`` are zeros.
+    ``sl`` (3, 10): the stage's motions as up to 3 slots (a, kx, ky, kz, cx, cy, cz, dx, dy, dz), each a
+    rotation and the translations that follow it; unused slots are zeros.
 
     The loop over a run's vertices has no branch: with one, LLVM left it scalar (the head's neck band took
-    1.4 ms here, 0.37 ms vectorised). A single slot gets a loop of its own; two run as three, the third a
-    zero slot, which leaves every coordinate as it is (x + 0)."""
-    if ns == 1:
-        _band_runs1(x, rv, rn, rq, r0, r1, pw, sl, lo, hi)
-        return
+    1.4 ms here, 0.37 ms vectorised). Stages with fewer slots run the same loop with zero slots, which
+    leave every coordinate as it is (x + 0): the lids' and the tongue's bands are a few hundred vertices
+    each, where two idle slots cost microseconds."""
     a0, k00, k01, k02 = sl[0, 0], sl[0, 1], sl[0, 2], sl[0, 3]
     c00, c01, c02, d00, d01, d02 = sl[0, 4], sl[0, 5], sl[0, 6], sl[0, 7], sl[0, 8], sl[0, 9]
     a1, k10, k11, k12 = sl[1, 0], sl[1, 1], sl[1, 2], sl[1, 3]
@@ -274,23 +272,6 @@ def _band_runs(x, rv, rn, rq, r0, r1, pw, sl, ns, lo, hi):
             x0, x1, x2 = _slot(x0, x1, x2, wj, a0, k00, k01, k02, c00, c01, c02, d00, d01, d02)
             x0, x1, x2 = _slot(x0, x1, x2, wj, a1, k10, k11, k12, c10, c11, c12, d10, d11, d12)
             x0, x1, x2 = _slot(x0, x1, x2, wj, a2, k20, k21, k22, c20, c21, c22, d20, d21, d22)
-            x[i], x[i + _U(1)], x[i + _U(2)] = x0, x1, x2
-
-
-@njit(cache=True, fastmath=True, nogil=True)
-def _band_runs1(x, rv, rn, rq, r0, r1, pw, sl, lo, hi):
-    """:func:`_band_runs` for a stage with one slot (a lid, the tongue)."""
-    a0, k00, k01, k02 = sl[0, 0], sl[0, 1], sl[0, 2], sl[0, 3]
-    c00, c01, c02, d00, d01, d02 = sl[0, 4], sl[0, 5], sl[0, 6], sl[0, 7], sl[0, 8], sl[0, 9]
-    for r in range(r0, r1):
-        s = max(rv[r], lo)
-        e = min(rv[r] + rn[r], hi)
-        q = rq[r] + (s - rv[r])
-        for j in range(_U(max(e - s, 0))):
-            i = _U(3) * (_U(s) + j)
-            wj = pw[_U(q) + j]
-            x0, x1, x2 = _slot(x[i], x[i + _U(1)], x[i + _U(2)], wj, a0, k00, k01, k02, c00, c01, c02,
-                               d00, d01, d02)
             x[i], x[i + _U(1)], x[i + _U(2)] = x0, x1, x2
 
 
