@@ -94,40 +94,41 @@ def _pair(loops, key: str, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarra
 # Measured on this machine (480x360, 15 fps; the same numbers as docs/track.md, from
 # ``scripts/make_doc_reference.py --measure-track``): where a target is missed, or met with no margin (a
 # correlation under 0.95, a key error over 12 %, a head angle over 2.7 degrees), per (head, clip, control).
-# The renderer's look (shading, wrinkles, bulges) moves these by a few hundredths.
+# The renderer's look (shading, wrinkles, bulges) moves these by a few hundredths, and so does where its
+# passes run (the CPU's pictures differ from the shaders' by one level in a few pixels: half a degree of yaw).
 CORR_MISSED: dict[tuple[str, str, str], float] = {
     ("builtin", "facs", "depressor_anguli_l"): 0.29, ("builtin", "facs", "depressor_anguli_r"): 0.0,
-    ("builtin", "facs", "frontalis_inner_l"): 0.92, ("builtin", "facs", "frontalis_inner_r"): 0.0,
-    ("builtin", "facs", "levator_labii_l"): 0.73, ("builtin", "facs", "levator_labii_nasi_l"): 0.65,
-    ("builtin", "facs", "levator_labii_nasi_r"): -0.23, ("builtin", "facs", "levator_labii_r"): 0.61,
+    ("builtin", "facs", "frontalis_inner_l"): 0.83, ("builtin", "facs", "frontalis_inner_r"): 0.0,
+    ("builtin", "facs", "levator_labii_l"): 0.63, ("builtin", "facs", "levator_labii_nasi_l"): 0.63,
+    ("builtin", "facs", "levator_labii_nasi_r"): -0.16, ("builtin", "facs", "levator_labii_r"): 0.64,
     ("builtin", "facs", "nasalis_l"): 0.0, ("builtin", "facs", "nasalis_r"): 0.0,
-    ("builtin", "facs", "orbicularis_oculi_r"): 0.78, ("builtin", "facs", "orbicularis_oris"): 0.86,
-    ("builtin", "facs", "procerus"): 0.76, ("builtin", "facs", "zygomatic_major_r"): 0.88,
-    ("builtin", "speech", "eyelid_l"): 0.79, ("builtin", "speech", "eyelid_r"): 0.76,
-    ("builtin", "speech", "jaw_open"): 0.67, ("builtin", "speech", "orbicularis_oris"): 0.64,
+    ("builtin", "facs", "orbicularis_oculi_r"): 0.72, ("builtin", "facs", "orbicularis_oris"): 0.86,
+    ("builtin", "facs", "procerus"): 0.58, ("builtin", "facs", "zygomatic_major_r"): 0.88,
+    ("builtin", "speech", "eyelid_l"): 0.87, ("builtin", "speech", "eyelid_r"): 0.79,
+    ("builtin", "speech", "jaw_open"): 0.69, ("builtin", "speech", "orbicularis_oris"): 0.63,
     ("ict", "facs", "depressor_anguli_l"): 0.29, ("ict", "facs", "depressor_anguli_r"): 0.0,
     ("ict", "facs", "frontalis_inner_l"): 0.0, ("ict", "facs", "frontalis_inner_r"): 0.0,
-    ("ict", "facs", "levator_labii_l"): -0.27, ("ict", "facs", "levator_labii_nasi_l"): 0.26,
-    ("ict", "facs", "levator_labii_nasi_r"): 0.59, ("ict", "facs", "levator_labii_r"): -0.2,
+    ("ict", "facs", "levator_labii_l"): -0.27, ("ict", "facs", "levator_labii_nasi_l"): 0.25,
+    ("ict", "facs", "levator_labii_nasi_r"): 0.66, ("ict", "facs", "levator_labii_r"): -0.18,
     ("ict", "facs", "nasalis_l"): 0.0, ("ict", "facs", "nasalis_r"): 0.0,
     ("ict", "facs", "orbicularis_oculi_l"): 0.0, ("ict", "facs", "orbicularis_oculi_r"): 0.0,
-    ("ict", "facs", "orbicularis_oris"): 0.87, ("ict", "facs", "procerus"): 0.0,
-    ("ict", "facs", "zygomatic_major_r"): 0.86, ("ict", "speech", "jaw_open"): 0.65,
+    ("ict", "facs", "orbicularis_oris"): 0.88, ("ict", "facs", "procerus"): 0.0,
+    ("ict", "facs", "zygomatic_major_r"): 0.87, ("ict", "speech", "jaw_open"): 0.65,
     ("ict", "speech", "orbicularis_oris"): 0.0,
 }
 #: worst error at a key, % of the range
 KEY_MISSED: dict[tuple[str, str, str], float] = {
-    ("builtin", "facs", "eyelid_l"): 26.2, ("builtin", "facs", "eyelid_r"): 44.4,
-    ("builtin", "facs", "zygomatic_major_l"): 31.9, ("builtin", "facs", "zygomatic_major_r"): 45.9,
-    ("builtin", "speech", "eyelid_l"): 20.1, ("builtin", "speech", "eyelid_r"): 30.5,
-    ("builtin", "speech", "jaw_open"): 21.8, ("ict", "facs", "eyelid_l"): 51.3, ("ict", "facs", "eyelid_r"): 64.7,
-    ("ict", "facs", "zygomatic_major_l"): 54.3, ("ict", "facs", "zygomatic_major_r"): 62.5,
-    ("ict", "speech", "eyelid_l"): 80.2, ("ict", "speech", "eyelid_r"): 70.7, ("ict", "speech", "jaw_open"): 22.6,
+    ("builtin", "facs", "eyelid_l"): 23.4, ("builtin", "facs", "eyelid_r"): 41.9,
+    ("builtin", "facs", "zygomatic_major_l"): 32, ("builtin", "facs", "zygomatic_major_r"): 46,
+    ("builtin", "speech", "eyelid_l"): 22.7, ("builtin", "speech", "eyelid_r"): 33.5,
+    ("builtin", "speech", "jaw_open"): 21.2, ("ict", "facs", "eyelid_l"): 52.9, ("ict", "facs", "eyelid_r"): 65.3,
+    ("ict", "facs", "zygomatic_major_l"): 53.5, ("ict", "facs", "zygomatic_major_r"): 61.5,
+    ("ict", "speech", "eyelid_l"): 80.3, ("ict", "speech", "eyelid_r"): 71.6, ("ict", "speech", "jaw_open"): 22.4,
 }
 #: worst error over the frames, degrees
 HEAD_MISSED: dict[tuple[str, str], float] = {
-    ("builtin", "head_pitch"): 3.36, ("builtin", "head_yaw"): 4.21, ("ict", "head_pitch"): 4.47,
-    ("ict", "head_yaw"): 4.26,
+    ("builtin", "head_pitch"): 3.7, ("builtin", "head_yaw"): 4.63, ("ict", "head_pitch"): 4.41,
+    ("ict", "head_yaw"): 4.22,
 }
 STILL_MISSED: dict[tuple[str, str], float] = {}  # worst spread at rest, % of a range: none
 
