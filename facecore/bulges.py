@@ -37,7 +37,7 @@ from .controls import INDEX, LO, MUSCLE_NAMES, SPHINCTER_NAMES, clamp
 from .face import PARTS, Face
 from .rig import SECONDARY_GROUPS, Secondary
 from .template.fitter import smoothstep
-from .wrinkles import FaceLayout, _polyline_distance, _win, face_layout
+from .wrinkles import FaceLayout, _polyline_distance, _win, face_layout, layout_of
 
 F64 = NDArray[np.float64]
 
@@ -182,8 +182,7 @@ def bulge_rig(face: Face) -> BulgeRig:
     and feature points (never vertex ids), so any rigged head gets them."""
     got = _cache.get(face)
     if got is None:
-        got = build_bulge_rig(face.rest, np.asarray(face.faces), face.labels,
-                              {k: face.rest[v] for k, v in face.landmarks.items()})
+        got = bulge_rig_from(face.n_vertices, layout_of(face))  # the wrinkle rig's layout, measured once
         _cache[face] = got
     return got
 
@@ -315,10 +314,14 @@ def _face_skin(lay: FaceLayout, soft: NDArray[np.bool_]) -> NDArray[np.bool_]:
 def build_bulge_rig(rest: F64, faces: NDArray[np.integer], labels: NDArray[np.integer] | None,
                     points: dict[str, F64]) -> BulgeRig:
     """:class:`BulgeRig` from rest positions (V, 3), triangles (F, 3), part labels (V,) or None and feature
-    point positions (FDP id -> (3,)). Each region in numbered steps; offsets in face frame units."""
-    n = len(rest)
+    point positions (FDP id -> (3,)): :func:`bulge_rig_from` their layout."""
+    return bulge_rig_from(len(rest), face_layout(rest, faces, labels, points))
+
+
+def bulge_rig_from(n: int, lay: FaceLayout | None) -> BulgeRig:
+    """:class:`BulgeRig` of a mesh of ``n`` vertices laid out as ``lay`` (None: no fields). Each region in
+    numbered steps; offsets in face frame units."""
     fields = np.zeros((len(BULGES), n, 3))
-    lay = face_layout(rest, faces, labels, points)
     if lay is None:
         return BulgeRig(fields)
     es, eh = lay.es, lay.eh

@@ -181,8 +181,7 @@ def wrinkle_rig(face: Face) -> WrinkleRig:
     """
     got = _cache.get(face)
     if got is None:
-        got = build_wrinkle_rig(face.rest, np.asarray(face.faces), face.labels,
-                                {k: face.rest[v] for k, v in face.landmarks.items()})
+        got = wrinkle_rig_from(face.n_vertices, layout_of(face))
         _cache[face] = got
     return got
 
@@ -324,15 +323,30 @@ def face_layout(rest: F64, faces: NDArray[np.integer], labels: NDArray[np.intege
                       rest)
 
 
+_layouts: weakref.WeakKeyDictionary[Face, FaceLayout | None] = weakref.WeakKeyDictionary()
+
+
+def layout_of(face: Face) -> FaceLayout | None:
+    """:func:`face_layout` of ``face``'s rest mesh, measured once per face object: the wrinkle regions and
+    the secondary motion (:func:`facecore.bulges.bulge_rig`) are both placed from it."""
+    if face not in _layouts:
+        _layouts[face] = face_layout(face.rest, np.asarray(face.faces), face.labels,
+                                     {k: face.rest[v] for k, v in face.landmarks.items()})
+    return _layouts[face]
+
+
 def build_wrinkle_rig(rest: F64, faces: NDArray[np.integer], labels: NDArray[np.integer] | None,
                       points: Mapping[str, F64]) -> WrinkleRig:
     """:class:`WrinkleRig` from rest positions (V, 3), triangles (F, 3), part labels (V,) or None and
-    feature point positions (FDP id -> (3,)). Each region in numbered steps below; all offsets are in the
-    face frame's units, so they transfer between heads."""
-    n = len(rest)
+    feature point positions (FDP id -> (3,)): :func:`wrinkle_rig_from` their layout."""
+    return wrinkle_rig_from(len(rest), face_layout(rest, faces, labels, points))
+
+
+def wrinkle_rig_from(n: int, lay: FaceLayout | None) -> WrinkleRig:
+    """:class:`WrinkleRig` of a mesh of ``n`` vertices laid out as ``lay`` (None: no regions). Each region
+    in numbered steps below; all offsets are in the face frame's units, so they transfer between heads."""
     masks = np.zeros((n, len(REGIONS)))
     phase = np.zeros((n, N_SLOTS, 2))
-    lay = face_layout(rest, faces, labels, points)
     if lay is None:
         return WrinkleRig(masks, phase)
     fr, es, eh, tris, idx, inside = lay.fr, lay.es, lay.eh, lay.tris, lay.idx, lay.inside

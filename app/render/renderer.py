@@ -146,7 +146,6 @@ class FaceRenderer:
         #: 8x faster than the emulated shaders; the studio and render_image pick it there).
         self._passes = "gpu"
         self._state: F64 | None = None  # the state of the last update, for the CPU passes
-        self._fans: tuple[NDArray[np.int32], NDArray[np.int32]] | None = None
         self._ring_normals: RingNormals | None = None
 
         # 1. Programs: deformation and normal passes (transform feedback), drawing, overlays, backdrop.
@@ -197,7 +196,7 @@ class FaceRenderer:
         self.material_buffer = ctx.buffer(materials.tobytes())
         self.index_buffer = ctx.buffer(np.ascontiguousarray(face.faces, dtype=np.int32).tobytes())
         adjacency, ring = fan_lists(face.faces, n)
-        self._fans = (adjacency, ring)
+        self._fans = (adjacency, ring)  # the normal pass's fans, for the CPU passes too
         self.adjacency_buffer = ctx.buffer(adjacency.tobytes())
         self.ring_buffer = ctx.buffer(ring.tobytes() if len(ring) else b"\xff\xff\xff\xff")
         self.corner_texture: moderngl.Texture | None = None
@@ -422,7 +421,7 @@ class FaceRenderer:
         """The deformation, normal and wrinkle passes on the CPU (app/render/cpu_passes.py), written into
         the buffers the shader passes fill: the same positions (hi, lo), normals with creases and
         amplitudes."""
-        assert self._state is not None and self._fans is not None
+        assert self._state is not None
         r = self._state
         p = deform(self.face, r)
         self.position_buffer.write(position_pairs(p).tobytes())
