@@ -38,7 +38,15 @@ uniform vec4 u_mat_color[MAX_MATERIALS];
 uniform int u_mat_tex[MAX_MATERIALS];
 uniform sampler2DArray u_textures;
 uniform int u_prim_offset;          // first triangle of this draw call (the index buffer's ranges: plain, wrinkled, transparent)
+// A partial redraw (app/render/partial.py) draws a subset of the triangles from an index buffer of its own:
+// then (u_prim_lookup = 1) a triangle's id is its place in the whole draw order, read from u_prim_ids.
+uniform int u_prim_lookup;
+uniform isampler2D u_prim_ids;
+const int PRIM_WIDTH = 4096;        // app/render/topology.py TEXTURE_WIDTH
 uniform vec4 u_wire_color;
+// MIEN_LEAN, the variant for draw calls that hold no eye and no hair triangle (app/render/renderer.py knows
+// per triangle): llvmpipe runs every branch of a fragment shader for every fragment, masked, so the eyes'
+// and the hair's code cost about 40 % of each skin fragment even where no pixel takes it.
 uniform vec3 u_key_dir;             // the key light's direction in view space (FaceRenderer.key_light)
 uniform float u_key_gain;           // and its strength (1: the studio's look)
 uniform mat4 u_view;                // the vertex stage's view matrix: hair strands run along rest-space flow
@@ -163,7 +171,8 @@ vec3 wrinkle_field(vec4 shape, vec2 st) {
 }
 
 void main() {
-    f_id = gl_PrimitiveID + u_prim_offset + 1;
+    int prim = gl_PrimitiveID + u_prim_offset;
+    f_id = (u_prim_lookup != 0 ? texelFetch(u_prim_ids, ivec2(prim % PRIM_WIDTH, prim / PRIM_WIDTH), 0).r : prim) + 1;
     f_world = vec4(v_world, 1.0);
     if (u_mode == 1) {
         f_color = u_wire_color;
@@ -224,9 +233,12 @@ void main() {
             albedo = srgb(t.rgb);
             alpha *= t.a;
         }
-    } else if (kind == KIND_EYE && v_eye >= 0) {
+    }
+#ifndef MIEN_LEAN
+    else if (kind == KIND_EYE && v_eye >= 0) {
         albedo = eye_albedo(normalize(v_rest - u_eye_centre_rest[v_eye]), normalize(u_eye_forward[v_eye]));
     }
+#endif
 
     vec3 key_dir = normalize(u_key_dir);
     vec3 fill_dir = normalize(vec3(0.75, -0.05, 0.45));
@@ -275,6 +287,7 @@ void main() {
     float rim = pow(clamp(1.0 - max(dot(n, v), 0.0), 0.0, 1.0), 3.0) * max(dot(n, rim_dir) + 0.4, 0.0);
 
     vec3 hair_spec = vec3(0.0);
+#ifndef MIEN_LEAN
     if (kind == KIND_HAIR && v_mat < 0) {
         // The strand tangent, from the flow on the rest mesh (the view is a rigid motion; the head's own turn
         // is small next to the strands' spread, so rest space stands in for world space).
@@ -292,6 +305,7 @@ void main() {
         hair_spec = lit * (vec3(0.035 * pow(sqrt(max(1.0 - th * th, 0.0)), 80.0) * (0.5 + streak))
                            + 0.10 * pow(sqrt(max(1.0 - th2 * th2, 0.0)), 20.0) * sqrt(albedo));
     }
+#endif
 
     vec3 col = albedo * (diff_key * key_col + diff_fill * fill_col + ambient) * cavity;
     col += (spec + hair_spec) * key_col * cavity;

@@ -63,3 +63,18 @@ def ict_face(tmp_path_factory: pytest.TempPathFactory) -> fc.Face:
     write_head_ply(ICT_OBJ, d / "ict.ply", ICT_KEPT)
     assert main(["rig", str(d / "ict.ply"), "--landmarks", ICT_LANDMARKS, "-o", str(d / "ict.face.yaml")]) == 0
     return fc.load_face(d / "ict.face.yaml")
+
+
+@pytest.fixture(scope="session")
+def ict_obj_face(tmp_path_factory: pytest.TempPathFactory) -> fc.Face:
+    """ICT-FaceKit's head rigged straight from its OBJ, with its own materials and its helper shells: a
+    face drawn through the renderer's gather path, with transparent triangles."""
+    if not os.path.isfile(ICT_OBJ):
+        pytest.skip(f"{ICT_OBJ} is not here")
+    from app.cli import main
+
+    d = tmp_path_factory.mktemp("ict_obj_face")
+    assert main(["rig", ICT_OBJ, "--landmarks", ICT_LANDMARKS, "-o", str(d / "ict.face.yaml")]) == 0
+    face = fc.load_face(d / "ict.face.yaml")
+    assert face.surface is not None
+    return face

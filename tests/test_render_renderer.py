@@ -249,9 +249,10 @@ def test_highlight_draws_one_muscle_brighter(fr, face):
 
 
 def test_drawing_the_unwrinkled_triangles_with_the_plain_program_changes_no_pixel(ctx):
-    """While wrinkles show, the triangles no wrinkle region reaches are drawn with the plain program: the
-    picture equals the one with every opaque triangle drawn by the wrinkle program (what the renderer
-    did before it split the index buffer)."""
+    """While wrinkles show, the triangles no wrinkle region reaches are drawn with the plain program, and
+    those without an eye or hair corner with the lean shading (materials.lean_first): the picture equals
+    the one with every opaque triangle drawn by the whole wrinkle program (what the renderer did before it
+    split the index buffer)."""
     from facecore.head import default_face
 
     face = default_face()
@@ -262,15 +263,17 @@ def test_drawing_the_unwrinkled_triangles_with_the_plain_program_changes_no_pixe
             r[fc.INDEX[name]] = 0.8 * fc.HI[fc.INDEX[name]]
         fr.update(r)
         assert fr.wrinkled() and fr._n_plain > 0
+        assert 0 < fr._cuts[1] < fr._cuts[2] and fr._cuts[2] < fr._cuts[3] < fr._cuts[4]  # lean and not, each range
         cam = Camera.framed(face, "three_quarter", aspect=1.0)
         fr.draw(cam, (240, 240))
         split = fr.read_image()
-        n_plain, fr._n_plain = fr._n_plain, 0  # every opaque triangle through the wrinkle program
+        variant = fr._variant
+        fr._variant = lambda wrinkled, lean, subset: variant(True, False, subset)  # type: ignore[method-assign]
         try:
             fr.draw(cam, (240, 240))
             whole = fr.read_image()
         finally:
-            fr._n_plain = n_plain
+            del fr._variant
         assert split.std() > 10
         np.testing.assert_array_equal(split, whole)
     finally:

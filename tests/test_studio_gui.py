@@ -430,6 +430,10 @@ def test_a_drag_draws_the_proxy_and_its_end_the_full_mesh(face: fc.Face) -> None
         out["ready"] = st.proxy_renderer is not None
         if not out["ready"]:
             return
+        for _ in range(300):  # the library's thumbnails, drawn one a frame with the viewport's renderer
+            if st.library is None or all(e.texture is not None or e.error is not None for e in st.library.entries):
+                break
+            ctx.yield_()
         ctx.yield_(2)
         out["idle_by"] = st.drawn_by
         d0 = dict(st.lod_draws)
@@ -454,6 +458,15 @@ def test_a_drag_draws_the_proxy_and_its_end_the_full_mesh(face: fc.Face) -> None
         out["idle_after"] = {k: st.lod_draws[k] - d1[k] for k in d1}
         out["full_pos"] = gpu_positions(ctx, st)
         out["state"] = st.current_state().copy()
+        # With the CPU passes (a software rasteriser) the proxy repaints only what moved, and so does the
+        # full mesh's frame at the end: the picture shown equals one drawn whole.
+        out["mode"] = scene.pass_mode(st)
+        out["proxy_counts"] = dict(st.proxy_renderer.draw_counts)
+        out["shown"] = on_gui(ctx, st, lambda: st.renderer.read_image().copy())
+        on_gui(ctx, st, lambda: (setattr(st.renderer, "partial", False), setattr(st, "needs_redraw", True)))
+        ctx.yield_(3)
+        out["redrawn"] = on_gui(ctx, st, lambda: (st.renderer.read_image().copy(), st.renderer.last_draw))
+        on_gui(ctx, st, lambda: setattr(st.renderer, "partial", True))
         # Playback is a gesture too: the proxy while playing, the full mesh once paused.
         on_gui(ctx, st, lambda: st.run("key.add", controls=[ZM_L], t=0.0, values={ZM_L: 0.0}))
         on_gui(ctx, st, lambda: st.run("key.add", controls=[ZM_L], t=1.0, values={ZM_L: 0.3}))
@@ -477,6 +490,10 @@ def test_a_drag_draws_the_proxy_and_its_end_the_full_mesh(face: fc.Face) -> None
     assert out["after"]["full"] == 1, "one full-quality frame when the gesture ends"
     assert out["idle_after"] == {"full": 0, "proxy": 0}
     np.testing.assert_allclose(out["full_pos"], fc.deform(face, out["state"]), atol=1e-5 * face.height)
+    if out["mode"] == "cpu":
+        assert out["proxy_counts"]["partial"] >= 2, out["proxy_counts"]
+    assert out["redrawn"][1] == "full" and out["shown"].std() > 5
+    np.testing.assert_array_equal(out["shown"], out["redrawn"][0])
 
 
 def test_teach_drag_of_8_3_on_the_built_in_head_moves_only_its_own_muscles(tmp_path: Path) -> None:

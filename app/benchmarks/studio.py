@@ -198,8 +198,11 @@ def _studio(frames: int, scale: float, lod: bool = True, teach: str | None = Non
     parts: dict[str, float] = {}
     inner = rp.callbacks.pre_new_frame
 
+    seen: dict[str, Any] = {}  # the renderers, for their draw counts once the window is gone
+
     def pre_new_frame() -> None:
         inner()
+        seen.update({k: fr for k, fr in (("full", st.renderer), ("proxy", st.proxy_renderer)) if fr is not None})
         n = frame["n"]
         frame["n"] += 1
         log.append((st.frame_times[-1] if st.frame_times else 0.0, st.deforms))
@@ -251,6 +254,7 @@ def _studio(frames: int, scale: float, lod: bool = True, teach: str | None = Non
     out = {"drag": drag, "idle": tail, "vertices": face.n_vertices, "passes": pass_mode(st),
            "gl_renderer": st.gl_renderer,
            "viewport": "x".join(str(v) for v in st.fb_size), "deforms": len(drag), "lod_draws": st.lod_draws,
+           "draw_counts": {k: dict(fr.draw_counts) for k, fr in seen.items()},
            **parts}
     return out
 

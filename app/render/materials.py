@@ -85,6 +85,27 @@ def part_tables() -> tuple[NDArray[np.int32], NDArray[np.float32]]:
     return kinds, colors
 
 
+def lean_first(groups: list[NDArray[np.int64]], corners: NDArray[np.int64], vertex_kind: NDArray[np.integer]
+               ) -> tuple[NDArray[np.int64], tuple[int, ...]]:
+    """The draw order of triangle ``groups`` (each a list of triangle ids, drawn one after the other):
+    within each group the *lean* triangles first (no corner's kind is an eye or hair: ``shade.frag``'s
+    MIEN_LEAN shades them, without the eyes' and the hair's code), then the others, each part in its
+    given order. Returns the order and the cuts (0, end of group 0's lean part, end of group 0, ...):
+    ``2 * len(groups) + 1`` positions. ``corners`` (F, 3) face-vertex ids per triangle id, ``vertex_kind``
+    (V,) the kind per face vertex."""
+    kind = vertex_kind[corners] if len(corners) else np.zeros((0, 3), dtype=np.int64)
+    rich = ((kind == KIND_EYE) | (kind == KIND_HAIR)).any(axis=1)
+    parts: list[NDArray[np.int64]] = []
+    cuts = [0]
+    for g in groups:
+        g = np.asarray(g, dtype=np.int64)
+        for part in (g[~rich[g]], g[rich[g]]):
+            parts.append(part)
+            cuts.append(cuts[-1] + len(part))
+    order = np.concatenate(parts) if parts else np.zeros(0, dtype=np.int64)
+    return order.astype(np.int64), tuple(cuts)
+
+
 def vertex_materials(face: Face) -> NDArray[np.int32]:
     """(V, 2) int32 per vertex: part label and eye slot (0, 1 in rig.eyes order) for eye-shaded
     vertices, -1 elsewhere. The slot comes from the rig's eye weights, not the label, so any labelling
@@ -223,7 +244,7 @@ def load_textures(files: list[str], size: int = TEXTURE_SIZE) -> NDArray[np.uint
     return out
 
 
-__all__ = ["CREASE_GAIN", "HIDDEN_PARTS", "MAX_MATERIALS", "TEXTURE_SIZE", "draw_split", "load_textures",
+__all__ = ["lean_first", "CREASE_GAIN", "HIDDEN_PARTS", "MAX_MATERIALS", "TEXTURE_SIZE", "draw_split", "load_textures",
            "material_table", "KIND_CAVITY", "KIND_EYE", "KIND_HAIR", "KIND_SKIN", "KIND_TEETH", "KIND_WET",
            "MATERIALS", "MAX_PARTS", "eye_geometry", "material_uniforms", "mouth_front", "part_material",
            "part_tables", "vertex_materials"]

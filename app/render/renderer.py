@@ -37,20 +37,26 @@ from .materials import (
     MATERIALS,
     TEXTURE_SIZE,
     draw_split,
+    lean_first,
     load_textures,
     material_table,
     material_uniforms,
     part_material,
+    part_tables,
     vertex_materials,
 )
 from .overlays import OVERLAYS, OverlayPass, overlay_geometry
 from .packing import DEFORM_ATTRIBUTES, DEFORM_UNIFORMS, PackedRig, controls_uniform, pack_rig
+from .partial import Screen, changed_vertices, dirty_rect, project, triangles_in
 from .topology import TEXTURE_WIDTH, fan_lists
 from .topology import texture_rows as _texture_rows
 from .wrinkles import WRINKLE_ATTRIBUTES, WRINKLE_UNIFORMS, pack_wrinkles, wrinkle_controls
 
 F64 = NDArray[np.float64]
 F32 = NDArray[np.float32]
+
+#: The texture unit of the partial redraw's triangle ids (shade.frag's u_prim_ids; the gather path uses 2-5).
+PRIM_ID_UNIT = 6
 
 #: The studio's key light in view space: above and to the camera's left (shaders/shade.frag).
 KEY_LIGHT = np.array([-0.62, 0.50, 0.60])
@@ -147,6 +153,24 @@ class FaceRenderer:
         self._passes = "gpu"
         self._state: F64 | None = None  # the state of the last update, for the CPU passes
         self._ring_normals: RingNormals | None = None
+        #: Redraw only what changed (app/render/partial.py) when the CPU passes ran and nothing but the
+        #: face's vertices differs from the last draw: a rectangle of the picture instead of all of it.
+        self.partial = True
+        #: How the last draw went: "full", "partial" (with :attr:`last_rect`) or "kept" (nothing changed).
+        self.last_draw = "full"
+        self.last_rect: tuple[int, int, int, int] | None = None
+        #: Draws by kind since the renderer was made, and the pixels and triangles the partial ones drew
+        #: (the benchmark reports them).
+        self.draw_counts = {"full": 0, "partial": 0, "kept": 0, "partial_pixels": 0, "partial_triangles": 0}
+        self._cpu_frame: tuple[F32, F32, F32] | None = None  # what the CPU passes last uploaded
+        self._p64: F64 | None = None  # and the positions they came from (the projection of a partial draw)
+        self._changed: NDArray[np.bool_] | None = None  # vertices changed since the last draw (None: unknown)
+        self._drawn: tuple[tuple[Any, ...], Screen | None] | None = None  # the last draw's key and projection
+        self._subset: tuple[moderngl.Buffer, moderngl.Texture] | None = None
+        #: The drawing pass's vertex attributes (plain, wrinkled), for the vertex arrays of _variant.
+        self._draw_attrs: tuple[list[Any], list[Any]] = ([], [])
+        # (wrinkled, lean, subset) -> program and vertex array, for the partial redraw (see _variant)
+        self._variants: dict[tuple[bool, bool, bool], tuple[moderngl.Program, moderngl.VertexArray]] = {}
 
         # 1. Programs: deformation and normal passes (transform feedback), drawing, overlays, backdrop.
         d = self.defines
@@ -168,6 +192,14 @@ class FaceRenderer:
         wd = {**gd, "MIEN_WRINKLES": 1}
         self.wrinkle_shade_program = ctx.program(vertex_shader=load_source("shade.vert", wd),
                                                  fragment_shader=load_source("shade.frag", wd))
+        #: Both again without the eyes' and the hair's shading (MIEN_LEAN), for the triangles that have
+        #: neither (materials.lean_first): llvmpipe runs a fragment shader's every branch masked, and that
+        #: code was about 40 % of each skin fragment's time.
+        self.lean_shade_program = ctx.program(vertex_shader=load_source("shade.vert", gd),
+                                              fragment_shader=load_source("shade.frag", {**gd, "MIEN_LEAN": 1}))
+        self.lean_wrinkle_shade_program = ctx.program(vertex_shader=load_source("shade.vert", wd),
+                                                      fragment_shader=load_source("shade.frag",
+                                                                                  {**wd, "MIEN_LEAN": 1}))
         self.overlay_program = ctx.program(vertex_shader=load_source("overlay.vert", d),
                                            fragment_shader=load_source("overlay.frag"))
         self.background_program = ctx.program(vertex_shader=load_source("background.vert"),
@@ -236,10 +268,12 @@ class FaceRenderer:
             # Triangles of hidden parts are left out of the index buffer (drawn: `_draw_triangles`).
             keep = self._visible(face.faces)
             wrinkly = self._wrinkly(face.faces)
-            order = np.concatenate([np.flatnonzero(keep & ~wrinkly), np.flatnonzero(keep & wrinkly)])
-            self._draw_triangles = order.astype(np.int64)
-            self._n_plain = int((keep & ~wrinkly).sum())
-            self._n_opaque = len(self._draw_triangles)
+            order, self._cuts = lean_first([np.flatnonzero(keep & ~wrinkly), np.flatnonzero(keep & wrinkly),
+                                            np.zeros(0, dtype=np.int64)], face.faces, self._vertex_kind(materials))
+            self._draw_triangles = order
+            self._n_plain, self._n_opaque = self._cuts[2], self._cuts[4]
+            self._draw_index = np.ascontiguousarray(face.faces[order], dtype=np.int32)  # the index buffer's rows
+            self._draw_corners = self._draw_index.astype(np.int64)  # ... as face vertices
             if not np.array_equal(order, np.arange(len(face.faces))):
                 self.index_buffer.release()
                 self.index_buffer = ctx.buffer(np.ascontiguousarray(face.faces[order], dtype=np.int32).tobytes())
@@ -247,13 +281,12 @@ class FaceRenderer:
                       (self.normal_buffer, "3f 1f", "in_normal", "in_crease"),
                       (self.rig_buffer, f"3f {stride_rest}x", "in_rest"),
                       (self.material_buffer, "2i", "in_material")]
-            self.draw_vao = ctx.vertex_array(self.shade_program, common, index_buffer=self.index_buffer,
+            self._draw_attrs = (common, [*common, (self.wrinkle_buffer, "4f", "in_wrinkle"),
+                                         (self.wrinkle_phase_buffer, "4f 4f", "in_wphase_a", "in_wphase_b")])
+            self.draw_vao = ctx.vertex_array(self.shade_program, self._draw_attrs[0], index_buffer=self.index_buffer,
                                              index_element_size=4)
-            self.wrinkle_draw_vao = ctx.vertex_array(
-                self.wrinkle_shade_program,
-                [*common, (self.wrinkle_buffer, "4f", "in_wrinkle"),
-                 (self.wrinkle_phase_buffer, "4f 4f", "in_wphase_a", "in_wphase_b")],
-                index_buffer=self.index_buffer, index_element_size=4)
+            self.wrinkle_draw_vao = ctx.vertex_array(self.wrinkle_shade_program, self._draw_attrs[1],
+                                                     index_buffer=self.index_buffer, index_element_size=4)
         self._tiny = ctx.simple_framebuffer((1, 1))
         self._background_vao = ctx.vertex_array(self.background_program, [])
 
@@ -261,10 +294,18 @@ class FaceRenderer:
         self._material_uniforms = material_uniforms(face, materials)
         for prog in self.shade_programs:
             self.write_materials(prog)
+            if "u_prim_ids" in prog:  # a unit of its own: two sampler types on one unit fail every draw
+                uniform(prog, "u_prim_ids").value = PRIM_ID_UNIT
         geometry = overlay_geometry(face, self.packed)
         if len(geometry.data):
             self.write_rig(self.overlay_program)
         self.overlays = OverlayPass(ctx, self.overlay_program, geometry)
+
+    @staticmethod
+    def _vertex_kind(materials: NDArray[np.int32]) -> NDArray[np.int32]:
+        """(V,) each face vertex's material kind (materials.KIND_*), from :func:`vertex_materials`."""
+        out: NDArray[np.int32] = part_tables()[0][materials[:, 0]]
+        return out
 
     def _visible(self, faces: NDArray[np.int64]) -> NDArray[np.bool_]:
         """(F,) the triangles drawn: all but those of :data:`~app.render.materials.HIDDEN_PARTS`."""
@@ -295,13 +336,16 @@ class FaceRenderer:
         ok = tri_mat >= 0
         clear[ok] = colors[np.minimum(tri_mat[ok], len(colors) - 1), 3] < 0.999
         wrinkly = self._wrinkly(source[tris]) if len(tris) else np.zeros(0, dtype=bool)
-        order = np.concatenate([np.flatnonzero(keep & ~clear & ~wrinkly), np.flatnonzero(keep & ~clear & wrinkly),
-                                np.flatnonzero(keep & clear)])
-        self._draw_triangles = order.astype(np.int64)
-        self._n_plain = int((keep & ~clear & ~wrinkly).sum())
-        self._n_opaque = int((keep & ~clear).sum())
+        order, self._cuts = lean_first([np.flatnonzero(keep & ~clear & ~wrinkly),
+                                        np.flatnonzero(keep & ~clear & wrinkly), np.flatnonzero(keep & clear)],
+                                       (source[tris] if len(tris) else np.zeros((0, 3))).astype(np.int64),
+                                       self._vertex_kind(materials))
+        self._draw_triangles = order
+        self._n_plain, self._n_opaque = self._cuts[2], self._cuts[4]
+        self._draw_index = np.ascontiguousarray(tris[order], dtype=np.int32)  # draw vertices
+        self._draw_corners = source[tris[order]].astype(np.int64)  # the same corners as face vertices
         self.index_buffer.release()
-        self.index_buffer = ctx.buffer(np.ascontiguousarray(tris[order], dtype=np.int32).tobytes())
+        self.index_buffer = ctx.buffer(self._draw_index.tobytes())
         rest = np.ascontiguousarray(face.rest[source], dtype=np.float32)
         per = [ctx.buffer(source.astype(np.int32).tobytes()), ctx.buffer(uv.astype(np.float32).tobytes()),
                ctx.buffer(mat.astype(np.int32).tobytes()), ctx.buffer(rest.tobytes()),
@@ -310,11 +354,11 @@ class FaceRenderer:
         self.draw_buffers = per
         common = [(per[0], "i", "in_source"), (per[1], "2f", "in_uv"), (per[2], "i", "in_mat"),
                   (per[3], "3f", "in_rest"), (per[4], "2i", "in_material")]
-        self.draw_vao = ctx.vertex_array(self.shade_program, common, index_buffer=self.index_buffer,
+        self._draw_attrs = (common, [*common, (per[5], "4f 4f", "in_wphase_a", "in_wphase_b")])
+        self.draw_vao = ctx.vertex_array(self.shade_program, self._draw_attrs[0], index_buffer=self.index_buffer,
                                          index_element_size=4)
-        self.wrinkle_draw_vao = ctx.vertex_array(
-            self.wrinkle_shade_program, [*common, (per[5], "4f 4f", "in_wphase_a", "in_wphase_b")],
-            index_buffer=self.index_buffer, index_element_size=4)
+        self.wrinkle_draw_vao = ctx.vertex_array(self.wrinkle_shade_program, self._draw_attrs[1],
+                                                 index_buffer=self.index_buffer, index_element_size=4)
         self.n_draw_vertices = len(source)
         for prog in self.shade_programs:
             uniform(prog, "u_mat_color").write(colors.astype(np.float32).tobytes())
@@ -344,9 +388,9 @@ class FaceRenderer:
             self._program_rev[id(prog)] = self.revision
 
     @property
-    def shade_programs(self) -> tuple[moderngl.Program, moderngl.Program]:
-        """The shading programs: plain, and with the wrinkles (each face draw uses one of them)."""
-        return self.shade_program, self.wrinkle_shade_program
+    def shade_programs(self) -> tuple[moderngl.Program, moderngl.Program, moderngl.Program, moderngl.Program]:
+        """The shading programs: plain, with the wrinkles, and both lean (a face draw uses some of them)."""
+        return self.shade_program, self.wrinkle_shade_program, self.lean_shade_program, self.lean_wrinkle_shade_program
 
     def wrinkled(self) -> bool:
         """Whether the next draw shades wrinkles: :attr:`wrinkles` is on, the face has wrinkle regions and
@@ -360,6 +404,12 @@ class FaceRenderer:
         for k, v in self._material_uniforms.items():
             if k in prog:
                 uniform(prog, k).write(v)
+        self.invalidate()
+
+    def invalidate(self) -> None:
+        """The next draw draws the whole picture: call after writing a shading uniform from outside (the
+        renderer cannot see that change; a partial redraw would keep the old look outside its rectangle)."""
+        self._drawn = None
 
     @property
     def passes(self) -> str:
@@ -374,6 +424,7 @@ class FaceRenderer:
         if mode != self._passes:
             self._passes = mode
             self._dirty = True
+            self._cpu_frame, self._p64, self._changed = None, None, None
 
     @property
     def controls(self) -> NDArray[np.floating] | None:
@@ -424,17 +475,32 @@ class FaceRenderer:
         assert self._state is not None
         r = self._state
         p = deform(self.face, r)
-        self.position_buffer.write(position_pairs(p).tobytes())
+        pairs = position_pairs(p)
+        self.position_buffer.write(pairs.tobytes())
         if self._ring_normals is None:
             self._ring_normals = RingNormals.of(*self._fans)
-        self.normal_buffer.write(self._ring_normals(p).tobytes())
-        self.wrinkle_buffer.write(vertex_weights(self.face, r).astype(np.float32).tobytes())
+        normals = self._ring_normals(p)
+        self.normal_buffer.write(normals.tobytes())
+        amps = vertex_weights(self.face, r).astype(np.float32)
+        self.wrinkle_buffer.write(amps.tobytes())
+        # Which vertices the drawing pass now reads differently, since the last draw (partial redraw).
+        frame = (pairs, normals, amps)
+        if self._changed is not None:
+            before = self._cpu_frame
+            diffs = [None] if before is None else [changed_vertices(b, a) for b, a in zip(before, frame, strict=True)]
+            for d in diffs:
+                if d is None:
+                    self._changed = None
+                    break
+                self._changed |= d
+        self._cpu_frame, self._p64 = frame, p
 
     def deform_pass(self) -> None:
         """Transform feedback of ``deform.vert``: the current state's positions into the position buffer."""
         assert self._controls is not None
         uniform(self.deform_program, "u_controls").write(self._controls.tobytes())
         self._program_rev[id(self.deform_program)] = self.revision
+        self._cpu_frame, self._p64, self._changed = None, None, None  # the buffers' contents are not on the CPU
         prev = self.ctx.fbo
         # A complete framebuffer must be bound or transform feedback writes zeros on surfaceless EGL.
         self._tiny.use()
@@ -554,6 +620,37 @@ class FaceRenderer:
         self._picked = target is not None and pick
         aspect = w / h
         mvp = camera.view_projection(aspect)
+        wrinkled = self.wrinkled()
+        progs = self.shade_programs
+
+        # 0. Everything but the vertices the same as at the last draw into this target: repaint only the
+        # rectangle the changed vertices touch (app/render/partial.py), or nothing at all.
+        key = (Camera.gl_bytes(mvp), Camera.gl_bytes(camera.view()), (w, h), pick, wrinkled, self.cull,
+               tuple(self.key_light), None if background is None else tuple(tuple(map(float, c)) for c in background),
+               overlays, highlight, wireframe)
+        screen = None if self._p64 is None else project(self._p64, mvp, (w, h))
+        rect: tuple[int, int, int, int] | None | str = "all"
+        if (self.partial and target is not None and not wireframe and not overlays and self._drawn is not None
+                and self._drawn[0] == key and self._drawn[1] is not None and self._changed is not None
+                and screen is not None):
+            rect = dirty_rect(self._draw_corners, self._changed, self._drawn[1], screen, (w, h))
+        self._drawn = None if target is None else (key, screen)
+        self._changed = None if screen is None else np.zeros(self.n_vertices, dtype=bool)
+        if rect is None:
+            self.last_draw, self.last_rect = "kept", None
+            self.draw_counts["kept"] += 1
+            _restore(prev)
+            return None if target is None else target.color
+        if not isinstance(rect, str):
+            self.last_draw, self.last_rect = "partial", rect
+            self.draw_counts["partial"] += 1
+            self.draw_counts["partial_pixels"] += rect[2] * rect[3]
+            assert target is not None and screen is not None
+            self._draw_partial(target, rect, screen, mvp, camera, wrinkled, pick, background)
+            _restore(prev)
+            return target.color
+        self.last_draw, self.last_rect = "full", None
+        self.draw_counts["full"] += 1
 
         # 1. Clear; backdrop.
         color_fbo.use()
@@ -574,22 +671,7 @@ class FaceRenderer:
         # 2. The mesh, shaded (and its ids when picking).
         mesh_fbo.use()
         ctx.viewport = (0, 0, w, h)
-        ctx.enable(moderngl.DEPTH_TEST)
-        ctx.disable(moderngl.BLEND)
-        if self.cull:
-            ctx.enable(moderngl.CULL_FACE)
-            ctx.front_face = "ccw"
-            ctx.cull_face = "back"
-        else:
-            ctx.disable(moderngl.CULL_FACE)
-        wrinkled = self.wrinkled()
-        progs = self.shade_programs if wrinkled else (self.shade_program,)
-        for prog in progs:
-            uniform(prog, "u_mvp").write(Camera.gl_bytes(mvp))
-            uniform(prog, "u_view").write(Camera.gl_bytes(camera.view()))
-            uniform(prog, "u_mode").value = 0
-            uniform(prog, "u_key_dir").value = tuple(key_light_direction(*self.key_light[:2]))
-            uniform(prog, "u_key_gain").value = float(self.key_light[2])
+        self._mesh_state(progs, mvp, camera)
         if wireframe:
             ctx.polygon_offset = (1.0, 1.0)
         self._render_mesh(wrinkled, blend_clear=True)
@@ -621,20 +703,51 @@ class FaceRenderer:
         _restore(prev)
         return None if target is None else target.color
 
-    def _render_mesh(self, wrinkled: bool, *, blend_clear: bool) -> None:
+    def _mesh_state(self, progs: Iterable[moderngl.Program], mvp: F64, camera: Camera) -> None:
+        """Depth test, culling and the shading programs' per-draw uniforms for the mesh pass."""
+        ctx = self.ctx
+        ctx.enable(moderngl.DEPTH_TEST)
+        ctx.disable(moderngl.BLEND)
+        if self.cull:
+            ctx.enable(moderngl.CULL_FACE)
+            ctx.front_face = "ccw"
+            ctx.cull_face = "back"
+        else:
+            ctx.disable(moderngl.CULL_FACE)
+        for prog in progs:
+            uniform(prog, "u_mvp").write(Camera.gl_bytes(mvp))
+            uniform(prog, "u_view").write(Camera.gl_bytes(camera.view()))
+            uniform(prog, "u_mode").value = 0
+            uniform(prog, "u_key_dir").value = tuple(key_light_direction(*self.key_light[:2]))
+            uniform(prog, "u_key_gain").value = float(self.key_light[2])
+
+    def _render_mesh(self, wrinkled: bool, *, blend_clear: bool,
+                     subset: tuple[NDArray[np.int64], Camera, F64] | None = None) -> None:
         """The drawn triangles in their three ranges of the index buffer: the opaque ones no wrinkle region
         reaches (always the plain program), the opaque ones one can reach (the wrinkle program while
-        ``wrinkled``), then, blended and without depth writes, the transparent ones."""
-        plain = (self.shade_program, self.draw_vao)
-        wrinkle = (self.wrinkle_shade_program, self.wrinkle_draw_vao) if wrinkled else plain
-        for prog, _ in {id(p): (p, v) for p, v in (plain, wrinkle)}.values():
-            self._bind_surface(prog)
-        n_all = len(self._draw_triangles)
-        ranges = [(0, self._n_plain, plain), (self._n_plain, self._n_opaque, wrinkle), (self._n_opaque, n_all, wrinkle)]
-        for k, (a, b, (prog, vao)) in enumerate(ranges):
+        ``wrinkled``), then, blended and without depth writes, the transparent ones. ``subset``: a
+        partial redraw's triangles (their places in the whole order, sorted; already in the subset index
+        buffer) with the camera and view-projection; a range of them without eye or hair triangles is
+        drawn with the lean shading (shade.frag's MIEN_LEAN), and their ids come from the id texture
+        (u_prim_lookup)."""
+        cuts = self._cuts  # per range (plain, wrinkled, transparent): its lean triangles, then the rest
+        if subset is not None:
+            cuts = tuple(int(v) for v in np.searchsorted(subset[0], cuts))
+        plan = []
+        for k in range(6):
+            a, b = cuts[k], cuts[k + 1]
             if b <= a:
                 continue
-            clear = k == 2
+            prog, vao = self._variant(wrinkled and k >= 2, k % 2 == 0, subset is not None)
+            plan.append((k >= 4, a, b, prog, vao))
+        progs = {id(p): p for _, _, _, p, _ in plan}.values()
+        if subset is not None:
+            self._mesh_state(progs, subset[2], subset[1])
+        for prog in progs:
+            self._bind_surface(prog)
+            if "u_prim_lookup" in prog:
+                uniform(prog, "u_prim_lookup").value = 0 if subset is None else 1
+        for clear, a, b, prog, vao in plan:
             if clear and blend_clear:
                 self.ctx.enable(moderngl.BLEND)
                 self.ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA
@@ -645,6 +758,80 @@ class FaceRenderer:
             if clear and blend_clear:
                 self.ctx.depth_mask = True
                 self.ctx.disable(moderngl.BLEND)
+
+    def _variant(self, wrinkled: bool, lean: bool, subset: bool) -> tuple[moderngl.Program, moderngl.VertexArray]:
+        """The program and vertex array of one draw call: with the wrinkles or not, the lean shading or
+        the whole, over the index buffer or the partial redraw's (those vertex arrays made on first use)."""
+        if not lean and not subset:
+            return (self.wrinkle_shade_program, self.wrinkle_draw_vao) if wrinkled else (self.shade_program,
+                                                                                      self.draw_vao)
+        key = (wrinkled, lean, subset)
+        got = self._variants.get(key)
+        if got is not None:
+            return got
+        prog = ((self.lean_wrinkle_shade_program if lean else self.wrinkle_shade_program) if wrinkled
+                else (self.lean_shade_program if lean else self.shade_program))
+        index = self._subset_objects()[0] if subset else self.index_buffer
+        vao = self.ctx.vertex_array(prog, self._draw_attrs[1 if wrinkled else 0], index_buffer=index,
+                                    index_element_size=4)
+        self._variants[key] = (prog, vao)
+        return prog, vao
+
+    def _draw_partial(self, target: RenderTarget, rect: tuple[int, int, int, int], screen: Screen, mvp: F64,
+                      camera: Camera, wrinkled: bool, pick: bool,
+                      background: tuple[Sequence[float], Sequence[float]] | None) -> None:
+        """Repaint ``rect`` (x, y, w, h, GL pixels) of the last picture: cleared as :meth:`draw` clears
+        the whole, the backdrop, then every drawn triangle that reaches into it, in the index buffer's
+        order, all clipped to it by the scissor."""
+        ctx = self.ctx
+        sel = triangles_in(self._draw_corners, screen, rect, cull_back=self.cull)  # positions in the draw order, sorted
+        self.draw_counts["partial_triangles"] += len(sel)
+        buf, ids = self._subset_objects()
+        if len(sel):
+            buf.write(self._draw_index[sel].tobytes())
+        if pick and len(sel):
+            rows = -(-len(sel) // TEXTURE_WIDTH)
+            padded = np.zeros(rows * TEXTURE_WIDTH, dtype=np.int32)
+            padded[: len(sel)] = sel
+            ids.write(padded.tobytes(), viewport=(0, 0, TEXTURE_WIDTH, rows))
+            ids.use(PRIM_ID_UNIT)
+        fbos = (target.fbo_color, target.fbo_pick)
+        try:
+            for f in fbos:
+                f.scissor = rect
+            if pick:
+                target.fbo_pick.clear(0.0, 0.0, 0.0, 0.0, depth=1.0, viewport=rect)
+            target.fbo_color.use()
+            ctx.viewport = (0, 0, *target.size)
+            if background is not None:
+                bottom = [float(x) for x in background[1]]
+                target.fbo_color.clear(bottom[0], bottom[1], bottom[2], 1.0, depth=1.0, viewport=rect)
+                ctx.disable(moderngl.DEPTH_TEST)
+                uniform(self.background_program, "u_top").value = tuple(background[0])
+                uniform(self.background_program, "u_bottom").value = tuple(background[1])
+                self._background_vao.render(moderngl.TRIANGLES, vertices=3)
+            else:
+                target.fbo_color.clear(0.0, 0.0, 0.0, 0.0, depth=1.0, viewport=rect)
+            mesh_fbo = target.fbo_pick if pick else target.fbo_color
+            mesh_fbo.use()
+            ctx.viewport = (0, 0, *target.size)
+            if len(sel):
+                self._render_mesh(wrinkled, blend_clear=True, subset=(sel, camera, mvp))
+        finally:
+            for f in fbos:
+                f.scissor = None  # type: ignore[assignment]  # moderngl's stub says a tuple; None is the whole
+            ctx.disable(moderngl.BLEND | moderngl.CULL_FACE)
+            ctx.enable(moderngl.DEPTH_TEST)
+
+    def _subset_objects(self) -> tuple[moderngl.Buffer, moderngl.Texture]:
+        """The partial redraw's index buffer (room for every drawn triangle) and its id texture, made on
+        the first partial redraw."""
+        if self._subset is None:
+            n = max(len(self._draw_index), 1)
+            ids = self.ctx.texture((TEXTURE_WIDTH, _texture_rows(n)), 1, dtype="i4")
+            ids.filter = (moderngl.NEAREST, moderngl.NEAREST)
+            self._subset = (self.ctx.buffer(reserve=n * 12), ids)
+        return self._subset
 
     def _bind_surface(self, prog: moderngl.Program) -> None:
         """The gather path's textures (deformed positions, normals, wrinkle amplitudes, the face's own
@@ -716,6 +903,12 @@ class FaceRenderer:
                              self.wrinkle_texture)
                  if t is not None]
         objs += self.draw_buffers
+        objs += [vao for _, vao in self._variants.values()]
+        objs += [self.lean_shade_program, self.lean_wrinkle_shade_program]
+        self._variants = {}
+        if self._subset is not None:
+            objs += list(self._subset)
+            self._subset = None
         for o in objs:
             o.release()
         self.overlays.release()
