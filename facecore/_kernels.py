@@ -53,22 +53,31 @@ _S1, _S2, _S3, _S4 = -1.0 / 6.0, 1.0 / 120.0, -1.0 / 5040.0, 1.0 / 362880.0
 _S5, _S6, _S7 = -1.0 / 39916800.0, 1.0 / 6227020800.0, -1.0 / 1307674368000.0
 _C1, _C2, _C3, _C4, _C5 = -0.5, 1.0 / 24.0, -1.0 / 720.0, 1.0 / 40320.0, -1.0 / 3628800.0
 _C6, _C7, _C8 = 1.0 / 479001600.0, -1.0 / 87178291200.0, 1.0 / 20922789888000.0
+#: The series' numbers as one array, which the loops take in the positions' own precision (float64, or
+#: float32 for :func:`facecore.deform.evaluate`'s ``dtype=np.float32``): a Python float in a float32 loop
+#: would make all of it float64. Order: 1/2, S7 .. S1, 1, C8 .. C1, 1, 2 (see :func:`_sincos_series`).
+SERIES = np.array([0.5, _S7, _S6, _S5, _S4, _S3, _S2, _S1, 1.0, _C8, _C7, _C6, _C5, _C4, _C3, _C2, _C1, 1.0, 2.0])
 
 
 @njit(cache=True, inline="always")
-def _sincos_series(a):
+def _series(cfa):
+    """:data:`SERIES` as a tuple of scalars, read once before a loop (an array read inside it could alias
+    the positions being written, and LLVM would read it again at every vertex)."""
+    return (cfa[0], cfa[1], cfa[2], cfa[3], cfa[4], cfa[5], cfa[6], cfa[7], cfa[8], cfa[9], cfa[10], cfa[11],
+            cfa[12], cfa[13], cfa[14], cfa[15], cfa[16], cfa[17], cfa[18])
+
+
+@njit(cache=True, inline="always")
+def _sincos_series(a, cf):
     """(sin a, 1 - cos a) for |a| <= pi/2 from the half angle's Taylor series: vectorisable, within an ulp
-    or two of libm."""
-    h = 0.5 * a
+    or two of libm. ``cf``: :func:`_series` of :data:`SERIES` in a's precision."""
+    h = cf[0] * a
     x2 = h * h
-    s = _S7
-    for cf in (_S6, _S5, _S4, _S3, _S2, _S1, 1.0):
-        s = s * x2 + cf
+    s = ((((((cf[1] * x2 + cf[2]) * x2 + cf[3]) * x2 + cf[4]) * x2 + cf[5]) * x2 + cf[6]) * x2 + cf[7]) * x2 + cf[8]
     s *= h
-    c = _C8
-    for cf in (_C7, _C6, _C5, _C4, _C3, _C2, _C1, 1.0):
-        c = c * x2 + cf
-    return 2.0 * s * c, 2.0 * s * s
+    c = (((((((cf[9] * x2 + cf[10]) * x2 + cf[11]) * x2 + cf[12]) * x2 + cf[13]) * x2 + cf[14]) * x2 + cf[15]) * x2
+         + cf[16]) * x2 + cf[17]
+    return cf[18] * s * c, cf[18] * s * s
 
 
 @njit(cache=True, fastmath=True, nogil=True)
@@ -145,7 +154,7 @@ def _rotation(rm, sn, c1, kx, ky, kz):
 
 @njit(cache=True, nogil=True)
 def chain(r, x, m0, m1, f0, f1, fv, fn, b0, b1, bv, bn, bq, by_runs, i0, i1, full, rides_jaw,
-          is_jaw, ctl, unit, rot, pivot, axis, pw, lo, hi):
+          is_jaw, ctl, unit, rot, pivot, axis, pw, cfa, lo, hi):
     """The rigid parts (SPEC section 2 steps 3-7) on positions ``x`` (3n,), in place, for one state ``r``:
     per stage, its map at weight 1 on the fully weighted vertices, then its motions one after the other on
     the band, each amount scaled by the vertex's weight. The band is walked by runs (``b0[s]:b1[s]``), the
@@ -181,12 +190,14 @@ def chain(r, x, m0, m1, f0, f1, fv, fn, b0, b1, bv, bn, bq, by_runs, i0, i1, ful
         if is_jaw[s]:
             jaw_m[:, :] = mm
             jaw_t[:] = t
-        # 1. the fully weighted vertices (disjoint from the band, so the order of 1 and 2 is free)
+        # 1. the fully weighted vertices (disjoint from the band, so the order of 1 and 2 is free), the map
+        # in the positions' precision
+        mx, tx = mm.astype(x.dtype), t.astype(x.dtype)
         if by_runs[s]:
-            _map_runs(x, fv, fn, f0[s], f1[s], mm, t, lo, hi)
+            _map_runs(x, fv, fn, f0[s], f1[s], mx, tx, lo, hi)
         else:
             j0, j1 = _within(full, i0[s], i1[s], lo, hi)
-            _map_idx(x, full, j0, j1, mm, t)
+            _map_idx(x, full, j0, j1, mx, tx)
         # 2. the band: every stage has at most three motions (kinematics.rigid_chain), one slot each
         if b1[s] == b0[s]:
             continue
@@ -204,7 +215,7 @@ def chain(r, x, m0, m1, f0, f1, fv, fn, b0, b1, bv, bn, bq, by_runs, i0, i1, ful
                 sl[ns - 1, 4:7] = piv[o]
             else:
                 sl[ns - 1, 7:10] += vals[o] * ax[o]
-        _band_runs(x, bv, bn, bq, b0[s], b1[s], pw, sl, lo, hi)
+        _band_runs(x, bv, bn, bq, b0[s], b1[s], pw, sl.astype(x.dtype), cfa, lo, hi)
 
 
 # Long runs: the positions are contiguous, read and written in place with stride-3 accesses LLVM vectorises.
@@ -230,11 +241,11 @@ def _map_runs(x, rv, rn, r0, r1, mm, t, lo, hi):
 
 
 @njit(cache=True, inline="always")
-def _slot(x0, x1, x2, wj, a, kx, ky, kz, cx, cy, cz, dx, dy, dz):
+def _slot(x0, x1, x2, wj, a, kx, ky, kz, cx, cy, cz, dx, dy, dz, cf):
     """One motion at weight wj: the rotation by wj * a about unit axis k through c (Rodrigues, as
     :func:`_rodrigues`), then the shift wj * d; a rotation has d = 0 and a shift a = 0 and k = 0, so the
     two share one branch-free body."""
-    sn, c1 = _sincos_series(wj * a)
+    sn, c1 = _sincos_series(wj * a, cf)
     v0, v1, v2 = x0 - cx, x1 - cy, x2 - cz
     k0 = ky * v2 - kz * v1
     k1 = kz * v0 - kx * v2
@@ -245,7 +256,7 @@ def _slot(x0, x1, x2, wj, a, kx, ky, kz, cx, cy, cz, dx, dy, dz):
 
 
 @njit(cache=True, fastmath=True, nogil=True)
-def _band_runs(x, rv, rn, rq, r0, r1, pw, sl, lo, hi):
+def _band_runs(x, rv, rn, rq, r0, r1, pw, sl, cfa, lo, hi):
     """A band's motions in order, each scaled by the vertex's weight ``pw``, on the vertices of runs
     r0..r1-1 in [lo, hi), in place: every motion of a vertex in registers, one read and one write of it.
     ``sl`` (3, 10): the stage's motions as up to 3 slots (a, kx, ky, kz, cx, cy, cz, dx, dy, dz), each a
@@ -261,6 +272,7 @@ def _band_runs(x, rv, rn, rq, r0, r1, pw, sl, lo, hi):
     c10, c11, c12, d10, d11, d12 = sl[1, 4], sl[1, 5], sl[1, 6], sl[1, 7], sl[1, 8], sl[1, 9]
     a2, k20, k21, k22 = sl[2, 0], sl[2, 1], sl[2, 2], sl[2, 3]
     c20, c21, c22, d20, d21, d22 = sl[2, 4], sl[2, 5], sl[2, 6], sl[2, 7], sl[2, 8], sl[2, 9]
+    cf = _series(cfa)
     for r in range(r0, r1):
         s = max(rv[r], lo)
         e = min(rv[r] + rn[r], hi)
@@ -269,9 +281,9 @@ def _band_runs(x, rv, rn, rq, r0, r1, pw, sl, lo, hi):
             i = _U(3) * (_U(s) + j)
             wj = pw[_U(q) + j]
             x0, x1, x2 = x[i], x[i + _U(1)], x[i + _U(2)]
-            x0, x1, x2 = _slot(x0, x1, x2, wj, a0, k00, k01, k02, c00, c01, c02, d00, d01, d02)
-            x0, x1, x2 = _slot(x0, x1, x2, wj, a1, k10, k11, k12, c10, c11, c12, d10, d11, d12)
-            x0, x1, x2 = _slot(x0, x1, x2, wj, a2, k20, k21, k22, c20, c21, c22, d20, d21, d22)
+            x0, x1, x2 = _slot(x0, x1, x2, wj, a0, k00, k01, k02, c00, c01, c02, d00, d01, d02, cf)
+            x0, x1, x2 = _slot(x0, x1, x2, wj, a1, k10, k11, k12, c10, c11, c12, d10, d11, d12, cf)
+            x0, x1, x2 = _slot(x0, x1, x2, wj, a2, k20, k21, k22, c20, c21, c22, d20, d21, d22, cf)
             x[i], x[i + _U(1)], x[i + _U(2)] = x0, x1, x2
 
 

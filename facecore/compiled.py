@@ -34,7 +34,7 @@ if TYPE_CHECKING:
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
 
-__all__ = ["Plan", "apply_chain", "available", "evaluate", "fits", "plan_of", "point_jacobian", "warm"]
+__all__ = ["DTYPES", "Plan", "apply_chain", "available", "evaluate", "fits", "plan_of", "point_jacobian", "warm"]
 
 _PER_THREAD = 16384  # a frame spreads over the cores only with at least this many vertices per core
 _MAX_THREADS = 8
@@ -158,38 +158,69 @@ class _Linear:
     disp: F64
 
 
-def _linear_of(model: ForwardModel) -> _Linear:
-    cached: _Linear | None = model.__dict__.get("_by_column")
+def _linear_of(model: ForwardModel, dtype: np.dtype[Any] = np.dtype(np.float64)) -> _Linear:
+    """The model's linear basis by column, its numbers (rest positions, displacements) in ``dtype``."""
+    key = f"_by_column_{dtype.name}"
+    cached: _Linear | None = model.__dict__.get(key)
     if cached is not None:
         return cached
+    if dtype != np.float64:
+        d = _linear_of(model)
+        lin = _Linear(d.rest.astype(dtype), d.ptr, d.vert, d.disp.astype(dtype))
+        model.__dict__[key] = lin
+        return lin
     v = len(model.rest)
     coo = model.basis_t.tocoo()
     axis, vertex = np.divmod(coo.row.astype(np.int64), v)  # axis-major row a * V + i
-    key = coo.col.astype(np.int64) * v + vertex
-    uniq, inv = np.unique(key, return_inverse=True)  # sorted by column, then vertex
+    key_ = coo.col.astype(np.int64) * v + vertex
+    uniq, inv = np.unique(key_, return_inverse=True)  # sorted by column, then vertex
     disp = np.zeros((len(uniq), 3))
     np.add.at(disp, (inv, axis), coo.data)
     ptr = np.searchsorted(uniq // v, np.arange(model.basis_t.shape[1] + 1)).astype(np.int64)
     lin = _Linear(np.ascontiguousarray(model.rest.reshape(-1), dtype=np.float64), ptr, (uniq % v).astype(np.int64),
                   disp)
-    model.__dict__["_by_column"] = lin
+    model.__dict__[key] = lin
     return lin
 
 
-def evaluate(model: ForwardModel, rs: F64, lin_index: I64) -> F64:
-    """Positions (B, V, 3), C-contiguous, for clamped states ``rs`` (B, 39): rest + the linear basis times
-    the states' ``lin_index`` columns, then the rigid chain; a fresh array. A large mesh is shared out over
-    the cores by vertex ranges (:func:`_spread`)."""
+def _chain_args(chain: Chain, dtype: np.dtype[Any]) -> tuple[Any, ...]:
+    """:func:`facecore._kernels.chain`'s plan arguments for positions in ``dtype``, and the series'
+    numbers: the band weights and :data:`facecore._kernels.SERIES` in that precision (the rest stays
+    float64: per-stage amounts and maps, cast once a stage)."""
+    key = f"_args_{dtype.name}"
+    cached: tuple[Any, ...] | None = chain.__dict__.get(key)
+    if cached is not None:
+        return cached
+    k = _module()
+    assert k is not None
+    args = plan_of(chain).args
+    out = (*args[:-1], args[-1].astype(dtype), k.SERIES.astype(dtype))
+    chain.__dict__[key] = out
+    return out
+
+
+#: The precisions the whole-mesh loops run in (:func:`evaluate`'s ``dtype``).
+DTYPES = (np.dtype(np.float64), np.dtype(np.float32))
+
+
+def evaluate(model: ForwardModel, rs: F64, lin_index: I64, dtype: Any = np.float64) -> NDArray[Any]:
+    """Positions (B, V, 3), C-contiguous, in ``dtype`` (float64, or float32: about twice as fast and half
+    the memory, within 1e-6 m of float64 on a human head), for clamped states ``rs`` (B, 39): rest + the
+    linear basis times the states' ``lin_index`` columns, then the rigid chain; a fresh array. A large
+    mesh is shared out over the cores by vertex ranges (:func:`_spread`)."""
     k = _module()
     assert k is not None, "compiled.evaluate called where available() is False"
-    lin, plan = _linear_of(model), plan_of(model.chain)
+    dt = np.dtype(dtype)
+    assert dt in DTYPES, f"compiled.evaluate: dtype {dt} (float64 or float32)"
+    lin, plan, args = _linear_of(model, dt), plan_of(model.chain), _chain_args(model.chain, dt)
     rs = np.ascontiguousarray(rs, dtype=np.float64).reshape(-1, N_CONTROLS)
-    out = np.empty((len(rs), 3 * plan.n))
+    rl = rs.astype(dt)  # the contractions in the sum's precision
+    out = np.empty((len(rs), 3 * plan.n), dtype=dt)
 
     def run(lo: int, hi: int) -> None:
         for b in range(len(rs)):
-            k.linear(rs[b], out[b], lin.rest, lin.ptr, lin.vert, lin.disp, lin_index, lo, hi)
-            k.chain(rs[b], out[b], *plan.args, lo, hi)
+            k.linear(rl[b], out[b], lin.rest, lin.ptr, lin.vert, lin.disp, lin_index, lo, hi)
+            k.chain(rs[b], out[b], *args, lo, hi)
 
     _spread(run, plan.n)
     return out.reshape(len(rs), plan.n, 3)
@@ -201,6 +232,7 @@ def apply_chain(chain: Chain, x: F64, rs: F64) -> F64:
     k = _module()
     assert k is not None, "compiled.apply_chain called where available() is False"
     plan = plan_of(chain)
+    args = _chain_args(chain, np.dtype(np.float64))
     rs = np.ascontiguousarray(rs, dtype=np.float64).reshape(-1, N_CONTROLS)
     assert x.flags.c_contiguous, "apply_chain needs C-contiguous positions to update in place"
     assert x.shape == (len(rs), plan.n, 3), f"apply_chain: positions {x.shape} for {len(rs)} states, {plan.n} points"
@@ -208,7 +240,7 @@ def apply_chain(chain: Chain, x: F64, rs: F64) -> F64:
 
     def run(lo: int, hi: int) -> None:
         for b in range(len(rs)):
-            k.chain(rs[b], flat[b], *plan.args, lo, hi)
+            k.chain(rs[b], flat[b], *args, lo, hi)
 
     _spread(run, plan.n)
     return x
@@ -329,6 +361,7 @@ def warm() -> bool:
     face = synthetic_face(n_lat=12, n_lon=16)
     r = np.zeros(N_CONTROLS) + 0.1
     _evaluate(face.model, r[None])
+    _evaluate(face.model, r[None], dtype=np.float32)
     points = np.array(sorted(face.landmarks.values()), dtype=np.int64)
     jacobian(face.chain.subset(points), face.rest[points], r)  # the solvers' feature points
     box_qp(np.eye(3), np.ones(3), np.zeros(3), np.ones(3), np.zeros(3))

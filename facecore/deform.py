@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -203,21 +203,28 @@ def forward_model(rest: F64, rig: Rig, basis: csr_matrix) -> ForwardModel:
     return ForwardModel(rest, np.ascontiguousarray(rest.T), basis[order].tocsc(), rigid_chain(rig))
 
 
-def evaluate(model: ForwardModel, r: object, *, jit: bool | None = None) -> F64:
-    """Deformed positions for face states ``r`` (39,) or (..., 39): ``(V, 3)`` or ``(..., V, 3)`` float64.
+def evaluate(model: ForwardModel, r: object, *, jit: bool | None = None, dtype: Any = np.float64) -> NDArray[Any]:
+    """Deformed positions for face states ``r`` (39,) or (..., 39): ``(V, 3)`` or ``(..., V, 3)`` in
+    ``dtype``: float64 (the default), or float32, which the compiled loops compute in float32 (about twice
+    as fast, half the memory, within 1e-6 m of float64 on a human head: what a GPU, a glTF file or a
+    dataset of meshes keeps anyway).
 
     1. clamp every state to the control ranges (non-finite values are an error);
     2. the muscles and sphincters: rest + B @ c;
     3. the rigid parts on the vertices each moves (:mod:`facecore.kinematics`).
     ``rest`` is never modified. Steps 2 and 3 run on the compiled loops of :mod:`facecore.compiled` where
     numba is available (``jit=None``, the default, or True), else on numpy (``jit=False``: the reference
-    the compiled loops are tested against). The numpy path's result is a transposed view of an axis-major
-    array, not C-contiguous; the compiled path's is C-contiguous.
+    the compiled loops are tested against; float64, rounded to ``dtype`` at the end). The numpy path's
+    result is a transposed view of an axis-major array, not C-contiguous; the compiled path's is
+    C-contiguous.
     """
+    dt = np.dtype(dtype)
+    if dt not in compiled.DTYPES:
+        raise ValueError(f"deform computes float64 or float32 positions, not {dt}")
     rs, shape = _states(r)
     v = len(model.rest)
     if jit is not False and compiled.available() and compiled.fits(model.chain):
-        out_c: F64 = compiled.evaluate(model, rs, LINEAR_INDEX).reshape(*shape, v, 3)
+        out_c: NDArray[Any] = compiled.evaluate(model, rs, LINEAR_INDEX, dt).reshape(*shape, v, 3)
         return out_c
     lin = rs[:, LINEAR_INDEX]  # (B, 26)
     if len(rs) == 1:
@@ -229,15 +236,15 @@ def evaluate(model: ForwardModel, r: object, *, jit: bool | None = None) -> F64:
         x = np.ascontiguousarray(d.T).reshape(len(rs), 3, v)
         x += model.rest_t
     kinematics.apply_axis_major(model.chain, x, rs)
-    out: F64 = x.transpose(0, 2, 1).reshape(*shape, v, 3)
-    return out
+    out: NDArray[Any] = x.transpose(0, 2, 1).reshape(*shape, v, 3)
+    return out if dt == np.float64 else out.astype(dt)
 
 
-def deform(face: Face, r: object) -> F64:
-    """Deformed positions ``(V, 3) float64`` of ``face`` for the face state ``r`` (39,), or ``(..., V, 3)``
-    for a batch of states (..., 39): one sparse product for the 26 linear contractions plus the rigid
-    parts on the vertices they move."""
-    return evaluate(face.model, r)
+def deform(face: Face, r: object, dtype: Any = np.float64) -> NDArray[Any]:
+    """Deformed positions ``(V, 3)`` of ``face`` for the face state ``r`` (39,), or ``(..., V, 3)`` for a
+    batch of states (..., 39): one sparse product for the 26 linear contractions plus the rigid parts on
+    the vertices they move. ``dtype``: float64, or float32 (see :func:`evaluate`)."""
+    return evaluate(face.model, r, dtype=dtype)
 
 
 def rigid_parts(p: F64, rig: Rig | Chain, r: object) -> F64:

@@ -51,6 +51,24 @@ def test_the_compiled_frame_is_the_numpy_frame(face: fc.Face) -> None:
     assert np.array_equal(out[still], pre[still])
 
 
+def test_float32_positions_are_the_float64_ones_rounded(face: fc.Face) -> None:
+    """``dtype=np.float32``: the loops run in float32 (batches for datasets and export), a few float32
+    roundings of the float64 frame; the numpy path rounds its float64 result; any other dtype is refused."""
+    states = _states(7, seed=21)
+    want = evaluate(face.model, states, jit=False)
+    got = fc.deform(face, states, dtype=np.float32)
+    assert got.dtype == np.float32 and got.shape == want.shape and got.flags.c_contiguous
+    ulp = float(np.abs(face.rest).max()) * float(np.finfo(np.float32).eps)  # a float32 step at the head's size
+    err = np.abs(got.astype(np.float64) - want).max()
+    assert 0.0 < err < 8.0 * ulp, (err, ulp)
+    assert fc.deform(face, states[4], dtype=np.float32).tolist() == got[4].tolist()  # one state alike
+    slow = evaluate(face.model, states[:2], jit=False, dtype=np.float32)
+    assert slow.dtype == np.float32 and np.array_equal(slow, want[:2].astype(np.float32))
+    assert np.array_equal(fc.deform(face, fc.zeros(), dtype=np.float32), face.rest.astype(np.float32))
+    with pytest.raises(ValueError, match="float64 or float32"):
+        fc.deform(face, states, dtype=np.float16)
+
+
 def test_the_compiled_chain_is_the_numpy_chain_on_a_wide_band_and_without_frames(synth: fc.Face) -> None:
     """A neck band over most of the mesh (the numpy path's in-place case) and a stage whose axes share no
     frame (general Rodrigues per motion) agree too."""

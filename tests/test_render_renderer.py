@@ -138,6 +138,30 @@ def test_pick_finds_the_triangle_under_the_pixel(fr, face):
     assert hit is not None and np.linalg.norm(hit.position - moved) < 0.006
 
 
+def test_pick_images_name_the_faces_triangles_as_pick_does(ctx):
+    """The whole id buffer as the face's triangles (the automatic feature points read it): at every
+    pixel the triangle pick() names, -1 over the background, though the draw order is not the face's."""
+    from facecore.head import default_face
+
+    face = default_face()
+    fr = FaceRenderer(ctx, face)
+    try:
+        assert not np.array_equal(fr._draw_triangles, np.arange(len(fr._draw_triangles)))  # lean first
+        cam = Camera.framed(face, "three_quarter", aspect=1.0)
+        fr.draw(cam, SIZE, pick=True)
+        tri, world = fr.pick_images()
+        assert tri.shape == (SIZE[1], SIZE[0]) and world.shape == (SIZE[1], SIZE[0], 3)
+        assert tri[0, 0] == -1 and (tri >= 0).mean() > 0.2
+        for x in range(5, SIZE[0], 23):
+            for y in range(5, SIZE[1], 19):
+                hit = fr.pick(x, y)
+                assert tri[y, x] == (-1 if hit is None else hit.triangle), (x, y)
+                if hit is not None:
+                    np.testing.assert_allclose(world[y, x], hit.position, atol=1e-6)
+    finally:
+        fr.release()
+
+
 def test_picks_name_the_triangle_drawn_in_every_range_of_the_index_buffer(ctx):
     """The index buffer holds the triangles no wrinkle region reaches, then those one can reach, then the
     transparent ones, each range its own draw call: while wrinkles show, every pick over the face must

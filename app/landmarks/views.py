@@ -117,12 +117,8 @@ class ViewRenderer:
         fr.draw(camera, big, pick=True, background=((0.36, 0.38, 0.42), (0.16, 0.17, 0.19)))
         img = fr.read_image().reshape(size, s, size, s, 3).astype(np.float32).mean(axis=(1, 3))
         image = np.clip(img + 0.5, 0, 255).astype(np.uint8)
-        target = fr.render_target(big)
-        raw_id = target.fbo_pick.read(components=1, attachment=1, dtype="i4")
-        ids = np.frombuffer(raw_id, dtype=np.int32).reshape(big[1], big[0])[::-1] - 1
-        raw_w = target.fbo_pick.read(components=4, attachment=2, dtype="f4")
-        world = np.frombuffer(raw_w, dtype=np.float32).reshape(big[1], big[0], 4)[::-1, :, :3]
-        return View(float(camera.yaw_deg), image, np.ascontiguousarray(ids), np.ascontiguousarray(world),
+        ids, world = fr.pick_images()  # the face's triangle per pixel (-1: background) and its world point
+        return View(float(camera.yaw_deg), image, np.ascontiguousarray(ids, dtype=np.int32), world,
                     camera.direction(), camera.eye())
 
     def release(self) -> None:

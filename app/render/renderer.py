@@ -276,7 +276,7 @@ class FaceRenderer:
             self._draw_corners = self._draw_index.astype(np.int64)  # ... as face vertices
             if not np.array_equal(order, np.arange(len(face.faces))):
                 self.index_buffer.release()
-                self.index_buffer = ctx.buffer(np.ascontiguousarray(face.faces[order], dtype=np.int32).tobytes())
+                self.index_buffer = ctx.buffer(self._draw_index.tobytes())
             common = [(self.position_buffer, "3f 12x", "in_position"),
                       (self.normal_buffer, "3f 1f", "in_normal", "in_crease"),
                       (self.rig_buffer, f"3f {stride_rest}x", "in_rest"),
@@ -859,6 +859,22 @@ class FaceRenderer:
         raw = self._target.color.read()
         img = np.frombuffer(raw, dtype=np.uint8).reshape(h, w, 4)[::-1, :, :3]
         return np.ascontiguousarray(img)
+
+    def pick_images(self) -> tuple[NDArray[np.int64], NDArray[np.float32]]:
+        """What the last ``draw(..., pick=True)`` wrote at every pixel, top row first: the face's triangle
+        (H, W) (-1 over the background; the buffer itself holds places in the draw order) and the
+        deformed world position (H, W, 3)."""
+        t = self._target
+        if t is None or not getattr(self, "_picked", False):
+            raise RuntimeError("pick_images() needs a previous draw(..., pick=True) into the renderer's texture")
+        w, h = t.size
+        raw = np.frombuffer(t.fbo_pick.read(components=1, attachment=1, dtype="i4"), dtype=np.int32)
+        place = raw.reshape(h, w)[::-1].astype(np.int64) - 1
+        tri = np.full(place.shape, -1, dtype=np.int64)
+        hit = (place >= 0) & (place < len(self._draw_triangles))
+        tri[hit] = self._draw_triangles[place[hit]]
+        world = np.frombuffer(t.fbo_pick.read(components=4, attachment=2, dtype="f4"), dtype=np.float32)
+        return tri, np.ascontiguousarray(world.reshape(h, w, 4)[::-1, :, :3])
 
     def pick(self, x_px: float, y_px: float) -> Pick | None:
         """What the last ``draw(..., pick=True)`` showed under pixel (x, y), y from the top (mouse
