@@ -48,6 +48,10 @@ def rows(ctx: BenchContext) -> list[Row]:
         t_numpy = median_ms(lambda f=face, r=r: evaluate(f.model, r, jit=False), max(5, n // 4), warmup=1)
         t_direct = median_ms(lambda f=face, r=r: fc.deform_direct(f, r), max(3, n // 10), warmup=1)
         t_batch = median_ms(lambda f=face, b=batch: fc.deform(f, b), max(3, n // 10), warmup=1) / BATCH
+        # The same in float32 (dtype=np.float32: the loops in float32, half the memory).
+        t_frame32 = median_ms(lambda f=face, r=r: fc.deform(f, r, dtype=np.float32), n)
+        t_batch32 = median_ms(lambda f=face, b=batch: fc.deform(f, b, dtype=np.float32), max(3, n // 10),
+                              warmup=1) / BATCH
         # What a batch must pay whatever it computes: writing its 64 frames into fresh memory (single calls
         # reuse one frame's worth, which stays in cache).
         t_fill = median_ms(lambda f=face: np.empty((BATCH, f.n_vertices, 3)).fill(1.0), max(3, n // 10),
@@ -68,5 +72,10 @@ def rows(ctx: BenchContext) -> list[Row]:
                 f"the batch's memory floor: {t_fill / t_frame:.2f}x a single frame"),
             Row(f"deform cpu batch gain per state vs single calls ({label})", t_frame / t_batch, "x",
                 f"target >= {BATCH_GAIN:g}x: {_verdict(t_frame / t_batch >= BATCH_GAIN)}"),
+            Row(f"deform cpu frame in float32 ({label})", t_frame32, "ms",
+                f"dtype=np.float32: {t_frame / t_frame32:.2f}x the float64 frame"),
+            Row(f"deform cpu batch of {BATCH} in float32, per state ({label})", t_batch32, "ms",
+                f"{t_frame / t_batch32:.2f}x cheaper than float64 single calls (target {BATCH_GAIN:g}x: "
+                f"{_verdict(t_frame / t_batch32 >= BATCH_GAIN)}), {t_frame32 / t_batch32:.2f}x float32 ones"),
         ]
     return result
