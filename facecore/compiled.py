@@ -158,7 +158,11 @@ class _Linear:
     disp: F64
 
 
-def _linear_of(model: ForwardModel, dtype: np.dtype[Any] = np.dtype(np.float64)) -> _Linear:
+#: The precisions the whole-mesh loops run in (:func:`evaluate`'s ``dtype``).
+DTYPES = (np.dtype(np.float64), np.dtype(np.float32))
+
+
+def _linear_of(model: ForwardModel, dtype: np.dtype[Any] = DTYPES[0]) -> _Linear:
     """The model's linear basis by column, its numbers (rest positions, displacements) in ``dtype``."""
     key = f"_by_column_{dtype.name}"
     cached: _Linear | None = model.__dict__.get(key)
@@ -197,10 +201,6 @@ def _chain_args(chain: Chain, dtype: np.dtype[Any]) -> tuple[Any, ...]:
     out = (*args[:-1], args[-1].astype(dtype), k.SERIES.astype(dtype))
     chain.__dict__[key] = out
     return out
-
-
-#: The precisions the whole-mesh loops run in (:func:`evaluate`'s ``dtype``).
-DTYPES = (np.dtype(np.float64), np.dtype(np.float32))
 
 
 def evaluate(model: ForwardModel, rs: F64, lin_index: I64, dtype: Any = np.float64) -> NDArray[Any]:
