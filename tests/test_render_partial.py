@@ -50,35 +50,37 @@ def _screen(xy, front=None) -> partial.Screen:
     return partial.Screen(xy, np.ones(len(xy), dtype=bool) if front is None else np.asarray(front))
 
 
-def test_dirty_rect_covers_the_changed_triangles_before_and_after():
+@pytest.mark.parametrize("numpy", [False, True], ids=["compiled", "numpy"])
+def test_dirty_rect_covers_the_changed_triangles_before_and_after(numpy):
     # Two triangles sharing vertex 2; vertex 0 moves from (10, 10) to (40, 12).
     corners = np.array([[0, 1, 2], [2, 3, 4], [5, 6, 7]])
     old = _screen([[10, 10], [20, 10], [15, 20], [30, 30], [25, 40], [200, 200], [210, 200], [205, 210]])
     new = _screen(np.vstack([[40, 12], old.xy[1:]]))
     changed = np.zeros(8, dtype=bool)
     changed[0] = True
-    x, y, w, h = partial.dirty_rect(corners, changed, old, new, (300, 300))
+    x, y, w, h = partial.dirty_rect(corners, changed, old, new, (300, 300), numpy=numpy)
     m = partial.MARGIN
     assert (x, y) == (10 - m, 10 - m) and (x + w, y + h) == (40 + m, 20 + m)  # triangle 0 at both frames only
-    assert partial.dirty_rect(corners, np.zeros(8, dtype=bool), old, new, (300, 300)) is None
+    assert partial.dirty_rect(corners, np.zeros(8, dtype=bool), old, new, (300, 300), numpy=numpy) is None
     # A changed vertex no drawn triangle uses changes no pixel.
     lonely = np.zeros(9, dtype=bool)
     lonely[8] = True
     still = _screen(np.zeros((9, 2)))
-    assert partial.dirty_rect(corners, lonely, still, still, (300, 300)) is None
+    assert partial.dirty_rect(corners, lonely, still, still, (300, 300), numpy=numpy) is None
     # Behind the eye, or most of the picture: draw it all.
     behind = _screen(new.xy, front=[False] + [True] * 7)
-    assert partial.dirty_rect(corners, changed, old, behind, (300, 300)) == "all"
+    assert partial.dirty_rect(corners, changed, old, behind, (300, 300), numpy=numpy) == "all"
     wide = _screen(np.vstack([[290, 280], old.xy[1:]]))
-    assert partial.dirty_rect(corners, changed, old, wide, (300, 300)) == "all"
+    assert partial.dirty_rect(corners, changed, old, wide, (300, 300), numpy=numpy) == "all"
 
 
-def test_triangles_in_keeps_every_triangle_that_can_reach_the_rectangle():
+@pytest.mark.parametrize("numpy", [False, True], ids=["compiled", "numpy"])
+def test_triangles_in_keeps_every_triangle_that_can_reach_the_rectangle(numpy):
     rng = np.random.default_rng(1)
     xy = rng.uniform(0, 200, size=(300, 2))
     corners = rng.integers(0, 300, size=(400, 3))
     rect = (60, 70, 30, 20)
-    got = set(partial.triangles_in(corners, _screen(xy), rect).tolist())
+    got = set(partial.triangles_in(corners, _screen(xy), rect, numpy=numpy).tolist())
     lo, hi = xy[corners].min(axis=1), xy[corners].max(axis=1)
     m = partial.MARGIN
     reach = (hi[:, 0] >= rect[0] - m) & (lo[:, 0] <= rect[0] + rect[2] + m) \
@@ -87,11 +89,31 @@ def test_triangles_in_keeps_every_triangle_that_can_reach_the_rectangle():
     # Clockwise on screen is a back face: left out with culling, kept within rounding of edge-on.
     tri = np.array([[0, 1, 2], [0, 2, 1], [3, 4, 5]])
     pts = _screen([[60, 70], [80, 70], [60, 85], [60, 75], [80, 75], [70, 75 - 1e-9]])  # clockwise by rounding
-    assert partial.triangles_in(tri, pts, rect, cull_back=True).tolist() == [0, 2]
-    assert partial.triangles_in(tri, pts, rect).tolist() == [0, 1, 2]
+    assert partial.triangles_in(tri, pts, rect, cull_back=True, numpy=numpy).tolist() == [0, 2]
+    assert partial.triangles_in(tri, pts, rect, numpy=numpy).tolist() == [0, 1, 2]
     # A corner behind the eye: kept wherever its box seems to be.
     far = _screen([[500, 500], [510, 500], [505, 510]], front=[True, False, True])
-    assert partial.triangles_in(np.array([[0, 1, 2]]), far, rect).tolist() == [0]
+    assert partial.triangles_in(np.array([[0, 1, 2]]), far, rect, numpy=numpy).tolist() == [0]
+
+
+def test_the_compiled_walks_are_the_numpy_ones_on_a_head():
+    from facecore.head import default_face
+    from facecore.lod import proxy_for
+
+    face = proxy_for(default_face()).face
+    cam = Camera.framed(face, "three_quarter", SIZE[0] / SIZE[1])
+    mvp = cam.view_projection(SIZE[0] / SIZE[1])
+    r = fc.zeros()
+    r[fc.INDEX["zygomatic_major_l"]] = 0.3
+    old, new = partial.project(face.rest, mvp, SIZE), partial.project(fc.deform(face, r), mvp, SIZE)
+    changed = np.abs(fc.deform(face, r) - face.rest).max(axis=1) > 0
+    corners = face.faces.astype(np.int64)
+    rect = partial.dirty_rect(corners, changed, old, new, SIZE)
+    assert isinstance(rect, tuple) and rect == partial.dirty_rect(corners, changed, old, new, SIZE, numpy=True)
+    for cull in (False, True):
+        got = partial.triangles_in(corners, new, rect, cull_back=cull)
+        assert np.array_equal(got, partial.triangles_in(corners, new, rect, cull_back=cull, numpy=True))
+        assert 0 < len(got) < len(corners)
 
 
 # ------------------------------------------------------------------------------------------ GL

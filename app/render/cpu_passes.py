@@ -144,9 +144,9 @@ def _kernel() -> Callable[..., None] | None:
 
 
 def warm() -> bool:
-    """Compile the fan walk now (or load it from numba's cache) on a small mesh, so the first frame that
-    runs the CPU passes does not pay for it: ``make`` runs this once after installing, the studio off its
-    GUI thread at start. Returns whether the compiled walk is there."""
+    """Compile the fan walk and the partial redraw's walks now (or load them from numba's cache) on a small
+    mesh, so the first frame that runs the CPU passes does not pay for it: ``make`` runs this once after
+    installing, the studio off its GUI thread at start. Returns whether the compiled walk is there."""
     if _kernel() is None:
         return False
     from .topology import fan_lists
@@ -154,6 +154,12 @@ def warm() -> bool:
     faces = np.array([[0, 1, 2], [0, 2, 3]], dtype=np.int64)
     p = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]])
     RingNormals.of(*fan_lists(faces, 4))(p)
+    # and the partial redraw's walks, which run beside these passes (app/render/partial.py)
+    from .partial import Screen, dirty_rect, triangles_in
+
+    s = Screen(p[:, :2] * 10.0, np.ones(4, dtype=bool))
+    dirty_rect(faces, np.array([True, False, False, False]), s, s, (20, 20))
+    triangles_in(faces, s, (0, 0, 5, 5), cull_back=True)
     return True
 
 

@@ -19,7 +19,10 @@ against a full redraw bit for bit.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
+from functools import cache
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -77,23 +80,34 @@ def changed_vertices(before: NDArray[np.float32] | None, after: NDArray[np.float
 
 
 def dirty_rect(corners: I64, changed: NDArray[np.bool_], old: Screen, new: Screen,
-               size: tuple[int, int]) -> Rect | None | str:
+               size: tuple[int, int], *, numpy: bool = False) -> Rect | None | str:
     """The rectangle to repaint for the drawn triangles ``corners`` (T, 3, vertex ids) when ``changed``
     (V,) vertices moved from ``old`` to ``new``: (x, y, w, h) clipped to the viewport, None when no
     pixel can have changed, or "all" when the whole picture must be drawn again (a changed triangle at
-    or behind the eye, or a rectangle over :data:`MAX_FRACTION` of the viewport)."""
+    or behind the eye, or a rectangle over :data:`MAX_FRACTION` of the viewport). Compiled where numba
+    is (:func:`_kernel`); ``numpy=True`` runs the reference."""
     w, h = size
-    hit = changed[corners[:, 0]] | changed[corners[:, 1]] | changed[corners[:, 2]]
-    if not hit.any():
-        return None
-    touched = np.zeros(len(changed), dtype=bool)
-    touched[corners[hit]] = True
-    c = np.flatnonzero(touched)
-    if not (old.front[c].all() and new.front[c].all()):
-        return "all"
-    both = np.concatenate([old.xy[c], new.xy[c]])
-    lo = np.floor(both.min(axis=0)) - MARGIN
-    hi = np.ceil(both.max(axis=0)) + MARGIN
+    k = _kernel()
+    if k is not None and not numpy:
+        box = np.empty(4)
+        got = k.changed_box(corners, changed, old.xy, new.xy, old.front, new.front, box)
+        if got == 0:
+            return None
+        if got == 2:
+            return "all"
+        lo, hi = np.floor(box[:2]) - MARGIN, np.ceil(box[2:]) + MARGIN
+    else:
+        hit = changed[corners[:, 0]] | changed[corners[:, 1]] | changed[corners[:, 2]]
+        if not hit.any():
+            return None
+        touched = np.zeros(len(changed), dtype=bool)
+        touched[corners[hit]] = True
+        c = np.flatnonzero(touched)
+        if not (old.front[c].all() and new.front[c].all()):
+            return "all"
+        both = np.concatenate([old.xy[c], new.xy[c]])
+        lo = np.floor(both.min(axis=0)) - MARGIN
+        hi = np.ceil(both.max(axis=0)) + MARGIN
     x0, y0 = max(int(lo[0]), 0), max(int(lo[1]), 0)
     x1, y1 = min(int(hi[0]), w), min(int(hi[1]), h)
     if x1 <= x0 or y1 <= y0:
@@ -103,14 +117,21 @@ def dirty_rect(corners: I64, changed: NDArray[np.bool_], old: Screen, new: Scree
     return (x0, y0, x1 - x0, y1 - y0)
 
 
-def triangles_in(corners: I64, screen: Screen, rect: Rect, *, cull_back: bool = False) -> I64:
+def triangles_in(corners: I64, screen: Screen, rect: Rect, *, cull_back: bool = False, numpy: bool = False) -> I64:
     """The positions (in ``corners``' order) of the triangles whose screen box reaches into ``rect``:
     every triangle that can cover a pixel there. A triangle with a corner at or behind the eye is always
     kept (its box is unbounded). ``cull_back``: also leave out the triangles GL's back-face culling
     (counter-clockwise front faces) discards, those clearly clockwise on screen; a triangle within
-    rounding of edge-on is kept, and culled by GL or not as in a full draw."""
+    rounding of edge-on is kept, and culled by GL or not as in a full draw. Compiled where numba is
+    (:func:`_kernel`); ``numpy=True`` runs the reference."""
     x, y, w, h = rect
     m = MARGIN
+    k = _kernel()
+    if k is not None and not numpy:
+        keep = np.empty(len(corners), dtype=np.bool_)
+        k.reach(corners, screen.xy, screen.front, float(x - m), float(y - m), float(x + w + m), float(y + h + m),
+                cull_back, keep)
+        return np.flatnonzero(keep).astype(np.int64)
     xs, ys = screen.xy[:, 0], screen.xy[:, 1]
     a, b, c = corners[:, 0], corners[:, 1], corners[:, 2]
     xa, xb, xc = xs[a], xs[b], xs[c]
@@ -130,6 +151,19 @@ def triangles_in(corners: I64, screen: Screen, rect: Rect, *, cull_back: bool = 
     inside |= ~(front[a] & front[b] & front[c])
     out: I64 = np.flatnonzero(inside).astype(np.int64)
     return out
+
+
+@cache
+def _kernel() -> Any:
+    """The compiled walks (:mod:`app.render._partial_kernel`), or None where numba is missing or MIEN_NO_JIT
+    is set (the numpy code here runs, the same tests)."""
+    if os.environ.get("MIEN_NO_JIT", "") not in ("", "0"):
+        return None
+    try:
+        from . import _partial_kernel
+    except ImportError:
+        return None
+    return _partial_kernel
 
 
 __all__ = ["MARGIN", "MAX_FRACTION", "Rect", "Screen", "changed_vertices", "dirty_rect", "project", "triangles_in"]

@@ -619,13 +619,14 @@ class FaceRenderer:
         mesh_fbo = target.fbo_pick if (target is not None and pick) else color_fbo
         self._picked = target is not None and pick
         aspect = w / h
-        mvp = camera.view_projection(aspect)
+        view = camera.view()
+        mvp = camera.projection(aspect) @ view  # camera.view_projection, the view made once
         wrinkled = self.wrinkled()
         progs = self.shade_programs
 
         # 0. Everything but the vertices the same as at the last draw into this target: repaint only the
         # rectangle the changed vertices touch (app/render/partial.py), or nothing at all.
-        key = (Camera.gl_bytes(mvp), Camera.gl_bytes(camera.view()), (w, h), pick, wrinkled, self.cull,
+        key = (Camera.gl_bytes(mvp), Camera.gl_bytes(view), (w, h), pick, wrinkled, self.cull,
                tuple(self.key_light), None if background is None else tuple(tuple(map(float, c)) for c in background),
                overlays, highlight, wireframe)
         screen = None if self._p64 is None else project(self._p64, mvp, (w, h))
@@ -646,7 +647,7 @@ class FaceRenderer:
             self.draw_counts["partial"] += 1
             self.draw_counts["partial_pixels"] += rect[2] * rect[3]
             assert target is not None and screen is not None
-            self._draw_partial(target, rect, screen, mvp, camera, wrinkled, pick, background)
+            self._draw_partial(target, rect, screen, mvp, view, wrinkled, pick, background)
             _restore(prev)
             return target.color
         self.last_draw, self.last_rect = "full", None
@@ -671,7 +672,7 @@ class FaceRenderer:
         # 2. The mesh, shaded (and its ids when picking).
         mesh_fbo.use()
         ctx.viewport = (0, 0, w, h)
-        self._mesh_state(progs, mvp, camera)
+        self._mesh_state(progs, mvp, view)
         if wireframe:
             ctx.polygon_offset = (1.0, 1.0)
         self._render_mesh(wrinkled, blend_clear=True)
@@ -703,8 +704,9 @@ class FaceRenderer:
         _restore(prev)
         return None if target is None else target.color
 
-    def _mesh_state(self, progs: Iterable[moderngl.Program], mvp: F64, camera: Camera) -> None:
-        """Depth test, culling and the shading programs' per-draw uniforms for the mesh pass."""
+    def _mesh_state(self, progs: Iterable[moderngl.Program], mvp: F64, view: F64) -> None:
+        """Depth test, culling and the shading programs' per-draw uniforms for the mesh pass (the
+        view-projection and view matrices (4, 4))."""
         ctx = self.ctx
         ctx.enable(moderngl.DEPTH_TEST)
         ctx.disable(moderngl.BLEND)
@@ -714,20 +716,22 @@ class FaceRenderer:
             ctx.cull_face = "back"
         else:
             ctx.disable(moderngl.CULL_FACE)
+        mvp_b, view_b = Camera.gl_bytes(mvp), Camera.gl_bytes(view)
+        key_dir = tuple(key_light_direction(*self.key_light[:2]))
         for prog in progs:
-            uniform(prog, "u_mvp").write(Camera.gl_bytes(mvp))
-            uniform(prog, "u_view").write(Camera.gl_bytes(camera.view()))
+            uniform(prog, "u_mvp").write(mvp_b)
+            uniform(prog, "u_view").write(view_b)
             uniform(prog, "u_mode").value = 0
-            uniform(prog, "u_key_dir").value = tuple(key_light_direction(*self.key_light[:2]))
+            uniform(prog, "u_key_dir").value = key_dir
             uniform(prog, "u_key_gain").value = float(self.key_light[2])
 
     def _render_mesh(self, wrinkled: bool, *, blend_clear: bool,
-                     subset: tuple[NDArray[np.int64], Camera, F64] | None = None) -> None:
+                     subset: tuple[NDArray[np.int64], F64, F64] | None = None) -> None:
         """The drawn triangles in their three ranges of the index buffer: the opaque ones no wrinkle region
         reaches (always the plain program), the opaque ones one can reach (the wrinkle program while
         ``wrinkled``), then, blended and without depth writes, the transparent ones. ``subset``: a
         partial redraw's triangles (their places in the whole order, sorted; already in the subset index
-        buffer) with the camera and view-projection; a range of them without eye or hair triangles is
+        buffer) with the view and view-projection matrices; a range of them without eye or hair triangles is
         drawn with the lean shading (shade.frag's MIEN_LEAN), and their ids come from the id texture
         (u_prim_lookup)."""
         cuts = self._cuts  # per range (plain, wrinkled, transparent): its lean triangles, then the rest
@@ -742,7 +746,7 @@ class FaceRenderer:
             plan.append((k >= 4, a, b, prog, vao))
         progs = {id(p): p for _, _, _, p, _ in plan}.values()
         if subset is not None:
-            self._mesh_state(progs, subset[2], subset[1])
+            self._mesh_state(progs, subset[2], subset[1])  # (mvp, view)
         for prog in progs:
             self._bind_surface(prog)
             if "u_prim_lookup" in prog:
@@ -778,7 +782,7 @@ class FaceRenderer:
         return prog, vao
 
     def _draw_partial(self, target: RenderTarget, rect: tuple[int, int, int, int], screen: Screen, mvp: F64,
-                      camera: Camera, wrinkled: bool, pick: bool,
+                      view: F64, wrinkled: bool, pick: bool,
                       background: tuple[Sequence[float], Sequence[float]] | None) -> None:
         """Repaint ``rect`` (x, y, w, h, GL pixels) of the last picture: cleared as :meth:`draw` clears
         the whole, the backdrop, then every drawn triangle that reaches into it, in the index buffer's
@@ -816,7 +820,7 @@ class FaceRenderer:
             mesh_fbo.use()
             ctx.viewport = (0, 0, *target.size)
             if len(sel):
-                self._render_mesh(wrinkled, blend_clear=True, subset=(sel, camera, mvp))
+                self._render_mesh(wrinkled, blend_clear=True, subset=(sel, view, mvp))
         finally:
             for f in fbos:
                 f.scissor = None  # type: ignore[assignment]  # moderngl's stub says a tuple; None is the whole
