@@ -173,3 +173,32 @@ def test_mien_passes_forces_the_choice(monkeypatch):
     monkeypatch.delenv("MIEN_PASSES")
     monkeypatch.setattr(cpu_passes, "_kernel", lambda: None)  # no numba: the numpy normals are no faster
     assert auto_passes("llvmpipe (LLVM 15.0.6, 256 bits)") == "gpu"
+
+
+@pytest.mark.skipif(__import__("app.render.cpu_passes", fromlist=["_walks"])._walks() is None,
+                    reason="the compiled walks are not here")
+def test_walking_only_the_fans_around_what_moved_gives_the_whole_walk_bit_for_bit():
+    """RingNormals.update (what the renderer's CPU passes run during a gesture) against the whole walk,
+    over a smile, a jaw and a blink on the built-in head's proxy: every row equal, and far fewer walked."""
+    from facecore.head import default_face
+    from facecore.lod import proxy_for
+
+    from app.render.partial import changed_vertices
+
+    face = proxy_for(default_face()).face
+    rn = RingNormals.of(*fan_lists(face.faces, face.n_vertices))
+    r = fc.zeros()
+    prev_p = face.rest
+    prev = rn(prev_p)
+    for name, value in (("zygomatic_major_l", 0.2), ("zygomatic_major_l", 0.3), ("jaw_open", 10.0),
+                        ("eyelid_r", 0.8)):
+        r = r.copy()
+        r[fc.INDEX[name]] = value
+        p = fc.deform(face, r)
+        moved = changed_vertices(position_pairs(prev_p), position_pairs(p))
+        assert moved is not None and 0 < moved.mean() < 0.5
+        got = rn.update(p, prev, moved, face.faces)
+        want = rn(p)
+        assert np.array_equal(got, want), name
+        assert not np.array_equal(got, prev)  # something did change
+        prev_p, prev = p, got

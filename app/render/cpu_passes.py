@@ -21,6 +21,7 @@ import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cache
+from types import ModuleType
 
 import numpy as np
 from numpy.typing import NDArray
@@ -103,6 +104,22 @@ class RingNormals:
         k(np.ascontiguousarray(p, dtype=np.float64), self.fans[0], self.fans[1], out)
         return out
 
+    def update(self, p: F64, previous: F32, moved: NDArray[np.bool_], corners: NDArray[np.integer]) -> F32:
+        """:meth:`__call__` of ``p`` from ``previous``, the normals of positions that differ from ``p`` only
+        at the ``moved`` vertices: only the vertices sharing a triangle of ``corners`` (the faces the fans
+        were made of) with a moved one are walked again, the others copied; bit for bit the whole walk
+        (a vertex's normal and crease read its fan's positions alone). A teach drag moves a few percent of
+        the head. Without the compiled walks: :meth:`__call__`."""
+        mod = _walks()
+        if mod is None or self.fans is None or _kernel() is None:
+            return self(p)
+        need = np.zeros(self.n, dtype=np.bool_)
+        mod.one_ring(np.asarray(corners, dtype=np.int64), np.asarray(moved, dtype=np.bool_), need)
+        out = previous.copy()
+        mod.walk_some(np.ascontiguousarray(p, dtype=np.float64), self.fans[0], self.fans[1], out,
+                      np.flatnonzero(need).astype(np.int64))
+        return out
+
     def numpy(self, p: F64) -> F32:
         """:meth:`__call__` in numpy (the reference of the compiled walk): a vertex without triangles, or
         whose triangles cancel, gets zeros."""
@@ -129,18 +146,23 @@ class RingNormals:
 
 
 @cache
-def _kernel() -> Callable[..., None] | None:
-    """The fan walk compiled with numba (numpy's gathers and bincounts took 30 ms for the 20k-vertex proxy
-    on this project's machine, the walk well under 1 ms); None where numba is missing or MIEN_NO_JIT is
-    set, as for facecore.compiled."""
+def _walks() -> ModuleType | None:
+    """The fan walks compiled with numba (:mod:`app.render._normals_kernel`: numpy's gathers and bincounts
+    took 30 ms for the 20k-vertex proxy on this project's machine, the walk well under 1 ms); None where
+    numba is missing or MIEN_NO_JIT is set, as for facecore.compiled."""
     if os.environ.get("MIEN_NO_JIT", "") not in ("", "0"):
         return None
     try:
         from . import _normals_kernel
     except ImportError:
         return None
+    return _normals_kernel
 
-    return _normals_kernel.walk  # type: ignore[no-any-return]
+
+def _kernel() -> Callable[..., None] | None:
+    """The whole walk of :func:`_walks`, or None."""
+    mod = _walks()
+    return None if mod is None else mod.walk  # type: ignore[no-any-return]
 
 
 def warm() -> bool:

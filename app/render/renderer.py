@@ -479,15 +479,19 @@ class FaceRenderer:
         self.position_buffer.write(pairs.tobytes())
         if self._ring_normals is None:
             self._ring_normals = RingNormals.of(*self._fans)
-        normals = self._ring_normals(p)
+        before = self._cpu_frame
+        moved = None if before is None else changed_vertices(before[0], pairs)
+        # A gesture moves a few percent of the face: only the fans around what moved are walked again.
+        normals = self._ring_normals(p) if moved is None or before is None or moved.mean() > 0.5 else \
+            self._ring_normals.update(p, before[1], moved, self.face.faces)
         self.normal_buffer.write(normals.tobytes())
         amps = vertex_weights(self.face, r).astype(np.float32)
         self.wrinkle_buffer.write(amps.tobytes())
         # Which vertices the drawing pass now reads differently, since the last draw (partial redraw).
         frame = (pairs, normals, amps)
         if self._changed is not None:
-            before = self._cpu_frame
-            diffs = [None] if before is None else [changed_vertices(b, a) for b, a in zip(before, frame, strict=True)]
+            diffs = [None] if before is None else [moved, changed_vertices(before[1], normals),
+                                                   changed_vertices(before[2], amps)]
             for d in diffs:
                 if d is None:
                     self._changed = None
