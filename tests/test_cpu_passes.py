@@ -180,10 +180,9 @@ def test_mien_passes_forces_the_choice(monkeypatch):
 def test_walking_only_the_fans_around_what_moved_gives_the_whole_walk_bit_for_bit():
     """RingNormals.update (what the renderer's CPU passes run during a gesture) against the whole walk,
     over a smile, a jaw and a blink on the built-in head's proxy: every row equal, and far fewer walked."""
+    from app.render.partial import changed_vertices
     from facecore.head import default_face
     from facecore.lod import proxy_for
-
-    from app.render.partial import changed_vertices
 
     face = proxy_for(default_face()).face
     rn = RingNormals.of(*fan_lists(face.faces, face.n_vertices))
