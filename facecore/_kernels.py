@@ -168,6 +168,10 @@ def chain(r, x, m0, m1, f0, f1, fv, fn, b0, b1, bv, bn, bq, by_runs, i0, i1, ful
     jaw_m = np.eye(3)
     jaw_t = np.zeros(3)
     sl = np.zeros((3, 10))
+    # The maps and slots in the positions' own precision (float32 for dtype=np.float32), made once a call.
+    mx = np.empty((3, 3), x.dtype)
+    tx = np.empty(3, x.dtype)
+    slx = np.empty((3, 10), x.dtype)
     for s in range(m0.shape[0]):
         active = False
         for o in range(m0[s], m1[s]):
@@ -192,7 +196,8 @@ def chain(r, x, m0, m1, f0, f1, fv, fn, b0, b1, bv, bn, bq, by_runs, i0, i1, ful
             jaw_t[:] = t
         # 1. the fully weighted vertices (disjoint from the band, so the order of 1 and 2 is free), the map
         # in the positions' precision
-        mx, tx = mm.astype(x.dtype), t.astype(x.dtype)
+        mx[:, :] = mm
+        tx[:] = t
         if by_runs[s]:
             _map_runs(x, fv, fn, f0[s], f1[s], mx, tx, lo, hi)
         else:
@@ -215,7 +220,8 @@ def chain(r, x, m0, m1, f0, f1, fv, fn, b0, b1, bv, bn, bq, by_runs, i0, i1, ful
                 sl[ns - 1, 4:7] = piv[o]
             else:
                 sl[ns - 1, 7:10] += vals[o] * ax[o]
-        _band_runs(x, bv, bn, bq, b0[s], b1[s], pw, sl.astype(x.dtype), cfa, lo, hi)
+        slx[:, :] = sl
+        _band_runs(x, bv, bn, bq, b0[s], b1[s], pw, slx, cfa, lo, hi)
 
 
 # Long runs: the positions are contiguous, read and written in place with stride-3 accesses LLVM vectorises.

@@ -164,26 +164,28 @@ DTYPES = (np.dtype(np.float64), np.dtype(np.float32))
 
 def _linear_of(model: ForwardModel, dtype: np.dtype[Any] = DTYPES[0]) -> _Linear:
     """The model's linear basis by column, its numbers (rest positions, displacements) in ``dtype``."""
-    key = f"_by_column_{dtype.name}"
-    cached: _Linear | None = model.__dict__.get(key)
+    by_dtype: dict[np.dtype[Any], _Linear] | None = model.__dict__.get("_by_column")
+    if by_dtype is None:
+        by_dtype = model.__dict__["_by_column"] = {}
+    cached = by_dtype.get(dtype)
     if cached is not None:
         return cached
     if dtype != np.float64:
         d = _linear_of(model)
         lin = _Linear(d.rest.astype(dtype), d.ptr, d.vert, d.disp.astype(dtype))
-        model.__dict__[key] = lin
+        by_dtype[dtype] = lin
         return lin
     v = len(model.rest)
     coo = model.basis_t.tocoo()
     axis, vertex = np.divmod(coo.row.astype(np.int64), v)  # axis-major row a * V + i
-    key_ = coo.col.astype(np.int64) * v + vertex
-    uniq, inv = np.unique(key_, return_inverse=True)  # sorted by column, then vertex
+    key = coo.col.astype(np.int64) * v + vertex
+    uniq, inv = np.unique(key, return_inverse=True)  # sorted by column, then vertex
     disp = np.zeros((len(uniq), 3))
     np.add.at(disp, (inv, axis), coo.data)
     ptr = np.searchsorted(uniq // v, np.arange(model.basis_t.shape[1] + 1)).astype(np.int64)
     lin = _Linear(np.ascontiguousarray(model.rest.reshape(-1), dtype=np.float64), ptr, (uniq % v).astype(np.int64),
                   disp)
-    model.__dict__[key] = lin
+    by_dtype[dtype] = lin
     return lin
 
 
@@ -191,30 +193,32 @@ def _chain_args(chain: Chain, dtype: np.dtype[Any]) -> tuple[Any, ...]:
     """:func:`facecore._kernels.chain`'s plan arguments for positions in ``dtype``, and the series'
     numbers: the band weights and :data:`facecore._kernels.SERIES` in that precision (the rest stays
     float64: per-stage amounts and maps, cast once a stage)."""
-    key = f"_args_{dtype.name}"
-    cached: tuple[Any, ...] | None = chain.__dict__.get(key)
+    by_dtype: dict[np.dtype[Any], tuple[Any, ...]] | None = chain.__dict__.get("_args")
+    if by_dtype is None:
+        by_dtype = chain.__dict__["_args"] = {}
+    cached = by_dtype.get(dtype)
     if cached is not None:
         return cached
     k = _module()
     assert k is not None
     args = plan_of(chain).args
     out = (*args[:-1], args[-1].astype(dtype), k.SERIES.astype(dtype))
-    chain.__dict__[key] = out
+    by_dtype[dtype] = out
     return out
 
 
 def evaluate(model: ForwardModel, rs: F64, lin_index: I64, dtype: Any = np.float64) -> NDArray[Any]:
-    """Positions (B, V, 3), C-contiguous, in ``dtype`` (float64, or float32: about twice as fast and half
-    the memory, within 1e-6 m of float64 on a human head), for clamped states ``rs`` (B, 39): rest + the
+    """Positions (B, V, 3), C-contiguous, in ``dtype`` (float64, or float32: half the memory and a little
+    faster, within 1e-6 m of float64 on a human head), for clamped states ``rs`` (B, 39): rest + the
     linear basis times the states' ``lin_index`` columns, then the rigid chain; a fresh array. A large
     mesh is shared out over the cores by vertex ranges (:func:`_spread`)."""
     k = _module()
     assert k is not None, "compiled.evaluate called where available() is False"
-    dt = np.dtype(dtype)
+    dt = dtype if isinstance(dtype, np.dtype) else np.dtype(dtype)
     assert dt in DTYPES, f"compiled.evaluate: dtype {dt} (float64 or float32)"
     lin, plan, args = _linear_of(model, dt), plan_of(model.chain), _chain_args(model.chain, dt)
     rs = np.ascontiguousarray(rs, dtype=np.float64).reshape(-1, N_CONTROLS)
-    rl = rs.astype(dt)  # the contractions in the sum's precision
+    rl = rs if dt == DTYPES[0] else rs.astype(dt)  # the contractions in the sum's precision
     out = np.empty((len(rs), 3 * plan.n), dtype=dt)
 
     def run(lo: int, hi: int) -> None:
@@ -232,7 +236,7 @@ def apply_chain(chain: Chain, x: F64, rs: F64) -> F64:
     k = _module()
     assert k is not None, "compiled.apply_chain called where available() is False"
     plan = plan_of(chain)
-    args = _chain_args(chain, np.dtype(np.float64))
+    args = _chain_args(chain, DTYPES[0])
     rs = np.ascontiguousarray(rs, dtype=np.float64).reshape(-1, N_CONTROLS)
     assert x.flags.c_contiguous, "apply_chain needs C-contiguous positions to update in place"
     assert x.shape == (len(rs), plan.n, 3), f"apply_chain: positions {x.shape} for {len(rs)} states, {plan.n} points"

@@ -205,8 +205,8 @@ def forward_model(rest: F64, rig: Rig, basis: csr_matrix) -> ForwardModel:
 
 def evaluate(model: ForwardModel, r: object, *, jit: bool | None = None, dtype: Any = np.float64) -> NDArray[Any]:
     """Deformed positions for face states ``r`` (39,) or (..., 39): ``(V, 3)`` or ``(..., V, 3)`` in
-    ``dtype``: float64 (the default), or float32, which the compiled loops compute in float32 (about twice
-    as fast, half the memory, within 1e-6 m of float64 on a human head: what a GPU, a glTF file or a
+    ``dtype``: float64 (the default), or float32, which the compiled loops compute in float32 (half the
+    memory, 1.15-1.8x faster, within 1e-6 m of float64 on a human head: what a GPU, a glTF file or a
     dataset of meshes keeps anyway).
 
     1. clamp every state to the control ranges (non-finite values are an error);
@@ -218,7 +218,7 @@ def evaluate(model: ForwardModel, r: object, *, jit: bool | None = None, dtype: 
     result is a transposed view of an axis-major array, not C-contiguous; the compiled path's is
     C-contiguous.
     """
-    dt = np.dtype(dtype)
+    dt = dtype if isinstance(dtype, np.dtype) else np.dtype(dtype)
     if dt not in compiled.DTYPES:
         raise ValueError(f"deform computes float64 or float32 positions, not {dt}")
     rs, shape = _states(r)

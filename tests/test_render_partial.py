@@ -131,13 +131,25 @@ def _face(request) -> fc.Face:
         return fc.synthetic_face()
     if request.param == "ict_obj":
         return request.getfixturevalue("ict_obj_face")
+    if request.param == "ict_clear":  # the same with its eyes, teeth and gums seen through (blended)
+        import copy
+        import dataclasses
+
+        face = copy.deepcopy(request.getfixturevalue("ict_obj_face"))
+        assert face.surface is not None
+        face.surface.materials = [dataclasses.replace(m, alpha=0.55) if m.name in CLEAR else m
+                                  for m in face.surface.materials]
+        return face
     from facecore.head import default_face
     from facecore.lod import proxy_for
 
     return proxy_for(default_face()).face
 
 
-@pytest.fixture(scope="module", params=["proxy", "synthetic", "ict_obj"])
+CLEAR = ("M_ScleraLeft", "M_IrisLeft", "M_Teeth", "M_GumsTongue")
+
+
+@pytest.fixture(scope="module", params=["proxy", "synthetic", "ict_obj", "ict_clear"])
 def pair(request, ctx):
     """A renderer that redraws partially and one that always draws all, both with the CPU passes (the
     studio's mode on a software rasteriser, and the one that knows which vertices changed)."""
@@ -195,6 +207,8 @@ def test_partial_redraws_equal_full_ones_bit_for_bit(pair, pick):
     part, whole = pair
     cam = Camera.framed(part.face, "three_quarter", SIZE[0] / SIZE[1])
     kinds = []
+    if part.face.surface is not None and any(m.alpha < 1 for m in part.face.surface.materials):
+        assert part._cuts[6] > part._cuts[4]  # the blended range is drawn (and repainted) too
     for k, r in enumerate([fc.zeros(), *_gesture()]):
         for fr in (part, whole):
             fr.update(r)
@@ -249,6 +263,11 @@ def test_anything_but_the_vertices_changing_draws_it_all(ctx):
         fr.passes = "gpu"  # the deformation's buffers are not on the CPU any more
         assert step() == "full" and step() == "full"
         fr.passes = "cpu"
+        assert step() == "full" and step() == "partial"
+        fr.render_target((100, 80))  # another size asked of it: a new, blank target...
+        assert step() == "full"  # ...and back at SIZE another: drawn all
+        assert step() == "partial"
+        fr.invalidate()  # what code drawing into the target itself must call
         assert step() == "full" and step() == "partial"
         fr.update(r)
         fr.draw(cam, SIZE, background=BACKGROUND)

@@ -449,6 +449,17 @@ def test_a_drag_draws_the_proxy_and_its_end_the_full_mesh(face: fc.Face) -> None
         out["held_state"] = st.current_state().copy()
         out["proxy_pos"] = np.asarray(on_gui(ctx, st, lambda: st.proxy_renderer.positions().copy()))
         out["kept"] = scene.proxy_of(st).vertices.copy()
+        # With the CPU passes (a software rasteriser) the proxy repaints only what moved: its picture, held
+        # still, equals one it draws whole.
+        out["mode"] = scene.pass_mode(st)
+        out["proxy_counts"] = dict(st.proxy_renderer.draw_counts)
+        out["shown"] = on_gui(ctx, st, lambda: (st.proxy_renderer.read_image().copy(), st.proxy_renderer.last_draw))
+        on_gui(ctx, st, lambda: (setattr(st.proxy_renderer, "partial", False), st.proxy_renderer.invalidate(),
+                                 setattr(st, "needs_redraw", True)))
+        ctx.yield_(3)
+        out["redrawn"] = on_gui(ctx, st, lambda: (st.proxy_renderer.read_image().copy(),
+                                                  st.proxy_renderer.last_draw))
+        on_gui(ctx, st, lambda: setattr(st.proxy_renderer, "partial", True))
         ctx.mouse_up(0)
         ctx.yield_(3)
         out["after_by"] = st.drawn_by
@@ -458,15 +469,6 @@ def test_a_drag_draws_the_proxy_and_its_end_the_full_mesh(face: fc.Face) -> None
         out["idle_after"] = {k: st.lod_draws[k] - d1[k] for k in d1}
         out["full_pos"] = gpu_positions(ctx, st)
         out["state"] = st.current_state().copy()
-        # With the CPU passes (a software rasteriser) the proxy repaints only what moved, and so does the
-        # full mesh's frame at the end: the picture shown equals one drawn whole.
-        out["mode"] = scene.pass_mode(st)
-        out["proxy_counts"] = dict(st.proxy_renderer.draw_counts)
-        out["shown"] = on_gui(ctx, st, lambda: st.renderer.read_image().copy())
-        on_gui(ctx, st, lambda: (setattr(st.renderer, "partial", False), setattr(st, "needs_redraw", True)))
-        ctx.yield_(3)
-        out["redrawn"] = on_gui(ctx, st, lambda: (st.renderer.read_image().copy(), st.renderer.last_draw))
-        on_gui(ctx, st, lambda: setattr(st.renderer, "partial", True))
         # Playback is a gesture too: the proxy while playing, the full mesh once paused.
         on_gui(ctx, st, lambda: st.run("key.add", controls=[ZM_L], t=0.0, values={ZM_L: 0.0}))
         on_gui(ctx, st, lambda: st.run("key.add", controls=[ZM_L], t=1.0, values={ZM_L: 0.3}))
@@ -491,9 +493,9 @@ def test_a_drag_draws_the_proxy_and_its_end_the_full_mesh(face: fc.Face) -> None
     assert out["idle_after"] == {"full": 0, "proxy": 0}
     np.testing.assert_allclose(out["full_pos"], fc.deform(face, out["state"]), atol=1e-5 * face.height)
     if out["mode"] == "cpu":
-        assert out["proxy_counts"]["partial"] >= 2, out["proxy_counts"]
-    assert out["redrawn"][1] == "full" and out["shown"].std() > 5
-    np.testing.assert_array_equal(out["shown"], out["redrawn"][0])
+        assert out["proxy_counts"]["partial"] >= 2 and out["shown"][1] == "partial", out["proxy_counts"]
+    assert out["redrawn"][1] == "full" and out["shown"][0].std() > 5
+    np.testing.assert_array_equal(out["shown"][0], out["redrawn"][0])
 
 
 def test_teach_drag_of_8_3_on_the_built_in_head_moves_only_its_own_muscles(tmp_path: Path) -> None:

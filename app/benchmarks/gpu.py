@@ -121,6 +121,7 @@ class DeformInDraw:
         uniform(prog, "u_mode").value = 0
         self.vao.render(moderngl.TRIANGLES)
         ctx.disable(moderngl.CULL_FACE)
+        fr.invalidate()  # the renderer's own target holds a picture it did not draw
         restore(prev)
 
     def release(self) -> None:

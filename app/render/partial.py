@@ -54,13 +54,14 @@ def project(p: F64, mvp: F64, size: tuple[int, int]) -> Screen:
     """Positions ``p`` (V, 3) through the view-projection ``mvp`` (4, 4) onto a viewport of ``size``
     (w, h) pixels, as GL's viewport transform places them."""
     w, h = size
-    clip = p @ mvp[:3, :3].T + mvp[:3, 3]
-    cw = p @ mvp[3, :3] + mvp[3, 3]
+    x, y, z = p[:, 0], p[:, 1], p[:, 2]
+    # Column by column: a (V, 3) x (3, 3) product goes to BLAS, whose threads cost more than they save here.
+    cw = x * mvp[3, 0] + y * mvp[3, 1] + z * mvp[3, 2] + mvp[3, 3]
     front = cw > MIN_W
     inv = np.where(front, 1.0 / np.where(front, cw, 1.0), 0.0)
     xy = np.empty((len(p), 2))
-    xy[:, 0] = (clip[:, 0] * inv + 1.0) * (0.5 * w)
-    xy[:, 1] = (clip[:, 1] * inv + 1.0) * (0.5 * h)
+    for k, half in ((0, 0.5 * w), (1, 0.5 * h)):
+        xy[:, k] = ((x * mvp[k, 0] + y * mvp[k, 1] + z * mvp[k, 2] + mvp[k, 3]) * inv + 1.0) * half
     return Screen(xy, front)
 
 

@@ -572,9 +572,12 @@ class FaceRenderer:
     # ------------------------------------------------------------------------------------ drawing
 
     def render_target(self, size: tuple[int, int]) -> RenderTarget:
-        """The renderer's own framebuffers at ``size`` (w, h), made again when the size changes."""
+        """The renderer's own framebuffers at ``size`` (w, h), made again when the size changes. Code that
+        draws into them itself (not through :meth:`draw`) must call :meth:`invalidate` after, or the next
+        draw may repaint only part of its picture."""
         if self._target is not None and self._target.size == size:
             return self._target
+        self._drawn = None  # a new target holds no picture
         if self._target is not None:
             self._target.release()
         ctx = self.ctx
@@ -633,17 +636,20 @@ class FaceRenderer:
         key = (Camera.gl_bytes(mvp), Camera.gl_bytes(view), (w, h), pick, wrinkled, self.cull,
                tuple(self.key_light), None if background is None else tuple(tuple(map(float, c)) for c in background),
                overlays, highlight, wireframe)
-        screen = None if self._p64 is None else project(self._p64, mvp, (w, h))
+        can = self.partial and target is not None and not wireframe and not overlays
+        screen = project(self._p64, mvp, (w, h)) if can and self._p64 is not None else None
         rect: tuple[int, int, int, int] | None | str = "all"
-        if (self.partial and target is not None and not wireframe and not overlays and self._drawn is not None
-                and self._drawn[0] == key and self._drawn[1] is not None and self._changed is not None
-                and screen is not None):
+        if (screen is not None and self._drawn is not None and self._drawn[0] == key and self._drawn[1] is not None
+                and self._changed is not None):
             rect = dirty_rect(self._draw_corners, self._changed, self._drawn[1], screen, (w, h))
-        self._drawn = None if target is None else (key, screen)
+        # What this draw leaves in the target is known once it is done (an exception in between leaves none).
+        self._drawn = None
         self._changed = None if screen is None else np.zeros(self.n_vertices, dtype=bool)
+        done = None if target is None or screen is None else (key, screen)
         if rect is None:
             self.last_draw, self.last_rect = "kept", None
             self.draw_counts["kept"] += 1
+            self._drawn = done
             _restore(prev)
             return None if target is None else target.color
         if not isinstance(rect, str):
@@ -652,6 +658,7 @@ class FaceRenderer:
             self.draw_counts["partial_pixels"] += rect[2] * rect[3]
             assert target is not None and screen is not None
             self._draw_partial(target, rect, screen, mvp, view, wrinkled, pick, background)
+            self._drawn = done
             _restore(prev)
             return target.color
         self.last_draw, self.last_rect = "full", None
@@ -705,6 +712,7 @@ class FaceRenderer:
 
         ctx.disable(moderngl.BLEND | moderngl.CULL_FACE)
         ctx.enable(moderngl.DEPTH_TEST)
+        self._drawn = done
         _restore(prev)
         return None if target is None else target.color
 

@@ -180,6 +180,7 @@ def ensure_proxy_renderer(st: StudioState) -> FaceRenderer | None:
                 uniform(mine, name).write(uniform(full, name).read())
         if "u_crease_gain" in mine:
             uniform(mine, "u_crease_gain").value = (CREASE_GAIN[0], CREASE_GAIN[1] * float(proxy.edge_scale))
+    fr.invalidate()  # shading uniforms written from here: its next draw draws all (it has drawn nothing yet)
     st.proxy_renderer = fr
     st.gl.screen.use()
     return fr
