@@ -20,11 +20,12 @@ from __future__ import annotations
 import os
 from collections.abc import Callable
 from dataclasses import dataclass
-from functools import cache
 from types import ModuleType
 
 import numpy as np
 from numpy.typing import NDArray
+
+from .jit import kernels
 
 F32 = NDArray[np.float32]
 F64 = NDArray[np.float64]
@@ -145,24 +146,17 @@ class RingNormals:
         return out.astype(np.float32)
 
 
-@cache
 def _walks() -> ModuleType | None:
     """The fan walks compiled with numba (:mod:`app.render._normals_kernel`: numpy's gathers and bincounts
-    took 30 ms for the 20k-vertex proxy on this project's machine, the walk well under 1 ms); None where
-    numba is missing or MIEN_NO_JIT is set, as for facecore.compiled."""
-    if os.environ.get("MIEN_NO_JIT", "") not in ("", "0"):
-        return None
-    try:
-        from . import _normals_kernel
-    except ImportError:
-        return None
-    return _normals_kernel
+    took 30 ms for the 20k-vertex proxy on this project's machine, the walk well under 1 ms), or None."""
+    return kernels("_normals_kernel")
 
 
 def _kernel() -> Callable[..., None] | None:
     """The whole walk of :func:`_walks`, or None."""
     mod = _walks()
-    return None if mod is None else mod.walk  # type: ignore[no-any-return]
+    walk: Callable[..., None] | None = None if mod is None else mod.walk
+    return walk
 
 
 def warm() -> bool:

@@ -19,13 +19,13 @@ against a full redraw bit for bit.
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
-from functools import cache
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+
+from .jit import kernels
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
@@ -154,17 +154,10 @@ def triangles_in(corners: I64, screen: Screen, rect: Rect, *, cull_back: bool = 
     return out
 
 
-@cache
 def _kernel() -> Any:
-    """The compiled walks (:mod:`app.render._partial_kernel`), or None where numba is missing or MIEN_NO_JIT
-    is set (the numpy code here runs, the same tests)."""
-    if os.environ.get("MIEN_NO_JIT", "") not in ("", "0"):
-        return None
-    try:
-        from . import _partial_kernel
-    except ImportError:
-        return None
-    return _partial_kernel
+    """The compiled walks (:mod:`app.render._partial_kernel`), or None without numba (the numpy code here
+    runs, the same tests)."""
+    return kernels("_partial_kernel")
 
 
 __all__ = ["MARGIN", "MAX_FRACTION", "Rect", "Screen", "changed_vertices", "dirty_rect", "project", "triangles_in"]
