@@ -22,6 +22,9 @@ uniform vec3 u_mouth_front;         // a rest point between the lips: how deep i
 uniform float u_mouth_depth;        // metres behind the lips over which the mouth falls into shadow
 uniform vec2 u_crease_gain;         // (how much the deepest creases darken, crease value for full effect)
 uniform int u_mode;                 // 0 shaded, 1 flat wire colour
+// MIEN_LEAN, the variant for the triangles without an eye or hair corner (app/render/materials.py
+// lean_first puts them first in each range): it leaves out the eyes' and the hair's code, which llvmpipe
+// runs, masked, for every fragment it shades (about 40 % of each skin fragment's time).
 // Wrinkles (facecore/wrinkles.py), in the MIEN_WRINKLES variant, which the renderer draws only while a
 // wrinkle region is active (the code costs llvmpipe ~40 % of a frame even where no pixel is wrinkled): a
 // height field per slot, h(s, t) <= 0 times the slot's amplitude, bends the normal (bump mapping without
@@ -44,9 +47,6 @@ uniform int u_prim_lookup;
 uniform isampler2D u_prim_ids;
 const int PRIM_WIDTH = 4096;        // app/render/topology.py TEXTURE_WIDTH
 uniform vec4 u_wire_color;
-// MIEN_LEAN, the variant for draw calls that hold no eye and no hair triangle (app/render/renderer.py knows
-// per triangle): llvmpipe runs every branch of a fragment shader for every fragment, masked, so the eyes'
-// and the hair's code cost about 40 % of each skin fragment even where no pixel takes it.
 uniform vec3 u_key_dir;             // the key light's direction in view space (FaceRenderer.key_light)
 uniform float u_key_gain;           // and its strength (1: the studio's look)
 uniform mat4 u_view;                // the vertex stage's view matrix: hair strands run along rest-space flow

@@ -33,10 +33,11 @@ def changed_box(corners, changed, old_xy, new_xy, old_front, new_front, box):
 
 
 @njit(cache=True, nogil=True)
-def reach(corners, xy, front, x0, y0, x1, y1, cull_back, out):
+def reach(corners, xy, front, x0, y0, x1, y1, cull_back, edge_a, edge_b, out):
     """``out[t]``: whether triangle t's screen box reaches into [x0, x1] x [y0, y1] (the rectangle already
-    widened by the margin), less the clearly clockwise ones when ``cull_back``, and always when a corner
-    lies at or behind the eye: :func:`app.render.partial.triangles_in`'s test."""
+    widened by the margin), less the clearly clockwise ones when ``cull_back`` (twice the signed area below
+    -(edge_a span² + edge_b): :data:`app.render.partial.EDGE_ON`), and always when a corner lies at or behind
+    the eye: :func:`app.render.partial.triangles_in`'s test."""
     for t in range(corners.shape[0]):
         a, b, c = corners[t, 0], corners[t, 1], corners[t, 2]
         if not (front[a] and front[b] and front[c]):
@@ -50,5 +51,5 @@ def reach(corners, xy, front, x0, y0, x1, y1, cull_back, out):
         if inside and cull_back:
             area2 = (xb - xa) * (yc - ya) - (xc - xa) * (yb - ya)
             span = (hx - lx) + (hy - ly)
-            inside = area2 >= -(1e-3 * span * span + 1e-2)
+            inside = area2 >= -(edge_a * span * span + edge_b)
         out[t] = inside

@@ -244,7 +244,7 @@ def load_textures(files: list[str], size: int = TEXTURE_SIZE) -> NDArray[np.uint
     return out
 
 
-__all__ = ["lean_first", "CREASE_GAIN", "HIDDEN_PARTS", "MAX_MATERIALS", "TEXTURE_SIZE", "draw_split", "load_textures",
-           "material_table", "KIND_CAVITY", "KIND_EYE", "KIND_HAIR", "KIND_SKIN", "KIND_TEETH", "KIND_WET",
-           "MATERIALS", "MAX_PARTS", "eye_geometry", "material_uniforms", "mouth_front", "part_material",
+__all__ = ["CREASE_GAIN", "HIDDEN_PARTS", "KIND_CAVITY", "KIND_EYE", "KIND_HAIR", "KIND_SKIN", "KIND_TEETH",
+           "KIND_WET", "MATERIALS", "MAX_MATERIALS", "MAX_PARTS", "TEXTURE_SIZE", "draw_split", "eye_geometry",
+           "lean_first", "load_textures", "material_table", "material_uniforms", "mouth_front", "part_material",
            "part_tables", "vertex_materials"]

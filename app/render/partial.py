@@ -37,6 +37,10 @@ Rect = tuple[int, int, int, int]  # (x, y, w, h) in GL pixels, y from the bottom
 MARGIN = 2
 #: Above this fraction of the viewport a partial redraw saves too little for its bookkeeping: draw it all.
 MAX_FRACTION = 0.6
+#: A triangle counts as clearly facing away when twice its signed screen area is below -(a span² + b), span
+#: the width plus the height of its box: GL's float32 projection differs from this one by ~1e-4 pixel, so
+#: anything within a generous bound of edge-on is kept (and culled by GL or not, as in a full draw).
+EDGE_ON = (1e-3, 1e-2)
 #: Clip-space w below which a corner counts as at or behind the eye: the screen box is not bounded there.
 MIN_W = 1e-6
 
@@ -131,23 +135,19 @@ def triangles_in(corners: I64, screen: Screen, rect: Rect, *, cull_back: bool = 
     if k is not None and not numpy:
         keep = np.empty(len(corners), dtype=np.bool_)
         k.reach(corners, screen.xy, screen.front, float(x - m), float(y - m), float(x + w + m), float(y + h + m),
-                cull_back, keep)
+                cull_back, EDGE_ON[0], EDGE_ON[1], keep)
         return np.flatnonzero(keep).astype(np.int64)
     xs, ys = screen.xy[:, 0], screen.xy[:, 1]
     a, b, c = corners[:, 0], corners[:, 1], corners[:, 2]
     xa, xb, xc = xs[a], xs[b], xs[c]
     ya, yb, yc = ys[a], ys[b], ys[c]
-    inside = np.maximum(np.maximum(xa, xb), xc) >= x - m
-    inside &= np.minimum(np.minimum(xa, xb), xc) <= x + w + m
-    inside &= np.maximum(np.maximum(ya, yb), yc) >= y - m
-    inside &= np.minimum(np.minimum(ya, yb), yc) <= y + h + m
+    lx, hx = np.minimum(np.minimum(xa, xb), xc), np.maximum(np.maximum(xa, xb), xc)
+    ly, hy = np.minimum(np.minimum(ya, yb), yc), np.maximum(np.maximum(ya, yb), yc)
+    inside = (hx >= x - m) & (lx <= x + w + m) & (hy >= y - m) & (ly <= y + h + m)
     if cull_back:
         area2 = (xb - xa) * (yc - ya) - (xc - xa) * (yb - ya)  # twice the signed area, > 0 counter-clockwise
-        # The float32 projection GL does differs from this one by ~1e-4 pixel: keep anything within a
-        # generous bound of zero (1e-3 of the box's size squared, plus a hundredth of a pixel).
-        span = np.maximum(np.maximum(xa, xb), xc) - np.minimum(np.minimum(xa, xb), xc) \
-            + np.maximum(np.maximum(ya, yb), yc) - np.minimum(np.minimum(ya, yb), yc)
-        inside &= area2 >= -(1e-3 * span * span + 1e-2)
+        span = (hx - lx) + (hy - ly)
+        inside &= area2 >= -(EDGE_ON[0] * span * span + EDGE_ON[1])
     front = screen.front
     inside |= ~(front[a] & front[b] & front[c])
     out: I64 = np.flatnonzero(inside).astype(np.int64)
@@ -160,4 +160,5 @@ def _kernel() -> Any:
     return kernels("_partial_kernel")
 
 
-__all__ = ["MARGIN", "MAX_FRACTION", "Rect", "Screen", "changed_vertices", "dirty_rect", "project", "triangles_in"]
+__all__ = ["EDGE_ON", "MARGIN", "MAX_FRACTION", "Rect", "Screen", "changed_vertices", "dirty_rect", "project",
+           "triangles_in"]

@@ -169,7 +169,7 @@ class FaceRenderer:
         self._subset: tuple[moderngl.Buffer, moderngl.Texture] | None = None
         #: The drawing pass's vertex attributes (plain, wrinkled), for the vertex arrays of _variant.
         self._draw_attrs: tuple[list[Any], list[Any]] = ([], [])
-        # (wrinkled, lean, subset) -> program and vertex array, for the partial redraw (see _variant)
+        # (wrinkled, lean, subset) -> program and vertex array beyond draw_vao / wrinkle_draw_vao (see _variant)
         self._variants: dict[tuple[bool, bool, bool], tuple[moderngl.Program, moderngl.VertexArray]] = {}
 
         # 1. Programs: deformation and normal passes (transform feedback), drawing, overlays, backdrop.
@@ -665,20 +665,7 @@ class FaceRenderer:
         self.draw_counts["full"] += 1
 
         # 1. Clear; backdrop.
-        color_fbo.use()
-        ctx.viewport = (0, 0, w, h)
-        if target is not None and pick:
-            # Zero ids (0 = background) and world positions; a float clear of 0 is integer 0 as well.
-            target.fbo_pick.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
-        if background is not None:
-            bottom = [float(x) for x in background[1]]
-            color_fbo.clear(bottom[0], bottom[1], bottom[2], 1.0, depth=1.0)
-            ctx.disable(moderngl.DEPTH_TEST)
-            uniform(self.background_program, "u_top").value = tuple(background[0])
-            uniform(self.background_program, "u_bottom").value = tuple(background[1])
-            self._background_vao.render(moderngl.TRIANGLES, vertices=3)
-        else:
-            color_fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        self._clear(color_fbo, (w, h), target.fbo_pick if target is not None and pick else None, background, None)
 
         # 2. The mesh, shaded (and its ids when picking).
         mesh_fbo.use()
@@ -815,19 +802,7 @@ class FaceRenderer:
         try:
             for f in fbos:
                 f.scissor = rect
-            if pick:
-                target.fbo_pick.clear(0.0, 0.0, 0.0, 0.0, depth=1.0, viewport=rect)
-            target.fbo_color.use()
-            ctx.viewport = (0, 0, *target.size)
-            if background is not None:
-                bottom = [float(x) for x in background[1]]
-                target.fbo_color.clear(bottom[0], bottom[1], bottom[2], 1.0, depth=1.0, viewport=rect)
-                ctx.disable(moderngl.DEPTH_TEST)
-                uniform(self.background_program, "u_top").value = tuple(background[0])
-                uniform(self.background_program, "u_bottom").value = tuple(background[1])
-                self._background_vao.render(moderngl.TRIANGLES, vertices=3)
-            else:
-                target.fbo_color.clear(0.0, 0.0, 0.0, 0.0, depth=1.0, viewport=rect)
+            self._clear(target.fbo_color, target.size, target.fbo_pick if pick else None, background, rect)
             mesh_fbo = target.fbo_pick if pick else target.fbo_color
             mesh_fbo.use()
             ctx.viewport = (0, 0, *target.size)
@@ -838,6 +813,27 @@ class FaceRenderer:
                 f.scissor = None  # type: ignore[assignment]  # moderngl's stub says a tuple; None is the whole
             ctx.disable(moderngl.BLEND | moderngl.CULL_FACE)
             ctx.enable(moderngl.DEPTH_TEST)
+
+    def _clear(self, color_fbo: moderngl.Framebuffer, size: tuple[int, int], pick_fbo: moderngl.Framebuffer | None,
+               background: tuple[Sequence[float], Sequence[float]] | None,
+               rect: tuple[int, int, int, int] | None) -> None:
+        """Clear the picture (only ``rect`` of it, when given: the scissor of the partial redraw) and draw
+        the backdrop; ``pick_fbo``: zero its ids (0 = background) and world positions too (a float clear
+        of 0 is integer 0 as well). Leaves ``color_fbo`` bound with the viewport ``size`` (w, h)."""
+        ctx = self.ctx
+        if pick_fbo is not None:
+            pick_fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0, viewport=rect)
+        color_fbo.use()
+        ctx.viewport = (0, 0, *size)
+        if background is not None:
+            bottom = [float(x) for x in background[1]]
+            color_fbo.clear(bottom[0], bottom[1], bottom[2], 1.0, depth=1.0, viewport=rect)
+            ctx.disable(moderngl.DEPTH_TEST)
+            uniform(self.background_program, "u_top").value = tuple(background[0])
+            uniform(self.background_program, "u_bottom").value = tuple(background[1])
+            self._background_vao.render(moderngl.TRIANGLES, vertices=3)
+        else:
+            color_fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0, viewport=rect)
 
     def _subset_objects(self) -> tuple[moderngl.Buffer, moderngl.Texture]:
         """The partial redraw's index buffer (room for every drawn triangle) and its id texture, made on
