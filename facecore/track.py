@@ -38,9 +38,8 @@ from .errors import MienError
 F64 = NDArray[np.float64]
 
 __all__ = ["LID_FDPS", "OneEuro", "TrackSolver", "TrackStep", "axis_units", "bridge", "facing", "fapu_of",
-           "head_angles", "head_rotation", "image_plane_displacement", "image_plane_offsets", "pick_neutral",
-           "projection_rows", "ray_rotation", "undo_perspective",
-           "refine_depth", "similarity_fit"]
+           "head_angles", "head_rotation", "image_plane_displacement", "image_plane_offsets", "noise_level",
+           "pick_neutral", "projection_rows", "ray_rotation", "undo_perspective", "refine_depth", "similarity_fit"]
 
 
 # ------------------------------------------------------------------------------------------ filtering
@@ -83,6 +82,24 @@ class OneEuro:
         self._x = self._x + a * (xs - self._x)
         self._t = float(t)
         return self._x.copy()
+
+
+def noise_level(series: ArrayLike, valid: ArrayLike | None = None) -> float:
+    """The white noise on trajectories ``series`` (n, ...) sampled evenly over n frames, as one standard
+    deviation in their units; ``valid`` (n,) marks the frames measured (not bridged). From the second
+    differences: a smooth motion has almost none at video rates, white noise of sd s gives sd s sqrt(6).
+    Robust: their median absolute value over every element and frame (0.6745 sd for a normal), so a
+    blink or a fast turn, which occupies few frames and few points, does not count. 0 with fewer than
+    three consecutive measured frames."""
+    x = np.asarray(series, dtype=np.float64)
+    if len(x) < 3:
+        return 0.0
+    d2 = (x[2:] - 2.0 * x[1:-1] + x[:-2]).reshape(len(x) - 2, -1)
+    if valid is not None:
+        ok = np.asarray(valid, dtype=bool)
+        d2 = d2[ok[2:] & ok[1:-1] & ok[:-2]]
+    d2 = d2[np.isfinite(d2)]
+    return float(np.median(np.abs(d2)) / (0.6745 * np.sqrt(6.0))) if d2.size else 0.0
 
 
 def bridge(points: ArrayLike) -> tuple[F64, NDArray[np.bool_]]:
@@ -333,7 +350,18 @@ def axis_units(ids: Sequence[str], performer: Mapping[str, float], rig: Mapping[
 #: The upper and lower lid midpoints per eye (left, right): the lids are solved from their gap, not as
 #: targets (a lid point dragged down by a squint must not read as a blink).
 LID_FDPS: tuple[tuple[str, str], tuple[str, str]] = (("3.1", "3.3"), ("3.2", "3.4"))
+#: The pull toward rest (:class:`TrackSolver`'s ``sparsity``, mouth widths) and the lids' dead band (a
+#: share of the neutral's gap): at least these, and more on a noisy take, in proportion to the noise
+#: :func:`noise_level` measures on it (``noise``, ``lid_noise``). A render's detector noise is tiny and
+#: gets the floors; a webcam's is not. Measured on the closed loops (tests/test_track_loop.py), with white
+#: noise of 0.5 and 1 pixel added to the detector's landmarks for the webcam's case (docs/track.md): the
+#: floor 0.01 (was 0.03) raises the controls that correlate 0.9 from 4 to 8 of 22 (built-in head) and 5
+#: to 6 (ICT), as still at rest; the noise-scaled thresholds keep 0.5 pixels of noise under 1 % of a
+#: range at rest (up to 3.6 % with 0.03 fixed, 27 % with 0.01).
+SPARSITY = 0.01
+NOISE_SPARSITY = 4.0
 LID_DEADBAND = 0.02
+NOISE_LID = 2.0
 #: Fit the controls the pull toward rest lets move again without it (a relaxed lasso): the pull then only
 #: picks which move. Measured on the closed loops (tests/test_track_loop.py): the smile's worst key
 #: 54 -> 46 % of its range on the built-in head, 72 -> 63 % on ICT, a still face as still; the solve step
@@ -362,10 +390,14 @@ class TrackSolver:
     video rates the face moves little between frames, and what one step leaves is taken up by the next),
     in the teach solver's span-scaled controls with its regulariser (:class:`facecore.solve.Solver`), on
     a rigid chain cut down to the tracked points. ``ids``: the feature points the tracker sees (those the
-    face lacks, and the lid points, are dropped from the targets).
+    face lacks, and the lid points, are dropped from the targets). ``noise``: the take's white noise on
+    those points (mouth widths) and ``lid_noise`` on the lid gaps (shares of the neutral's), as
+    :func:`noise_level` reads them; they raise the pull toward rest and the lids' dead band above their
+    floors (:data:`SPARSITY`, :data:`LID_DEADBAND`).
     """
 
-    def __init__(self, face: object, ids: Sequence[str], *, smooth: float = 5e-3, sparsity: float = 0.03) -> None:
+    def __init__(self, face: object, ids: Sequence[str], *, smooth: float = 5e-3, sparsity: float = SPARSITY,
+                 noise: float = 0.0, lid_noise: float = 0.0) -> None:
         from .deform import LINEAR_INDEX
         from .solve import solver_for
 
@@ -399,10 +431,15 @@ class TrackSolver:
         from .controls import HI, LO, SPAN
 
         self.mu2: F64 = (float(smooth) * s.reg_scale) ** 2
+        self.floor = float(sparsity)
+        sparsity = max(self.floor, NOISE_SPARSITY * float(noise))
+        self.sparsity = sparsity
+        self.deadband = max(LID_DEADBAND, NOISE_LID * float(lid_noise))
         # A pull toward rest on the contractions (an L1 term, linear since they are >= 0): a muscle
-        # joins only when the residual's share along its own motion exceeds ``sparsity`` mouth widths,
-        # so the detector's noise (a few % of the mouth width) does not wake the muscles that barely
-        # move any point (nasalis moves 9.1 by 4 % at full contraction).
+        # joins only when the residual's share along its own motion exceeds ``sparsity`` mouth widths
+        # (the floor, or NOISE_SPARSITY times the take's noise ``noise``, mouth widths), so the detector's
+        # noise does not wake the muscles that barely move any point (nasalis moves 9.1 by 4 % at full
+        # contraction).
         l1 = np.zeros(N_CONTROLS)
         jac0 = s._linearise(np.zeros(N_CONTROLS))[1][rows[:self.k], :2]  # the image plane's columns
         cols = np.linalg.norm(jac0.reshape(-1, N_CONTROLS), axis=0)
@@ -413,7 +450,10 @@ class TrackSolver:
         # handled in :meth:`step`.
         self.kinked = np.array([INDEX[n] for n in ("jaw_open", "jaw_slide", "eye_pitch_l", "eye_pitch_r", "eye_yaw_l",
                                                      "eye_yaw_r")], dtype=np.int64)
-        weight = np.where(np.arange(len(self.kinked)) < 2, 1.0, 1.0 / 3.0) * float(sparsity)
+        # On a noisy take the eyes get the whole noise-scaled pull: two iris points carry the gaze, and the
+        # jitter of one turns its eye by degrees.
+        eyes = max(self.floor / 3.0, NOISE_SPARSITY * float(noise))
+        weight = np.where(np.arange(len(self.kinked)) < 2, sparsity, eyes)
         l1[self.kinked] = weight * cols[self.kinked] * SPAN[self.kinked] / s.mouth_width
         self.l1: F64 = l1[self.free]
         self.kinked_free = np.array([int(np.flatnonzero(self.free == c)[0]) for c in self.kinked], dtype=np.int64)
@@ -546,9 +586,9 @@ class TrackSolver:
                 continue
             rest_gap = self.rest_all[pair[0], 1] - self.rest_all[pair[1], 1]
             other = (pts[pair[0], 1] - pts[pair[1], 1]) / max(rest_gap, 1e-9)
-            # A dead band: a lid gap within LID_DEADBAND of the neutral's is the neutral's (the
-            # detector's lid points jitter by about that much on an open eye).
-            frac = 1.0 - max(0.0, (1.0 - float(frac)) - LID_DEADBAND)
+            # A dead band: a lid gap within the dead band of the neutral's is the neutral's (the
+            # detector's lid points jitter by LID_DEADBAND on a render's open eye, more on a webcam's).
+            frac = 1.0 - max(0.0, (1.0 - float(frac)) - self.deadband)
             want = frac / max(float(other), 1e-3)
             # the curve falls from 1 (open) toward 0 (shut): the closure at the wanted fraction.
             r[INDEX[f"eyelid_{side}"]] = float(np.interp(want, curve[::-1], self.closure[::-1]))

@@ -15,6 +15,7 @@ from facecore.track import (
     head_angles,
     head_rotation,
     image_plane_displacement,
+    noise_level,
     pick_neutral,
     projection_rows,
     ray_rotation,
@@ -175,6 +176,64 @@ def test_undo_perspective_makes_a_pinhole_view_weak_perspective() -> None:
     err = np.abs(weak[:, :2] - want).max()
     raw = np.abs(img - want).max()
     assert err < 1e-9 * focal and raw > 5.0, (err, raw)  # exact; the pinhole's differs by pixels
+
+
+def test_noise_level_reads_the_white_noise_under_a_moving_face() -> None:
+    """The take's noise is read under the face's own motion (a slow sway of every point, a blink of four
+    of them) to within 15 %, bridged frames (straight lines, no noise) left out when they are marked; the
+    standard deviation of the frame-to-frame steps, which the motion inflates, reads the quieter take 1.5x
+    too high or worse."""
+    rng = np.random.default_rng(3)
+    t = np.arange(150) / 15.0
+    motion = 0.05 * np.sin(2 * np.pi * 0.5 * t)[:, None, None] * rng.uniform(-1.0, 1.0, (1, 40, 2))
+    motion[60:63, :4, 1] -= 0.3  # a blink: the lid points drop for three frames
+    for sigma in (0.003, 0.01):
+        x = motion + rng.normal(0.0, sigma, motion.shape)
+        assert noise_level(x) == pytest.approx(sigma, rel=0.15)
+        naive = float(np.diff(x, axis=0).std() / np.sqrt(2.0))
+        assert sigma > 0.005 or naive > 1.5 * sigma
+        bridged = x.copy()
+        gone = np.zeros(len(x), dtype=bool)
+        gone[20:80] = True  # frames without a face, filled in by straight lines as bridge() does
+        bridged[20:80] = x[19] + (x[80] - x[19]) * (np.arange(1, 61) / 61.0)[:, None, None]
+        assert noise_level(bridged, ~gone) == pytest.approx(sigma, rel=0.15)
+        assert noise_level(bridged) < 0.8 * sigma  # unmarked, the straight lines read as no noise
+    assert noise_level(motion) < 0.15 * 0.003 and noise_level(x[:2]) == 0.0  # the motion alone: next to none
+
+
+def test_a_noisy_take_stays_still_with_its_noise_measured(head: fc.Face) -> None:
+    """A still face seen through a noisy detector (white noise of 1 % of the mouth width on every point
+    and 5 % on the lid gaps, three times that on the irises: a webcam's rather than a render's), filtered as
+    the pipeline filters it: solved with the take's noise, no control moves by 1 % of its range (the gaze
+    included); with a render's thresholds the noise wakes muscles. The thresholds grow with the noise,
+    from their floors."""
+    from app.track import pipeline as pl
+    from app.track.layout import layout
+
+    ids = layout().fdps
+    sd, sd_lid = 0.01, 0.05
+    quiet, loud = TrackSolver(head, ids), TrackSolver(head, ids, noise=sd, lid_noise=sd_lid)
+    assert quiet.sparsity == fc.track.SPARSITY and quiet.deadband == fc.track.LID_DEADBAND
+    assert loud.sparsity == pytest.approx(fc.track.NOISE_SPARSITY * sd) and loud.sparsity > quiet.sparsity
+    assert loud.deadband == pytest.approx(fc.track.NOISE_LID * sd_lid) and loud.deadband > quiet.deadband
+    rng = np.random.default_rng(11)
+    frames, fps = 45, 15.0
+    f_pts = OneEuro(pl.MIN_CUTOFF_HZ, pl.BETA, pl.SPEED_CUTOFF_HZ)
+    f_lid = OneEuro(pl.MIN_CUTOFF_HZ, pl.LID_BETA, pl.LID_SPEED_CUTOFF_HZ)
+    raw = [np.concatenate([rng.normal(0.0, sd * quiet.mw, (quiet.k, 2)), np.zeros((quiet.k, 1))], axis=1)
+           for _ in range(frames)]
+    for x in raw:
+        x[quiet.pupil_rows] *= 3.0  # the irises, read from a few pixels each, jitter more
+    d = [f_pts(x, i / fps) for i, x in enumerate(raw)]
+    lids = [f_lid(1.0 + rng.normal(0.0, sd_lid, 2), i / fps) for i in range(frames)]
+    spread = {}
+    for name, ts in (("quiet", quiet), ("loud", loud)):
+        r, states = np.zeros(39), []
+        for i in range(frames):
+            r = ts.step(d[i], lids[i], r).state
+            states.append(r)
+        spread[name] = float((np.ptp(np.array(states), axis=0) / fc.SPAN).max())
+    assert spread["loud"] < 0.01 < spread["quiet"], spread
 
 
 def test_a_rig_whose_lid_points_ignore_the_eyelid_reads_the_gap_directly(head: fc.Face) -> None:

@@ -27,6 +27,7 @@ from facecore.track import (
     fapu_of,
     image_plane_displacement,
     image_plane_offsets,
+    noise_level,
     pick_neutral,
     projection_rows,
     refine_depth,
@@ -200,25 +201,26 @@ def solve_frames(frames: Sequence[Frame], width: int, height: int, face: Face, *
         disp[i] = image_plane_displacement(p[i], neut, s, rot, t)
         seen[i] = image_plane_offsets(p[i], neut, s, rot, t)
         rots.append(rot)
-    # 5. Retarget and solve.
-    ts = TrackSolver(face, lay.fdps)
+    # 5. Retarget and solve. The solver's thresholds follow the take's noise (the detector's jitter on the
+    #    points and on the lid gaps, before the filters), so a noisy webcam take stays as still as a render.
+    perf = fapu_of({k: neut[lay.row(k)] for k in ("3.5", "3.6", "9.15", "2.2", "8.3", "8.4")})
+    gap0 = np.array([(neut[e[:, 0], 1] - neut[e[:, 1], 1]).mean() for e in lay.lids])
+    gaps = gap0[None, :] + np.stack([(disp[:, e[:, 0], 1] - disp[:, e[:, 1], 1]).mean(axis=1) for e in lay.lids],
+                                    axis=1)
+    lid = gaps / np.maximum(gap0, 1e-9)
+    ts = TrackSolver(face, lay.fdps, noise=noise_level(disp[:, fdp_rows, :2], found) / perf["MW"],
+                     lid_noise=noise_level(lid, found))
     angles = np.array([ts.head_angles(rot) for rot in rots])
     # The One Euro filters: on the displacements (eye separations) and on the head angles (degrees).
     f_disp = OneEuro(MIN_CUTOFF_HZ, BETA, SPEED_CUTOFF_HZ)
     f_head = OneEuro(MIN_CUTOFF_HZ, HEAD_BETA, SPEED_CUTOFF_HZ)
     f_seen = OneEuro(MIN_CUTOFF_HZ, BETA, SPEED_CUTOFF_HZ)
-    raw = disp.copy()
     for i in range(n):
         disp[i] = f_disp(disp[i], times[i])
         seen[i] = f_seen(seen[i], times[i])
         angles[i] = f_head(angles[i], times[i])
     rows = np.array([lay.row(k) for k in ts.ids])
-    perf = fapu_of({k: neut[lay.row(k)] for k in ("3.5", "3.6", "9.15", "2.2", "8.3", "8.4")})
     factor = axis_units(ts.ids, perf, ts.fapu)
-    gap0 = np.array([(neut[e[:, 0], 1] - neut[e[:, 1], 1]).mean() for e in lay.lids])
-    gaps = gap0[None, :] + np.stack([(raw[:, e[:, 0], 1] - raw[:, e[:, 1], 1]).mean(axis=1) for e in lay.lids],
-                                    axis=1)
-    lid = gaps / np.maximum(gap0, 1e-9)
     # The lids get a filter of their own, on the gap fraction: a blink closes the whole gap in a frame or
     # two, far faster than any other motion of the face, and the points' filter would halve it.
     f_lid = OneEuro(MIN_CUTOFF_HZ, LID_BETA, LID_SPEED_CUTOFF_HZ)
