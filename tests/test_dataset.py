@@ -174,3 +174,28 @@ def test_a_folder_with_other_things_is_left_alone(reference, tmp_path: Path,
     assert main(["dataset", str(d / "spec.yaml"), "-o", str(tmp_path / "out"), "--resume"]) == 2
     assert "another dataset" in capsys.readouterr().err
     assert [p.name for p in (tmp_path / "out").iterdir()] == ["mine.txt"]
+
+
+def test_shard_renderer_leaves_no_files_behind(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The bundled files go into a folder of their own only for a spec that names files, and close()
+    removes it: a worker killed outright (as Ray ends its workers) must not leave a folder per run."""
+    import tempfile
+
+    import yaml
+
+    from app.dataset.shard import ShardRenderer
+
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(scratch))
+    doc = yaml.safe_load(SPEC.format(count=2))
+    ShardRenderer(doc, str(tmp_path / "spec.yaml"), {}).close()
+    assert list(scratch.iterdir()) == []
+    unit = Path(__file__).parents[1] / "presets" / "yawn.yaml"
+    with_file = {**doc, "states": [{"kind": "unit", "files": ["mine.yaml"], "time": "end"}]}
+    r = ShardRenderer(with_file, str(tmp_path / "spec.yaml"), {"mine.yaml": unit.read_bytes()})
+    (held,) = scratch.iterdir()
+    assert r.files["mine.yaml"].read_bytes() == unit.read_bytes() and r.files["mine.yaml"].is_relative_to(held)
+    r.close()
+    r.close()  # twice is fine
+    assert list(scratch.iterdir()) == []

@@ -684,3 +684,31 @@ def test_on_a_software_renderer_the_viewport_deforms_on_the_cpu_and_shows_the_sa
     a, b = out["cpu_image"].astype(np.int16), out["gpu_image"].astype(np.int16)
     assert a.shape == b.shape and a.std() > 5
     assert (np.abs(a - b) > 2).mean() < 2e-4
+
+
+def test_a_window_run_gives_the_signals_back(tmp_path: Path) -> None:
+    """imgui's test engine installs a crash handler for SIGPIPE (and SIGSEGV, SIGABRT ...) that crashes
+    once the engine is gone. After a studio window driven by it, a write to a closed pipe (what the
+    dataset's pool does to a worker that has just exited) must raise BrokenPipeError, not kill the
+    process: in a fresh interpreter, so a regression fails this test instead of the whole run."""
+    import subprocess
+    import sys
+
+    script = tmp_path / "after_window.py"
+    script.write_text(
+        "import os\n"
+        "from imgui_bundle import imgui\n"
+        "from imgui_bundle.immapp import testing\n"
+        "from app.studio import app as studio\n"
+        "studio.open_window(lambda: testing.run(lambda: imgui.text('x'), test_function=lambda ctx: ctx.yield_()))\n"
+        "r, w = os.pipe()\n"
+        "os.close(r)\n"
+        "try:\n"
+        "    os.write(w, b'12345678')\n"
+        "except BrokenPipeError:\n"
+        "    print('EPIPE')\n")
+    root = Path(__file__).resolve().parents[1]
+    out = subprocess.run([sys.executable, str(script)], cwd=root, capture_output=True, text=True, timeout=120,
+                         env={**os.environ, "PYTHONPATH": str(root)})
+    assert out.returncode == 0 and out.stdout.strip().endswith("EPIPE"), (out.returncode, out.stdout[-300:],
+                                                                         out.stderr[-300:])

@@ -27,17 +27,20 @@ def _worker(conn: Connection, doc: dict[str, Any], spec_path: str, files: dict[s
     from .store import write_shard
 
     renderer = ShardRenderer(doc, spec_path, files)
-    while True:
-        shard = conn.recv()
-        if shard is None:
-            return
-        try:
-            res = renderer.render(int(shard))
-            write_shard(Path(out), res.shard, res.files)
-            conn.send(("done", res.shard, res.rows))
-        except Exception as e:  # a real error (not a crash): report it, the parent stops the run
-            conn.send(("error", int(shard), f"{e.__class__.__name__}: {e}" if not isinstance(e, MienError)
-                       else str(e)))
+    try:
+        while True:
+            shard = conn.recv()
+            if shard is None:
+                return
+            try:
+                res = renderer.render(int(shard))
+                write_shard(Path(out), res.shard, res.files)
+                conn.send(("done", res.shard, res.rows))
+            except Exception as e:  # a real error (not a crash): report it, the parent stops the run
+                conn.send(("error", int(shard), f"{e.__class__.__name__}: {e}" if not isinstance(e, MienError)
+                           else str(e)))
+    finally:
+        renderer.close()
 
 
 def render_in_process(doc: dict[str, Any], spec_path: str, files: dict[str, bytes], out: Path,
@@ -47,10 +50,13 @@ def render_in_process(doc: dict[str, Any], spec_path: str, files: dict[str, byte
     from .store import write_shard
 
     renderer = ShardRenderer(doc, spec_path, files)
-    for k in shards:
-        res = renderer.render(k)
-        write_shard(out, res.shard, res.files)
-        on_done(res.shard, res.rows)
+    try:
+        for k in shards:
+            res = renderer.render(k)
+            write_shard(out, res.shard, res.files)
+            on_done(res.shard, res.rows)
+    finally:
+        renderer.close()
 
 
 def render_local(doc: dict[str, Any], spec_path: str, files: dict[str, bytes], out: Path, shards: list[int],

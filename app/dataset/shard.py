@@ -66,9 +66,13 @@ class ShardRenderer:
 
     def __init__(self, doc: dict[str, Any], path: str, files: dict[str, bytes]) -> None:
         self.spec = parse_spec(doc, path)
-        self._tmp = tempfile.TemporaryDirectory(prefix="mien-dataset-")
+        # The bundled files on disk (the loaders read paths); made only for a spec that names files, and
+        # removed by close() or when the renderer is collected. (A worker killed outright, as Ray ends
+        # its workers, leaves it: so a spec without files must make none; the tests' runs left dozens.)
+        self._tmp = tempfile.TemporaryDirectory(prefix="mien-dataset-") if files else None
         self.files: dict[str, Path] = {}
         for ref, data in files.items():
+            assert self._tmp is not None
             # one file per distinct content: two specs naming the same file share it
             p = Path(self._tmp.name) / hashlib.sha256(data).hexdigest()[:16] / Path(ref).name
             p.parent.mkdir(parents=True, exist_ok=True)
@@ -120,6 +124,12 @@ class ShardRenderer:
             except MienError:
                 self._fap[k] = None  # a face without the FAP units' points: FAP columns are NaN
         return self._fap[k]
+
+    def close(self) -> None:
+        """Remove the bundled files from disk (the faces and units already loaded stay usable)."""
+        if self._tmp is not None:
+            self._tmp.cleanup()
+            self._tmp = None
 
     # -- rendering -----------------------------------------------------------------------------------
 

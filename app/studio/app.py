@@ -516,12 +516,48 @@ def open_window(run_once: Callable[[], object], tries: int = 4) -> None:
         raise RuntimeError("glfwInit: no display (DISPLAY and WAYLAND_DISPLAY are not set)")
     for attempt in range(tries):
         try:
-            run_once()
+            with _signals_kept():
+                run_once()
             return
         except RuntimeError as e:
             if "glfwInit" not in str(e) or attempt == tries - 1:
                 raise
             time.sleep(0.2 * (attempt + 1))
+
+
+#: Signals whose handling a window run may take over and must give back.
+_KEPT_SIGNALS = ("SIGPIPE", "SIGSEGV", "SIGABRT", "SIGBUS", "SIGFPE", "SIGILL")
+
+
+@contextlib.contextmanager
+def _signals_kept() -> Iterator[None]:
+    """Run a window with the process's signal handling given back afterwards. imgui's test engine
+    (the GUI tests, ``mien studio --guide``) installs a crash handler for SIGPIPE, SIGSEGV and others
+    that crashes once the engine is gone: the next write to a closed pipe (a dataset worker that has
+    just exited) then killed the process instead of raising BrokenPipeError. Each disposition is saved
+    and restored whole by sigaction(2) into an opaque buffer (no struct layout to get wrong)."""
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        sigaction = libc.sigaction
+        sigaction.argtypes = [ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p]
+    except (OSError, AttributeError):  # no sigaction here (Windows): nothing to keep
+        yield
+        return
+    import signal
+
+    saved = []
+    for name in _KEPT_SIGNALS:
+        num = getattr(signal, name, None)
+        if num is None:
+            continue
+        buf = ctypes.create_string_buffer(512)  # larger than any libc's struct sigaction
+        if sigaction(int(num), None, buf) == 0:
+            saved.append((int(num), buf))
+    try:
+        yield
+    finally:
+        for num, buf in saved:
+            sigaction(num, buf, None)
 
 
 def add_ons() -> immapp.AddOnsParams:
