@@ -7,10 +7,11 @@ module turns their trajectories into the 39 controls of one rigged face:
 1. **Filter** (:class:`OneEuro`, Casiez et al. 2012): a low-pass whose cutoff rises with the speed, so a
    face at rest does not jitter and a blink is not smeared. Frames with no face are bridged first
    (:func:`bridge`: linear between the nearest frames that have one, held at the ends).
-2. **Pose** (:func:`similarity_fit`, Umeyama 1991): a rigid fit with scale of the stable points (eye
-   corners, nose bridge, upper forehead) onto the performer's neutral gives the head rotation, which
-   :func:`head_angles` splits into ``head_yaw`` / ``head_pitch`` / ``head_roll`` in the rig's own order
-   (SPEC section 2 step 7: R = R_y(yaw) R_x(pitch) R_z(roll)). The fit's inverse takes the pose out.
+2. **Pose** (:func:`similarity_fit`, Umeyama 1991): a rigid fit with scale of the performer's neutral
+   onto each frame: on the whole upper face for the head's rotation, which :func:`head_angles` splits
+   into ``head_yaw`` / ``head_pitch`` / ``head_roll`` in the rig's own order (SPEC section 2 step 7:
+   R = R_y(yaw) R_x(pitch) R_z(roll)); on the stable points (eye corners, nose bridge, upper forehead),
+   which no expression moves, for the pose whose inverse takes the pose out of the expression.
 3. **Neutral** (:func:`pick_neutral`): the most relaxed stretch (still, mouth closed, nearest the clip's
    typical shape), or a given time.
 4. **Retarget** (:func:`axis_units`): each feature point's displacement from the neutral, per axis in the

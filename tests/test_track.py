@@ -236,6 +236,64 @@ def test_a_noisy_take_stays_still_with_its_noise_measured(head: fc.Face) -> None
     assert spread["loud"] < 0.01 < spread["quiet"], spread
 
 
+def _turned(lm: np.ndarray, rot: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """Face Mesh landmarks (normalised, y down) turned rigidly by ``rot`` (camera axes) about their
+    centre, as a weak-perspective camera sees it."""
+    w, h = size
+    px = lm * np.array([w, -h, -w])  # pixels, y up, z toward the camera
+    c = px.mean(axis=0)
+    out: np.ndarray = ((px - c) @ rot.T + c) / np.array([w, -h, -w])
+    return out
+
+
+def test_the_head_turn_is_read_from_the_whole_upper_face(head: fc.Face) -> None:
+    """A performer's head turning while the mouth opens: through the whole pipeline the head's angles are
+    those of a still mouth, and within the filter's lag of the turn; and with the detector's own error on each
+    point, the upper face's 179 points read the turn several times closer than the 12 stable points
+    alone (what the closed loops measure as a degree of yaw)."""
+    from pathlib import Path
+
+    from app.track.layout import layout, to_points
+    from app.track.pipeline import solve_frames
+    from app.track.stream import Frame
+
+    size = (480, 360)
+    neutral = np.load(Path(__file__).parent / "data" / "facemesh_neutral.npy").astype(np.float64)
+    lay = layout()
+    ts = TrackSolver(head, lay.fdps)
+    mouth = [0, 13, 14, 17, 37, 39, 40, 61, 78, 84, 87, 91, 146, 178, 181, 185, 191, 267, 269, 270, 291, 308,
+             314, 317, 321, 375, 402, 405, 409, 415, 152, 148, 176, 149, 150, 377, 400, 378, 379, 199, 175]
+    idx = [fc.INDEX[n] for n in ("head_yaw", "head_pitch", "head_roll")]
+    angles = {}
+    for speaking in (False, True):
+        frames, want = [], []
+        for k in range(40):
+            a = 0.0 if k < 12 else 25.0 * np.sin(np.pi * (k - 12) / 28.0)
+            rot = ts.head_frame @ head_rotation(a, 0.3 * a, -0.15 * a) @ ts.head_frame.T
+            lm = neutral.copy()
+            if speaking:  # the jaw opening and closing, its points down by up to 3.6 pixels
+                lm[mouth, 1] += 0.01 * (k >= 12) * np.sin(np.pi * (k - 12) / 7.0) ** 2
+            frames.append(Frame(k, k / 15.0, _turned(lm, rot, size)))
+            want.append(ts.head_angles(rot))
+        angles[speaking] = solve_frames(frames, *size, head, fps=15.0, fov_deg=None).states[:, idx]
+        # within the head filter's lag at the fastest turn (40 degrees a second)
+        assert np.abs(angles[speaking] - np.array(want)).max() < 0.5
+    assert np.abs(angles[True] - angles[False]).max() < 1e-9  # the mouth's motion is not in them
+    # The detector's error, independent per point: read through each set of points, frame by frame.
+    rng = np.random.default_rng(2)
+    spread = {}
+    for name, rows in (("stable", lay.stable), ("upper face", lay.head)):
+        worst = 0.0
+        rot = ts.head_frame @ head_rotation(20.0, 5.0, -3.0) @ ts.head_frame.T
+        for _ in range(28):
+            noisy = _turned(neutral, rot, size) + rng.normal(0.0, 1.0 / size[0], neutral.shape)
+            p0, p1 = (to_points(x[None], *size, lay)[0] for x in (neutral, noisy))
+            fit = similarity_fit(p0[rows], p1[rows])[1]
+            worst = max(worst, float(np.abs(np.subtract(ts.head_angles(fit), (20.0, 5.0, -3.0))).max()))
+        spread[name] = worst
+    assert spread["upper face"] < 0.5 * spread["stable"], spread
+
+
 def test_a_rig_whose_lid_points_ignore_the_eyelid_reads_the_gap_directly(head: fc.Face) -> None:
     """A lid curve that does not fall (the rig's eyelid does not move its lid points) would read every
     narrowing as a shut lid; the gap's fraction is then read as the closure."""

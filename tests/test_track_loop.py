@@ -128,8 +128,8 @@ KEY_MISSED: dict[tuple[str, str, str], float] = {
 }
 #: worst error over the frames, degrees
 HEAD_MISSED: dict[tuple[str, str], float] = {
-    ("builtin", "head_pitch"): 3.7, ("builtin", "head_yaw"): 4.63, ("ict", "head_pitch"): 4.41,
-    ("ict", "head_yaw"): 4.22,
+    ("builtin", "head_pitch"): 3.18, ("builtin", "head_yaw"): 3.44, ("ict", "head_pitch"): 3.23,
+    ("ict", "head_yaw"): 3.35,
 }
 STILL_MISSED: dict[tuple[str, str], float] = {}  # worst spread at rest, % of a range: none
 

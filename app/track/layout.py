@@ -1,8 +1,9 @@
 """Face Mesh's 478 landmarks -> the points tracking uses, as one linear map (m, 478).
 
 Rows, in order: the MPEG-4 feature points of :func:`app.landmarks.mapping.all_rules` (blends of landmarks)
-plus the inner mouth corners 2.4 / 2.5 (TECH_NOTES: 308 / 78), then the stable points the head pose is
-fitted to, then the lid pairs whose gaps give the eyelids.
+plus the inner mouth corners 2.4 / 2.5 (TECH_NOTES: 308 / 78), then the stable points the expression's
+pose is fitted to, then the rest of the upper face the head's rotation is read from, then the lid pairs
+whose gaps give the eyelids.
 """
 
 from __future__ import annotations
@@ -21,6 +22,25 @@ N_LANDMARKS = 478
 #: forehead (brows and the glabella move with frontalis and corrugator, the cheeks and mouth with
 #: everything).
 STABLE = (33, 133, 362, 263, 168, 6, 197, 195, 5, 4, 10, 151)
+#: The points the head's rotation is read from (``head_yaw``, ``head_pitch``, ``head_roll``): the whole
+#: upper face, every landmark above the nose tip in a band 1.5 outer eye-corner spans wide, less
+#: the lids, the brows and the irises (chosen by that rule on a frontal neutral; Face Mesh's topology
+#: is the same for every face). Its 179 points average out the detector's own errors on each: on the
+#: closed loops (tests/test_track_loop.py) the worst yaw 4.6 -> 3.5 degrees on the built-in head and 4.2
+#: -> 3.4 on ICT, pitch 3.7 -> 3.2 and 4.4 -> 3.3. The expression is still read through the pose of
+#: :data:`STABLE`: the upper cheeks among these move with a smile, and that pose, taken out of the
+#: points, cost the jaw 0.05 of correlation.
+HEAD_POSE = (
+    3, 5, 6, 8, 9, 10, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 33, 34, 35, 47, 51, 54, 56, 67, 68, 69, 71,
+    93, 100, 101, 103, 104, 108, 109, 110, 111, 112, 113, 114, 116, 117, 118, 119, 120, 121, 122, 123, 124,
+    126, 127, 128, 130, 131, 133, 134, 137, 139, 142, 143, 151, 156, 162, 168, 174, 188, 189, 190, 193, 195,
+    196, 197, 198, 209, 217, 221, 222, 223, 224, 225, 226, 227, 228, 229, 230, 231, 232, 233, 234, 236, 243,
+    244, 245, 247, 248, 251, 252, 253, 254, 255, 256, 257, 258, 259, 260, 261, 263, 264, 265, 277, 281, 284,
+    286, 297, 298, 299, 301, 323, 329, 330, 332, 333, 337, 338, 339, 340, 341, 342, 343, 345, 346, 347, 348,
+    349, 350, 351, 352, 353, 355, 356, 357, 359, 360, 362, 363, 366, 368, 371, 372, 383, 389, 399, 412, 413,
+    414, 417, 419, 420, 429, 437, 441, 442, 443, 444, 445, 446, 447, 448, 449, 450, 451, 452, 453, 454, 456,
+    463, 464, 465, 467,
+)
 #: Upper / lower lid landmarks facing each other, per eye (subject's left, right).
 LIDS = (((386, 374), (385, 380), (387, 373)), ((159, 145), (158, 153), (160, 144)))
 EXTRA_FDPS = {"2.4": ((308, 1.0),), "2.5": ((78, 1.0),)}
@@ -31,6 +51,7 @@ class Layout:
     matrix: F64  # (m, 478)
     fdps: tuple[str, ...]  # the first len(fdps) rows
     stable: NDArray[np.int64]  # rows
+    head: NDArray[np.int64]  # rows: the head's rotation (HEAD_POSE)
     lids: tuple[NDArray[np.int64], NDArray[np.int64]]  # per eye (pairs, 2) rows (upper, lower)
 
     def row(self, fdp: str) -> int:
@@ -54,6 +75,15 @@ def layout() -> Layout:
         v[i] = 1.0
         rows.append(v)
     stable = np.arange(len(fdps), len(fdps) + len(STABLE))
+    head = []
+    for i in HEAD_POSE:
+        if i in STABLE:
+            head.append(len(fdps) + STABLE.index(i))
+            continue
+        v = np.zeros(N_LANDMARKS)
+        v[i] = 1.0
+        rows.append(v)
+        head.append(len(rows) - 1)
     lid_rows = []
     for eye in LIDS:
         pairs = []
@@ -64,7 +94,7 @@ def layout() -> Layout:
                 rows.append(v)
             pairs.append((len(rows) - 2, len(rows) - 1))
         lid_rows.append(np.array(pairs, dtype=np.int64))
-    return Layout(np.array(rows), fdps, stable, (lid_rows[0], lid_rows[1]))
+    return Layout(np.array(rows), fdps, stable, np.array(head, dtype=np.int64), (lid_rows[0], lid_rows[1]))
 
 
 def to_points(landmarks: F64, width: int, height: int, lay: Layout) -> F64:

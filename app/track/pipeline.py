@@ -192,15 +192,16 @@ def solve_frames(frames: Sequence[Frame], width: int, height: int, face: Face, *
     #    plane.
     disp = np.empty_like(p)
     poses = [similarity_fit(neut[st], p[i, st]) for i in range(n)]
+    # The head's rotation from the whole upper face (lay.head): more points, less of the detector's error
+    # on each; the expression is read through the stable points' pose above (layout.HEAD_POSE says why).
+    head_rots = [similarity_fit(neut[lay.head], p[i, lay.head])[1] for i in range(n)]
     # The detector's depth of the neutral, corrected where the head's turning shows it wrong.
     neut = neut.copy()
     neut[:, 2] += refine_depth(p, neut, poses)
-    rots = []
     seen = np.empty((n, len(neut), 2))
     for i, (s, rot, t) in enumerate(poses):
         disp[i] = image_plane_displacement(p[i], neut, s, rot, t)
         seen[i] = image_plane_offsets(p[i], neut, s, rot, t)
-        rots.append(rot)
     # 5. Retarget and solve. The solver's thresholds follow the take's noise (the detector's jitter on the
     #    points and on the lid gaps, before the filters), so a noisy webcam take stays as still as a render.
     perf = fapu_of({k: neut[lay.row(k)] for k in ("3.5", "3.6", "9.15", "2.2", "8.3", "8.4")})
@@ -210,7 +211,7 @@ def solve_frames(frames: Sequence[Frame], width: int, height: int, face: Face, *
     lid = gaps / np.maximum(gap0, 1e-9)
     ts = TrackSolver(face, lay.fdps, noise=noise_level(disp[:, fdp_rows, :2], found) / perf["MW"],
                      lid_noise=noise_level(lid, found))
-    angles = np.array([ts.head_angles(rot) for rot in rots])
+    angles = np.array([ts.head_angles(rot) for rot in head_rots])
     # The One Euro filters: on the displacements (eye separations) and on the head angles (degrees).
     f_disp = OneEuro(MIN_CUTOFF_HZ, BETA, SPEED_CUTOFF_HZ)
     f_head = OneEuro(MIN_CUTOFF_HZ, HEAD_BETA, SPEED_CUTOFF_HZ)
