@@ -19,8 +19,9 @@ module turns their trajectories into the 39 controls of one rigged face:
    MW for the mouth), times the same unit of the rig.
 5. **Solve** (:class:`TrackSolver`): the teach solver's bounded least squares on the retargeted points
    with the previous frame as prior and start, in the image plane (depth counts 1 %: monocular depth is
-   weak), the head, the tongue and the lids locked; then the lids from the lid aperture relative to the
-   neutral, through the rig's own aperture-versus-closure curve.
+   weak), the head, the tongue and the lids locked, with a small pitch, rise and scale of the whole face
+   taken up beside the controls (what the pose fit left); then the lids from the lid aperture relative
+   to the neutral, through the rig's own aperture-versus-closure curve.
 
 Shapes: n frames, m points; trajectories ``(n, m, 3) float64``.
 """
@@ -368,6 +369,11 @@ NOISE_LID = 2.0
 #: 54 -> 46 % of its range on the built-in head, 72 -> 63 % on ICT, a still face as still; the solve step
 #: 0.06 ms slower.
 DEBIAS = True
+#: Let the solve take up a small pitch, rise and scale of the whole face beside the controls
+#: (:class:`TrackSolver`, ``slack``). Measured on the closed loops: the jaw in speech 0.66 -> 0.79 (ICT)
+#: and 0.69 -> 0.71 (built-in head), the moved controls that correlate 0.9 from 6 to 8 of 22 (ICT) and 8
+#: to 9 (built-in), as still at rest; with half a pixel of noise on the landmarks 5 -> 6 and 4 -> 7.
+POSE_SLACK = True
 #: The least share of the lid gap a rig's full eyelid closure must close at its lid points for its own
 #: gap-versus-closure curve to be used.
 LID_MIN_CLOSING = 0.5
@@ -460,6 +466,20 @@ class TrackSolver:
         self.kinked_free = np.array([int(np.flatnonzero(self.free == c)[0]) for c in self.kinked], dtype=np.int64)
         self.span, self.lo, self.hi = SPAN, LO, HI
         self.depth = np.array([1.0, 1.0, 0.1])  # sqrt of the solver's 1 % depth weight
+        # The pose's slack: small rigid motions of the whole face the fit makes beside the controls, so
+        # that what the pose fit left (a degree of pitch from the detector's error on a turned head
+        # lifts the whole lower face by millimetres) is not read as expression. Only those no
+        # expression makes: a pitch, a rise and a scale move the brows, the eyes and the nose with the
+        # mouth, which no muscle or jaw does; a sideways shift or a roll would take a one-sided smile.
+        # Columns in metres per unit (radians, mouth widths, a fraction); the prior (the noise, 0.005
+        # mouth widths, over each one's expected size: 2 degrees, 0.03 mouth widths, 2 %) barely binds.
+        q = (self.rest - self.rest.mean(axis=0)) / self.mw  # about the points' middle, mouth widths
+        slack = np.zeros((self.k, 3, 3))
+        slack[:, 1, 0], slack[:, 2, 0] = -q[:, 2], q[:, 1]  # pitch: a turn about the face's x axis
+        slack[:, 1, 1] = 1.0  # rise
+        slack[:, :, 2] = q  # scale
+        self.slack: F64 = slack * self.mw
+        self.slack_prior: F64 = (0.005 / np.array([np.radians(2.0), 0.03, 0.02])) ** 2
         # The rig turns the head about the axes of its own head frame (columns pitch, yaw, roll), which
         # may lean a little against the world's: angles are read in that frame (:meth:`head_angles`).
         hd = s.face.rig.head
@@ -537,6 +557,14 @@ class TrackSolver:
             res = ((f[:self.k] - y) * scale).reshape(-1)
             js = (jac[:self.k][:, :, self.free] * (self.span[self.free] * scale[:, :, None])).reshape(
                 -1, len(self.free))
+            # The slack solved out: minimising over it leaves the residual's part it cannot explain,
+            # res' = res - Jn A^-1 Jn' res (A = Jn' Jn + prior), and the controls' columns likewise.
+            jm = js
+            if POSE_SLACK:
+                jn = (self.slack * scale[:, :, None]).reshape(-1, self.slack.shape[2])
+                a = jn.T @ jn + np.diag(self.slack_prior)
+                res = res - jn @ np.linalg.solve(a, jn.T @ res)
+                jm = js - jn @ np.linalg.solve(a, jn.T @ js)
         else:
             pm = np.asarray(project, dtype=np.float64)
             obs = np.asarray(displacement, dtype=np.float64)
@@ -547,12 +575,13 @@ class TrackSolver:
             res = ((np.einsum("kab,kb->ka", pm, f[:self.k] - self.rest) - obs) * sc).reshape(-1)
             jp = np.einsum("kab,kbc->kac", pm, jac[:self.k][:, :, self.free])
             js = (jp * (self.span[self.free] * sc[:, :, None])).reshape(-1, len(self.free))
-        h = js.T @ js + np.diag(self.mu2[self.free] + 1e-9)
+            jm = js
+        h = js.T @ jm + np.diag(self.mu2[self.free] + 1e-9)
         u0 = r0[self.free] / self.span[self.free]
         l1 = self.l1.copy()
         below = r0[self.kinked] < 0
         l1[self.kinked_free[below]] *= -1.0
-        g = -js.T @ res - l1
+        g = -jm.T @ res - l1
         lo = self.lo[self.free] / self.span[self.free] - u0
         hi = self.hi[self.free] / self.span[self.free] - u0
         # The pulls toward 0 of the jaw and the eyes have a kink there: one step stays on one side of it
@@ -574,7 +603,7 @@ class TrackSolver:
             u1 = u0 + du
             moving = np.abs(u1) > 1e-9
             if moving.any():
-                g2 = -js.T @ res - np.where(moving, 0.0, l1)
+                g2 = -jm.T @ res - np.where(moving, 0.0, l1)
                 du, _ = box_qp(h, g2, np.where(moving, lo, du), np.where(moving, hi, du), du)
         r = r0.copy()
         r[self.free] = (u0 + du) * self.span[self.free]
@@ -596,6 +625,9 @@ class TrackSolver:
         r[INDEX["head_yaw"]], r[INDEX["head_pitch"]], r[INDEX["head_roll"]] = head
         if project is None:
             gone = pts[:self.k] - y
+            if POSE_SLACK:  # what is left once the slack has taken its share, as in the fit
+                nu = np.linalg.solve(a, jn.T @ (gone * scale).reshape(-1))
+                gone = gone - self.slack @ nu
         else:
             gone = np.einsum("kab,kb->ka", np.asarray(project, dtype=np.float64), pts[:self.k] - self.rest) - obs
         miss = float(np.max(np.linalg.norm(gone, axis=1))) / self.mw if self.k else 0.0

@@ -138,6 +138,35 @@ def test_track_solver_round_trip(head: fc.Face) -> None:
     assert shut[fc.INDEX["eyelid_l"]] > 0.9 and shut[fc.INDEX["eyelid_r"]] < 0.05
 
 
+def test_a_pose_error_left_by_the_fit_is_not_read_as_expression(head: fc.Face) -> None:
+    """What a pose fit leaves on a turned head (the whole face pitched by 2 degrees, lifted by 1.5 mm and
+    scaled by 2 %, on top of an expression) is taken up by the solve's slack: the expression comes back
+    within 3 % of each range; without the slack the brows come back a third of their range off (and the
+    smile 8 %)."""
+    from app.track.layout import layout
+
+    ts = TrackSolver(head, layout().fdps)
+    want = fc.from_mapping({"jaw_open": 0.3, "zygomatic_major_l": 0.15, "zygomatic_major_r": 0.15,
+                            "frontalis_inner_l": 0.2, "frontalis_inner_r": 0.2})
+    d = ts._forward(want)[:ts.k] - ts.rest
+    c = ts.rest.mean(axis=0)
+    a = np.radians(2.0)
+    pitch = np.array([[1.0, 0.0, 0.0], [0.0, np.cos(a), -np.sin(a)], [0.0, np.sin(a), np.cos(a)]])
+    posed = 1.02 * (ts.rest + d - c) @ pitch.T + c + [0.0, 0.0015, 0.0]
+    names = ("jaw_open", "zygomatic_major_l", "frontalis_inner_l")
+    got = {}
+    for slack in (True, False):
+        monkey = pytest.MonkeyPatch()
+        monkey.setattr(fc.track, "POSE_SLACK", slack)
+        r = np.zeros(39)
+        for _ in range(10):
+            r = ts.step(posed - ts.rest, [1.0, 1.0], r).state
+        monkey.undo()
+        got[slack] = {n: abs(r[fc.INDEX[n]] - want[fc.INDEX[n]]) / fc.SPAN[fc.INDEX[n]] for n in names}
+    assert max(got[True].values()) < 0.03, got[True]
+    assert max(got[False].values()) > 0.1, got[False]
+
+
 def test_model_based_step_recovers_a_turned_face(head: fc.Face) -> None:
     """What the camera sees the rig's own points do on a head turned 30 degrees (the depth part of each
     motion showing as sideways motion) comes back as the state that made it, through the image-plane step

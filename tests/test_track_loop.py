@@ -97,39 +97,38 @@ def _pair(loops, key: str, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarra
 # The renderer's look (shading, wrinkles, bulges) moves these by a few hundredths, and so does where its
 # passes run (the CPU's pictures differ from the shaders' by one level in a few pixels: half a degree of yaw).
 CORR_MISSED: dict[tuple[str, str, str], float] = {
-    ("builtin", "facs", "depressor_anguli_l"): 0.37, ("builtin", "facs", "depressor_anguli_r"): 0.78,
-    ("builtin", "facs", "eyelid_r"): 0.94, ("builtin", "facs", "frontalis_inner_r"): 0.82,
-    ("builtin", "facs", "levator_labii_l"): 0.71, ("builtin", "facs", "levator_labii_nasi_l"): 0.6,
-    ("builtin", "facs", "levator_labii_nasi_r"): 0.77, ("builtin", "facs", "levator_labii_r"): 0.81,
-    ("builtin", "facs", "nasalis_l"): 0.0, ("builtin", "facs", "nasalis_r"): 0.0,
-    ("builtin", "facs", "orbicularis_oculi_l"): 0.9, ("builtin", "facs", "orbicularis_oculi_r"): 0.94,
-    ("builtin", "facs", "orbicularis_oris"): 0.89, ("builtin", "facs", "zygomatic_major_r"): 0.93,
-    ("builtin", "speech", "eyelid_l"): 0.92, ("builtin", "speech", "eyelid_r"): 0.82,
-    ("builtin", "speech", "jaw_open"): 0.69, ("builtin", "speech", "orbicularis_oris"): 0.61,
-    ("ict", "facs", "depressor_anguli_l"): 0.3, ("ict", "facs", "depressor_anguli_r"): 0.0,
-    ("ict", "facs", "frontalis_inner_l"): 0.81, ("ict", "facs", "frontalis_inner_r"): 0.0,
-    ("ict", "facs", "levator_labii_l"): 0.16, ("ict", "facs", "levator_labii_nasi_l"): 0.11,
-    ("ict", "facs", "levator_labii_nasi_r"): 0.42, ("ict", "facs", "levator_labii_r"): -0.17,
+    ("builtin", "facs", "depressor_anguli_l"): 0.3, ("builtin", "facs", "depressor_anguli_r"): 0.54,
+    ("builtin", "facs", "eyelid_r"): 0.94, ("builtin", "facs", "frontalis_inner_l"): 0.93,
+    ("builtin", "facs", "frontalis_inner_r"): 0.82, ("builtin", "facs", "levator_labii_l"): 0.79,
+    ("builtin", "facs", "levator_labii_nasi_l"): 0.86, ("builtin", "facs", "levator_labii_nasi_r"): 0.83,
+    ("builtin", "facs", "levator_labii_r"): 0.74, ("builtin", "facs", "nasalis_l"): 0.0,
+    ("builtin", "facs", "nasalis_r"): 0.0, ("builtin", "facs", "orbicularis_oris"): 0.89,
+    ("builtin", "facs", "zygomatic_major_r"): 0.94, ("builtin", "speech", "eyelid_l"): 0.92,
+    ("builtin", "speech", "eyelid_r"): 0.84, ("builtin", "speech", "jaw_open"): 0.71,
+    ("builtin", "speech", "orbicularis_oris"): 0.59, ("ict", "facs", "depressor_anguli_l"): 0.29,
+    ("ict", "facs", "depressor_anguli_r"): 0.0, ("ict", "facs", "eyelid_l"): 0.94,
+    ("ict", "facs", "frontalis_inner_l"): 0.0, ("ict", "facs", "frontalis_inner_r"): 0.0,
+    ("ict", "facs", "levator_labii_l"): 0.6, ("ict", "facs", "levator_labii_nasi_l"): 0.85,
+    ("ict", "facs", "levator_labii_nasi_r"): 0.73, ("ict", "facs", "levator_labii_r"): 0.0,
     ("ict", "facs", "nasalis_l"): 0.0, ("ict", "facs", "nasalis_r"): 0.0,
-    ("ict", "facs", "orbicularis_oculi_l"): 0.82, ("ict", "facs", "orbicularis_oculi_r"): 0.82,
-    ("ict", "facs", "orbicularis_oris"): 0.83, ("ict", "facs", "procerus"): 0.77,
-    ("ict", "facs", "zygomatic_major_r"): 0.94, ("ict", "speech", "jaw_open"): 0.66,
-    ("ict", "speech", "orbicularis_oris"): 0.41,
+    ("ict", "facs", "orbicularis_oculi_l"): 0.94, ("ict", "facs", "orbicularis_oculi_r"): 0.94,
+    ("ict", "facs", "orbicularis_oris"): 0.8, ("ict", "facs", "procerus"): 0.82,
+    ("ict", "speech", "jaw_open"): 0.79, ("ict", "speech", "orbicularis_oris"): 0.33,
 }
 #: worst error at a key, % of the range
 KEY_MISSED: dict[tuple[str, str, str], float] = {
-    ("builtin", "facs", "eyelid_l"): 26.1, ("builtin", "facs", "eyelid_r"): 44.3,
-    ("builtin", "facs", "zygomatic_major_l"): 32.9, ("builtin", "facs", "zygomatic_major_r"): 27.9,
+    ("builtin", "facs", "eyelid_l"): 26.5, ("builtin", "facs", "eyelid_r"): 44.8,
+    ("builtin", "facs", "zygomatic_major_l"): 30.8, ("builtin", "facs", "zygomatic_major_r"): 26.3,
     ("builtin", "speech", "eyelid_l"): 15.1, ("builtin", "speech", "eyelid_r"): 25.9,
-    ("builtin", "speech", "jaw_open"): 21.2, ("ict", "facs", "eyelid_l"): 54.6,
-    ("ict", "facs", "eyelid_r"): 66.2, ("ict", "facs", "zygomatic_major_l"): 53.8,
-    ("ict", "facs", "zygomatic_major_r"): 61.5, ("ict", "speech", "eyelid_l"): 84.3,
-    ("ict", "speech", "eyelid_r"): 76.8, ("ict", "speech", "jaw_open"): 22.4,
+    ("builtin", "speech", "jaw_open"): 18.7, ("ict", "facs", "eyelid_l"): 57.4,
+    ("ict", "facs", "eyelid_r"): 68.8, ("ict", "facs", "zygomatic_major_l"): 51.7,
+    ("ict", "facs", "zygomatic_major_r"): 59.1, ("ict", "speech", "eyelid_l"): 84.3,
+    ("ict", "speech", "eyelid_r"): 76.9, ("ict", "speech", "jaw_open"): 18.2,
 }
 #: worst error over the frames, degrees
 HEAD_MISSED: dict[tuple[str, str], float] = {
-    ("builtin", "head_pitch"): 3.18, ("builtin", "head_yaw"): 3.44, ("ict", "head_pitch"): 3.23,
-    ("ict", "head_yaw"): 3.35,
+    ("builtin", "head_pitch"): 3.18, ("builtin", "head_yaw"): 3.44,
+    ("ict", "head_pitch"): 3.23, ("ict", "head_yaw"): 3.35,
 }
 STILL_MISSED: dict[tuple[str, str], float] = {}  # worst spread at rest, % of a range: none
 
