@@ -576,6 +576,11 @@ class TrackSolver:
             jp = np.einsum("kab,kbc->kac", pm, jac[:self.k][:, :, self.free])
             js = (jp * (self.span[self.free] * sc[:, :, None])).reshape(-1, len(self.free))
             jm = js
+            if POSE_SLACK:
+                jn = (np.einsum("kab,kbc->kac", pm, self.slack) * sc[:, :, None]).reshape(-1, self.slack.shape[2])
+                a = jn.T @ jn + np.diag(self.slack_prior)
+                res = res - jn @ np.linalg.solve(a, jn.T @ res)
+                jm = js - jn @ np.linalg.solve(a, jn.T @ js)
         h = js.T @ jm + np.diag(self.mu2[self.free] + 1e-9)
         u0 = r0[self.free] / self.span[self.free]
         l1 = self.l1.copy()
