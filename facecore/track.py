@@ -19,8 +19,8 @@ module turns their trajectories into the 39 controls of one rigged face:
    MW for the mouth), times the same unit of the rig.
 5. **Solve** (:class:`TrackSolver`): the teach solver's bounded least squares on the retargeted points
    with the previous frame as prior and start, in the image plane (depth counts 1 %: monocular depth is
-   weak), the head, the tongue and the lids locked, with a small pitch, rise and scale of the whole face
-   taken up beside the controls (what the pose fit left); then the lids from the lid aperture relative
+   weak), the head, the tongue and the lids locked, with a small rise of the whole face taken up beside
+   the controls (what the pose fit left); then the lids from the lid aperture relative
    to the neutral, through the rig's own aperture-versus-closure curve.
 
 Shapes: n frames, m points; trajectories ``(n, m, 3) float64``.
@@ -369,10 +369,10 @@ NOISE_LID = 2.0
 #: 54 -> 46 % of its range on the built-in head, 72 -> 63 % on ICT, a still face as still; the solve step
 #: 0.06 ms slower.
 DEBIAS = True
-#: Let the solve take up a small pitch, rise and scale of the whole face beside the controls
-#: (:class:`TrackSolver`, ``slack``). Measured on the closed loops: the jaw in speech 0.66 -> 0.79 (ICT)
-#: and 0.69 -> 0.71 (built-in head), the moved controls that correlate 0.9 from 6 to 8 of 22 (ICT) and 8
-#: to 9 (built-in), as still at rest; with half a pixel of noise on the landmarks 5 -> 6 and 4 -> 7.
+#: Let the solve take up a small rise of the whole face beside the controls (:class:`TrackSolver`,
+#: ``slack``). Measured on the closed loops: the jaw in speech 0.66 -> 0.76 (ICT) and 0.69 -> 0.72
+#: (built-in head), as still at rest; on three more clips not tuned on, 0.59 -> 0.74 (ICT, a turn of 20
+#: degrees in speech), and in FACS combinations 0.87 -> 0.92 (ICT) and 0.94 -> 0.97 (built-in head).
 POSE_SLACK = True
 #: The least share of the lid gap a rig's full eyelid closure must close at its lid points for its own
 #: gap-versus-closure curve to be used.
@@ -466,20 +466,16 @@ class TrackSolver:
         self.kinked_free = np.array([int(np.flatnonzero(self.free == c)[0]) for c in self.kinked], dtype=np.int64)
         self.span, self.lo, self.hi = SPAN, LO, HI
         self.depth = np.array([1.0, 1.0, 0.1])  # sqrt of the solver's 1 % depth weight
-        # The pose's slack: small rigid motions of the whole face the fit makes beside the controls, so
-        # that what the pose fit left (a degree of pitch from the detector's error on a turned head
-        # lifts the whole lower face by millimetres) is not read as expression. Only those no
-        # expression makes: a pitch, a rise and a scale move the brows, the eyes and the nose with the
-        # mouth, which no muscle or jaw does; a sideways shift or a roll would take a one-sided smile.
-        # Columns in metres per unit (radians, mouth widths, a fraction); the prior (the noise, 0.005
-        # mouth widths, over each one's expected size: 2 degrees, 0.03 mouth widths, 2 %) barely binds.
-        q = (self.rest - self.rest.mean(axis=0)) / self.mw  # about the points' middle, mouth widths
-        slack = np.zeros((self.k, 3, 3))
-        slack[:, 1, 0], slack[:, 2, 0] = -q[:, 2], q[:, 1]  # pitch: a turn about the face's x axis
-        slack[:, 1, 1] = 1.0  # rise
-        slack[:, :, 2] = q  # scale
-        self.slack: F64 = slack * self.mw
-        self.slack_prior: F64 = (0.005 / np.array([np.radians(2.0), 0.03, 0.02])) ** 2
+        # The pose's slack: a small rise of the whole face that the fit takes up beside the controls, so
+        # that what the pose fit left (on a turned head, a degree or two of the detector's error lifts the
+        # whole lower face by millimetres) is not read as expression: no expression moves the brows, the
+        # eyes, the nose and the chin up together. (A pitch and a scale as well helped the jaw more but
+        # took raised brows with lowered lip corners for a pose; a sideways shift or a roll would take a
+        # one-sided smile: docs/track.md.) Per unit (mouth widths) in metres; the prior (the noise, 0.005
+        # mouth widths, over its expected size, 0.03) barely binds.
+        self.slack: F64 = np.zeros((self.k, 3, 1))
+        self.slack[:, 1, 0] = self.mw
+        self.slack_prior: F64 = np.array([(0.005 / 0.03) ** 2])
         # The rig turns the head about the axes of its own head frame (columns pitch, yaw, roll), which
         # may lean a little against the world's: angles are read in that frame (:meth:`head_angles`).
         hd = s.face.rig.head

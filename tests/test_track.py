@@ -139,20 +139,15 @@ def test_track_solver_round_trip(head: fc.Face) -> None:
 
 
 def test_a_pose_error_left_by_the_fit_is_not_read_as_expression(head: fc.Face) -> None:
-    """What a pose fit leaves on a turned head (the whole face pitched by 2 degrees, lifted by 1.5 mm and
-    scaled by 2 %, on top of an expression) is taken up by the solve's slack: the expression comes back
-    within 3 % of each range; without the slack the brows come back a third of their range off (and the
-    smile 8 %)."""
+    """What a pose fit leaves on a turned head (the whole face lifted by 2 mm, on top of an expression)
+    is taken up by the solve's slack: the expression comes back within 3 % of each range; without the
+    slack it does not (the brows and the jaw take the lift)."""
     from app.track.layout import layout
 
     ts = TrackSolver(head, layout().fdps)
     want = fc.from_mapping({"jaw_open": 0.3, "zygomatic_major_l": 0.15, "zygomatic_major_r": 0.15,
                             "frontalis_inner_l": 0.2, "frontalis_inner_r": 0.2})
-    d = ts._forward(want)[:ts.k] - ts.rest
-    c = ts.rest.mean(axis=0)
-    a = np.radians(2.0)
-    pitch = np.array([[1.0, 0.0, 0.0], [0.0, np.cos(a), -np.sin(a)], [0.0, np.sin(a), np.cos(a)]])
-    posed = 1.02 * (ts.rest + d - c) @ pitch.T + c + [0.0, 0.0015, 0.0]
+    d = ts._forward(want)[:ts.k] - ts.rest + [0.0, 0.002, 0.0]
     names = ("jaw_open", "zygomatic_major_l", "frontalis_inner_l")
     got = {}
     for slack in (True, False):
@@ -160,7 +155,7 @@ def test_a_pose_error_left_by_the_fit_is_not_read_as_expression(head: fc.Face) -
         monkey.setattr(fc.track, "POSE_SLACK", slack)
         r = np.zeros(39)
         for _ in range(10):
-            r = ts.step(posed - ts.rest, [1.0, 1.0], r).state
+            r = ts.step(d, [1.0, 1.0], r).state
         monkey.undo()
         got[slack] = {n: abs(r[fc.INDEX[n]] - want[fc.INDEX[n]]) / fc.SPAN[fc.INDEX[n]] for n in names}
     assert max(got[True].values()) < 0.03, got[True]

@@ -67,8 +67,8 @@ DEFAULT_FOV_DEG = 50.0
 #: the face's frame with depth 0. Exact on the rig's own projected points (every control recovered); on
 #: the detector's points it measured mixed (speech on the built-in head: orbicularis_oris 0.63 -> 0.24;
 #: on ICT: 0.61 -> 0.70, jaw 0.80 -> 0.82), so it is off. Measured again with the pose's slack and the
-#: noise-scaled pull toward rest: orbicularis_oris in speech 0.59 -> 0.28 (built-in), 0.33 -> 0.59 (ICT),
-#: the jaw the same; still mixed.
+#: noise-scaled pull toward rest: orbicularis_oris in speech 0.60 -> 0.34 (built-in), 0.41 -> 0.59 (ICT),
+#: the jaw 0.72 -> 0.69 and 0.76 -> 0.78; still mixed.
 MODEL_BASED = False
 
 
