@@ -378,7 +378,10 @@ POSE_SLACK = True
 #: gap-versus-closure curve to be used.
 LID_MIN_CLOSING = 0.5
 _LID_TARGETS = {"3.1", "3.2", "3.3", "3.4", "3.13", "3.14"}
-_LOCKED = ("head_pitch", "head_yaw", "head_roll", "tongue_raise", "eyelid_l", "eyelid_r", "jaw_thrust")
+#: Not solved: the head (from the pose), the lids (from their gaps), what the image plane does not see
+#: (the tongue, the jaw's thrust), and the jaw's slide, which at the feature points looks like a one-sided
+#: smile (solved, it took the built-in head's right smile for a slide: the smile's key error 28 -> 56 %).
+_LOCKED = ("head_pitch", "head_yaw", "head_roll", "tongue_raise", "eyelid_l", "eyelid_r", "jaw_thrust", "jaw_slide")
 _PUPILS = ("3.5", "3.6")
 
 
@@ -398,13 +401,13 @@ class TrackSolver:
     in the teach solver's span-scaled controls with its regulariser (:class:`facecore.solve.Solver`), on
     a rigid chain cut down to the tracked points. ``ids``: the feature points the tracker sees (those the
     face lacks, and the lid points, are dropped from the targets). ``noise``: the take's white noise on
-    those points (mouth widths) and ``lid_noise`` on the lid gaps (shares of the neutral's), as
-    :func:`noise_level` reads them; they raise the pull toward rest and the lids' dead band above their
-    floors (:data:`SPARSITY`, :data:`LID_DEADBAND`).
+    those points (mouth widths), ``iris_noise`` on the irises (default: ``noise``) and ``lid_noise`` on
+    the lid gaps (shares of the neutral's), as :func:`noise_level` reads them; they raise the pull toward
+    rest, the gaze's and the lids' dead band above their floors (:data:`SPARSITY`, :data:`LID_DEADBAND`).
     """
 
     def __init__(self, face: object, ids: Sequence[str], *, smooth: float = 5e-3, sparsity: float = SPARSITY,
-                 noise: float = 0.0, lid_noise: float = 0.0) -> None:
+                 noise: float = 0.0, lid_noise: float = 0.0, iris_noise: float | None = None) -> None:
         from .deform import LINEAR_INDEX
         from .solve import solver_for
 
@@ -451,16 +454,16 @@ class TrackSolver:
         jac0 = s._linearise(np.zeros(N_CONTROLS))[1][rows[:self.k], :2]  # the image plane's columns
         cols = np.linalg.norm(jac0.reshape(-1, N_CONTROLS), axis=0)
         l1[LINEAR_INDEX] = float(sparsity) * cols[LINEAR_INDEX] * SPAN[LINEAR_INDEX] / s.mouth_width
-        # The jaw too (toward closed and centred), so that lips pulled down or aside by their muscles are
-        # not read as a jaw, and the eyes (toward straight ahead, a third as strongly: about 2 degrees),
-        # so the irises' jitter does not make a still gaze wander. These have both signs: an L1 kink at 0,
-        # handled in :meth:`step`.
-        self.kinked = np.array([INDEX[n] for n in ("jaw_open", "jaw_slide", "eye_pitch_l", "eye_pitch_r", "eye_yaw_l",
-                                                     "eye_yaw_r")], dtype=np.int64)
-        # On a noisy take the eyes get the whole noise-scaled pull: two iris points carry the gaze, and the
-        # jitter of one turns its eye by degrees.
-        eyes = max(self.floor / 3.0, NOISE_SPARSITY * float(noise))
-        weight = np.where(np.arange(len(self.kinked)) < 2, sparsity, eyes)
+        # The jaw too (toward closed), so that lips pulled down by their muscles are not read as a jaw, and
+        # the eyes (toward straight ahead, a third as strongly: about 2 degrees), so the irises' jitter
+        # does not make a still gaze wander. These have both signs: an L1 kink at 0, handled in
+        # :meth:`step`.
+        self.kinked = np.array([INDEX[n] for n in ("jaw_open", "eye_pitch_l", "eye_pitch_r", "eye_yaw_l", "eye_yaw_r")],
+                               dtype=np.int64)
+        # On a noisy take the eyes get the whole noise-scaled pull, from the irises' own noise (they jitter
+        # more than the other points, and one iris point carries each eye's gaze).
+        eyes = max(self.floor / 3.0, NOISE_SPARSITY * float(noise if iris_noise is None else iris_noise))
+        weight = np.where(np.arange(len(self.kinked)) < 1, sparsity, eyes)
         l1[self.kinked] = weight * cols[self.kinked] * SPAN[self.kinked] / s.mouth_width
         self.l1: F64 = l1[self.free]
         self.kinked_free = np.array([int(np.flatnonzero(self.free == c)[0]) for c in self.kinked], dtype=np.int64)
@@ -580,9 +583,14 @@ class TrackSolver:
         h = js.T @ jm + np.diag(self.mu2[self.free] + 1e-9)
         u0 = r0[self.free] / self.span[self.free]
         l1 = self.l1.copy()
-        below = r0[self.kinked] < 0
+        # The side of the kink each such control steps on: its own side, or at 0 the side the data pulls
+        # it to, past the pull toward rest (OWL-QN's choice of orthant). Without that a control at 0 could
+        # only ever leave it upward: a gaze back at straight ahead never looked left or down again.
+        g0 = -jm.T @ res
+        at0 = r0[self.kinked] == 0.0
+        below = (r0[self.kinked] < 0) | (at0 & (g0[self.kinked_free] < -l1[self.kinked_free]))
         l1[self.kinked_free[below]] *= -1.0
-        g = -jm.T @ res - l1
+        g = g0 - l1
         lo = self.lo[self.free] / self.span[self.free] - u0
         hi = self.hi[self.free] / self.span[self.free] - u0
         # The pulls toward 0 of the jaw and the eyes have a kink there: one step stays on one side of it

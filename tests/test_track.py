@@ -162,6 +162,23 @@ def test_a_pose_error_left_by_the_fit_is_not_read_as_expression(head: fc.Face) -
     assert max(got[False].values()) > 0.1, got[False]
 
 
+def test_a_gaze_back_at_straight_ahead_can_look_the_other_way(head: fc.Face) -> None:
+    """The eyes' pull toward straight ahead has a kink at 0: a gaze that comes back to 0 leaves it again
+    on whichever side the eyes look (the step picks the side the data pulls to). Right, ahead, left, up,
+    ahead, down, each held a few frames, all come back."""
+    from app.track.layout import layout
+
+    ts = TrackSolver(head, layout().fdps)
+    r = np.zeros(39)
+    for yaw, pitch in ((10.0, 0.0), (0.0, 0.0), (-10.0, 0.0), (0.0, 8.0), (0.0, 0.0), (0.0, -8.0)):
+        want = fc.from_mapping({"eye_yaw_l": yaw, "eye_yaw_r": yaw, "eye_pitch_l": pitch, "eye_pitch_r": pitch})
+        d = ts._forward(want)[:ts.k] - ts.rest
+        for _ in range(6):
+            r = ts.step(d, [1.0, 1.0], r).state
+        for name in ("eye_yaw_l", "eye_yaw_r", "eye_pitch_l", "eye_pitch_r"):
+            assert r[fc.INDEX[name]] == pytest.approx(want[fc.INDEX[name]], abs=1.0), (yaw, pitch, name)
+
+
 def test_model_based_step_recovers_a_turned_face(head: fc.Face) -> None:
     """What the camera sees the rig's own points do on a head turned 30 degrees (the depth part of each
     motion showing as sideways motion) comes back as the state that made it, through the image-plane step
@@ -236,7 +253,7 @@ def test_a_noisy_take_stays_still_with_its_noise_measured(head: fc.Face) -> None
 
     ids = layout().fdps
     sd, sd_lid = 0.01, 0.05
-    quiet, loud = TrackSolver(head, ids), TrackSolver(head, ids, noise=sd, lid_noise=sd_lid)
+    quiet, loud = TrackSolver(head, ids), TrackSolver(head, ids, noise=sd, lid_noise=sd_lid, iris_noise=3.0 * sd)
     assert quiet.sparsity == fc.track.SPARSITY and quiet.deadband == fc.track.LID_DEADBAND
     assert loud.sparsity == pytest.approx(fc.track.NOISE_SPARSITY * sd) and loud.sparsity > quiet.sparsity
     assert loud.deadband == pytest.approx(fc.track.NOISE_LID * sd_lid) and loud.deadband > quiet.deadband

@@ -98,22 +98,22 @@ def _pair(loops, key: str, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarra
 # passes run (the CPU's pictures differ from the shaders' by one level in a few pixels: half a degree of yaw).
 CORR_MISSED: dict[tuple[str, str, str], float] = {
     ("builtin", "facs", "depressor_anguli_l"): 0.37, ("builtin", "facs", "depressor_anguli_r"): 0.79,
-    ("builtin", "facs", "eyelid_r"): 0.94, ("builtin", "facs", "frontalis_inner_l"): 0.94,
-    ("builtin", "facs", "frontalis_inner_r"): 0.68, ("builtin", "facs", "levator_labii_l"): 0.72,
-    ("builtin", "facs", "levator_labii_nasi_l"): 0.64, ("builtin", "facs", "levator_labii_nasi_r"): 0.84,
+    ("builtin", "facs", "eyelid_r"): 0.94, ("builtin", "facs", "frontalis_inner_l"): 0.93,
+    ("builtin", "facs", "frontalis_inner_r"): 0.68, ("builtin", "facs", "levator_labii_l"): 0.73,
+    ("builtin", "facs", "levator_labii_nasi_l"): 0.67, ("builtin", "facs", "levator_labii_nasi_r"): 0.84,
     ("builtin", "facs", "levator_labii_r"): 0.82, ("builtin", "facs", "nasalis_l"): 0.0,
-    ("builtin", "facs", "nasalis_r"): 0.0, ("builtin", "facs", "orbicularis_oculi_l"): 0.89,
-    ("builtin", "facs", "orbicularis_oculi_r"): 0.95, ("builtin", "facs", "orbicularis_oris"): 0.89,
+    ("builtin", "facs", "nasalis_r"): 0.0, ("builtin", "facs", "orbicularis_oculi_l"): 0.9,
+    ("builtin", "facs", "orbicularis_oculi_r"): 0.94, ("builtin", "facs", "orbicularis_oris"): 0.89,
     ("builtin", "facs", "zygomatic_major_r"): 0.93, ("builtin", "speech", "eyelid_l"): 0.92,
     ("builtin", "speech", "eyelid_r"): 0.84, ("builtin", "speech", "jaw_open"): 0.72,
     ("builtin", "speech", "orbicularis_oris"): 0.6, ("ict", "facs", "depressor_anguli_l"): 0.3,
     ("ict", "facs", "depressor_anguli_r"): 0.0, ("ict", "facs", "frontalis_inner_l"): 0.53,
-    ("ict", "facs", "frontalis_inner_r"): 0.0, ("ict", "facs", "levator_labii_l"): 0.12,
-    ("ict", "facs", "levator_labii_nasi_l"): 0.15, ("ict", "facs", "levator_labii_nasi_r"): 0.52,
+    ("ict", "facs", "frontalis_inner_r"): 0.0, ("ict", "facs", "levator_labii_l"): 0.14,
+    ("ict", "facs", "levator_labii_nasi_l"): 0.14, ("ict", "facs", "levator_labii_nasi_r"): 0.53,
     ("ict", "facs", "levator_labii_r"): -0.16, ("ict", "facs", "nasalis_l"): 0.0,
-    ("ict", "facs", "nasalis_r"): 0.0, ("ict", "facs", "orbicularis_oculi_l"): 0.8,
+    ("ict", "facs", "nasalis_r"): 0.0, ("ict", "facs", "orbicularis_oculi_l"): 0.75,
     ("ict", "facs", "orbicularis_oculi_r"): 0.92, ("ict", "facs", "orbicularis_oris"): 0.83,
-    ("ict", "facs", "procerus"): 0.4, ("ict", "facs", "zygomatic_major_r"): 0.94,
+    ("ict", "facs", "procerus"): 0.4, ("ict", "facs", "zygomatic_major_r"): 0.93,
     ("ict", "speech", "jaw_open"): 0.76, ("ict", "speech", "orbicularis_oris"): 0.41,
 }
 #: worst error at a key, % of the range
@@ -122,8 +122,8 @@ KEY_MISSED: dict[tuple[str, str, str], float] = {
     ("builtin", "facs", "zygomatic_major_l"): 32.9, ("builtin", "facs", "zygomatic_major_r"): 27.9,
     ("builtin", "speech", "eyelid_l"): 15.1, ("builtin", "speech", "eyelid_r"): 25.9,
     ("builtin", "speech", "jaw_open"): 20.4, ("ict", "facs", "eyelid_l"): 55.2,
-    ("ict", "facs", "eyelid_r"): 67.0, ("ict", "facs", "zygomatic_major_l"): 52.6,
-    ("ict", "facs", "zygomatic_major_r"): 60.3, ("ict", "speech", "eyelid_l"): 84.3,
+    ("ict", "facs", "eyelid_r"): 67.0, ("ict", "facs", "zygomatic_major_l"): 51.2,
+    ("ict", "facs", "zygomatic_major_r"): 61.7, ("ict", "speech", "eyelid_l"): 84.3,
     ("ict", "speech", "eyelid_r"): 75.5, ("ict", "speech", "jaw_open"): 20.2,
 }
 #: worst error over the frames, degrees

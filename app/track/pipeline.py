@@ -211,8 +211,9 @@ def solve_frames(frames: Sequence[Frame], width: int, height: int, face: Face, *
     gaps = gap0[None, :] + np.stack([(disp[:, e[:, 0], 1] - disp[:, e[:, 1], 1]).mean(axis=1) for e in lay.lids],
                                     axis=1)
     lid = gaps / np.maximum(gap0, 1e-9)
+    irises = [lay.row("3.5"), lay.row("3.6")]
     ts = TrackSolver(face, lay.fdps, noise=noise_level(disp[:, fdp_rows, :2], found) / perf["MW"],
-                     lid_noise=noise_level(lid, found))
+                     iris_noise=noise_level(disp[:, irises, :2], found) / perf["MW"], lid_noise=noise_level(lid, found))
     angles = np.array([ts.head_angles(rot) for rot in head_rots])
     # The One Euro filters: on the displacements (eye separations) and on the head angles (degrees).
     f_disp = OneEuro(MIN_CUTOFF_HZ, BETA, SPEED_CUTOFF_HZ)
