@@ -14,6 +14,7 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import os
+import signal
 import sys
 import time
 from collections.abc import Callable, Iterator
@@ -536,15 +537,16 @@ def _signals_kept() -> Iterator[None]:
     that crashes once the engine is gone: the next write to a closed pipe (a dataset worker that has
     just exited) then killed the process instead of raising BrokenPipeError. Each disposition is saved
     and restored whole by sigaction(2) into an opaque buffer (no struct layout to get wrong)."""
+    if os.name != "posix":  # no sigaction (Windows; ctypes.CDLL(None) is a TypeError there): nothing to keep
+        yield
+        return
     try:
         libc = ctypes.CDLL(None, use_errno=True)
         sigaction = libc.sigaction
         sigaction.argtypes = [ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p]
-    except (OSError, AttributeError):  # no sigaction here (Windows): nothing to keep
+    except (OSError, AttributeError):  # a libc without it: nothing to keep
         yield
         return
-    import signal
-
     saved = []
     for name in _KEPT_SIGNALS:
         num = getattr(signal, name, None)
