@@ -19,9 +19,9 @@ module turns their trajectories into the 39 controls of one rigged face:
    MW for the mouth), times the same unit of the rig.
 5. **Solve** (:class:`TrackSolver`): the teach solver's bounded least squares on the retargeted points
    with the previous frame as prior and start, in the image plane (depth counts 1 %: monocular depth is
-   weak), the head, the tongue and the lids locked, with a small rise of the whole face taken up beside
-   the controls (what the pose fit left); then the lids from the lid aperture relative
-   to the neutral, through the rig's own aperture-versus-closure curve.
+   weak), the head, the tongue, the jaw's thrust and slide and the lids locked, with a small rise of the
+   whole face taken up beside the controls (what the pose fit left); then the lids from the lid aperture
+   relative to the neutral, through the rig's own aperture-versus-closure curve.
 
 Shapes: n frames, m points; trajectories ``(n, m, 3) float64``.
 """
@@ -41,7 +41,8 @@ F64 = NDArray[np.float64]
 
 __all__ = ["LID_FDPS", "OneEuro", "TrackSolver", "TrackStep", "axis_units", "bridge", "facing", "fapu_of",
            "head_angles", "head_rotation", "image_plane_displacement", "image_plane_offsets", "noise_level",
-           "pick_neutral", "projection_rows", "ray_rotation", "undo_perspective", "refine_depth", "similarity_fit"]
+           "pick_neutral", "projection_rows", "quiet_frames", "ray_rotation", "undo_perspective", "refine_depth",
+           "similarity_fit"]
 
 
 # ------------------------------------------------------------------------------------------ filtering
@@ -86,20 +87,48 @@ class OneEuro:
         return self._x.copy()
 
 
-def noise_level(series: ArrayLike, valid: ArrayLike | None = None) -> float:
-    """The white noise on trajectories ``series`` (n, ...) sampled evenly over n frames, as one standard
-    deviation in their units; ``valid`` (n,) marks the frames measured (not bridged). From the second
-    differences: a smooth motion has almost none at video rates, white noise of sd s gives sd s sqrt(6).
-    Robust: their median absolute value over every element and frame (0.6745 sd for a normal), so a
-    blink or a fast turn, which occupies few frames and few points, does not count. 0 with fewer than
-    three consecutive measured frames."""
+def _second_differences(series: ArrayLike, valid: ArrayLike | None) -> F64:
+    """(n, e) each element's second difference centred on each frame (NaN at the ends, next to a frame
+    not measured, or not finite)."""
     x = np.asarray(series, dtype=np.float64)
-    if len(x) < 3:
-        return 0.0
-    d2 = (x[2:] - 2.0 * x[1:-1] + x[:-2]).reshape(len(x) - 2, -1)
+    n = len(x)
+    out = np.full((n, int(np.prod(x.shape[1:], dtype=np.int64))), np.nan)
+    if n < 3:
+        return out
+    out[1:-1] = (x[2:] - 2.0 * x[1:-1] + x[:-2]).reshape(n - 2, -1)
     if valid is not None:
         ok = np.asarray(valid, dtype=bool)
-        d2 = d2[ok[2:] & ok[1:-1] & ok[:-2]]
+        bad = np.ones(n, dtype=bool)
+        bad[1:-1] = ~(ok[2:] & ok[1:-1] & ok[:-2])
+        out[bad] = np.nan
+    return out
+
+
+def quiet_frames(series: ArrayLike, valid: ArrayLike | None = None, share: float = 0.3) -> NDArray[np.bool_]:
+    """(n,) the frames where trajectories ``series`` (n, ...) move least: the ``share`` of the measurable
+    frames whose median absolute second difference over the elements is smallest. On many points (the
+    feature points) that median is the face's own motion where it moves and the detector's jitter where
+    it does not, so these are the frames to read the jitter on."""
+    d2 = np.abs(_second_differences(series, valid))
+    level = np.full(len(d2), np.inf)
+    ok = np.isfinite(d2).any(axis=1)
+    if ok.any():
+        level[ok] = np.nanmedian(d2[ok], axis=1)
+        return np.asarray(level <= np.quantile(level[ok], share), dtype=bool)
+    return np.zeros(len(d2), dtype=bool)
+
+
+def noise_level(series: ArrayLike, valid: ArrayLike | None = None, frames: ArrayLike | None = None) -> float:
+    """The white noise on trajectories ``series`` (n, ...) sampled evenly over n frames, as one standard
+    deviation in their units; ``valid`` (n,) marks the frames measured (not bridged), ``frames`` (n,) the
+    frames to read it on (default all; :func:`quiet_frames` picks the still ones). From the second
+    differences: a smooth motion has little at video rates, white noise of sd s gives sd s sqrt(6).
+    Robust: their median absolute value over every element and frame (0.6745 sd for a normal), so a
+    blink or a glance, which occupies few frames and few points, does not count; a face moving all the
+    while (a turn, speech) would, hence ``frames``. 0 where nothing can be read."""
+    d2 = _second_differences(series, valid)
+    if frames is not None:
+        d2 = d2[np.asarray(frames, dtype=bool)]
     d2 = d2[np.isfinite(d2)]
     return float(np.median(np.abs(d2)) / (0.6745 * np.sqrt(6.0))) if d2.size else 0.0
 
@@ -354,12 +383,13 @@ def axis_units(ids: Sequence[str], performer: Mapping[str, float], rig: Mapping[
 LID_FDPS: tuple[tuple[str, str], tuple[str, str]] = (("3.1", "3.3"), ("3.2", "3.4"))
 #: The pull toward rest (:class:`TrackSolver`'s ``sparsity``, mouth widths) and the lids' dead band (a
 #: share of the neutral's gap): at least these, and more on a noisy take, in proportion to the noise
-#: :func:`noise_level` measures on it (``noise``, ``lid_noise``). A render's detector noise is tiny and
-#: gets the floors; a webcam's is not. Measured on the closed loops (tests/test_track_loop.py), with white
-#: noise of 0.5 and 1 pixel added to the detector's landmarks for the webcam's case (docs/track.md): the
-#: floor 0.01 (was 0.03) raises the controls that correlate 0.9 from 4 to 8 of 22 (built-in head) and 5
-#: to 6 (ICT), as still at rest; the noise-scaled thresholds keep 0.5 pixels of noise under 1 % of a
-#: range at rest (up to 3.6 % with 0.03 fixed, 27 % with 0.01).
+#: :func:`noise_level` measures on its stillest frames (``noise``, ``iris_noise``, ``lid_noise``). A
+#: render's detector noise is tiny and gets the floors; a webcam's is not. Measured on the closed loops
+#: (tests/test_track_loop.py), with white noise of 0.5 and 1 pixel added to the detector's landmarks for
+#: the webcam's case (docs/track.md): the floor 0.01 (was 0.03) raises the controls that correlate 0.9
+#: from 4 to 8 of 22 (built-in head) and 5 to 6 (ICT), as still at rest; the noise-scaled thresholds
+#: keep 0.5 and 1 pixel of noise under 0.4 % of a range at rest (up to 3.6 % with 0.03 fixed, 27 % with
+#: 0.01).
 SPARSITY = 0.01
 NOISE_SPARSITY = 4.0
 LID_DEADBAND = 0.02
@@ -374,6 +404,13 @@ DEBIAS = True
 #: (built-in head), as still at rest; on three more clips not tuned on, 0.59 -> 0.74 (ICT, a turn of 20
 #: degrees in speech), and in FACS combinations 0.87 -> 0.92 (ICT) and 0.94 -> 0.97 (built-in head).
 POSE_SLACK = True
+#: The chin's feature points (2.1 under it, 2.10 on its front) count this much in the solve: Face Mesh's
+#: chin points hardly move when the rendered jaw opens, and at full weight they held the jaw shut.
+#: Measured on the closed loops: the speech jaw 0.73 -> 0.83 (ICT) and 0.73 -> 0.75 (built-in head); on
+#: three clips not tuned on 0.73 -> 0.81 and 0.80 -> 0.84; nothing else moved by more than the built-in
+#: head's depressor anguli in one FACS clip (0.50 -> 0.37). Not 0: on a real face the chin may follow.
+CHIN_WEIGHT = 0.3
+_CHIN = ("2.1", "2.10")
 #: The least share of the lid gap a rig's full eyelid closure must close at its lid points for its own
 #: gap-versus-closure curve to be used.
 LID_MIN_CLOSING = 0.5
@@ -455,7 +492,7 @@ class TrackSolver:
         cols = np.linalg.norm(jac0.reshape(-1, N_CONTROLS), axis=0)
         l1[LINEAR_INDEX] = float(sparsity) * cols[LINEAR_INDEX] * SPAN[LINEAR_INDEX] / s.mouth_width
         # The jaw too (toward closed), so that lips pulled down by their muscles are not read as a jaw, and
-        # the eyes (toward straight ahead, a third as strongly: about 2 degrees), so the irises' jitter
+        # the eyes (toward straight ahead, a third as strongly: a look under about 1 degree), so the irises' jitter
         # does not make a still gaze wander. These have both signs: an L1 kink at 0, handled in
         # :meth:`step`.
         self.kinked = np.array([INDEX[n] for n in ("jaw_open", "eye_pitch_l", "eye_pitch_r", "eye_yaw_l", "eye_yaw_r")],
@@ -484,6 +521,7 @@ class TrackSolver:
         hd = s.face.rig.head
         self.head_frame: F64 = np.eye(3) if hd is None else np.asarray(hd.frame, dtype=np.float64)
         self.weight: F64 = np.ones(self.k)
+        self.weight[[i for i, k in enumerate(self.ids) if k in _CHIN]] = CHIN_WEIGHT
         self.debias = DEBIAS
         self.pupil_rows = np.array([i for i, k in enumerate(self.ids) if k in _PUPILS], dtype=np.int64)
         # The rig's lid gap (y) as each eyelid closes from 0 to 1, every other control at rest, relative
@@ -586,7 +624,9 @@ class TrackSolver:
         # The side of the kink each such control steps on: its own side, or at 0 the side the data pulls
         # it to, past the pull toward rest (OWL-QN's choice of orthant). Without that a control at 0 could
         # only ever leave it upward: a gaze back at straight ahead never looked left or down again.
-        g0 = -jm.T @ res
+        # (res is already the slack's projection Q res, so js' res is the joint problem's js' Q res; jm'
+        # res would be js' Q^2 res, off where the slack's prior binds.)
+        g0 = -js.T @ res
         at0 = r0[self.kinked] == 0.0
         below = (r0[self.kinked] < 0) | (at0 & (g0[self.kinked_free] < -l1[self.kinked_free]))
         l1[self.kinked_free[below]] *= -1.0
@@ -612,7 +652,7 @@ class TrackSolver:
             u1 = u0 + du
             moving = np.abs(u1) > 1e-9
             if moving.any():
-                g2 = -jm.T @ res - np.where(moving, 0.0, l1)
+                g2 = -js.T @ res - np.where(moving, 0.0, l1)
                 du, _ = box_qp(h, g2, np.where(moving, lo, du), np.where(moving, hi, du), du)
         r = r0.copy()
         r[self.free] = (u0 + du) * self.span[self.free]
@@ -626,8 +666,9 @@ class TrackSolver:
             rest_gap = self.rest_all[pair[0], 1] - self.rest_all[pair[1], 1]
             other = (pts[pair[0], 1] - pts[pair[1], 1]) / max(rest_gap, 1e-9)
             # A dead band: a lid gap within the dead band of the neutral's is the neutral's (the
-            # detector's lid points jitter by LID_DEADBAND on a render's open eye, more on a webcam's).
-            frac = 1.0 - max(0.0, (1.0 - float(frac)) - self.deadband)
+            # detector's lid points jitter on an open eye; more on a webcam's than a render's), and the
+            # closures beyond it scaled back to the whole range (a shut lid reads shut).
+            frac = 1.0 - max(0.0, (1.0 - float(frac)) - self.deadband) / (1.0 - self.deadband)
             want = frac / max(float(other), 1e-3)
             # the curve falls from 1 (open) toward 0 (shut): the closure at the wanted fraction.
             r[INDEX[f"eyelid_{side}"]] = float(np.interp(want, curve[::-1], self.closure[::-1]))

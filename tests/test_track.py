@@ -18,6 +18,7 @@ from facecore.track import (
     noise_level,
     pick_neutral,
     projection_rows,
+    quiet_frames,
     ray_rotation,
     refine_depth,
     similarity_fit,
@@ -151,12 +152,11 @@ def test_a_pose_error_left_by_the_fit_is_not_read_as_expression(head: fc.Face) -
     names = ("jaw_open", "zygomatic_major_l", "frontalis_inner_l")
     got = {}
     for slack in (True, False):
-        monkey = pytest.MonkeyPatch()
-        monkey.setattr(fc.track, "POSE_SLACK", slack)
-        r = np.zeros(39)
-        for _ in range(10):
-            r = ts.step(d, [1.0, 1.0], r).state
-        monkey.undo()
+        with pytest.MonkeyPatch.context() as monkey:
+            monkey.setattr(fc.track, "POSE_SLACK", slack)
+            r = np.zeros(39)
+            for _ in range(10):
+                r = ts.step(d, [1.0, 1.0], r).state
         got[slack] = {n: abs(r[fc.INDEX[n]] - want[fc.INDEX[n]]) / fc.SPAN[fc.INDEX[n]] for n in names}
     assert max(got[True].values()) < 0.03, got[True]
     assert max(got[False].values()) > 0.1, got[False]
@@ -223,7 +223,8 @@ def test_noise_level_reads_the_white_noise_under_a_moving_face() -> None:
     """The take's noise is read under the face's own motion (a slow sway of every point, a blink of four
     of them) to within 15 %, bridged frames (straight lines, no noise) left out when they are marked; the
     standard deviation of the frame-to-frame steps, which the motion inflates, reads the quieter take 1.5x
-    too high or worse."""
+    too high or worse; and a face moving all the while for most of the take is read on its stillest
+    frames."""
     rng = np.random.default_rng(3)
     t = np.arange(150) / 15.0
     motion = 0.05 * np.sin(2 * np.pi * 0.5 * t)[:, None, None] * rng.uniform(-1.0, 1.0, (1, 40, 2))
@@ -240,33 +241,49 @@ def test_noise_level_reads_the_white_noise_under_a_moving_face() -> None:
         assert noise_level(bridged, ~gone) == pytest.approx(sigma, rel=0.15)
         assert noise_level(bridged) < 0.8 * sigma  # unmarked, the straight lines read as no noise
     assert noise_level(motion) < 0.15 * 0.003 and noise_level(x[:2]) == 0.0  # the motion alone: next to none
+    # A face that moves all the while for most of the take (speech: every point, 6 Hz): read over the
+    # whole take the motion counts as noise; on the stillest frames of the take it does not.
+    speech = motion.copy()
+    speech[40:140] += 0.02 * np.sin(2 * np.pi * 6.0 * t[40:140])[:, None, None] * rng.uniform(-1.0, 1.0, (1, 40, 2))
+    x = speech + rng.normal(0.0, 0.003, speech.shape)
+    still = quiet_frames(x)
+    assert noise_level(x) > 1.5 * 0.003 and still[:40].mean() > 0.7 and still[45:135].mean() < 0.1
+    assert noise_level(x, None, still) == pytest.approx(0.003, rel=0.2)
 
 
 def test_a_noisy_take_stays_still_with_its_noise_measured(head: fc.Face) -> None:
     """A still face seen through a noisy detector (white noise of 1 % of the mouth width on every point
     and 5 % on the lid gaps, three times that on the irises: a webcam's rather than a render's), filtered as
-    the pipeline filters it: solved with the take's noise, no control moves by 1 % of its range (the gaze
-    included); with a render's thresholds the noise wakes muscles. The thresholds grow with the noise,
-    from their floors."""
+    the pipeline filters it: solved with the noise the take measures on itself (as the pipeline does),
+    no control moves by 1 % of its range (the gaze included); with a render's thresholds the noise wakes
+    muscles. The thresholds grow with the noise, from their floors."""
     from app.track import pipeline as pl
     from app.track.layout import layout
 
     ids = layout().fdps
     sd, sd_lid = 0.01, 0.05
-    quiet, loud = TrackSolver(head, ids), TrackSolver(head, ids, noise=sd, lid_noise=sd_lid, iris_noise=3.0 * sd)
-    assert quiet.sparsity == fc.track.SPARSITY and quiet.deadband == fc.track.LID_DEADBAND
-    assert loud.sparsity == pytest.approx(fc.track.NOISE_SPARSITY * sd) and loud.sparsity > quiet.sparsity
-    assert loud.deadband == pytest.approx(fc.track.NOISE_LID * sd_lid) and loud.deadband > quiet.deadband
+    quiet = TrackSolver(head, ids)
     rng = np.random.default_rng(11)
     frames, fps = 45, 15.0
+    raw = np.concatenate([rng.normal(0.0, sd * quiet.mw, (frames, quiet.k, 2)), np.zeros((frames, quiet.k, 1))],
+                         axis=2)
+    raw[:, quiet.pupil_rows] *= 3.0  # the irises, read from a few pixels each, jitter more
+    raw_lids = 1.0 + rng.normal(0.0, sd_lid, (frames, 2))
+    # what the pipeline measures (step 5): on the stillest frames, in mouth widths
+    still = quiet_frames(raw[:, :, :2])
+    noise = noise_level(raw[:, :, :2], None, still) / quiet.mw
+    iris = noise_level(raw[:, quiet.pupil_rows, :2], None, still) / quiet.mw
+    lid = noise_level(raw_lids, None, still)
+    assert noise == pytest.approx(sd, rel=0.25) and iris == pytest.approx(3.0 * sd, rel=0.3)
+    assert lid == pytest.approx(sd_lid, rel=0.3)
+    loud = TrackSolver(head, ids, noise=noise, lid_noise=lid, iris_noise=iris)
+    assert quiet.sparsity == fc.track.SPARSITY and quiet.deadband == fc.track.LID_DEADBAND
+    assert loud.sparsity == pytest.approx(fc.track.NOISE_SPARSITY * noise) and loud.sparsity > quiet.sparsity
+    assert loud.deadband == pytest.approx(fc.track.NOISE_LID * lid) and loud.deadband > quiet.deadband
     f_pts = OneEuro(pl.MIN_CUTOFF_HZ, pl.BETA, pl.SPEED_CUTOFF_HZ)
     f_lid = OneEuro(pl.MIN_CUTOFF_HZ, pl.LID_BETA, pl.LID_SPEED_CUTOFF_HZ)
-    raw = [np.concatenate([rng.normal(0.0, sd * quiet.mw, (quiet.k, 2)), np.zeros((quiet.k, 1))], axis=1)
-           for _ in range(frames)]
-    for x in raw:
-        x[quiet.pupil_rows] *= 3.0  # the irises, read from a few pixels each, jitter more
     d = [f_pts(x, i / fps) for i, x in enumerate(raw)]
-    lids = [f_lid(1.0 + rng.normal(0.0, sd_lid, 2), i / fps) for i in range(frames)]
+    lids = [f_lid(x, i / fps) for i, x in enumerate(raw_lids)]
     spread = {}
     for name, ts in (("quiet", quiet), ("loud", loud)):
         r, states = np.zeros(39), []
@@ -290,11 +307,11 @@ def _turned(lm: np.ndarray, rot: np.ndarray, size: tuple[int, int]) -> np.ndarra
 def test_the_head_turn_is_read_from_the_whole_upper_face(head: fc.Face) -> None:
     """A performer's head turning while the mouth opens: through the whole pipeline the head's angles are
     those of a still mouth, and within the filter's lag of the turn; and with the detector's own error on each
-    point, the upper face's 179 points read the turn several times closer than the 12 stable points
-    alone (what the closed loops measure as a degree of yaw)."""
+    point, the upper face's 179 points read the turn closer than the 12 stable points
+    alone, through the same pipeline (what the closed loops measure as a degree of yaw)."""
     from pathlib import Path
 
-    from app.track.layout import layout, to_points
+    from app.track.layout import layout
     from app.track.pipeline import solve_frames
     from app.track.stream import Frame
 
@@ -320,19 +337,23 @@ def test_the_head_turn_is_read_from_the_whole_upper_face(head: fc.Face) -> None:
         # within the head filter's lag at the fastest turn (40 degrees a second)
         assert np.abs(angles[speaking] - np.array(want)).max() < 0.5
     assert np.abs(angles[True] - angles[False]).max() < 1e-9  # the mouth's motion is not in them
-    # The detector's error, independent per point: read through each set of points, frame by frame.
+    # The detector's error, independent per point (a pixel's worth), through the whole pipeline: the angles
+    # read from the upper face against the same pipeline reading them from the stable points alone.
+    import dataclasses
+
     rng = np.random.default_rng(2)
-    spread = {}
-    for name, rows in (("stable", lay.stable), ("upper face", lay.head)):
-        worst = 0.0
-        rot = ts.head_frame @ head_rotation(20.0, 5.0, -3.0) @ ts.head_frame.T
-        for _ in range(28):
-            noisy = _turned(neutral, rot, size) + rng.normal(0.0, 1.0 / size[0], neutral.shape)
-            p0, p1 = (to_points(x[None], *size, lay)[0] for x in (neutral, noisy))
-            fit = similarity_fit(p0[rows], p1[rows])[1]
-            worst = max(worst, float(np.abs(np.subtract(ts.head_angles(fit), (20.0, 5.0, -3.0))).max()))
-        spread[name] = worst
-    assert spread["upper face"] < 0.5 * spread["stable"], spread
+    frames, want = [], []
+    for k in range(40):
+        a = 0.0 if k < 12 else 20.0 * min(1.0, (k - 12) / 6.0)
+        rot = ts.head_frame @ head_rotation(a, 0.25 * a, -0.15 * a) @ ts.head_frame.T
+        noisy = _turned(neutral, rot, size) + rng.normal(0.0, 1.0 / size[0], neutral.shape)
+        frames.append(Frame(k, k / 15.0, noisy))
+        want.append(ts.head_angles(rot))
+    worst = {}
+    for name, read in (("stable", dataclasses.replace(lay, head=lay.stable)), ("upper face", lay)):
+        got = solve_frames(frames, *size, head, fps=15.0, fov_deg=None, lay=read).states[:, idx]
+        worst[name] = float(np.abs(got - np.array(want))[20:].max())  # once the turn is held
+    assert worst["upper face"] < 0.75 * worst["stable"], worst
 
 
 def test_a_rig_whose_lid_points_ignore_the_eyelid_reads_the_gap_directly(head: fc.Face) -> None:

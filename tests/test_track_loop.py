@@ -97,34 +97,34 @@ def _pair(loops, key: str, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarra
 # The renderer's look (shading, wrinkles, bulges) moves these by a few hundredths, and so does where its
 # passes run (the CPU's pictures differ from the shaders' by one level in a few pixels: half a degree of yaw).
 CORR_MISSED: dict[tuple[str, str, str], float] = {
-    ("builtin", "facs", "depressor_anguli_l"): 0.37, ("builtin", "facs", "depressor_anguli_r"): 0.79,
+    ("builtin", "facs", "depressor_anguli_l"): 0.38, ("builtin", "facs", "depressor_anguli_r"): 0.8,
     ("builtin", "facs", "eyelid_r"): 0.94, ("builtin", "facs", "frontalis_inner_l"): 0.93,
-    ("builtin", "facs", "frontalis_inner_r"): 0.68, ("builtin", "facs", "levator_labii_l"): 0.73,
-    ("builtin", "facs", "levator_labii_nasi_l"): 0.67, ("builtin", "facs", "levator_labii_nasi_r"): 0.84,
+    ("builtin", "facs", "frontalis_inner_r"): 0.68, ("builtin", "facs", "levator_labii_l"): 0.67,
+    ("builtin", "facs", "levator_labii_nasi_l"): 0.65, ("builtin", "facs", "levator_labii_nasi_r"): 0.85,
     ("builtin", "facs", "levator_labii_r"): 0.82, ("builtin", "facs", "nasalis_l"): 0.0,
     ("builtin", "facs", "nasalis_r"): 0.0, ("builtin", "facs", "orbicularis_oculi_l"): 0.9,
     ("builtin", "facs", "orbicularis_oculi_r"): 0.94, ("builtin", "facs", "orbicularis_oris"): 0.89,
-    ("builtin", "facs", "zygomatic_major_r"): 0.93, ("builtin", "speech", "eyelid_l"): 0.92,
-    ("builtin", "speech", "eyelid_r"): 0.84, ("builtin", "speech", "jaw_open"): 0.72,
-    ("builtin", "speech", "orbicularis_oris"): 0.6, ("ict", "facs", "depressor_anguli_l"): 0.3,
-    ("ict", "facs", "depressor_anguli_r"): 0.0, ("ict", "facs", "frontalis_inner_l"): 0.53,
-    ("ict", "facs", "frontalis_inner_r"): 0.0, ("ict", "facs", "levator_labii_l"): 0.14,
-    ("ict", "facs", "levator_labii_nasi_l"): 0.14, ("ict", "facs", "levator_labii_nasi_r"): 0.53,
-    ("ict", "facs", "levator_labii_r"): -0.16, ("ict", "facs", "nasalis_l"): 0.0,
-    ("ict", "facs", "nasalis_r"): 0.0, ("ict", "facs", "orbicularis_oculi_l"): 0.75,
-    ("ict", "facs", "orbicularis_oculi_r"): 0.92, ("ict", "facs", "orbicularis_oris"): 0.83,
-    ("ict", "facs", "procerus"): 0.4, ("ict", "facs", "zygomatic_major_r"): 0.93,
-    ("ict", "speech", "jaw_open"): 0.76, ("ict", "speech", "orbicularis_oris"): 0.41,
+    ("builtin", "facs", "zygomatic_major_r"): 0.93, ("builtin", "speech", "eyelid_l"): 0.87,
+    ("builtin", "speech", "eyelid_r"): 0.81, ("builtin", "speech", "jaw_open"): 0.75,
+    ("builtin", "speech", "orbicularis_oris"): 0.59, ("ict", "facs", "depressor_anguli_l"): 0.29,
+    ("ict", "facs", "depressor_anguli_r"): 0.0, ("ict", "facs", "frontalis_inner_l"): 0.5,
+    ("ict", "facs", "frontalis_inner_r"): 0.0, ("ict", "facs", "levator_labii_l"): 0.11,
+    ("ict", "facs", "levator_labii_nasi_l"): 0.15, ("ict", "facs", "levator_labii_nasi_r"): 0.49,
+    ("ict", "facs", "levator_labii_r"): -0.18, ("ict", "facs", "nasalis_l"): 0.0,
+    ("ict", "facs", "nasalis_r"): 0.0, ("ict", "facs", "orbicularis_oculi_l"): 0.78,
+    ("ict", "facs", "orbicularis_oculi_r"): 0.92, ("ict", "facs", "orbicularis_oris"): 0.84,
+    ("ict", "facs", "procerus"): 0.4, ("ict", "facs", "zygomatic_major_r"): 0.92,
+    ("ict", "speech", "jaw_open"): 0.83, ("ict", "speech", "orbicularis_oris"): 0.55,
 }
 #: worst error at a key, % of the range
 KEY_MISSED: dict[tuple[str, str, str], float] = {
-    ("builtin", "facs", "eyelid_l"): 26.1, ("builtin", "facs", "eyelid_r"): 44.3,
-    ("builtin", "facs", "zygomatic_major_l"): 32.9, ("builtin", "facs", "zygomatic_major_r"): 27.9,
-    ("builtin", "speech", "eyelid_l"): 15.1, ("builtin", "speech", "eyelid_r"): 25.9,
-    ("builtin", "speech", "jaw_open"): 20.4, ("ict", "facs", "eyelid_l"): 55.2,
-    ("ict", "facs", "eyelid_r"): 67.0, ("ict", "facs", "zygomatic_major_l"): 51.2,
-    ("ict", "facs", "zygomatic_major_r"): 61.7, ("ict", "speech", "eyelid_l"): 84.3,
-    ("ict", "speech", "eyelid_r"): 75.5, ("ict", "speech", "jaw_open"): 20.2,
+    ("builtin", "facs", "eyelid_l"): 21.8, ("builtin", "facs", "eyelid_r"): 40.5,
+    ("builtin", "facs", "zygomatic_major_l"): 33.1, ("builtin", "facs", "zygomatic_major_r"): 28.0,
+    ("builtin", "speech", "eyelid_l"): 23.2, ("builtin", "speech", "eyelid_r"): 32.8,
+    ("builtin", "speech", "jaw_open"): 18.3, ("ict", "facs", "eyelid_l"): 52.9,
+    ("ict", "facs", "eyelid_r"): 65.3, ("ict", "facs", "zygomatic_major_l"): 53.2,
+    ("ict", "facs", "zygomatic_major_r"): 63.8, ("ict", "speech", "eyelid_l"): 80.1,
+    ("ict", "speech", "eyelid_r"): 72.0, ("ict", "speech", "jaw_open"): 18.0,
 }
 #: worst error over the frames, degrees
 HEAD_MISSED: dict[tuple[str, str], float] = {
@@ -178,6 +178,32 @@ def test_head_turn_within_3_degrees(loops, head: str, name: str) -> None:  # typ
     _, truth, got = _pair(loops, "speech", name)
     err = head_error(truth, got)
     assert err <= HEAD_TOL_DEG, f"{head}: {name} misses by {err:.2f} degrees"
+
+
+#: How much worse than its table a missed criterion may measure before the test below fails: its xfail
+#: says what was measured, and this holds it there (a change that lost a control the tables call missed
+#: would otherwise pass unseen). The renders' detector numbers move by a few hundredths with their look.
+WORSE_CORR, WORSE_KEY, WORSE_DEG = 0.15, 5.0, 0.5
+
+
+def _tabled() -> list[Any]:
+    out = [pytest.param(h, k, n, "corr", v, id=f"{h}-{k}-{n}-corr") for (h, k, n), v in CORR_MISSED.items()]
+    out += [pytest.param(h, k, n, "key", v, id=f"{h}-{k}-{n}-key") for (h, k, n), v in KEY_MISSED.items()]
+    out += [pytest.param(h, "speech", n, "deg", v, id=f"{h}-{n}-deg") for (h, n), v in HEAD_MISSED.items()]
+    return out
+
+
+@pytest.mark.parametrize(("head", "key", "name", "kind", "table"), _tabled())
+def test_a_missed_criterion_is_no_worse_than_its_table(loops, head: str, key: str, name: str, kind: str,  # type: ignore[no-untyped-def]
+                                                       table: float) -> None:
+    times, truth, got = _pair(loops, key, name)
+    if kind == "corr":
+        assert corr_of(truth, got) >= table - WORSE_CORR, f"{head} {key}: {name} correlates {corr_of(truth, got):.2f}"
+    elif kind == "key":
+        err = 100.0 * key_error(times, truth, got, UNITS[key].times, name)
+        assert err <= table + WORSE_KEY, f"{head} {key}: {name} key error {err:.1f} %"
+    else:
+        assert head_error(truth, got) <= table + WORSE_DEG, f"{head}: {name} off by {head_error(truth, got):.2f} deg"
 
 
 @pytest.mark.parametrize(("head", "key"), [

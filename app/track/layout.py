@@ -23,13 +23,13 @@ N_LANDMARKS = 478
 #: everything).
 STABLE = (33, 133, 362, 263, 168, 6, 197, 195, 5, 4, 10, 151)
 #: The points the head's rotation is read from (``head_yaw``, ``head_pitch``, ``head_roll``): the whole
-#: upper face, every landmark above the nose tip in a band 1.5 outer eye-corner spans wide, less
-#: the lids, the brows and the irises (chosen by that rule on a frontal neutral; Face Mesh's topology
-#: is the same for every face). Its 179 points average out the detector's own errors on each: on the
-#: closed loops (tests/test_track_loop.py) the worst yaw 4.6 -> 3.5 degrees on the built-in head and 4.2
-#: -> 3.4 on ICT, pitch 3.7 -> 3.2 and 4.4 -> 3.3. The expression is still read through the pose of
-#: :data:`STABLE`: the upper cheeks among these move with a smile, and that pose, taken out of the
-#: points, cost the jaw 0.05 of correlation.
+#: upper face, every landmark above the nose tip in a band 1.5 outer eye-corner spans wide, less the
+#: lids, the brows and the irises, plus the four eye corners (chosen by that rule once, on the built-in
+#: head's rendered frontal neutral; Face Mesh's topology is the same for every face). Its 179 points
+#: average out the detector's own errors on each: on the closed loops (tests/test_track_loop.py) the
+#: worst yaw 4.63 -> 3.44 degrees on the built-in head and 4.22 -> 3.35 on ICT, pitch 3.70 -> 3.18 and
+#: 4.41 -> 3.23. The expression is still read through the pose of :data:`STABLE`: the upper cheeks among
+#: these move with a smile, and that pose, taken out of the points, cost the jaw 0.05 of correlation.
 HEAD_POSE = (
     3, 5, 6, 8, 9, 10, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 33, 34, 35, 47, 51, 54, 56, 67, 68, 69, 71,
     93, 100, 101, 103, 104, 108, 109, 110, 111, 112, 113, 114, 116, 117, 118, 119, 120, 121, 122, 123, 124,

@@ -30,6 +30,7 @@ from facecore.track import (
     noise_level,
     pick_neutral,
     projection_rows,
+    quiet_frames,
     refine_depth,
     similarity_fit,
     undo_perspective,
@@ -205,15 +206,19 @@ def solve_frames(frames: Sequence[Frame], width: int, height: int, face: Face, *
         disp[i] = image_plane_displacement(p[i], neut, s, rot, t)
         seen[i] = image_plane_offsets(p[i], neut, s, rot, t)
     # 5. Retarget and solve. The solver's thresholds follow the take's noise (the detector's jitter on the
-    #    points and on the lid gaps, before the filters), so a noisy webcam take stays as still as a render.
+    #    points, the irises and the lid gaps, before the filters), so a noisy webcam take stays as still as
+    #    a render. It is read on the stillest frames (on the feature points' motion): over the whole clip
+    #    the face's own motion (a turn, speech) would count as noise and blunt the solve where it moves.
     perf = fapu_of({k: neut[lay.row(k)] for k in ("3.5", "3.6", "9.15", "2.2", "8.3", "8.4")})
     gap0 = np.array([(neut[e[:, 0], 1] - neut[e[:, 1], 1]).mean() for e in lay.lids])
     gaps = gap0[None, :] + np.stack([(disp[:, e[:, 0], 1] - disp[:, e[:, 1], 1]).mean(axis=1) for e in lay.lids],
                                     axis=1)
     lid = gaps / np.maximum(gap0, 1e-9)
     irises = [lay.row("3.5"), lay.row("3.6")]
-    ts = TrackSolver(face, lay.fdps, noise=noise_level(disp[:, fdp_rows, :2], found) / perf["MW"],
-                     iris_noise=noise_level(disp[:, irises, :2], found) / perf["MW"], lid_noise=noise_level(lid, found))
+    still = quiet_frames(disp[:, fdp_rows, :2], found)
+    ts = TrackSolver(face, lay.fdps, noise=noise_level(disp[:, fdp_rows, :2], found, still) / perf["MW"],
+                     iris_noise=noise_level(disp[:, irises, :2], found, still) / perf["MW"],
+                     lid_noise=noise_level(lid, found, still))
     angles = np.array([ts.head_angles(rot) for rot in head_rots])
     # The One Euro filters: on the displacements (eye separations) and on the head angles (degrees).
     f_disp = OneEuro(MIN_CUTOFF_HZ, BETA, SPEED_CUTOFF_HZ)
