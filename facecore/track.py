@@ -567,6 +567,17 @@ class TrackSolver:
         jac[:, :, self.linear] = np.einsum("kab,kbc->kac", a, self.basis)
         return f, jac
 
+    def _slack_out(self, jn: F64, res: F64, js: F64) -> tuple[F64, F64, F64 | None]:
+        """The pose's slack (columns ``jn``, scaled as the residual) solved out of the step's least
+        squares: minimising over it leaves the part of the residual and of the controls' columns it cannot
+        explain, Q res and Q js with Q = I - Jn A^-1 Jn' (A = Jn' Jn + prior). Returns (Q res, Q js, A),
+        or the inputs and None with :data:`POSE_SLACK` off."""
+        if not POSE_SLACK:
+            return res, js, None
+        a: F64 = jn.T @ jn + np.diag(self.slack_prior)
+        both = np.linalg.solve(a, jn.T @ np.column_stack([res, js]))  # one solve for both right-hand sides
+        return res - jn @ both[:, 0], js - jn @ both[:, 1:], a
+
     def step(self, displacement: ArrayLike, lid_fraction: ArrayLike, previous: ArrayLike,
              head: tuple[float, float, float] = (0.0, 0.0, 0.0), project: ArrayLike | None = None) -> TrackStep:
         """Solve one frame: ``displacement`` (k, 3) rig metres from rest for :attr:`ids`; ``lid_fraction``
@@ -594,14 +605,8 @@ class TrackSolver:
             res = ((f[:self.k] - y) * scale).reshape(-1)
             js = (jac[:self.k][:, :, self.free] * (self.span[self.free] * scale[:, :, None])).reshape(
                 -1, len(self.free))
-            # The slack solved out: minimising over it leaves the residual's part it cannot explain,
-            # res' = res - Jn A^-1 Jn' res (A = Jn' Jn + prior), and the controls' columns likewise.
-            jm = js
-            if POSE_SLACK:
-                jn = (self.slack * scale[:, :, None]).reshape(-1, self.slack.shape[2])
-                a = jn.T @ jn + np.diag(self.slack_prior)
-                res = res - jn @ np.linalg.solve(a, jn.T @ res)
-                jm = js - jn @ np.linalg.solve(a, jn.T @ js)
+            jn = (self.slack * scale[:, :, None]).reshape(-1, self.slack.shape[2])
+            res, jm, a = self._slack_out(jn, res, js)
         else:
             pm = np.asarray(project, dtype=np.float64)
             obs = np.asarray(displacement, dtype=np.float64)
@@ -612,12 +617,8 @@ class TrackSolver:
             res = ((np.einsum("kab,kb->ka", pm, f[:self.k] - self.rest) - obs) * sc).reshape(-1)
             jp = np.einsum("kab,kbc->kac", pm, jac[:self.k][:, :, self.free])
             js = (jp * (self.span[self.free] * sc[:, :, None])).reshape(-1, len(self.free))
-            jm = js
-            if POSE_SLACK:
-                jn = (np.einsum("kab,kbc->kac", pm, self.slack) * sc[:, :, None]).reshape(-1, self.slack.shape[2])
-                a = jn.T @ jn + np.diag(self.slack_prior)
-                res = res - jn @ np.linalg.solve(a, jn.T @ res)
-                jm = js - jn @ np.linalg.solve(a, jn.T @ js)
+            jn = (np.einsum("kab,kbc->kac", pm, self.slack) * sc[:, :, None]).reshape(-1, self.slack.shape[2])
+            res, jm, a = self._slack_out(jn, res, js)
         h = js.T @ jm + np.diag(self.mu2[self.free] + 1e-9)
         u0 = r0[self.free] / self.span[self.free]
         l1 = self.l1.copy()
@@ -675,7 +676,7 @@ class TrackSolver:
         r[INDEX["head_yaw"]], r[INDEX["head_pitch"]], r[INDEX["head_roll"]] = head
         if project is None:
             gone = pts[:self.k] - y
-            if POSE_SLACK:  # what is left once the slack has taken its share, as in the fit
+            if a is not None:  # what is left once the slack has taken its share, as in the fit
                 nu = np.linalg.solve(a, jn.T @ (gone * scale).reshape(-1))
                 gone = gone - self.slack @ nu
         else:

@@ -533,7 +533,7 @@ _KEPT_SIGNALS = ("SIGPIPE", "SIGSEGV", "SIGABRT", "SIGBUS", "SIGFPE", "SIGILL")
 @contextlib.contextmanager
 def _signals_kept() -> Iterator[None]:
     """Run a window with the process's signal handling given back afterwards. imgui's test engine
-    (the GUI tests, ``mien studio --guide``) installs a crash handler for SIGPIPE, SIGSEGV and others
+    (the GUI tests, ``python -m app.studio.guide``) installs a crash handler for SIGPIPE, SIGSEGV and others
     that crashes once the engine is gone: the next write to a closed pipe (a dataset worker that has
     just exited) then killed the process instead of raising BrokenPipeError. Each disposition is saved
     and restored whole by sigaction(2) into an opaque buffer (no struct layout to get wrong)."""

@@ -70,30 +70,17 @@ def layout() -> Layout:
         for i, w in rules[k]:
             v[i] += w
         rows.append(v / v.sum())
-    for i in STABLE:
+
+    def one(i: int) -> int:  # a row of landmark i alone; its index
         v = np.zeros(N_LANDMARKS)
         v[i] = 1.0
         rows.append(v)
-    stable = np.arange(len(fdps), len(fdps) + len(STABLE))
-    head = []
-    for i in HEAD_POSE:
-        if i in STABLE:
-            head.append(len(fdps) + STABLE.index(i))
-            continue
-        v = np.zeros(N_LANDMARKS)
-        v[i] = 1.0
-        rows.append(v)
-        head.append(len(rows) - 1)
-    lid_rows = []
-    for eye in LIDS:
-        pairs = []
-        for up, low in eye:
-            for i in (up, low):
-                v = np.zeros(N_LANDMARKS)
-                v[i] = 1.0
-                rows.append(v)
-            pairs.append((len(rows) - 2, len(rows) - 1))
-        lid_rows.append(np.array(pairs, dtype=np.int64))
+        return len(rows) - 1
+
+    stable = np.array([one(i) for i in STABLE], dtype=np.int64)
+    at = dict(zip(STABLE, stable.tolist(), strict=True))
+    head = [at[i] if i in at else one(i) for i in HEAD_POSE]
+    lid_rows = [np.array([(one(up), one(low)) for up, low in eye], dtype=np.int64) for eye in LIDS]
     return Layout(np.array(rows), fdps, stable, np.array(head, dtype=np.int64), (lid_rows[0], lid_rows[1]))
 
 
